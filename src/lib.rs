@@ -1,6 +1,9 @@
 //! latentbn: Bayesian networks over high-dimensional observation streams, discretised by sparse
 //! variational GP-LVMs (Ek, Song & Kragic).
 
+pub mod fsutil;
 pub mod gplvm;
 pub mod linalg;
+pub mod optim;
 pub mod serde_mat;
+pub mod table;

@@ -5,8 +5,63 @@
 //! are positive definite only up to round-off (duplicated inducing points, huge lengthscales) are
 //! handled the way users of GPy expect, and a clear error is raised when even that fails.
 
+use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
-use faer::{Mat, MatRef, Par, Side};
+use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
+
+/// Leaves the upper halves of the vector registers clean after faer's AVX/AVX-512 kernels.
+///
+/// faer returns with the upper register state dirty; on x86-64 every later legacy-SSE
+/// instruction (all of our scalar code, and glibc's `exp`) then pays a transition penalty,
+/// measured here at 35× on `exp`. This is the `vzeroupper` a compiler puts at an AVX → SSE
+/// boundary; every faer call on a hot path goes through a wrapper below that issues it.
+#[inline]
+pub fn clean_simd_state() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx")]
+        fn zero_upper() {
+            std::arch::x86_64::_mm256_zeroupper();
+        }
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: AVX support was just detected at run time.
+            unsafe { zero_upper() }
+        }
+    }
+}
+
+/// dst = α a b (`Accum::Replace`) or dst += α a b (`Accum::Add`), sequential, followed by
+/// [`clean_simd_state`].
+pub fn gemm(
+    dst: MatMut<'_, f64>,
+    accum: Accum,
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    alpha: f64,
+) {
+    matmul(dst, accum, a, b, alpha, Par::Seq);
+    clean_simd_state();
+}
+
+/// The product a b as a new matrix.
+pub fn mul(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    let mut out = Mat::<f64>::zeros(a.nrows(), b.ncols());
+    gemm(out.as_mut(), Accum::Replace, a, b, 1.0);
+    out
+}
+
+/// Solves L X = B in place for lower-triangular L.
+pub fn solve_lower(l: MatRef<'_, f64>, b: MatMut<'_, f64>) {
+    solve_lower_triangular_in_place(l, b, Par::Seq);
+    clean_simd_state();
+}
+
+/// Cholesky factor, or None when `a` is not numerically positive definite.
+fn try_llt(a: MatRef<'_, f64>) -> Option<Mat<f64>> {
+    let out = a.llt(Side::Lower).ok().map(|l| l.L().to_owned());
+    clean_simd_state();
+    out
+}
 
 /// Why a Cholesky factorisation failed after all jitter retries.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -33,8 +88,8 @@ pub const JITTER_TRIES: usize = 5;
 /// Returns the factor and the jitter that was finally added (0 when none was needed).
 pub fn jitchol(a: MatRef<'_, f64>, what: &'static str) -> Result<(Mat<f64>, f64), CholeskyError> {
     let n = a.nrows();
-    if let Ok(llt) = a.llt(Side::Lower) {
-        return Ok((llt.L().to_owned(), 0.0));
+    if let Some(l) = try_llt(a) {
+        return Ok((l, 0.0));
     }
     let mut mean_diag = 0.0;
     for i in 0..n {
@@ -54,8 +109,8 @@ pub fn jitchol(a: MatRef<'_, f64>, what: &'static str) -> Result<(Mat<f64>, f64)
         for i in 0..n {
             b[(i, i)] += jitter;
         }
-        if let Ok(llt) = b.llt(Side::Lower) {
-            return Ok((llt.L().to_owned(), jitter));
+        if let Some(l) = try_llt(b.as_ref()) {
+            return Ok((l, jitter));
         }
         jitter *= 10.0;
     }
@@ -65,10 +120,73 @@ pub fn jitchol(a: MatRef<'_, f64>, what: &'static str) -> Result<(Mat<f64>, f64)
     })
 }
 
+/// eˣ for x ≤ 0 with a relative error of a few ulp, 0 below −700, written so that loops over
+/// slices vectorise (glibc's `exp` is a call per element and dominated the ψ statistics).
+///
+/// Cody–Waite reduction x = k ln 2 + r, |r| ≤ ½ ln 2, a degree-13 Taylor polynomial for eʳ
+/// (truncation error below 1e-17), and 2ᵏ assembled from the bits of the rounding constant.
+/// Inputs above 700 are clamped (the ψ exponents are never positive beyond round-off).
+#[inline(always)]
+pub fn exp_nonpositive(x: f64) -> f64 {
+    const LOG2E: f64 = std::f64::consts::LOG2_E;
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    // 1.5 · 2⁵²: adding it rounds to an integer held in the low mantissa bits.
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    let xc = x.clamp(-700.0, 700.0);
+    let t = xc * LOG2E + MAGIC;
+    let k = t - MAGIC;
+    let r = (xc - k * LN2_HI) - k * LN2_LO;
+    let mut p = 1.0 / 6_227_020_800.0;
+    for c in [
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ] {
+        p = p * r + c;
+    }
+    let ki = t.to_bits().wrapping_sub(MAGIC.to_bits());
+    let scale = f64::from_bits(ki.wrapping_add(1023) << 52);
+    if x < -700.0 { 0.0 } else { p * scale }
+}
+
+/// xs[i] ← [`exp_nonpositive`](xs[i] + shift[i]), with AVX2 where the processor has it.
+pub fn exp_shifted_in_place(xs: &mut [f64], shift: &[f64]) {
+    fn each(xs: &mut [f64], shift: &[f64]) {
+        xs.iter_mut()
+            .zip(shift)
+            .for_each(|(v, s)| *v = exp_nonpositive(*v + s));
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        fn wide(xs: &mut [f64], shift: &[f64]) {
+            each(xs, shift);
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 support was just detected at run time.
+            unsafe { wide(xs, shift) };
+            clean_simd_state();
+            return;
+        }
+    }
+    each(xs, shift);
+}
+
 /// Inverse of a lower-triangular matrix, `L⁻¹` (itself lower triangular).
 pub fn lower_inverse(l: MatRef<'_, f64>) -> Mat<f64> {
     let mut inv = Mat::<f64>::identity(l.nrows(), l.nrows());
-    solve_lower_triangular_in_place(l, inv.as_mut(), Par::Seq);
+    solve_lower(l, inv.as_mut());
     inv
 }
 
@@ -131,15 +249,37 @@ mod tests {
     fn jitchol_reports_an_indefinite_matrix() {
         let a = Mat::from_fn(2, 2, |i, j| if i == j { 1.0 } else { 3.0 });
         let err = jitchol(a.as_ref(), "B").unwrap_err();
-        assert!(matches!(err, CholeskyError::NotPositiveDefinite { what: "B", .. }));
+        assert!(matches!(
+            err,
+            CholeskyError::NotPositiveDefinite { what: "B", .. }
+        ));
         let neg = Mat::from_fn(2, 2, |i, j| if i == j { -1.0 } else { 0.0 });
         let err = jitchol(neg.as_ref(), "B").unwrap_err();
         assert!(err.to_string().contains("diagonal entry 0"));
     }
 
     #[test]
+    fn exp_nonpositive_is_accurate_to_a_few_ulp() {
+        let mut worst = 0.0_f64;
+        for i in 0..200_000 {
+            let x = -700.0 * (i as f64 / 200_000.0).powi(3) + 1e-3 * ((i % 7) as f64 - 3.0);
+            let (a, b) = (exp_nonpositive(x), x.exp());
+            worst = worst.max((a - b).abs() / b);
+        }
+        assert!(worst < 4.0 * f64::EPSILON, "worst relative error {worst:e}");
+        assert_eq!(exp_nonpositive(-701.0), 0.0);
+        assert_eq!(exp_nonpositive(0.0), 1.0);
+    }
+
+    #[test]
     fn lower_inverse_inverts() {
-        let l = Mat::from_fn(3, 3, |i, j| if j <= i { 1.0 + (i + 2 * j) as f64 } else { 0.0 });
+        let l = Mat::from_fn(3, 3, |i, j| {
+            if j <= i {
+                1.0 + (i + 2 * j) as f64
+            } else {
+                0.0
+            }
+        });
         let inv = lower_inverse(l.as_ref());
         let id = &l * &inv;
         for i in 0..3 {

@@ -65,10 +65,25 @@ fn bound_and_gradients_match_gpy() {
             .chain(gp.lengthscales.iter().copied())
             .chain([gp.kernel_variance, gp.noise_variance])
             .fold(0.0_f64, |s, v| s.max(v.abs()));
-        assert_all_close(&format!("{name} x_mean"), &flat(&g.x_mean), &flat(&gp.x_mean), global);
-        assert_all_close(&format!("{name} x_var"), &flat(&g.x_var), &flat(&gp.x_var), global);
+        assert_all_close(
+            &format!("{name} x_mean"),
+            &flat(&g.x_mean),
+            &flat(&gp.x_mean),
+            global,
+        );
+        assert_all_close(
+            &format!("{name} x_var"),
+            &flat(&g.x_var),
+            &flat(&gp.x_var),
+            global,
+        );
         assert_all_close(&format!("{name} z"), &flat(&g.z), &flat(&gp.z), global);
-        assert_all_close(&format!("{name} lengthscales"), &g.lengthscales, &gp.lengthscales, global);
+        assert_all_close(
+            &format!("{name} lengthscales"),
+            &g.lengthscales,
+            &gp.lengthscales,
+            global,
+        );
         assert_all_close(
             &format!("{name} kernel_variance"),
             &[g.kernel_variance],

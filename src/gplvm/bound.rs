@@ -14,11 +14,12 @@
 
 use super::kernel::{rbf, rbf_self_backward};
 use super::params::Params;
-use super::psi::{PsiInputs, psi_backward, psi_stats};
-use crate::linalg::{CholeskyError, frobenius_dot, jitchol, log_diag_sum, lower_inverse};
-use faer::linalg::matmul::matmul;
-use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
-use faer::{Accum, Mat, MatRef, Par};
+use super::psi::{PsiInputs, PsiStats, psi_backward, psi_stats};
+pub(super) use crate::linalg::mul;
+use crate::linalg::{
+    CholeskyError, frobenius_dot, jitchol, log_diag_sum, lower_inverse, solve_lower,
+};
+use faer::{Mat, MatRef};
 
 /// Constant jitter on Kmm and floor on the noise variance, as GPy's `VarDTC.const_jitter`.
 pub const CONST_JITTER: f64 = 1e-8;
@@ -67,7 +68,10 @@ pub fn bound(obs: &Observations, p: &Params) -> Result<Bound, CholeskyError> {
 }
 
 /// The bound L at `p` and its gradient ∂L/∂(μ, S, Z, σ_f², ℓ, σ²) in the natural parameters.
-pub fn bound_and_gradient(obs: &Observations, p: &Params) -> Result<(Bound, Params), CholeskyError> {
+pub fn bound_and_gradient(
+    obs: &Observations,
+    p: &Params,
+) -> Result<(Bound, Params), CholeskyError> {
     evaluate(obs, p, true).map(|(b, g)| (b, g.expect("gradient requested")))
 }
 
@@ -82,10 +86,85 @@ fn kl_divergence(p: &Params) -> f64 {
     kl
 }
 
-fn mul(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
-    let mut out = Mat::<f64>::zeros(a.nrows(), b.ncols());
-    matmul(out.as_mut(), Accum::Replace, a, b, 1.0, Par::Seq);
-    out
+/// The quantities of the collapsed bound shared by its value, its gradient and the posterior.
+pub(super) struct Collapsed {
+    pub st: PsiStats,
+    pub kmm_raw: Mat<f64>,
+    pub lm_inv: Mat<f64>,
+    pub lb: Mat<f64>,
+    /// R = LB⁻¹ Lm⁻¹, so that G = (Kmm + βψ2)⁻¹ = RᵀR.
+    pub r: Mat<f64>,
+    /// c = β R ψ1ᵀ Y (M×D).
+    pub c: Mat<f64>,
+    pub beta: f64,
+    pub tr_a: f64,
+}
+
+impl Collapsed {
+    pub fn new(obs: &Observations, p: &Params) -> Result<Self, CholeskyError> {
+        let m = p.m();
+        let beta = 1.0 / p.noise_variance.max(CONST_JITTER);
+        let st = psi_stats(&psi_inputs(p));
+        let kmm_raw = rbf(
+            p.z.as_ref(),
+            p.z.as_ref(),
+            p.kernel_variance,
+            &p.lengthscales,
+        );
+        let mut kmm = kmm_raw.clone();
+        for i in 0..m {
+            kmm[(i, i)] += CONST_JITTER;
+        }
+        let (lm, _) = jitchol(kmm.as_ref(), "Kmm")?;
+        let lm_inv = lower_inverse(lm.as_ref());
+        let a = mul(
+            mul(lm_inv.as_ref(), st.psi2.as_ref()).as_ref(),
+            lm_inv.transpose(),
+        ) * beta;
+        let tr_a: f64 = (0..m).map(|i| a[(i, i)]).sum();
+        let mut b = a;
+        for i in 0..m {
+            b[(i, i)] += 1.0;
+        }
+        let (lb, _) = jitchol(b.as_ref(), "B = I + A")?;
+        let mut r = lm_inv.clone();
+        solve_lower(lb.as_ref(), r.as_mut());
+        let f = mul(st.psi1.transpose(), obs.y());
+        let c = mul(r.as_ref(), f.as_ref()) * beta;
+        Ok(Self {
+            st,
+            kmm_raw,
+            lm_inv,
+            lb,
+            r,
+            c,
+            beta,
+            tr_a,
+        })
+    }
+
+    /// H_β = Rᵀc = β G ψ1ᵀY (M×D): the posterior mean weights.
+    pub fn mean_weights(&self) -> Mat<f64> {
+        mul(self.r.transpose(), self.c.as_ref())
+    }
+
+    /// (K⁻¹ − G, K⁻¹) with G = RᵀR.
+    pub fn precision_gap(&self) -> (Mat<f64>, Mat<f64>) {
+        let kinv = mul(self.lm_inv.transpose(), self.lm_inv.as_ref());
+        let ginv = mul(self.r.transpose(), self.r.as_ref());
+        (&kinv - &ginv, kinv)
+    }
+}
+
+/// The ψ inputs of a parameter set.
+pub(super) fn psi_inputs(p: &Params) -> PsiInputs<'_> {
+    PsiInputs {
+        mean: p.x_mean.as_ref(),
+        var: p.x_var.as_ref(),
+        z: p.z.as_ref(),
+        kernel_variance: p.kernel_variance,
+        lengthscales: &p.lengthscales,
+    }
 }
 
 fn evaluate(
@@ -93,41 +172,14 @@ fn evaluate(
     p: &Params,
     want_grad: bool,
 ) -> Result<(Bound, Option<Params>), CholeskyError> {
-    let (n, d, m) = (obs.n() as f64, obs.d() as f64, p.m());
-    let beta = 1.0 / p.noise_variance.max(CONST_JITTER);
-    let inp = PsiInputs {
-        mean: p.x_mean.as_ref(),
-        var: p.x_var.as_ref(),
-        z: p.z.as_ref(),
-        kernel_variance: p.kernel_variance,
-        lengthscales: &p.lengthscales,
-    };
-    let st = psi_stats(&inp);
-    let kmm_raw = rbf(p.z.as_ref(), p.z.as_ref(), p.kernel_variance, &p.lengthscales);
-    let mut kmm = kmm_raw.clone();
-    for i in 0..m {
-        kmm[(i, i)] += CONST_JITTER;
-    }
-    let (lm, _) = jitchol(kmm.as_ref(), "Kmm")?;
-    let lm_inv = lower_inverse(lm.as_ref());
-    let a = mul(mul(lm_inv.as_ref(), st.psi2.as_ref()).as_ref(), lm_inv.transpose()) * beta;
-    let tr_a: f64 = (0..m).map(|i| a[(i, i)]).sum();
-    let mut b = a;
-    for i in 0..m {
-        b[(i, i)] += 1.0;
-    }
-    let (lb, _) = jitchol(b.as_ref(), "B = I + A")?;
-    // R = LB⁻¹ Lm⁻¹, so that G = (Kmm + βψ2)⁻¹ = RᵀR.
-    let mut r = lm_inv.clone();
-    solve_lower_triangular_in_place(lb.as_ref(), r.as_mut(), Par::Seq);
-    let f = mul(st.psi1.transpose(), obs.y());
-    let c = mul(r.as_ref(), f.as_ref()) * beta;
-    let data_fit = frobenius_dot(c.as_ref(), c.as_ref());
-
+    let (n, d) = (obs.n() as f64, obs.d() as f64);
+    let mut col = Collapsed::new(obs, p)?;
+    let (beta, st) = (col.beta, &col.st);
+    let data_fit = frobenius_dot(col.c.as_ref(), col.c.as_ref());
     let likelihood = -0.5 * n * d * ((2.0 * std::f64::consts::PI).ln() - beta.ln())
         - 0.5 * beta * obs.tr_yy
-        - 0.5 * d * (beta * st.psi0 - tr_a)
-        - d * log_diag_sum(lb.as_ref())
+        - 0.5 * d * (beta * st.psi0 - col.tr_a)
+        - d * log_diag_sum(col.lb.as_ref())
         + 0.5 * data_fit;
     let value = Bound {
         likelihood,
@@ -137,11 +189,9 @@ fn evaluate(
         return Ok((value, None));
     }
 
-    let hb = mul(r.transpose(), c.as_ref());
+    let hb = col.mean_weights();
     let hh = mul(hb.as_ref(), hb.transpose());
-    let kinv = mul(lm_inv.transpose(), lm_inv.as_ref());
-    let ginv = mul(r.transpose(), r.as_ref());
-    let diff = &kinv - &ginv;
+    let (diff, kinv) = col.precision_gap();
     let dpsi0 = -0.5 * d * beta;
     let dpsi1 = mul(obs.y(), hb.transpose()) * beta;
     let dpsi2 = &diff * (0.5 * d * beta) - &hh * (0.5 * beta);
@@ -153,10 +203,16 @@ fn evaluate(
         + data_fit / beta
         - 0.5 * frobenius_dot(psi2_hb.as_ref(), hb.as_ref());
 
-    let g = psi_backward(&inp, &st, dpsi0, dpsi1.as_ref(), dpsi2.as_ref());
+    let g = psi_backward(
+        &psi_inputs(p),
+        &mut col.st,
+        dpsi0,
+        dpsi1.as_ref(),
+        dpsi2.as_ref(),
+    );
     let (dz_k, dv_k, dell_k) = rbf_self_backward(
         p.z.as_ref(),
-        kmm_raw.as_ref(),
+        col.kmm_raw.as_ref(),
         dkmm.as_ref(),
         p.kernel_variance,
         &p.lengthscales,
@@ -198,7 +254,13 @@ pub(crate) mod tests {
     use rand::{Rng, SeedableRng};
 
     /// A random but well-conditioned problem of the given size.
-    pub(crate) fn problem(n: usize, d: usize, q: usize, m: usize, seed: u64) -> (Observations, Params) {
+    pub(crate) fn problem(
+        n: usize,
+        d: usize,
+        q: usize,
+        m: usize,
+        seed: u64,
+    ) -> (Observations, Params) {
         let mut rng = StdRng::seed_from_u64(seed);
         let y = Mat::from_fn(n, d, |_, _| rng.random_range(-1.5..1.5));
         let p = Params {
@@ -243,20 +305,34 @@ pub(crate) mod tests {
 
     fn close(analytic: f64, numeric: f64, what: &str) {
         let err = (analytic - numeric).abs() / numeric.abs().max(1.0);
-        assert!(err < 1e-6, "{what}: analytic {analytic} vs numeric {numeric} (rel {err:e})");
+        assert!(
+            err < 1e-6,
+            "{what}: analytic {analytic} vs numeric {numeric} (rel {err:e})"
+        );
     }
 
     #[test]
     fn every_gradient_matches_central_finite_differences() {
-        for (seed, (n, d, q, m)) in [(5, 3, 2, 4), (12, 4, 3, 6), (9, 2, 1, 3)].into_iter().enumerate() {
+        for (seed, (n, d, q, m)) in [(5, 3, 2, 4), (12, 4, 3, 6), (9, 2, 1, 3)]
+            .into_iter()
+            .enumerate()
+        {
             let (obs, p) = problem(n, d, q, m, seed as u64);
             let (_, g) = bound_and_gradient(&obs, &p).unwrap();
             for i in 0..n {
                 for k in 0..q {
                     let x0 = p.x_mean[(i, k)];
-                    close(g.x_mean[(i, k)], fd(&obs, &p, |p, x| p.x_mean[(i, k)] = x, x0), "x_mean");
+                    close(
+                        g.x_mean[(i, k)],
+                        fd(&obs, &p, |p, x| p.x_mean[(i, k)] = x, x0),
+                        "x_mean",
+                    );
                     let x0 = p.x_var[(i, k)];
-                    close(g.x_var[(i, k)], fd(&obs, &p, |p, x| p.x_var[(i, k)] = x, x0), "x_var");
+                    close(
+                        g.x_var[(i, k)],
+                        fd(&obs, &p, |p, x| p.x_var[(i, k)] = x, x0),
+                        "x_var",
+                    );
                 }
             }
             for j in 0..m {
@@ -267,7 +343,11 @@ pub(crate) mod tests {
             }
             for k in 0..q {
                 let x0 = p.lengthscales[k];
-                close(g.lengthscales[k], fd(&obs, &p, |p, x| p.lengthscales[k] = x, x0), "ell");
+                close(
+                    g.lengthscales[k],
+                    fd(&obs, &p, |p, x| p.lengthscales[k] = x, x0),
+                    "ell",
+                );
             }
             close(
                 g.kernel_variance,
@@ -289,12 +369,24 @@ pub(crate) mod tests {
         let (_, g) = bound_and_gradient(&obs, &p).unwrap();
         for &(i, k) in &[(0, 0), (127, 1), (128, 0), (299, 1)] {
             let x0 = p.x_mean[(i, k)];
-            close(g.x_mean[(i, k)], fd(&obs, &p, |p, x| p.x_mean[(i, k)] = x, x0), "x_mean");
+            close(
+                g.x_mean[(i, k)],
+                fd(&obs, &p, |p, x| p.x_mean[(i, k)] = x, x0),
+                "x_mean",
+            );
             let x0 = p.x_var[(i, k)];
-            close(g.x_var[(i, k)], fd(&obs, &p, |p, x| p.x_var[(i, k)] = x, x0), "x_var");
+            close(
+                g.x_var[(i, k)],
+                fd(&obs, &p, |p, x| p.x_var[(i, k)] = x, x0),
+                "x_var",
+            );
         }
         let x0 = p.z[(2, 1)];
         close(g.z[(2, 1)], fd(&obs, &p, |p, x| p.z[(2, 1)] = x, x0), "z");
-        close(g.lengthscales[0], fd(&obs, &p, |p, x| p.lengthscales[0] = x, p.lengthscales[0]), "ell");
+        close(
+            g.lengthscales[0],
+            fd(&obs, &p, |p, x| p.lengthscales[0] = x, p.lengthscales[0]),
+            "ell",
+        );
     }
 }

@@ -2,12 +2,24 @@
 //!
 //! Each continuous stream is embedded in a Q-dimensional latent space by a Bayesian GP-LVM
 //! (Titsias & Lawrence 2010) with an ARD RBF kernel and M inducing inputs; the inducing inputs,
-//! pushed apart by the prior of eq. 6 ([`prior`]), are the stream's discrete states.
+//! pushed apart by the prior of eq. 6 ([`prior`]), are the stream's discrete states ([`assign`]).
 
+pub mod assign;
 pub mod bound;
+pub mod fit;
+pub mod init;
 pub mod kernel;
+pub mod model;
 pub mod params;
+pub mod posterior;
+pub mod prior;
 pub mod psi;
 
+pub use assign::{Assignment, assign, mean_separation, min_separation};
 pub use bound::{Bound, Observations, bound, bound_and_gradient};
+pub use fit::{Fit, FitOptions, Progress, fit};
+pub use init::pca_init;
+pub use model::GplvmModel;
 pub use params::Params;
+pub use posterior::{Posterior, Prediction};
+pub use prior::SeparationPrior;

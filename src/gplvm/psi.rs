@@ -16,8 +16,8 @@
 //! an N×M×M array: per chunk only a (rows × M(M+1)/2) block exists, kept between the forward and
 //! backward pass when the whole set fits [`CACHE_ENTRIES`] and recomputed otherwise.
 
-use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par};
+use crate::linalg::{exp_shifted_in_place, gemm};
+use faer::{Accum, Mat, MatRef};
 use rayon::prelude::*;
 
 /// Rows per parallel work item.
@@ -47,8 +47,15 @@ pub struct PsiStats {
     pub psi1: Mat<f64>,
     /// M×M, summed over rows.
     pub psi2: Mat<f64>,
-    /// Per-chunk ψ2_n blocks (rows × pairs), when they fit the cache budget.
-    cache: Option<Vec<Mat<f64>>>,
+    /// Per-chunk row terms and ψ2_n blocks (rows × pairs), when they fit the cache budget.
+    cache: Option<Vec<ChunkCache>>,
+}
+
+/// What the forward pass of one chunk leaves for the backward pass.
+struct ChunkCache {
+    rows1: RowTerms,
+    rows2: RowTerms,
+    psi2n: Mat<f64>,
 }
 
 /// Derivatives of a scalar objective with respect to the ψ inputs.
@@ -66,11 +73,10 @@ struct Expansion {
     kappa: f64,
     /// Centres c (P×Q).
     c: Mat<f64>,
-    /// Column offsets b (P).
-    b: Vec<f64>,
-    /// [2κ c, −κ c²] (P×2Q): right-hand side of the exponent product.
+    /// [2κ c, −κ c², b] (P×(2Q+1)): right-hand side of the exponent product.
     rhs_fwd: Mat<f64>,
-    /// [c, c²] (P×2Q): right-hand side of the backward product.
+    /// [c, c², 1] (P×(2Q+1)): right-hand side of the backward product (the last column gives
+    /// the row sums of G).
     rhs_bwd: Mat<f64>,
 }
 
@@ -78,7 +84,7 @@ struct Expansion {
 struct RowTerms {
     /// w = 1/(αS + ℓ²) (n×Q).
     w: Mat<f64>,
-    /// [w∘μ, w] (n×2Q).
+    /// [w∘μ, w, 1] (n×(2Q+1)); the last column gives the column sums of G.
     lhs: Mat<f64>,
     /// a_n − κ Σ_q w μ² (n).
     off: Vec<f64>,
@@ -98,25 +104,28 @@ struct ChunkGrad {
 impl Expansion {
     fn new(alpha: f64, kappa: f64, c: Mat<f64>, b: Vec<f64>) -> Self {
         let (p, q) = (c.nrows(), c.ncols());
-        let rhs_fwd = Mat::from_fn(p, 2 * q, |i, j| {
+        let rhs_fwd = Mat::from_fn(p, 2 * q + 1, |i, j| {
             if j < q {
                 2.0 * kappa * c[(i, j)]
-            } else {
+            } else if j < 2 * q {
                 -kappa * c[(i, j - q)] * c[(i, j - q)]
+            } else {
+                b[i]
             }
         });
-        let rhs_bwd = Mat::from_fn(p, 2 * q, |i, j| {
+        let rhs_bwd = Mat::from_fn(p, 2 * q + 1, |i, j| {
             if j < q {
                 c[(i, j)]
-            } else {
+            } else if j < 2 * q {
                 c[(i, j - q)] * c[(i, j - q)]
+            } else {
+                1.0
             }
         });
         Self {
             alpha,
             kappa,
             c,
-            b,
             rhs_fwd,
             rhs_bwd,
         }
@@ -125,7 +134,8 @@ impl Expansion {
     fn rows(&self, mean: MatRef<'_, f64>, var: MatRef<'_, f64>, ell: &[f64]) -> RowTerms {
         let (n, q) = (mean.nrows(), mean.ncols());
         let mut w = Mat::<f64>::zeros(n, q);
-        let mut lhs = Mat::<f64>::zeros(n, 2 * q);
+        let mut lhs = Mat::<f64>::zeros(n, 2 * q + 1);
+        lhs.col_mut(2 * q).fill(1.0);
         let mut off = vec![0.0; n];
         for k in 0..q {
             let l2 = ell[k] * ell[k];
@@ -142,44 +152,78 @@ impl Expansion {
         RowTerms { w, lhs, off }
     }
 
-    /// ψ[n,p] for the chunk's rows (n×P).
-    fn eval(&self, rows: &RowTerms) -> Mat<f64> {
+    /// The exponent of ψ[n,p] without the row offsets a_n − κΣ_q wμ² (n×P).
+    fn exponent(&self, rows: &RowTerms) -> Mat<f64> {
         let mut out = Mat::<f64>::zeros(rows.lhs.nrows(), self.c.nrows());
-        matmul(
+        gemm(
             out.as_mut(),
             Accum::Replace,
             rows.lhs.as_ref(),
             self.rhs_fwd.transpose(),
             1.0,
-            Par::Seq,
         );
+        out
+    }
+
+    /// log ψ[n,p] for the chunk's rows (n×P).
+    fn log_eval(&self, rows: &RowTerms) -> Mat<f64> {
+        let mut out = self.exponent(rows);
         for p in 0..out.ncols() {
-            let bp = self.b[p];
             for (v, &a) in out.col_mut(p).iter_mut().zip(&rows.off) {
-                *v = (*v + a + bp).exp();
+                *v += a;
             }
         }
         out
     }
 
-    /// Reverse mode of Σ_{n,p} G[n,p] log ψ[n,p] through μ, S, the centres and ℓ, where G already
-    /// holds ∂objective/∂ψ ∘ ψ.
+    /// ψ[n,p] for the chunk's rows (n×P).
+    fn eval(&self, rows: &RowTerms) -> Mat<f64> {
+        let mut out = self.exponent(rows);
+        for p in 0..out.ncols() {
+            let col = out
+                .col_mut(p)
+                .try_as_col_major_mut()
+                .expect("owned columns are contiguous");
+            exp_shifted_in_place(col.as_slice_mut(), &rows.off);
+        }
+        out
+    }
+
+    /// Reverse mode of Σ_{n,p} G[n,p] log ψ[n,p] through μ, S, the centres and ℓ, where
+    /// G = H ∘ ψ with H[n,p] = `h` (n×P) times `col_weight[p]` when given: ∂objective/∂ψ.
     fn backward(
         &self,
         rows: &RowTerms,
-        g: MatRef<'_, f64>,
+        h: MatRef<'_, f64>,
+        col_weight: Option<&[f64]>,
         mean: MatRef<'_, f64>,
         ell: &[f64],
     ) -> ChunkGrad {
         let (n, q) = (mean.nrows(), mean.ncols());
         let p = self.c.nrows();
-        // R = G [c, c²] (n×2Q); T = Gᵀ [wμ, w] (P×2Q).
-        let mut r = Mat::<f64>::zeros(n, 2 * q);
-        matmul(r.as_mut(), Accum::Replace, g, self.rhs_bwd.as_ref(), 1.0, Par::Seq);
-        let mut t = Mat::<f64>::zeros(p, 2 * q);
-        matmul(t.as_mut(), Accum::Replace, g.transpose(), rows.lhs.as_ref(), 1.0, Par::Seq);
-        let rowsum: Vec<f64> = (0..n).map(|i| g.row(i).iter().sum()).collect();
-        let colsum: Vec<f64> = (0..p).map(|j| g.col(j).iter().sum()).collect();
+        // R = G [c, c², 1] (n×(2Q+1)); T = Gᵀ [wμ, w, 1] (P×(2Q+1)). A column weight is applied
+        // to the small right-hand side of R and to the rows of T, never to the n×P block.
+        let mut r = Mat::<f64>::zeros(n, 2 * q + 1);
+        let mut t = Mat::<f64>::zeros(p, 2 * q + 1);
+        gemm(
+            t.as_mut(),
+            Accum::Replace,
+            h.transpose(),
+            rows.lhs.as_ref(),
+            1.0,
+        );
+        match col_weight {
+            Some(wp) => {
+                let rhs = Mat::from_fn(p, 2 * q + 1, |j, k| wp[j] * self.rhs_bwd[(j, k)]);
+                gemm(r.as_mut(), Accum::Replace, h, rhs.as_ref(), 1.0);
+                for k in 0..t.ncols() {
+                    t.col_mut(k).iter_mut().zip(wp).for_each(|(v, w)| *v *= w);
+                }
+            }
+            None => gemm(r.as_mut(), Accum::Replace, h, self.rhs_bwd.as_ref(), 1.0),
+        }
+        let rowsum: Vec<f64> = r.col(2 * q).iter().copied().collect();
+        let colsum: Vec<f64> = t.col(2 * q).iter().copied().collect();
 
         let (alpha, kappa) = (self.alpha, self.kappa);
         let mut dmean = Mat::<f64>::zeros(n, q);
@@ -256,6 +300,12 @@ fn chunk_ranges(n: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
+/// log ψ1 (N×M), for soft assignments that must not underflow far from every inducing point.
+pub fn log_psi1(inp: &PsiInputs<'_>) -> Mat<f64> {
+    let e1 = psi1_expansion(inp);
+    e1.log_eval(&e1.rows(inp.mean, inp.var, inp.lengthscales))
+}
+
 /// Computes ψ0, ψ1 and ψ2.
 pub fn psi_stats(inp: &PsiInputs<'_>) -> PsiStats {
     let (n, m) = (inp.mean.nrows(), inp.z.nrows());
@@ -263,17 +313,24 @@ pub fn psi_stats(inp: &PsiInputs<'_>) -> PsiStats {
     let e1 = psi1_expansion(inp);
     let e2 = psi2_expansion(inp, &pairs);
     let keep = n * pairs.len() <= CACHE_ENTRIES;
-    let parts: Vec<(Mat<f64>, Vec<f64>, Option<Mat<f64>>)> = chunk_ranges(n)
+    let parts: Vec<(Mat<f64>, Vec<f64>, Option<ChunkCache>)> = chunk_ranges(n)
         .into_par_iter()
         .map(|(start, len)| {
             let mean = inp.mean.subrows(start, len);
             let var = inp.var.subrows(start, len);
-            let psi1 = e1.eval(&e1.rows(mean, var, inp.lengthscales));
-            let psi2n = e2.eval(&e2.rows(mean, var, inp.lengthscales));
+            let rows1 = e1.rows(mean, var, inp.lengthscales);
+            let psi1 = e1.eval(&rows1);
+            let rows2 = e2.rows(mean, var, inp.lengthscales);
+            let psi2n = e2.eval(&rows2);
             let sums = (0..psi2n.ncols())
                 .map(|p| psi2n.col(p).iter().sum())
                 .collect();
-            (psi1, sums, keep.then_some(psi2n))
+            let cached = keep.then_some(ChunkCache {
+                rows1,
+                rows2,
+                psi2n,
+            });
+            (psi1, sums, cached)
         })
         .collect();
 
@@ -303,10 +360,10 @@ pub fn psi_stats(inp: &PsiInputs<'_>) -> PsiStats {
 }
 
 /// Gradient of an objective through the ψ statistics, given ∂/∂ψ0 (per row, the same for all
-/// rows), ∂/∂ψ1 (N×M) and ∂/∂ψ2 (M×M, symmetric).
+/// rows), ∂/∂ψ1 (N×M) and ∂/∂ψ2 (M×M, symmetric). Consumes the cached ψ2_n blocks of `stats`.
 pub fn psi_backward(
     inp: &PsiInputs<'_>,
-    stats: &PsiStats,
+    stats: &mut PsiStats,
     dpsi0: f64,
     dpsi1: MatRef<'_, f64>,
     dpsi2: MatRef<'_, f64>,
@@ -327,26 +384,30 @@ pub fn psi_backward(
         })
         .collect();
     let ranges = chunk_ranges(n);
+    let blocks: Vec<Option<ChunkCache>> = match stats.cache.take() {
+        Some(b) => b.into_iter().map(Some).collect(),
+        None => ranges.iter().map(|_| None).collect(),
+    };
+    let stats = &*stats;
     let parts: Vec<(ChunkGrad, ChunkGrad)> = ranges
         .par_iter()
-        .enumerate()
-        .map(|(c, &(start, len))| {
+        .zip(blocks)
+        .map(|(&(start, len), block)| {
             let mean = inp.mean.subrows(start, len);
             let var = inp.var.subrows(start, len);
-            let rows1 = e1.rows(mean, var, inp.lengthscales);
+            let (rows1, rows2, psi2n) = match block {
+                Some(c) => (c.rows1, c.rows2, Some(c.psi2n)),
+                None => (
+                    e1.rows(mean, var, inp.lengthscales),
+                    e2.rows(mean, var, inp.lengthscales),
+                    None,
+                ),
+            };
             let p1 = stats.psi1.subrows(start, len);
             let g1 = Mat::from_fn(len, m, |i, j| dpsi1[(start + i, j)] * p1[(i, j)]);
-            let grad1 = e1.backward(&rows1, g1.as_ref(), mean, inp.lengthscales);
-
-            let rows2 = e2.rows(mean, var, inp.lengthscales);
-            let mut g2 = match &stats.cache {
-                Some(blocks) => blocks[c].clone(),
-                None => e2.eval(&rows2),
-            };
-            for (p, &wp) in w2.iter().enumerate() {
-                g2.col_mut(p).iter_mut().for_each(|v| *v *= wp);
-            }
-            let grad2 = e2.backward(&rows2, g2.as_ref(), mean, inp.lengthscales);
+            let grad1 = e1.backward(&rows1, g1.as_ref(), None, mean, inp.lengthscales);
+            let psi2n = psi2n.unwrap_or_else(|| e2.eval(&rows2));
+            let grad2 = e2.backward(&rows2, psi2n.as_ref(), Some(&w2), mean, inp.lengthscales);
             (grad1, grad2)
         })
         .collect();

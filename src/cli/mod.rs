@@ -1,0 +1,52 @@
+//! Command-line definitions (clap) and dispatch. Every failure is reported by `main` as one line
+//! on stderr with exit code 2.
+
+mod gplvm;
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+
+/// Bayesian networks over high-dimensional observation streams, discretised by sparse
+/// variational GP-LVMs.
+#[derive(Parser, Debug)]
+#[command(name = "latentbn", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Bayesian GP-LVM with the inducing-point separation prior: fit, evaluate, discretise.
+    Gplvm {
+        #[command(subcommand)]
+        command: gplvm::GplvmCommand,
+    },
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Gplvm { command } => gplvm::run(command),
+    }
+}
+
+/// A progress bar on stderr, shown only when stdout is a terminal and `--json` was not given.
+pub fn progress_bar(len: u64, json: bool) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    if json || !std::io::stdout().is_terminal() {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// Prints a JSON value on one line of stdout.
+pub fn print_json(v: &serde_json::Value) {
+    println!("{v}");
+}

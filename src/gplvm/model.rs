@@ -1,0 +1,315 @@
+//! A trained GP-LVM for one stream as one self-describing, versioned JSON file.
+//!
+//! The file holds the parameters under GPy's names (so `latentbn gplvm bound --params` reads a
+//! model file too, and a GPy model can be imported), the data the model was fitted to, the column
+//! standardisation, the prior and a summary of the fit.
+
+use super::assign::{Assignment, assign, mean_separation, min_separation};
+use super::bound::Observations;
+use super::fit::{Fit, FitOptions, Progress, fit};
+use super::init::pca_init;
+use super::params::Params;
+use super::posterior::Posterior;
+use super::prior::SeparationPrior;
+use crate::linalg::CholeskyError;
+use crate::optim::Stop;
+use faer::{Mat, MatRef};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use serde::{Deserialize, Serialize};
+use std::ops::ControlFlow;
+use std::path::Path;
+
+/// The `format` tag of a model file.
+pub const FORMAT: &str = "latentbn-gplvm";
+/// The version of the model file layout this build writes and reads.
+pub const VERSION: u32 = 1;
+
+/// How the model was trained.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TrainOptions {
+    pub latent_dim: usize,
+    pub inducing: usize,
+    pub max_iters: usize,
+    pub seed: u64,
+    pub prior: Option<SeparationPrior>,
+    /// Standardise each column to mean 0, sd 1 before fitting.
+    pub standardise: bool,
+}
+
+/// Per-column shift and scale applied before fitting: y_model = (y − mean) / sd.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Standardisation {
+    pub mean: Vec<f64>,
+    pub sd: Vec<f64>,
+}
+
+/// Summary of the fit stored with the model.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct FitSummary {
+    pub elbo: f64,
+    pub log_prior: f64,
+    pub iters: usize,
+    pub evaluations: usize,
+    pub stop: Stop,
+    /// The bound after each iteration (index 0: the initial parameters).
+    pub trace: Vec<f64>,
+}
+
+/// A trained model of one stream.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct GplvmModel {
+    pub format: String,
+    pub version: u32,
+    pub columns: Vec<String>,
+    pub options: TrainOptions,
+    pub standardisation: Option<Standardisation>,
+    /// The values the model was fitted to (standardised when `standardisation` is set), N×D.
+    #[serde(with = "crate::serde_mat")]
+    pub y: Mat<f64>,
+    #[serde(flatten)]
+    pub params: Params,
+    pub fit: FitSummary,
+}
+
+/// Why training could not start or failed; messages name the offending value.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error("the latent dimension Q must be at least 1")]
+    ZeroLatent,
+    #[error("the number of inducing points M must be at least 1")]
+    ZeroInducing,
+    #[error("{m} inducing points need at least {m} data rows, but there are {n}")]
+    TooFewRows { n: usize, m: usize },
+    #[error("column '{column}' is constant (every value is {value}); remove it")]
+    ConstantColumn { column: String, value: f64 },
+    #[error("separation prior: {0}")]
+    BadPrior(String),
+    #[error(transparent)]
+    Fit(#[from] super::fit::FitError),
+}
+
+/// Why a model file could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}: not a latentbn GP-LVM model file: {detail}")]
+    Parse { file: String, detail: String },
+    #[error("{file}: format '{found}' is not '{FORMAT}'")]
+    Format { file: String, found: String },
+    #[error("{file}: model file version {found}, but this build reads version {VERSION}")]
+    Version { file: String, found: u32 },
+    #[error("{file}: invalid model: {detail}")]
+    Invalid { file: String, detail: String },
+}
+
+impl GplvmModel {
+    /// Trains a model on `values` (N×D, raw), calling `on_iter` after every optimiser step.
+    pub fn train(
+        columns: Vec<String>,
+        values: MatRef<'_, f64>,
+        opts: &TrainOptions,
+        on_iter: impl FnMut(&Progress<'_>) -> ControlFlow<()>,
+    ) -> Result<Self, TrainError> {
+        let (n, d) = (values.nrows(), values.ncols());
+        if opts.latent_dim == 0 {
+            return Err(TrainError::ZeroLatent);
+        }
+        if opts.inducing == 0 {
+            return Err(TrainError::ZeroInducing);
+        }
+        if opts.inducing > n {
+            return Err(TrainError::TooFewRows {
+                n,
+                m: opts.inducing,
+            });
+        }
+        if let Some(p) = &opts.prior
+            && !(p.beta.is_finite() && p.beta >= 0.0 && p.width.is_finite() && p.width > 0.0)
+        {
+            return Err(TrainError::BadPrior(format!(
+                "strength {} must be ≥ 0 and width {} > 0",
+                p.beta, p.width
+            )));
+        }
+        for j in 0..d {
+            let first = values[(0, j)];
+            if values.col(j).iter().all(|&v| v == first) {
+                return Err(TrainError::ConstantColumn {
+                    column: columns[j].clone(),
+                    value: first,
+                });
+            }
+        }
+        let standardisation = opts.standardise.then(|| column_stats(values));
+        let y = match &standardisation {
+            Some(s) => s.apply(values),
+            None => values.to_owned(),
+        };
+        let mut rng = StdRng::seed_from_u64(opts.seed);
+        let init = pca_init(y.as_ref(), opts.latent_dim, opts.inducing, &mut rng);
+        let obs = Observations::new(y.clone());
+        let fit_opts = FitOptions {
+            max_iters: opts.max_iters,
+            prior: opts.prior,
+        };
+        let Fit {
+            params,
+            elbo,
+            log_prior,
+            trace,
+            iters,
+            evaluations,
+            stop,
+        } = fit(&obs, init, &fit_opts, on_iter)?;
+        Ok(Self {
+            format: FORMAT.into(),
+            version: VERSION,
+            columns,
+            options: opts.clone(),
+            standardisation,
+            y,
+            params,
+            fit: FitSummary {
+                elbo,
+                log_prior,
+                iters,
+                evaluations,
+                stop,
+                trace,
+            },
+        })
+    }
+
+    /// The fitted data as bound observations.
+    pub fn observations(&self) -> Observations {
+        Observations::new(self.y.clone())
+    }
+
+    /// The GP posterior of the fitted model.
+    pub fn posterior(&self) -> Result<Posterior, CholeskyError> {
+        Posterior::new(&self.observations(), &self.params)
+    }
+
+    /// States of the training rows.
+    pub fn assign_training(&self) -> Assignment {
+        assign(&self.params)
+    }
+
+    /// States of new raw observations (N*×D): q(x*) is fitted with the model fixed, then
+    /// assigned as the training rows are.
+    pub fn assign_new(&self, raw: MatRef<'_, f64>) -> Result<Assignment, CholeskyError> {
+        let y = match &self.standardisation {
+            Some(s) => s.apply(raw),
+            None => raw.to_owned(),
+        };
+        let post = self.posterior()?;
+        let (mean, var) = post.infer(y.as_ref(), self.y.as_ref(), &self.params, 200);
+        Ok(assign(&Params {
+            x_mean: mean,
+            x_var: var,
+            ..self.params.clone()
+        }))
+    }
+
+    /// Smallest distance between two inducing points in lengthscale units.
+    pub fn min_separation(&self) -> f64 {
+        min_separation(self.params.z.as_ref(), &self.params.lengthscales)
+    }
+
+    /// Mean pairwise distance between inducing points in lengthscale units.
+    pub fn mean_separation(&self) -> f64 {
+        mean_separation(self.params.z.as_ref(), &self.params.lengthscales)
+    }
+
+    /// Writes the model atomically.
+    pub fn save(&self, path: &Path) -> std::io::Result<()> {
+        let text = serde_json::to_vec(self).map_err(std::io::Error::other)?;
+        crate::fsutil::write_atomic(path, &text)
+    }
+
+    /// Reads and checks a model file.
+    pub fn load(path: &Path) -> Result<Self, LoadError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| LoadError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        // Check the tag and version before the body, so an old or foreign file says so.
+        #[derive(Deserialize)]
+        struct Header {
+            format: Option<String>,
+            version: Option<u32>,
+        }
+        let parse = |detail: serde_json::Error| LoadError::Parse {
+            file: file.clone(),
+            detail: detail.to_string(),
+        };
+        let head: Header = serde_json::from_str(&text).map_err(parse)?;
+        match head.format.as_deref() {
+            Some(FORMAT) => {}
+            other => {
+                return Err(LoadError::Format {
+                    file,
+                    found: other.unwrap_or("(missing)").into(),
+                });
+            }
+        }
+        if head.version != Some(VERSION) {
+            return Err(LoadError::Version {
+                file,
+                found: head.version.unwrap_or(0),
+            });
+        }
+        let model: Self = serde_json::from_str(&text).map_err(parse)?;
+        model
+            .check()
+            .map_err(|detail| LoadError::Invalid { file, detail })?;
+        Ok(model)
+    }
+
+    fn check(&self) -> Result<(), String> {
+        self.params.validate()?;
+        let (n, d) = (self.y.nrows(), self.y.ncols());
+        if n != self.params.n() {
+            return Err(format!("y has {n} rows but x_mean has {}", self.params.n()));
+        }
+        if d != self.columns.len() {
+            return Err(format!(
+                "y has {d} columns but {} names",
+                self.columns.len()
+            ));
+        }
+        if let Some(s) = &self.standardisation
+            && (s.mean.len() != d || s.sd.len() != d || s.sd.iter().any(|v| !(*v > 0.0)))
+        {
+            return Err("standardisation does not match the columns".into());
+        }
+        Ok(())
+    }
+}
+
+fn column_stats(values: MatRef<'_, f64>) -> Standardisation {
+    let n = values.nrows() as f64;
+    let (mut mean, mut sd) = (Vec::new(), Vec::new());
+    for j in 0..values.ncols() {
+        let m = values.col(j).iter().sum::<f64>() / n;
+        let v = values.col(j).iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
+        mean.push(m);
+        sd.push(v.sqrt());
+    }
+    Standardisation { mean, sd }
+}
+
+impl Standardisation {
+    /// (values − mean) / sd, column by column.
+    pub fn apply(&self, values: MatRef<'_, f64>) -> Mat<f64> {
+        Mat::from_fn(values.nrows(), values.ncols(), |i, j| {
+            (values[(i, j)] - self.mean[j]) / self.sd[j]
+        })
+    }
+}

@@ -1,0 +1,262 @@
+//! The trained GP's posterior: predictions at latent points, and q(x*) for new observations.
+//!
+//! With the optimal q(u) of the collapsed bound, the predictive at a latent point x* is
+//! mean k*ᵀα and variance k** − k*ᵀWk* (+σ² with noise), α = Lm⁻ᵀLB⁻ᵀc and
+//! W = Lm⁻ᵀ(I − B⁻¹)Lm⁻¹ = K⁻¹ − (K + βψ2)⁻¹, as GPy's `SparseGP.predict`.
+//!
+//! A new observation y* is mapped to the latent space as GPy's `infer_newX` does: its q(x*) is
+//! fitted with the model held fixed, maximising the per-point bound
+//! −½D log(2π/β) − ½β[‖y*‖² − 2y*ᵀαᵀψ1*ᵀ + tr(ααᵀψ2*)] − ½βD[ψ0* − tr(Wψ2*)] − KL(q(x*)‖p),
+//! starting from the q(x) of the nearest training observation.
+
+use super::bound::{Collapsed, Observations, mul};
+use super::kernel::rbf;
+use super::params::Params;
+use super::psi::{PsiInputs, psi_backward, psi_stats};
+use crate::linalg::{CholeskyError, frobenius_dot};
+use crate::optim::{LbfgsOptions, minimize};
+use faer::{Mat, MatRef};
+use std::ops::ControlFlow;
+
+/// Everything needed to predict from, and embed into, a trained model.
+#[derive(Clone, Debug)]
+pub struct Posterior {
+    z: Mat<f64>,
+    kernel_variance: f64,
+    lengthscales: Vec<f64>,
+    noise_variance: f64,
+    beta: f64,
+    /// α (M×D).
+    alpha: Mat<f64>,
+    /// W = K⁻¹ − (K + βψ2)⁻¹ (M×M).
+    w: Mat<f64>,
+}
+
+/// Predictive mean (n×D) and variance (n, shared by all outputs).
+pub struct Prediction {
+    pub mean: Mat<f64>,
+    pub variance: Vec<f64>,
+}
+
+impl Posterior {
+    pub fn new(obs: &Observations, p: &Params) -> Result<Self, CholeskyError> {
+        let col = Collapsed::new(obs, p)?;
+        Ok(Self {
+            z: p.z.clone(),
+            kernel_variance: p.kernel_variance,
+            lengthscales: p.lengthscales.clone(),
+            noise_variance: p.noise_variance,
+            beta: col.beta,
+            alpha: col.mean_weights(),
+            w: col.precision_gap().0,
+        })
+    }
+
+    /// Prediction at latent points `x` (n×Q); `with_noise` adds σ² to the variance.
+    pub fn predict(&self, x: MatRef<'_, f64>, with_noise: bool) -> Prediction {
+        let ks = rbf(x, self.z.as_ref(), self.kernel_variance, &self.lengthscales);
+        let mean = mul(ks.as_ref(), self.alpha.as_ref());
+        let kw = mul(ks.as_ref(), self.w.as_ref());
+        let noise = if with_noise { self.noise_variance } else { 0.0 };
+        let variance = (0..x.nrows())
+            .map(|i| {
+                let quad: f64 = (0..ks.ncols()).map(|j| kw[(i, j)] * ks[(i, j)]).sum();
+                (self.kernel_variance - quad).max(0.0) + noise
+            })
+            .collect();
+        Prediction { mean, variance }
+    }
+
+    /// The per-point bound summed over the rows of `y` at q(x*) = N(mean, diag var), and its
+    /// gradient with respect to `mean` and `var`.
+    pub fn new_point_bound(
+        &self,
+        y: MatRef<'_, f64>,
+        mean: MatRef<'_, f64>,
+        var: MatRef<'_, f64>,
+    ) -> (f64, Mat<f64>, Mat<f64>) {
+        let (n, d) = (y.nrows() as f64, y.ncols() as f64);
+        let beta = self.beta;
+        let inp = PsiInputs {
+            mean,
+            var,
+            z: self.z.as_ref(),
+            kernel_variance: self.kernel_variance,
+            lengthscales: &self.lengthscales,
+        };
+        let mut st = psi_stats(&inp);
+        let aat = mul(self.alpha.as_ref(), self.alpha.transpose());
+        let ya = mul(y, self.alpha.transpose());
+        let mut kl = 0.0;
+        for j in 0..mean.ncols() {
+            for i in 0..mean.nrows() {
+                let (mu, s) = (mean[(i, j)], var[(i, j)]);
+                kl += 0.5 * (mu * mu + s - s.ln() - 1.0);
+            }
+        }
+        let value = -0.5 * n * d * (2.0 * std::f64::consts::PI / beta).ln()
+            - 0.5 * beta * frobenius_dot(y, y)
+            + beta * frobenius_dot(ya.as_ref(), st.psi1.as_ref())
+            - 0.5 * beta * frobenius_dot(aat.as_ref(), st.psi2.as_ref())
+            - 0.5 * beta * d * (st.psi0 - frobenius_dot(self.w.as_ref(), st.psi2.as_ref()))
+            - kl;
+        let dpsi1 = &ya * beta;
+        let dpsi2 = &self.w * (0.5 * beta * d) - &aat * (0.5 * beta);
+        let g = psi_backward(
+            &inp,
+            &mut st,
+            -0.5 * beta * d,
+            dpsi1.as_ref(),
+            dpsi2.as_ref(),
+        );
+        let mut dm = g.mean;
+        let mut ds = g.var;
+        for j in 0..mean.ncols() {
+            for i in 0..mean.nrows() {
+                dm[(i, j)] -= mean[(i, j)];
+                ds[(i, j)] -= 0.5 * (1.0 - 1.0 / var[(i, j)]);
+            }
+        }
+        (value, dm, ds)
+    }
+
+    /// q(x*) for each row of `y_new`, fitted with the model fixed, from the q(x) of the nearest
+    /// row of the training data `y_train` (whose q(x) is `train`).
+    pub fn infer(
+        &self,
+        y_new: MatRef<'_, f64>,
+        y_train: MatRef<'_, f64>,
+        train: &Params,
+        max_iters: usize,
+    ) -> (Mat<f64>, Mat<f64>) {
+        let (n, q) = (y_new.nrows(), train.q());
+        let nearest: Vec<usize> = (0..n)
+            .map(|i| {
+                (0..y_train.nrows())
+                    .min_by(|&a, &b| {
+                        sq_dist(y_new, i, y_train, a).total_cmp(&sq_dist(y_new, i, y_train, b))
+                    })
+                    .unwrap_or(0)
+            })
+            .collect();
+        let mean0 = Mat::from_fn(n, q, |i, k| train.x_mean[(nearest[i], k)]);
+        let var0 = Mat::from_fn(n, q, |i, k| train.x_var[(nearest[i], k)]);
+        let nq = n * q;
+        let mut x0 = Vec::with_capacity(2 * nq);
+        x0.extend((0..nq).map(|t| mean0[(t / q, t % q)]));
+        x0.extend((0..nq).map(|t| super::fit::softplus_inv(var0[(t / q, t % q)])));
+        let unpack = |x: &[f64]| {
+            let mean = Mat::from_fn(n, q, |i, k| x[i * q + k]);
+            let var = Mat::from_fn(n, q, |i, k| super::fit::softplus(x[nq + i * q + k]));
+            (mean, var)
+        };
+        let objective = |x: &[f64]| {
+            let (mean, var) = unpack(x);
+            let (v, dm, ds) = self.new_point_bound(y_new, mean.as_ref(), var.as_ref());
+            let mut g = Vec::with_capacity(2 * nq);
+            g.extend((0..nq).map(|t| -dm[(t / q, t % q)]));
+            g.extend((0..nq).map(|t| -ds[(t / q, t % q)] * super::fit::softplus_grad(x[nq + t])));
+            Some((-v, g))
+        };
+        let opts = LbfgsOptions {
+            max_iters,
+            ..LbfgsOptions::default()
+        };
+        match minimize(x0.clone(), objective, &opts, |_| ControlFlow::Continue(())) {
+            Some(m) => unpack(&m.x),
+            None => unpack(&x0),
+        }
+    }
+}
+
+fn sq_dist(a: MatRef<'_, f64>, i: usize, b: MatRef<'_, f64>, j: usize) -> f64 {
+    (0..a.ncols())
+        .map(|k| (a[(i, k)] - b[(j, k)]).powi(2))
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gplvm::bound::tests::problem;
+
+    #[test]
+    fn new_point_gradient_matches_finite_differences() {
+        let (obs, p) = problem(10, 3, 2, 4, 21);
+        let post = Posterior::new(&obs, &p).unwrap();
+        let y = Mat::from_fn(2, 3, |i, j| 0.3 * (i + j) as f64 - 0.4);
+        let mean = Mat::from_fn(2, 2, |i, k| 0.2 * i as f64 - 0.3 * k as f64);
+        let var = Mat::from_fn(2, 2, |i, k| 0.1 + 0.05 * (i + k) as f64);
+        let (_, dm, ds) = post.new_point_bound(y.as_ref(), mean.as_ref(), var.as_ref());
+        let h = 1e-6;
+        for i in 0..2 {
+            for k in 0..2 {
+                let f = |m: &Mat<f64>, s: &Mat<f64>| {
+                    post.new_point_bound(y.as_ref(), m.as_ref(), s.as_ref()).0
+                };
+                let (mut a, mut b) = (mean.clone(), mean.clone());
+                a[(i, k)] += h;
+                b[(i, k)] -= h;
+                let fd = (f(&a, &var) - f(&b, &var)) / (2.0 * h);
+                assert!(
+                    (fd - dm[(i, k)]).abs() < 1e-6 * fd.abs().max(1.0),
+                    "mean {fd} {}",
+                    dm[(i, k)]
+                );
+                let (mut a, mut b) = (var.clone(), var.clone());
+                a[(i, k)] += h;
+                b[(i, k)] -= h;
+                let fd = (f(&mean, &a) - f(&mean, &b)) / (2.0 * h);
+                assert!(
+                    (fd - ds[(i, k)]).abs() < 1e-6 * fd.abs().max(1.0),
+                    "var {fd} {}",
+                    ds[(i, k)]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_per_point_bound_at_the_training_data_is_the_collapsed_bound_plus_kl_of_q_u() {
+        // The collapsed bound is the uncollapsed one at the optimal q(u) = N(Kα, KGK):
+        // Σ_n per-point bound − KL(q(u)‖p(u)) = L, with
+        // KL = D/2 [tr(GK) − M + log|K + βψ2| − log|K|] + ½ Σ_d α_dᵀKα_d.
+        let (obs, p) = problem(12, 3, 2, 5, 4);
+        let post = Posterior::new(&obs, &p).unwrap();
+        let (v, _, _) = post.new_point_bound(obs.y(), p.x_mean.as_ref(), p.x_var.as_ref());
+        let col = Collapsed::new(&obs, &p).unwrap();
+        let (gap, kinv) = col.precision_gap();
+        let g = &kinv - &gap;
+        let mut k = col.kmm_raw.clone();
+        for i in 0..p.m() {
+            k[(i, i)] += crate::gplvm::bound::CONST_JITTER;
+        }
+        let alpha = col.mean_weights();
+        let ka = mul(k.as_ref(), alpha.as_ref());
+        let d = obs.d() as f64;
+        let kl_u = 0.5
+            * d
+            * (frobenius_dot(g.as_ref(), k.as_ref()) - p.m() as f64
+                + 2.0 * crate::linalg::log_diag_sum(col.lb.as_ref()))
+            + 0.5 * frobenius_dot(alpha.as_ref(), ka.as_ref());
+        let l = crate::gplvm::bound(&obs, &p).unwrap().elbo();
+        assert!((v - kl_u - l).abs() < 1e-9 * l.abs(), "{v} − {kl_u} vs {l}");
+    }
+
+    #[test]
+    fn prediction_interpolates_training_data_with_small_noise() {
+        let (obs, mut p) = problem(30, 2, 1, 15, 8);
+        p.noise_variance = 1e-4;
+        p.x_var = Mat::from_fn(30, 1, |_, _| 1e-6);
+        p.z = p.x_mean.subrows(0, 15).to_owned();
+        let post = Posterior::new(&obs, &p).unwrap();
+        let pr = post.predict(p.z.as_ref(), false);
+        for v in &pr.variance {
+            assert!(*v >= 0.0 && *v < 0.05, "variance at an inducing point {v}");
+        }
+        let far = Mat::from_fn(1, 1, |_, _| 50.0);
+        let pf = post.predict(far.as_ref(), true);
+        assert!((pf.variance[0] - p.kernel_variance - 1e-4).abs() < 1e-9);
+        assert!(pf.mean[(0, 0)].abs() < 1e-9);
+    }
+}
