@@ -129,8 +129,8 @@ pub fn jitchol(a: MatRef<'_, f64>, what: &'static str) -> Result<(Mat<f64>, f64)
 #[inline(always)]
 pub fn exp_nonpositive(x: f64) -> f64 {
     const LOG2E: f64 = std::f64::consts::LOG2_E;
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     // 1.5 · 2⁵²: adding it rounds to an integer held in the low mantissa bits.
     const MAGIC: f64 = 6_755_399_441_055_744.0;
     let xc = x.clamp(-700.0, 700.0);
@@ -160,7 +160,8 @@ pub fn exp_nonpositive(x: f64) -> f64 {
     if x < -700.0 { 0.0 } else { p * scale }
 }
 
-/// xs[i] ← [`exp_nonpositive`](xs[i] + shift[i]), with AVX2 where the processor has it.
+/// xs[i] ← [`exp_nonpositive`](xs[i] + shift[i]), with AVX-512 or AVX2 where the processor has
+/// them.
 pub fn exp_shifted_in_place(xs: &mut [f64], shift: &[f64]) {
     fn each(xs: &mut [f64], shift: &[f64]) {
         xs.iter_mut()
@@ -169,9 +170,19 @@ pub fn exp_shifted_in_place(xs: &mut [f64], shift: &[f64]) {
     }
     #[cfg(target_arch = "x86_64")]
     {
+        #[target_feature(enable = "avx512f")]
+        fn widest(xs: &mut [f64], shift: &[f64]) {
+            each(xs, shift);
+        }
         #[target_feature(enable = "avx2")]
         fn wide(xs: &mut [f64], shift: &[f64]) {
             each(xs, shift);
+        }
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: AVX-512F support was just detected at run time.
+            unsafe { widest(xs, shift) };
+            clean_simd_state();
+            return;
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 support was just detected at run time.
@@ -239,7 +250,7 @@ mod tests {
         // Two identical rows: rank one, PSD but singular.
         let a = Mat::from_fn(2, 2, |_, _| 1.0);
         let (l, jitter) = jitchol(a.as_ref(), "Kmm").unwrap();
-        assert!(jitter >= 1e-6 && jitter <= 1e-1, "jitter {jitter}");
+        assert!((1e-6..=1e-1).contains(&jitter), "jitter {jitter}");
         let back = &l * l.transpose();
         assert!((back[(0, 1)] - 1.0).abs() < 1e-12);
         assert!((back[(0, 0)] - 1.0 - jitter).abs() < 1e-12);
@@ -269,6 +280,19 @@ mod tests {
         assert!(worst < 4.0 * f64::EPSILON, "worst relative error {worst:e}");
         assert_eq!(exp_nonpositive(-701.0), 0.0);
         assert_eq!(exp_nonpositive(0.0), 1.0);
+    }
+
+    #[test]
+    fn the_vectorised_slice_path_agrees_with_the_scalar_one() {
+        let mut xs: Vec<f64> = (0..1001).map(|i| -0.7 * i as f64).collect();
+        let shift: Vec<f64> = (0..1001).map(|i| 0.25 * (i % 3) as f64).collect();
+        let expect: Vec<f64> = xs
+            .iter()
+            .zip(&shift)
+            .map(|(x, s)| exp_nonpositive(x + s))
+            .collect();
+        exp_shifted_in_place(&mut xs, &shift);
+        assert_eq!(xs, expect);
     }
 
     #[test]

@@ -291,7 +291,7 @@ where
                 .for_each(|(di, si)| *di += (alphas[i] - b) * si);
         }
         let mut slope = dot(&grad, &d);
-        if !(slope < 0.0) {
+        if slope.is_nan() || slope >= 0.0 {
             // Not a descent direction (round-off): restart from steepest descent.
             s_hist.clear();
             y_hist.clear();

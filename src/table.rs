@@ -1,10 +1,10 @@
 //! Numeric tables from text files: the input format of a continuous stream.
 //!
 //! Two layouts are read: comma-separated with a header row of column names (the documented CSV
-//! format), and whitespace-separated columns without a header (the layout of classic data sets
-//! such as the oil flow data), whose columns are then named `x1`, `x2`, …. A first line that
-//! contains a comma selects CSV. Every value must be a finite number; errors name the file, the
-//! line and the column.
+//! format; a first line that contains a comma selects it), and whitespace-separated columns (the
+//! layout of classic data sets such as the oil flow data), whose first line is a header when any
+//! of its fields is not a number and whose columns are otherwise named `x1`, `x2`, …. Every value
+//! must be a finite number; errors name the file, the line and the column.
 
 use faer::Mat;
 use std::path::Path;
@@ -82,7 +82,8 @@ pub fn parse_numeric(text: &str, file: &str) -> Result<NumericTable, TableError>
         }
     };
     let head = split(first);
-    let (columns, mut pending) = if csv {
+    let header = csv || head.iter().any(|c| c.parse::<f64>().is_err());
+    let (columns, mut pending) = if header {
         if let Some(index) = head.iter().position(String::is_empty) {
             return Err(TableError::EmptyName {
                 file: file.into(),
@@ -154,6 +155,8 @@ mod tests {
         let t = parse_numeric("  1.0\t2.0 \n3 4\n\n", "t.txt").unwrap();
         assert_eq!(t.columns, vec!["x1", "x2"]);
         assert_eq!((t.values.nrows(), t.values[(1, 0)]), (2, 3.0));
+        let t = parse_numeric("a\n1\n2\n", "one.csv").unwrap();
+        assert_eq!((t.columns, t.values.nrows()), (vec!["a".to_string()], 2));
     }
 
     #[test]

@@ -285,7 +285,9 @@ impl GplvmModel {
             ));
         }
         if let Some(s) = &self.standardisation
-            && (s.mean.len() != d || s.sd.len() != d || s.sd.iter().any(|v| !(*v > 0.0)))
+            && (s.mean.len() != d
+                || s.sd.len() != d
+                || s.sd.iter().any(|v| v.is_nan() || *v <= 0.0))
         {
             return Err("standardisation does not match the columns".into());
         }
