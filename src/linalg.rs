@@ -172,11 +172,11 @@ pub fn exp_shifted_in_place(xs: &mut [f64], shift: &[f64]) {
     {
         #[target_feature(enable = "avx512f")]
         fn widest(xs: &mut [f64], shift: &[f64]) {
-            each(xs, shift);
+            each(xs, shift)
         }
         #[target_feature(enable = "avx2")]
         fn wide(xs: &mut [f64], shift: &[f64]) {
-            each(xs, shift);
+            each(xs, shift)
         }
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: AVX-512F support was just detected at run time.
@@ -191,7 +191,7 @@ pub fn exp_shifted_in_place(xs: &mut [f64], shift: &[f64]) {
             return;
         }
     }
-    each(xs, shift);
+    each(xs, shift)
 }
 
 /// Inverse of a lower-triangular matrix, `L⁻¹` (itself lower triangular).

@@ -176,17 +176,21 @@ impl Expansion {
         out
     }
 
-    /// ψ[n,p] for the chunk's rows (n×P).
-    fn eval(&self, rows: &RowTerms) -> Mat<f64> {
+    /// ψ[n,p] for the chunk's rows (n×P), and its column sums Σ_n ψ[n,p].
+    fn eval(&self, rows: &RowTerms) -> (Mat<f64>, Vec<f64>) {
         let mut out = self.exponent(rows);
-        for p in 0..out.ncols() {
-            let col = out
-                .col_mut(p)
-                .try_as_col_major_mut()
-                .expect("owned columns are contiguous");
-            exp_shifted_in_place(col.as_slice_mut(), &rows.off);
-        }
-        out
+        let sums = (0..out.ncols())
+            .map(|p| {
+                let col = out
+                    .col_mut(p)
+                    .try_as_col_major_mut()
+                    .expect("owned columns are contiguous");
+                let xs = col.as_slice_mut();
+                exp_shifted_in_place(xs, &rows.off);
+                xs.iter().sum()
+            })
+            .collect();
+        (out, sums)
     }
 
     /// Reverse mode of Σ_{n,p} G[n,p] log ψ[n,p] through μ, S, the centres and ℓ, where
@@ -319,12 +323,9 @@ pub fn psi_stats(inp: &PsiInputs<'_>) -> PsiStats {
             let mean = inp.mean.subrows(start, len);
             let var = inp.var.subrows(start, len);
             let rows1 = e1.rows(mean, var, inp.lengthscales);
-            let psi1 = e1.eval(&rows1);
+            let (psi1, _) = e1.eval(&rows1);
             let rows2 = e2.rows(mean, var, inp.lengthscales);
-            let psi2n = e2.eval(&rows2);
-            let sums = (0..psi2n.ncols())
-                .map(|p| psi2n.col(p).iter().sum())
-                .collect();
+            let (psi2n, sums) = e2.eval(&rows2);
             let cached = keep.then_some(ChunkCache {
                 rows1,
                 rows2,
@@ -406,7 +407,7 @@ pub fn psi_backward(
             let p1 = stats.psi1.subrows(start, len);
             let g1 = Mat::from_fn(len, m, |i, j| dpsi1[(start + i, j)] * p1[(i, j)]);
             let grad1 = e1.backward(&rows1, g1.as_ref(), None, mean, inp.lengthscales);
-            let psi2n = psi2n.unwrap_or_else(|| e2.eval(&rows2));
+            let psi2n = psi2n.unwrap_or_else(|| e2.eval(&rows2).0);
             let grad2 = e2.backward(&rows2, psi2n.as_ref(), Some(&w2), mean, inp.lengthscales);
             (grad1, grad2)
         })
@@ -420,6 +421,8 @@ pub fn psi_backward(
         lengthscales: vec![0.0; q],
     };
     let v = inp.kernel_variance;
+    let mut dc2 = Mat::<f64>::zeros(pairs.len(), q);
+    let mut colsum2 = vec![0.0; pairs.len()];
     for (&(start, len), (g1, g2)) in ranges.iter().zip(parts) {
         let mut dm = out.mean.subrows_mut(start, len);
         dm.copy_from(&g1.mean);
@@ -434,21 +437,27 @@ pub fn psi_backward(
         // log ψ1 has log σ_f², log ψ2 has 2 log σ_f².
         out.kernel_variance += g1.colsum.iter().sum::<f64>() / v;
         out.kernel_variance += 2.0 * g2.colsum.iter().sum::<f64>() / v;
-        for (p, &(i, j)) in pairs.iter().enumerate() {
-            let cs = g2.colsum[p];
-            for k in 0..q {
-                // The midpoint z̄ = (z_i + z_j)/2 shares its gradient between both ends.
-                let half = 0.5 * g2.c[(p, k)];
-                out.z[(i, k)] += half;
-                out.z[(j, k)] += half;
-                if i != j {
-                    let l2 = inp.lengthscales[k] * inp.lengthscales[k];
-                    let d = inp.z[(i, k)] - inp.z[(j, k)];
-                    // −Σ_q Δ²/(4ℓ²) in log ψ2.
-                    out.z[(i, k)] -= cs * d / (2.0 * l2);
-                    out.z[(j, k)] += cs * d / (2.0 * l2);
-                    out.lengthscales[k] += cs * d * d / (2.0 * l2 * inp.lengthscales[k]);
-                }
+        dc2 += &g2.c;
+        colsum2
+            .iter_mut()
+            .zip(&g2.colsum)
+            .for_each(|(a, b)| *a += b);
+    }
+    // Pair gradients, summed over all chunks, go back to the inducing points once.
+    for (p, &(i, j)) in pairs.iter().enumerate() {
+        let cs = colsum2[p];
+        for k in 0..q {
+            // The midpoint z̄ = (z_i + z_j)/2 shares its gradient between both ends.
+            let half = 0.5 * dc2[(p, k)];
+            out.z[(i, k)] += half;
+            out.z[(j, k)] += half;
+            if i != j {
+                let l2 = inp.lengthscales[k] * inp.lengthscales[k];
+                let d = inp.z[(i, k)] - inp.z[(j, k)];
+                // −Σ_q Δ²/(4ℓ²) in log ψ2.
+                out.z[(i, k)] -= cs * d / (2.0 * l2);
+                out.z[(j, k)] += cs * d / (2.0 * l2);
+                out.lengthscales[k] += cs * d * d / (2.0 * l2 * inp.lengthscales[k]);
             }
         }
     }
