@@ -1,6 +1,7 @@
 //! latentbn: Bayesian networks over high-dimensional observation streams, discretised by sparse
 //! variational GP-LVMs (Ek, Song & Kragic).
 
+pub mod bn;
 pub mod fsutil;
 pub mod gplvm;
 pub mod linalg;

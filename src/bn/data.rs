@@ -1,0 +1,318 @@
+//! Discrete data: one row per sample, one column per variable, each cell a state name.
+//!
+//! States of a variable are the values seen in its column, ordered numerically when every value
+//! is a number and lexicographically otherwise (a documented, stable order: the same data always
+//! gives the same state indices). When scoring against a network, the network's declared states
+//! take precedence ([`DiscreteData::with_states`]).
+
+use super::network::Variable;
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Samples of discrete variables, stored column by column as state indices, with optional row
+/// weights (expected counts from soft evidence; 1 each when absent).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DiscreteData {
+    pub vars: Vec<Variable>,
+    /// `columns[v][row]` is the state index of variable v in that row.
+    pub columns: Vec<Vec<u32>>,
+    pub weights: Option<Vec<f64>>,
+}
+
+/// Why discrete data could not be read; one line naming the place.
+#[derive(Debug, thiserror::Error)]
+pub enum DataError {
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}: no data rows")]
+    Empty { file: String },
+    #[error("{file}:{line}: {found} values where the header has {expected}")]
+    Ragged {
+        file: String,
+        line: usize,
+        found: usize,
+        expected: usize,
+    },
+    #[error("{file}:{line}: column '{column}' is empty")]
+    EmptyCell {
+        file: String,
+        line: usize,
+        column: String,
+    },
+    #[error("{file}:1: column name '{name}' appears twice")]
+    DuplicateColumn { file: String, name: String },
+    #[error("{file}:1: the header has an empty column name (column {index})")]
+    EmptyName { file: String, index: usize },
+    #[error(
+        "{file}:{line}: column '{column}': state '{state}' is not one of the network's ({known})"
+    )]
+    UnknownState {
+        file: String,
+        line: usize,
+        column: String,
+        state: String,
+        known: String,
+    },
+    #[error("{file}: the network's variable '{name}' is not a column of the data")]
+    MissingColumn { file: String, name: String },
+}
+
+/// The raw cells of a CSV: header and rows of strings, with 1-based line numbers.
+struct RawCsv {
+    header: Vec<String>,
+    rows: Vec<(usize, Vec<String>)>,
+}
+
+fn read_raw(text: &str, file: &str) -> Result<RawCsv, DataError> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
+        .filter(|(_, l)| !l.trim().is_empty());
+    let split = |l: &str| -> Vec<String> {
+        l.split(',')
+            .map(|c| c.trim().trim_matches('"').to_string())
+            .collect()
+    };
+    let Some((_, first)) = lines.next() else {
+        return Err(DataError::Empty { file: file.into() });
+    };
+    let header = split(first);
+    if let Some(i) = header.iter().position(String::is_empty) {
+        return Err(DataError::EmptyName {
+            file: file.into(),
+            index: i + 1,
+        });
+    }
+    for (i, name) in header.iter().enumerate() {
+        if header[..i].contains(name) {
+            return Err(DataError::DuplicateColumn {
+                file: file.into(),
+                name: name.clone(),
+            });
+        }
+    }
+    let mut rows = Vec::new();
+    for (no, l) in lines {
+        let cells = split(l);
+        if cells.len() != header.len() {
+            return Err(DataError::Ragged {
+                file: file.into(),
+                line: no,
+                found: cells.len(),
+                expected: header.len(),
+            });
+        }
+        if let Some(j) = cells.iter().position(String::is_empty) {
+            return Err(DataError::EmptyCell {
+                file: file.into(),
+                line: no,
+                column: header[j].clone(),
+            });
+        }
+        rows.push((no, cells));
+    }
+    if rows.is_empty() {
+        return Err(DataError::Empty { file: file.into() });
+    }
+    Ok(RawCsv { header, rows })
+}
+
+/// Observed states in the documented order: numeric when all parse as numbers, else
+/// lexicographic.
+fn ordered_states(mut seen: Vec<String>) -> Vec<String> {
+    seen.sort();
+    seen.dedup();
+    let numeric: Option<Vec<f64>> = seen.iter().map(|s| s.parse::<f64>().ok()).collect();
+    if let Some(values) = numeric {
+        let mut idx: Vec<usize> = (0..seen.len()).collect();
+        idx.sort_by(|&a, &b| values[a].total_cmp(&values[b]).then(seen[a].cmp(&seen[b])));
+        idx.into_iter().map(|i| seen[i].clone()).collect()
+    } else {
+        seen
+    }
+}
+
+impl DiscreteData {
+    /// Number of rows.
+    pub fn n_rows(&self) -> usize {
+        self.columns.first().map_or(0, Vec::len)
+    }
+
+    /// Total weight (the sample size N of the scores).
+    pub fn total_weight(&self) -> f64 {
+        match &self.weights {
+            Some(w) => w.iter().sum(),
+            None => self.n_rows() as f64,
+        }
+    }
+
+    /// Index of the variable called `name`.
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.vars.iter().position(|v| v.name == name)
+    }
+
+    /// Reads a CSV file of state names.
+    pub fn read_csv(path: &Path) -> Result<Self, DataError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| DataError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        Self::parse_csv(&text, &file)
+    }
+
+    /// Parses CSV text of state names; `file` names the source in errors.
+    pub fn parse_csv(text: &str, file: &str) -> Result<Self, DataError> {
+        let raw = read_raw(text, file)?;
+        let mut vars = Vec::new();
+        let mut columns = Vec::new();
+        for (j, name) in raw.header.iter().enumerate() {
+            let states = ordered_states(raw.rows.iter().map(|(_, r)| r[j].clone()).collect());
+            let index: HashMap<&str, u32> = states
+                .iter()
+                .enumerate()
+                .map(|(k, s)| (s.as_str(), k as u32))
+                .collect();
+            columns.push(raw.rows.iter().map(|(_, r)| index[r[j].as_str()]).collect());
+            vars.push(Variable {
+                name: name.clone(),
+                states,
+            });
+        }
+        Ok(Self {
+            vars,
+            columns,
+            weights: None,
+        })
+    }
+
+    /// Re-reads CSV text against declared variables (a network's): columns are matched by name
+    /// and reordered to `vars`, extra columns ignored, and every cell must be a declared state.
+    pub fn parse_csv_with_states(
+        text: &str,
+        file: &str,
+        vars: &[Variable],
+    ) -> Result<Self, DataError> {
+        let raw = read_raw(text, file)?;
+        let mut columns = Vec::with_capacity(vars.len());
+        for v in vars {
+            let Some(j) = raw.header.iter().position(|h| *h == v.name) else {
+                return Err(DataError::MissingColumn {
+                    file: file.into(),
+                    name: v.name.clone(),
+                });
+            };
+            let index: HashMap<&str, u32> = v
+                .states
+                .iter()
+                .enumerate()
+                .map(|(k, s)| (s.as_str(), k as u32))
+                .collect();
+            let mut col = Vec::with_capacity(raw.rows.len());
+            for (no, r) in &raw.rows {
+                match index.get(r[j].as_str()) {
+                    Some(&k) => col.push(k),
+                    None => {
+                        return Err(DataError::UnknownState {
+                            file: file.into(),
+                            line: *no,
+                            column: v.name.clone(),
+                            state: r[j].clone(),
+                            known: v.states.join(", "),
+                        });
+                    }
+                }
+            }
+            columns.push(col);
+        }
+        Ok(Self {
+            vars: vars.to_vec(),
+            columns,
+            weights: None,
+        })
+    }
+
+    /// Reads a CSV file against declared variables; see [`Self::parse_csv_with_states`].
+    pub fn read_csv_with_states(path: &Path, vars: &[Variable]) -> Result<Self, DataError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| DataError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        Self::parse_csv_with_states(&text, &file, vars)
+    }
+
+    /// Weighted counts N[j][k] of `child` state k under parent configuration j, the first parent
+    /// most significant, as a flat q×r table (row j). Every configuration is present, observed
+    /// or not.
+    pub fn family_counts(&self, child: usize, parents: &[usize]) -> Vec<f64> {
+        let r = self.vars[child].states.len();
+        let q: usize = parents.iter().map(|&p| self.vars[p].states.len()).product();
+        let mut counts = vec![0.0; q * r];
+        let n = self.n_rows();
+        let mut config = vec![0usize; n];
+        for &p in parents {
+            let card = self.vars[p].states.len();
+            for (c, &s) in config.iter_mut().zip(&self.columns[p]) {
+                *c = *c * card + s as usize;
+            }
+        }
+        let child_col = &self.columns[child];
+        match &self.weights {
+            None => {
+                for (c, &s) in config.iter().zip(child_col) {
+                    counts[c * r + s as usize] += 1.0;
+                }
+            }
+            Some(w) => {
+                for ((c, &s), &wi) in config.iter().zip(child_col).zip(w) {
+                    counts[c * r + s as usize] += wi;
+                }
+            }
+        }
+        counts
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn states_are_ordered_and_counted() {
+        let d = DiscreteData::parse_csv("a,b\n10,x\n2,y\n10,x\n2,x\n", "d.csv").unwrap();
+        assert_eq!(d.vars[0].states, vec!["2", "10"]);
+        assert_eq!(d.vars[1].states, vec!["x", "y"]);
+        assert_eq!(d.columns[0], vec![1, 0, 1, 0]);
+        // b | a: a=2 → (x:1, y:1), a=10 → (x:2, y:0).
+        assert_eq!(d.family_counts(1, &[0]), vec![1.0, 1.0, 2.0, 0.0]);
+        assert_eq!(d.family_counts(0, &[]), vec![2.0, 2.0]);
+    }
+
+    #[test]
+    fn declared_states_take_precedence_and_errors_name_the_place() {
+        let vars = vec![Variable {
+            name: "b".into(),
+            states: vec!["y".into(), "x".into(), "z".into()],
+        }];
+        let d = DiscreteData::parse_csv_with_states("a,b\n1,x\n2,y\n", "d.csv", &vars).unwrap();
+        assert_eq!(d.columns, vec![vec![1, 0]]);
+        let e = DiscreteData::parse_csv_with_states("a,b\n1,w\n", "d.csv", &vars).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "d.csv:2: column 'b': state 'w' is not one of the network's (y, x, z)"
+        );
+        let e = DiscreteData::parse_csv_with_states("a\n1\n", "d.csv", &vars).unwrap_err();
+        assert!(e.to_string().contains("variable 'b' is not a column"));
+        let e = |t: &str| DiscreteData::parse_csv(t, "d.csv").unwrap_err().to_string();
+        assert_eq!(e(""), "d.csv: no data rows");
+        assert_eq!(e("a,b\n"), "d.csv: no data rows");
+        assert_eq!(e("a,b\n1\n"), "d.csv:2: 1 values where the header has 2");
+        assert_eq!(e("a,b\n1,\n"), "d.csv:2: column 'b' is empty");
+        assert_eq!(e("a,a\n1,2\n"), "d.csv:1: column name 'a' appears twice");
+    }
+}

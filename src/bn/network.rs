@@ -1,0 +1,137 @@
+//! A discrete Bayesian network: variables with named states, a DAG, and a conditional
+//! probability table per variable.
+
+/// A discrete variable and its states, in order.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Variable {
+    pub name: String,
+    pub states: Vec<String>,
+}
+
+impl Variable {
+    /// Number of states.
+    pub fn card(&self) -> usize {
+        self.states.len()
+    }
+}
+
+/// A DAG over `vars` with one CPT per variable.
+///
+/// `cpts[v]` is a flat table of q_v × r_v probabilities: row j is the parent configuration with
+/// the first parent in `parents[v]` most significant, column k the state of v.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Network {
+    pub name: String,
+    pub vars: Vec<Variable>,
+    pub parents: Vec<Vec<usize>>,
+    pub cpts: Vec<Vec<f64>>,
+}
+
+/// Largest |Σ_k p − 1| accepted for a CPT row. Published networks carry probabilities rounded
+/// to a few digits (hailfinder's rows are off by up to 1e-4 … see the BIF round-trip test).
+pub const ROW_SUM_TOLERANCE: f64 = 1e-3;
+
+impl Network {
+    /// Index of the variable called `name`.
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.vars.iter().position(|v| v.name == name)
+    }
+
+    /// Number of parent configurations q_v.
+    pub fn configs(&self, v: usize) -> usize {
+        self.parents[v]
+            .iter()
+            .map(|&p| self.vars[p].card())
+            .product()
+    }
+
+    /// Children of every variable.
+    pub fn children(&self) -> Vec<Vec<usize>> {
+        let mut ch = vec![Vec::new(); self.vars.len()];
+        for (v, ps) in self.parents.iter().enumerate() {
+            for &p in ps {
+                ch[p].push(v);
+            }
+        }
+        ch
+    }
+
+    /// A topological order, or the variables on a cycle when there is one.
+    pub fn topological_order(&self) -> Result<Vec<usize>, Vec<usize>> {
+        topological_order(&self.parents)
+    }
+
+    /// The directed edges (parent, child).
+    pub fn edges(&self) -> Vec<(usize, usize)> {
+        self.parents
+            .iter()
+            .enumerate()
+            .flat_map(|(v, ps)| ps.iter().map(move |&p| (p, v)))
+            .collect()
+    }
+
+    /// Checks the DAG and the CPTs; the message names the variable.
+    pub fn validate(&self) -> Result<(), String> {
+        if let Err(cycle) = self.topological_order() {
+            let names: Vec<&str> = cycle.iter().map(|&v| self.vars[v].name.as_str()).collect();
+            return Err(format!(
+                "the graph has a cycle through {}",
+                names.join(" → ")
+            ));
+        }
+        for (v, var) in self.vars.iter().enumerate() {
+            let (q, r) = (self.configs(v), var.card());
+            let t = &self.cpts[v];
+            if t.len() != q * r {
+                return Err(format!(
+                    "the table of '{}' has {} values, but {q} parent configurations × {r} states need {}",
+                    var.name,
+                    t.len(),
+                    q * r
+                ));
+            }
+            for j in 0..q {
+                let row = &t[j * r..(j + 1) * r];
+                if let Some(p) = row.iter().find(|p| !(p.is_finite() && **p >= 0.0)) {
+                    return Err(format!("the table of '{}' has the value {p}", var.name));
+                }
+                let s: f64 = row.iter().sum();
+                if (s - 1.0).abs() > ROW_SUM_TOLERANCE {
+                    return Err(format!(
+                        "the table of '{}' has a row summing to {s} (parent configuration {j})",
+                        var.name
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Kahn's algorithm over parent lists; on a cycle, returns the variables left on cycles.
+pub fn topological_order(parents: &[Vec<usize>]) -> Result<Vec<usize>, Vec<usize>> {
+    let n = parents.len();
+    let mut indeg: Vec<usize> = parents.iter().map(Vec::len).collect();
+    let mut children = vec![Vec::new(); n];
+    for (v, ps) in parents.iter().enumerate() {
+        for &p in ps {
+            children[p].push(v);
+        }
+    }
+    let mut order = Vec::with_capacity(n);
+    let mut ready: Vec<usize> = (0..n).filter(|&v| indeg[v] == 0).collect();
+    while let Some(v) = ready.pop() {
+        order.push(v);
+        for &c in &children[v] {
+            indeg[c] -= 1;
+            if indeg[c] == 0 {
+                ready.push(c);
+            }
+        }
+    }
+    if order.len() == n {
+        Ok(order)
+    } else {
+        Err((0..n).filter(|&v| indeg[v] > 0).collect())
+    }
+}

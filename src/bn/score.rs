@@ -1,0 +1,136 @@
+//! Decomposable structure scores of a DAG on discrete data, family by family, with the formulas
+//! pgmpy 1.1.2 implements (Koller & Friedman 2009, §18.3):
+//!
+//! - log-likelihood LL = Σ_jk N_jk ln(N_jk / N_j);
+//! - BIC = LL − ½ ln N · q (r − 1); AIC = LL − q (r − 1);
+//! - BDeu (equivalent sample size α): Σ_j [lnΓ(α/q) − lnΓ(N_j + α/q)]
+//!   + Σ_jk [lnΓ(N_jk + α/(qr)) − lnΓ(α/(qr))];
+//! - K2: Σ_j [lnΓ(r) − lnΓ(N_j + r)] + Σ_jk lnΓ(N_jk + 1).
+//!
+//! q counts every parent configuration, observed or not. pgmpy's K2 adds q·lnΓ(r) but
+//! subtracts lnΓ(N_j + r) only for observed configurations, so for each unobserved one it
+//! carries an extra lnΓ(r): pgmpy's K2 = ours + u·lnΓ(r), u the number of unobserved parent
+//! configurations (a known defect; ours is the definition, and the tests check that relation).
+//! pgmpy's BDeu likewise drops the lnΓ(α/(qr)) terms of child states that never occur in the
+//! data, q of them per such state; ours keeps them (the tests apply both corrections).
+//! Counts may be weighted (expected counts from soft evidence).
+
+use super::data::DiscreteData;
+use libm::lgamma;
+use std::fmt;
+
+/// A decomposable score.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Score {
+    LogLikelihood,
+    Bic,
+    Aic,
+    /// BDeu with the given equivalent sample size.
+    Bdeu(f64),
+    K2,
+}
+
+impl fmt::Display for Score {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Score::LogLikelihood => write!(f, "ll"),
+            Score::Bic => write!(f, "bic"),
+            Score::Aic => write!(f, "aic"),
+            Score::Bdeu(e) => write!(f, "bdeu(ess={e})"),
+            Score::K2 => write!(f, "k2"),
+        }
+    }
+}
+
+impl Score {
+    /// The score of one family from its q×r counts table (row = parent configuration).
+    pub fn family_from_counts(&self, counts: &[f64], r: usize, n_total: f64) -> f64 {
+        let q = counts.len() / r;
+        let ll = || {
+            let mut s = 0.0;
+            for row in counts.chunks(r) {
+                let nj: f64 = row.iter().sum();
+                if nj > 0.0 {
+                    let ln_nj = nj.ln();
+                    for &c in row {
+                        if c > 0.0 {
+                            s += c * (c.ln() - ln_nj);
+                        }
+                    }
+                }
+            }
+            s
+        };
+        let params = (q * (r - 1)) as f64;
+        match *self {
+            Score::LogLikelihood => ll(),
+            Score::Bic => ll() - 0.5 * n_total.ln() * params,
+            Score::Aic => ll() - params,
+            Score::Bdeu(ess) => {
+                let aj = ess / q as f64;
+                let ajk = ess / (q * r) as f64;
+                let (lg_aj, lg_ajk) = (lgamma(aj), lgamma(ajk));
+                let mut s = 0.0;
+                for row in counts.chunks(r) {
+                    let nj: f64 = row.iter().sum();
+                    s += lg_aj - lgamma(nj + aj);
+                    for &c in row {
+                        s += lgamma(c + ajk) - lg_ajk;
+                    }
+                }
+                s
+            }
+            Score::K2 => {
+                let lg_r = lgamma(r as f64);
+                let mut s = 0.0;
+                for row in counts.chunks(r) {
+                    let nj: f64 = row.iter().sum();
+                    s += lg_r - lgamma(nj + r as f64);
+                    for &c in row {
+                        s += lgamma(c + 1.0);
+                    }
+                }
+                s
+            }
+        }
+    }
+
+    /// The score of `child` with `parents` on `data`.
+    pub fn family(&self, data: &DiscreteData, child: usize, parents: &[usize]) -> f64 {
+        let counts = data.family_counts(child, parents);
+        self.family_from_counts(&counts, data.vars[child].card(), data.total_weight())
+    }
+
+    /// The score of a whole DAG given as parent lists over the data's variables.
+    pub fn dag(&self, data: &DiscreteData, parents: &[Vec<usize>]) -> f64 {
+        parents
+            .iter()
+            .enumerate()
+            .map(|(v, ps)| self.family(data, v, ps))
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hand_computed_family_scores() {
+        // b | a with counts a=0: (3, 1), a=1: (0, 4); N = 8.
+        let counts = [3.0, 1.0, 0.0, 4.0];
+        let ll = 3.0 * (0.75f64).ln() + (0.25f64).ln();
+        assert!((Score::LogLikelihood.family_from_counts(&counts, 2, 8.0) - ll).abs() < 1e-12);
+        let bic = ll - 0.5 * 8f64.ln() * 2.0;
+        assert!((Score::Bic.family_from_counts(&counts, 2, 8.0) - bic).abs() < 1e-12);
+        assert!((Score::Aic.family_from_counts(&counts, 2, 8.0) - (ll - 2.0)).abs() < 1e-12);
+        // K2: Σ_j lnΓ(2) − lnΓ(N_j + 2) + Σ lnΓ(N_jk + 1) = −ln 5! + ln 3! − ln 5! + ln 4!.
+        let k2 = -(120f64).ln() + 6f64.ln() - (120f64).ln() + 24f64.ln();
+        assert!((Score::K2.family_from_counts(&counts, 2, 8.0) - k2).abs() < 1e-12);
+        // BDeu with ess 4: α_j = 2, α_jk = 1 → lnΓ(2) − lnΓ(6) + lnΓ(4) + lnΓ(2) per row …
+        let row =
+            |a: f64, b: f64| lgamma(2.0) - lgamma(a + b + 2.0) + lgamma(a + 1.0) + lgamma(b + 1.0);
+        let bdeu = row(3.0, 1.0) + row(0.0, 4.0);
+        assert!((Score::Bdeu(4.0).family_from_counts(&counts, 2, 8.0) - bdeu).abs() < 1e-12);
+    }
+}
