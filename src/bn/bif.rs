@@ -3,7 +3,8 @@
 //!
 //! A `table` entry for a variable with parents lists the values with the variable's own state
 //! varying slowest (pgmpy's reading); `default` fills every configuration not given by a
-//! `(states) values;` row. `property` lines are accepted and ignored. Errors name the file, the
+//! `(states) values;` row. Rows must sum to 1 within [`super::network::ROW_SUM_TOLERANCE`] and
+//! are then rescaled to sum to 1 ([`Network::normalise_rows`]). `property` lines are accepted and ignored. Errors name the file, the
 //! line and the offending token.
 
 use super::network::{Network, Variable};
@@ -455,7 +456,7 @@ fn assemble(
             })
         })
         .collect::<Result<_, _>>()?;
-    let net = Network {
+    let mut net = Network {
         name,
         vars,
         parents,
@@ -465,6 +466,7 @@ fn assemble(
         file: file.into(),
         message,
     })?;
+    net.normalise_rows();
     Ok(net)
 }
 

@@ -108,6 +108,24 @@ impl Network {
     }
 }
 
+impl Network {
+    /// Rescales every CPT row that sums to 1 only within [`ROW_SUM_TOLERANCE`] (published
+    /// tables are rounded to a few digits) to sum to 1, so that each row is a distribution and a
+    /// variable nobody observes sums out to exactly 1, as exact inference assumes. Rows already
+    /// within 1e-12 are left bit for bit, so normalising twice changes nothing.
+    pub fn normalise_rows(&mut self) {
+        for (v, t) in self.cpts.iter_mut().enumerate() {
+            let r = self.vars[v].card();
+            for row in t.chunks_mut(r) {
+                let s: f64 = row.iter().sum();
+                if (s - 1.0).abs() > 1e-12 && s > 0.0 {
+                    row.iter_mut().for_each(|p| *p /= s);
+                }
+            }
+        }
+    }
+}
+
 /// Kahn's algorithm over parent lists; on a cycle, returns the variables left on cycles.
 pub fn topological_order(parents: &[Vec<usize>]) -> Result<Vec<usize>, Vec<usize>> {
     let n = parents.len();

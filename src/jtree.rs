@@ -1,0 +1,667 @@
+//! Exact inference in a discrete Bayesian network with the junction tree (Hugin architecture;
+//! Lauritzen & Spiegelhalter 1988, Jensen et al. 1990).
+//!
+//! Build: moralise the DAG, triangulate by greedy min-fill elimination (ties broken by the
+//! smaller clique table), keep the maximal elimination cliques, and join them by a maximum
+//! spanning tree on separator size — separators may be empty, so forests and disconnected
+//! networks work. Each CPT goes to the smallest clique holding its family.
+//!
+//! Query: evidence enters the clique tables, one collect and one distribute pass make every
+//! clique hold the joint of its variables and the evidence, and each marginal is read from the
+//! smallest clique holding the variable. Messages are renormalised on the way up and their
+//! scales summed in log space, so P(evidence) is exact and nothing underflows on large networks.
+//!
+//! Evidence kinds, kept distinct: hard (a state), virtual or likelihood evidence (Pearl: a
+//! likelihood vector multiplied in, as pgmpy's `virtual_evidence`), and fixed-marginal (Jeffrey)
+//! evidence (the posterior of the variable is set to the given distribution, by iterative
+//! proportional fitting of likelihoods when there are several).
+
+use crate::bn::Network;
+
+/// One piece of evidence on a variable.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Evidence {
+    /// The variable is in this state.
+    Hard(usize),
+    /// Likelihood λ(x) of an unseen observation (need not sum to 1).
+    Virtual(Vec<f64>),
+    /// The posterior of the variable must be this distribution (Jeffrey's rule).
+    Marginal(Vec<f64>),
+}
+
+/// Why a query has no answer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InferenceError {
+    #[error("the evidence has probability 0")]
+    Impossible,
+    #[error("fixed-marginal evidence on '{0}' is impossible together with the other evidence")]
+    MarginalUnreachable(String),
+    #[error("fixed-marginal evidence did not converge in {0} rounds")]
+    NoConvergence(usize),
+    #[error("evidence on '{var}': {message}")]
+    BadEvidence { var: String, message: String },
+}
+
+#[derive(Clone, Debug)]
+struct Clique {
+    vars: Vec<usize>,
+    cards: Vec<usize>,
+    /// Product of the CPTs assigned here.
+    potential: Vec<f64>,
+}
+
+#[derive(Clone, Debug)]
+struct Edge {
+    /// The clique nearer the root.
+    parent: usize,
+    child: usize,
+    sep_len: usize,
+    /// For every entry of the child clique, the separator entry it sums into.
+    child_map: Vec<u32>,
+    /// The same for the parent clique.
+    parent_map: Vec<u32>,
+}
+
+/// A compiled junction tree of a network.
+#[derive(Clone, Debug)]
+pub struct JunctionTree {
+    names: Vec<String>,
+    cards: Vec<usize>,
+    cliques: Vec<Clique>,
+    /// Edges in collect order (children before parents).
+    edges: Vec<Edge>,
+    /// Roots of the tree (one here: components are joined by empty separators).
+    root: usize,
+    /// Smallest clique holding each variable.
+    home: Vec<usize>,
+}
+
+/// Beliefs after one propagation.
+#[derive(Clone, Debug)]
+pub struct Beliefs {
+    tables: Vec<Vec<f64>>,
+    log_evidence: f64,
+}
+
+/// Strides of a table over `cards`, the last variable fastest.
+fn strides(cards: &[usize]) -> Vec<usize> {
+    let mut s = vec![1; cards.len()];
+    for i in (0..cards.len().saturating_sub(1)).rev() {
+        s[i] = s[i + 1] * cards[i + 1];
+    }
+    s
+}
+
+/// For each entry of a table over (vars, cards), the index of the entry of a table over the
+/// sub-list `sub` (in its own order) that it projects to.
+fn projection(vars: &[usize], cards: &[usize], sub: &[usize]) -> Vec<u32> {
+    let size: usize = cards.iter().product();
+    let sub_cards: Vec<usize> = sub
+        .iter()
+        .map(|v| cards[vars.iter().position(|x| x == v).expect("sub-list")])
+        .collect();
+    let sub_strides = strides(&sub_cards);
+    // Stride in the sub-table of each variable of the big table (0 when absent).
+    let step: Vec<usize> = vars
+        .iter()
+        .map(|v| {
+            sub.iter()
+                .position(|x| x == v)
+                .map_or(0, |i| sub_strides[i])
+        })
+        .collect();
+    let mut map = Vec::with_capacity(size);
+    let mut idx = vec![0usize; vars.len()];
+    let mut pos = 0usize;
+    for _ in 0..size {
+        map.push(pos as u32);
+        // Odometer increment, last variable fastest.
+        for d in (0..vars.len()).rev() {
+            idx[d] += 1;
+            pos += step[d];
+            if idx[d] < cards[d] {
+                break;
+            }
+            pos -= step[d] * cards[d];
+            idx[d] = 0;
+        }
+    }
+    map
+}
+
+impl JunctionTree {
+    /// Compiles the junction tree of `net`.
+    pub fn new(net: &Network) -> Self {
+        let n = net.vars.len();
+        let cards: Vec<usize> = net.vars.iter().map(|v| v.card()).collect();
+        // Moral graph.
+        let mut adj = vec![vec![false; n]; n];
+        for (v, ps) in net.parents.iter().enumerate() {
+            let fam: Vec<usize> = ps.iter().copied().chain([v]).collect();
+            for &a in &fam {
+                for &b in &fam {
+                    if a != b {
+                        adj[a][b] = true;
+                    }
+                }
+            }
+        }
+        // Greedy min-fill elimination.
+        let mut alive = vec![true; n];
+        let mut raw_cliques: Vec<Vec<usize>> = Vec::new();
+        for _ in 0..n {
+            let mut best = (usize::MAX, f64::INFINITY, usize::MAX);
+            for v in (0..n).filter(|&v| alive[v]) {
+                let nb: Vec<usize> = (0..n).filter(|&u| alive[u] && adj[v][u]).collect();
+                let mut fill = 0;
+                for (i, &a) in nb.iter().enumerate() {
+                    for &b in &nb[i + 1..] {
+                        if !adj[a][b] {
+                            fill += 1;
+                        }
+                    }
+                }
+                let weight: f64 =
+                    nb.iter().map(|&u| cards[u] as f64).product::<f64>() * cards[v] as f64;
+                if (fill, weight) < (best.0, best.1) {
+                    best = (fill, weight, v);
+                }
+            }
+            let v = best.2;
+            let nb: Vec<usize> = (0..n).filter(|&u| alive[u] && adj[v][u]).collect();
+            for &a in &nb {
+                for &b in &nb {
+                    if a != b {
+                        adj[a][b] = true;
+                    }
+                }
+            }
+            let mut c: Vec<usize> = nb.into_iter().chain([v]).collect();
+            c.sort_unstable();
+            if !raw_cliques.iter().any(|k| c.iter().all(|x| k.contains(x))) {
+                raw_cliques.retain(|k| !k.iter().all(|x| c.contains(x)));
+                raw_cliques.push(c);
+            }
+            alive[v] = false;
+        }
+        let m = raw_cliques.len();
+        // Maximum spanning tree on separator size (Kruskal), joining components by empty ones.
+        let mut pairs: Vec<(usize, usize, usize)> = Vec::new();
+        for i in 0..m {
+            for j in (i + 1)..m {
+                let s = raw_cliques[i]
+                    .iter()
+                    .filter(|x| raw_cliques[j].contains(x))
+                    .count();
+                pairs.push((s, i, j));
+            }
+        }
+        pairs.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let mut comp: Vec<usize> = (0..m).collect();
+        fn find(c: &mut [usize], x: usize) -> usize {
+            let mut r = x;
+            while c[r] != r {
+                r = c[r];
+            }
+            let mut y = x;
+            while c[y] != r {
+                let next = c[y];
+                c[y] = r;
+                y = next;
+            }
+            r
+        }
+        let mut tree = vec![Vec::new(); m];
+        for (_, i, j) in pairs {
+            let (a, b) = (find(&mut comp, i), find(&mut comp, j));
+            if a != b {
+                comp[a] = b;
+                tree[i].push(j);
+                tree[j].push(i);
+            }
+        }
+        // Potentials: each CPT into the smallest clique holding its family.
+        let mut cliques: Vec<Clique> = raw_cliques
+            .iter()
+            .map(|vars| {
+                let cc: Vec<usize> = vars.iter().map(|&v| cards[v]).collect();
+                let size = cc.iter().product();
+                Clique {
+                    vars: vars.clone(),
+                    cards: cc,
+                    potential: vec![1.0; size],
+                }
+            })
+            .collect();
+        let size_of = |c: &Clique| c.potential.len();
+        for v in 0..n {
+            let fam: Vec<usize> = net.parents[v].iter().copied().chain([v]).collect();
+            let target = (0..m)
+                .filter(|&c| fam.iter().all(|x| cliques[c].vars.contains(x)))
+                .min_by_key(|&c| size_of(&cliques[c]))
+                .expect("a clique holds every family");
+            let c = &mut cliques[target];
+            let map = projection(&c.vars, &c.cards, &fam);
+            for (p, &k) in c.potential.iter_mut().zip(&map) {
+                *p *= net.cpts[v][k as usize];
+            }
+        }
+        let home: Vec<usize> = (0..n)
+            .map(|v| {
+                (0..m)
+                    .filter(|&c| cliques[c].vars.contains(&v))
+                    .min_by_key(|&c| size_of(&cliques[c]))
+                    .expect("every variable is in a clique")
+            })
+            .collect();
+        // Orient the tree from clique 0; list edges children-first (reverse BFS order).
+        let root = 0;
+        let mut order = vec![root];
+        let mut parent_of = vec![usize::MAX; m];
+        parent_of[root] = root;
+        let mut head = 0;
+        while head < order.len() {
+            let c = order[head];
+            head += 1;
+            for &d in &tree[c] {
+                if parent_of[d] == usize::MAX {
+                    parent_of[d] = c;
+                    order.push(d);
+                }
+            }
+        }
+        let edges = order
+            .iter()
+            .rev()
+            .filter(|&&c| c != root)
+            .map(|&c| {
+                let p = parent_of[c];
+                let sep: Vec<usize> = cliques[c]
+                    .vars
+                    .iter()
+                    .copied()
+                    .filter(|x| cliques[p].vars.contains(x))
+                    .collect();
+                let sep_len = sep.iter().map(|&v| cards[v]).product();
+                Edge {
+                    parent: p,
+                    child: c,
+                    sep_len,
+                    child_map: projection(&cliques[c].vars, &cliques[c].cards, &sep),
+                    parent_map: projection(&cliques[p].vars, &cliques[p].cards, &sep),
+                }
+            })
+            .collect();
+        Self {
+            names: net.vars.iter().map(|v| v.name.clone()).collect(),
+            cards,
+            cliques,
+            edges,
+            root,
+            home,
+        }
+    }
+
+    /// Number of variables.
+    pub fn n_vars(&self) -> usize {
+        self.cards.len()
+    }
+
+    /// Largest clique table (entries).
+    pub fn max_clique_size(&self) -> usize {
+        self.cliques
+            .iter()
+            .map(|c| c.potential.len())
+            .max()
+            .unwrap_or(0)
+    }
+
+    fn check(&self, var: usize, ev: &Evidence) -> Result<(), InferenceError> {
+        let bad = |message: String| InferenceError::BadEvidence {
+            var: self.names[var].clone(),
+            message,
+        };
+        let r = self.cards[var];
+        match ev {
+            Evidence::Hard(k) if *k >= r => Err(bad(format!("state index {k} of {r}"))),
+            Evidence::Virtual(l) | Evidence::Marginal(l) if l.len() != r => {
+                Err(bad(format!("{} values for {r} states", l.len())))
+            }
+            Evidence::Virtual(l) | Evidence::Marginal(l)
+                if l.iter().any(|x| !(x.is_finite() && *x >= 0.0)) =>
+            {
+                Err(bad("values must be finite and ≥ 0".into()))
+            }
+            Evidence::Virtual(l) | Evidence::Marginal(l) if l.iter().all(|x| *x == 0.0) => {
+                Err(bad("all values are 0".into()))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// One propagation with hard and virtual evidence given as per-variable likelihoods.
+    fn propagate_likelihoods(&self, lik: &[(usize, Vec<f64>)]) -> Result<Beliefs, InferenceError> {
+        let mut tables: Vec<Vec<f64>> = self.cliques.iter().map(|c| c.potential.clone()).collect();
+        for (v, l) in lik {
+            let c = &self.cliques[self.home[*v]];
+            let pos = c
+                .vars
+                .iter()
+                .position(|x| x == v)
+                .expect("home clique holds the variable");
+            let stride: usize = c.cards[pos + 1..].iter().product();
+            let card = c.cards[pos];
+            for (i, t) in tables[self.home[*v]].iter_mut().enumerate() {
+                *t *= l[(i / stride) % card];
+            }
+        }
+        let mut log_evidence = 0.0;
+        let mut seps: Vec<Vec<f64>> = Vec::with_capacity(self.edges.len());
+        // Collect: child → parent, each message normalised.
+        for e in &self.edges {
+            let mut sep = vec![0.0; e.sep_len];
+            for (&k, &t) in e.child_map.iter().zip(&tables[e.child]) {
+                sep[k as usize] += t;
+            }
+            let s: f64 = sep.iter().sum();
+            if s.is_nan() || s <= 0.0 {
+                return Err(InferenceError::Impossible);
+            }
+            sep.iter_mut().for_each(|x| *x /= s);
+            log_evidence += s.ln();
+            for (&k, t) in e.parent_map.iter().zip(tables[e.parent].iter_mut()) {
+                *t *= sep[k as usize];
+            }
+            seps.push(sep);
+        }
+        let z: f64 = tables[self.root].iter().sum();
+        if z.is_nan() || z <= 0.0 {
+            return Err(InferenceError::Impossible);
+        }
+        log_evidence += z.ln();
+        tables[self.root].iter_mut().for_each(|t| *t /= z);
+        // Distribute: parent → child, dividing out what the child sent.
+        for (e, old) in self.edges.iter().zip(&seps).rev() {
+            let mut sep = vec![0.0; e.sep_len];
+            for (&k, &t) in e.parent_map.iter().zip(&tables[e.parent]) {
+                sep[k as usize] += t;
+            }
+            let ratio: Vec<f64> = sep
+                .iter()
+                .zip(old)
+                .map(|(&new, &o)| if o > 0.0 { new / o } else { 0.0 })
+                .collect();
+            let child = &mut tables[e.child];
+            for (&k, t) in e.child_map.iter().zip(child.iter_mut()) {
+                *t *= ratio[k as usize];
+            }
+            let s: f64 = child.iter().sum();
+            if s > 0.0 {
+                child.iter_mut().for_each(|t| *t /= s);
+            }
+        }
+        Ok(Beliefs {
+            tables,
+            log_evidence,
+        })
+    }
+
+    /// Propagates `evidence` (at most one entry per variable).
+    pub fn query(&self, evidence: &[(usize, Evidence)]) -> Result<Beliefs, InferenceError> {
+        let mut lik: Vec<(usize, Vec<f64>)> = Vec::new();
+        let mut fixed: Vec<(usize, Vec<f64>)> = Vec::new();
+        for (v, ev) in evidence {
+            self.check(*v, ev)?;
+            match ev {
+                Evidence::Hard(k) => {
+                    let mut l = vec![0.0; self.cards[*v]];
+                    l[*k] = 1.0;
+                    lik.push((*v, l));
+                }
+                Evidence::Virtual(l) => lik.push((*v, l.clone())),
+                Evidence::Marginal(q) => {
+                    let s: f64 = q.iter().sum();
+                    fixed.push((*v, q.iter().map(|x| x / s).collect()));
+                }
+            }
+        }
+        if fixed.is_empty() {
+            return self.propagate_likelihoods(&lik);
+        }
+        // Jeffrey's rule by iterative proportional fitting of one likelihood per fixed variable.
+        const ROUNDS: usize = 500;
+        let base = lik.len();
+        for (v, _) in &fixed {
+            lik.push((*v, vec![1.0; self.cards[*v]]));
+        }
+        for _ in 0..ROUNDS {
+            let mut worst: f64 = 0.0;
+            for (i, (v, q)) in fixed.iter().enumerate() {
+                let b = self.propagate_likelihoods(&lik)?;
+                let p = b.marginal(self, *v);
+                let l = &mut lik[base + i].1;
+                for k in 0..q.len() {
+                    if q[k] > 0.0 && p[k] <= 0.0 {
+                        return Err(InferenceError::MarginalUnreachable(self.names[*v].clone()));
+                    }
+                    worst = worst.max((p[k] - q[k]).abs());
+                    l[k] = if q[k] > 0.0 { l[k] * q[k] / p[k] } else { 0.0 };
+                }
+                let s: f64 = l.iter().sum();
+                l.iter_mut().for_each(|x| *x /= s);
+            }
+            if worst < 1e-14 {
+                return self.propagate_likelihoods(&lik);
+            }
+        }
+        Err(InferenceError::NoConvergence(ROUNDS))
+    }
+
+    /// Joint posterior of `targets` (the first most significant in the flat result, the last
+    /// fastest). Read from one clique when they share one, otherwise by conditioning on each
+    /// joint state of all but the first target in turn.
+    pub fn joint(
+        &self,
+        targets: &[usize],
+        evidence: &[(usize, Evidence)],
+    ) -> Result<Vec<f64>, InferenceError> {
+        let b = self.query(evidence)?;
+        if let Some(c) = (0..self.cliques.len())
+            .filter(|&c| targets.iter().all(|t| self.cliques[c].vars.contains(t)))
+            .min_by_key(|&c| self.cliques[c].potential.len())
+        {
+            let cl = &self.cliques[c];
+            let size: usize = targets.iter().map(|&t| self.cards[t]).product();
+            let mut out = vec![0.0; size];
+            for (&k, &t) in projection(&cl.vars, &cl.cards, targets)
+                .iter()
+                .zip(&b.tables[c])
+            {
+                out[k as usize] += t;
+            }
+            return Ok(out);
+        }
+        // p(t1, rest | e) = p(rest | e) p(t1 | rest, e), rest enumerated as hard evidence.
+        let (first, rest) = (targets[0], &targets[1..]);
+        let rest_joint = self.joint(rest, evidence)?;
+        let r0 = self.cards[first];
+        let mut out = vec![0.0; r0 * rest_joint.len()];
+        let rest_cards: Vec<usize> = rest.iter().map(|&t| self.cards[t]).collect();
+        for (j, &pj) in rest_joint.iter().enumerate() {
+            if pj <= 0.0 {
+                continue;
+            }
+            let mut ev: Vec<(usize, Evidence)> = evidence.to_vec();
+            let mut rem = j;
+            for i in (0..rest.len()).rev() {
+                ev.retain(|(v, _)| *v != rest[i]);
+                ev.push((rest[i], Evidence::Hard(rem % rest_cards[i])));
+                rem /= rest_cards[i];
+            }
+            let m = self.query(&ev)?.marginal(self, first);
+            for k in 0..r0 {
+                out[k * rest_joint.len() + j] = pj * m[k];
+            }
+        }
+        Ok(out)
+    }
+}
+
+impl Beliefs {
+    /// Posterior marginal of variable `v`.
+    pub fn marginal(&self, jt: &JunctionTree, v: usize) -> Vec<f64> {
+        let c = jt.home[v];
+        let cl = &jt.cliques[c];
+        let mut out = vec![0.0; jt.cards[v]];
+        let pos = cl.vars.iter().position(|&x| x == v).expect("home clique");
+        let stride: usize = cl.cards[pos + 1..].iter().product();
+        for (i, &t) in self.tables[c].iter().enumerate() {
+            out[(i / stride) % cl.cards[pos]] += t;
+        }
+        let s: f64 = out.iter().sum();
+        out.iter_mut().for_each(|x| *x /= s);
+        out
+    }
+
+    /// log P(evidence) for hard and virtual evidence (with virtual evidence, the likelihood of
+    /// the virtual observations). With fixed-marginal evidence it includes the fitted
+    /// likelihoods and is not a probability of the evidence.
+    pub fn log_evidence(&self) -> f64 {
+        self.log_evidence
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bn::bif::parse_bif;
+
+    /// Brute-force marginals by enumerating the joint.
+    pub(crate) fn brute_force(
+        net: &Network,
+        evidence: &[(usize, Evidence)],
+        target: usize,
+    ) -> (Vec<f64>, f64) {
+        let n = net.vars.len();
+        let cards: Vec<usize> = net.vars.iter().map(|v| v.card()).collect();
+        let total: usize = cards.iter().product();
+        let mut out = vec![0.0; cards[target]];
+        let mut z = 0.0;
+        let mut x = vec![0usize; n];
+        for idx in 0..total {
+            let mut rem = idx;
+            for v in (0..n).rev() {
+                x[v] = rem % cards[v];
+                rem /= cards[v];
+            }
+            let mut p = 1.0;
+            for v in 0..n {
+                let mut j = 0;
+                for &q in &net.parents[v] {
+                    j = j * cards[q] + x[q];
+                }
+                p *= net.cpts[v][j * cards[v] + x[v]];
+            }
+            for (v, ev) in evidence {
+                p *= match ev {
+                    Evidence::Hard(k) => (x[*v] == *k) as u8 as f64,
+                    Evidence::Virtual(l) => l[x[*v]],
+                    Evidence::Marginal(_) => unreachable!(),
+                };
+            }
+            out[x[target]] += p;
+            z += p;
+        }
+        out.iter_mut().for_each(|v| *v /= z);
+        (out, z)
+    }
+
+    const NET: &str = "variable a { type discrete [ 2 ] { 0, 1 }; }\nvariable b { type discrete [ 3 ] { x, y, z }; }\n\
+        variable c { type discrete [ 2 ] { u, v }; }\nvariable d { type discrete [ 2 ] { p, q }; }\n\
+        variable e { type discrete [ 2 ] { s, t }; }\n\
+        probability ( a ) { table 0.3, 0.7; }\nprobability ( b | a ) { (0) 0.2, 0.5, 0.3; (1) 0.6, 0.1, 0.3; }\n\
+        probability ( c | a, b ) { (0, x) 0.1, 0.9; (0, y) 0.4, 0.6; (0, z) 0.5, 0.5; (1, x) 0.7, 0.3; (1, y) 0.2, 0.8; (1, z) 0.9, 0.1; }\n\
+        probability ( d | c ) { (u) 0.25, 0.75; (v) 0.6, 0.4; }\nprobability ( e ) { table 0.45, 0.55; }\n";
+
+    #[test]
+    fn marginals_and_evidence_probability_equal_enumeration_on_a_forest() {
+        let net = parse_bif(NET, "t.bif").unwrap();
+        let jt = JunctionTree::new(&net);
+        let cases: Vec<Vec<(usize, Evidence)>> = vec![
+            vec![],
+            vec![(3, Evidence::Hard(1))],
+            vec![
+                (3, Evidence::Hard(0)),
+                (1, Evidence::Virtual(vec![0.2, 1.0, 0.5])),
+            ],
+            vec![(4, Evidence::Hard(1)), (2, Evidence::Hard(0))],
+        ];
+        for ev in &cases {
+            let b = jt.query(ev).unwrap();
+            for t in 0..5 {
+                let (expect, z) = brute_force(&net, ev, t);
+                let got = b.marginal(&jt, t);
+                for k in 0..expect.len() {
+                    assert!(
+                        (got[k] - expect[k]).abs() < 1e-14,
+                        "{ev:?} target {t}: {got:?} vs {expect:?}"
+                    );
+                }
+                assert!((b.log_evidence() - z.ln()).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn fixed_marginal_evidence_sets_the_posterior() {
+        let net = parse_bif(NET, "t.bif").unwrap();
+        let jt = JunctionTree::new(&net);
+        let q = vec![0.1, 0.6, 0.3];
+        let b = jt.query(&[(1, Evidence::Marginal(q.clone()))]).unwrap();
+        let got = b.marginal(&jt, 1);
+        for k in 0..3 {
+            assert!((got[k] - q[k]).abs() < 1e-13);
+        }
+        // Jeffrey's rule: p'(a) = Σ_b p(a | b) q(b).
+        let mut expect = [0.0; 2];
+        for (bk, qb) in q.iter().enumerate() {
+            let (pa, _) = brute_force(&net, &[(1, Evidence::Hard(bk))], 0);
+            expect[0] += qb * pa[0];
+            expect[1] += qb * pa[1];
+        }
+        let pa = b.marginal(&jt, 0);
+        assert!((pa[0] - expect[0]).abs() < 1e-13);
+    }
+
+    #[test]
+    fn joints_and_impossible_evidence() {
+        let net = parse_bif(NET, "t.bif").unwrap();
+        let jt = JunctionTree::new(&net);
+        // p(a, d) and p(a, e) (different cliques) against enumeration through conditioning.
+        for (x, y) in [(0usize, 3usize), (0, 4), (1, 3)] {
+            let j = jt.joint(&[x, y], &[]).unwrap();
+            let (py, _) = brute_force(&net, &[], y);
+            for ky in 0..net.vars[y].card() {
+                let (px, _) = brute_force(&net, &[(y, Evidence::Hard(ky))], x);
+                for kx in 0..net.vars[x].card() {
+                    let e = py[ky] * px[kx];
+                    let got = j[kx * net.vars[y].card() + ky];
+                    assert!((got - e).abs() < 1e-14, "p({x}={kx},{y}={ky}) {got} vs {e}");
+                }
+            }
+        }
+        let zero = "variable a { type discrete [ 2 ] { 0, 1 }; }\nvariable b { type discrete [ 2 ] { 0, 1 }; }\n\
+            probability ( a ) { table 1.0, 0.0; }\nprobability ( b | a ) { (0) 1.0, 0.0; (1) 0.5, 0.5; }\n";
+        let net = parse_bif(zero, "z.bif").unwrap();
+        let jt = JunctionTree::new(&net);
+        assert_eq!(
+            jt.query(&[(1, Evidence::Hard(1))]).unwrap_err(),
+            InferenceError::Impossible
+        );
+        assert!(matches!(
+            jt.query(&[(0, Evidence::Marginal(vec![0.5, 0.5]))])
+                .unwrap_err(),
+            InferenceError::MarginalUnreachable(_)
+        ));
+    }
+}

@@ -1,0 +1,109 @@
+//! Junction-tree marginals equal pgmpy 1.1.2's VariableElimination to 1e-9 on random queries
+//! with and without hard evidence, and P(evidence) with them, (fixtures by tests/fixtures/bn/make_fixtures.py).
+
+use latentbn::bn::bif::read_bif;
+use latentbn::jtree::{Evidence, JunctionTree};
+use serde_json::Value;
+
+#[test]
+fn marginals_match_pgmpy_on_five_networks() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures");
+    let mut checked = 0;
+    for name in ["asia", "sachs", "child", "insurance", "alarm"] {
+        let net = read_bif(std::path::Path::new(&format!("{dir}/bif/{name}.bif.gz"))).unwrap();
+        let jt = JunctionTree::new(&net);
+        // pgmpy's P(e) is read from a normalised joint; published CPT rows sum to 1 only to
+        // ~1e-7, so compare against ours divided by the total mass P(∅).
+        let log_mass = jt.query(&[]).unwrap().log_evidence();
+        let queries: Value = serde_json::from_str(
+            &std::fs::read_to_string(format!("{dir}/bn/{name}_queries.json")).unwrap(),
+        )
+        .unwrap();
+        for q in queries.as_array().unwrap() {
+            let evidence: Vec<(usize, Evidence)> = q["evidence"]
+                .as_object()
+                .unwrap()
+                .iter()
+                .map(|(var, state)| {
+                    let v = net.index_of(var).unwrap();
+                    let k = net.vars[v]
+                        .states
+                        .iter()
+                        .position(|s| s == state.as_str().unwrap())
+                        .unwrap();
+                    (v, Evidence::Hard(k))
+                })
+                .collect();
+            let t = net.index_of(q["target"].as_str().unwrap()).unwrap();
+            let result = jt.query(&evidence);
+            let p_ev = q["p_evidence"].as_f64().unwrap();
+            if p_ev == 0.0 {
+                assert!(result.is_err(), "{name}: {q} has probability 0");
+                continue;
+            }
+            let b = result.unwrap_or_else(|e| panic!("{name} {q}: {e}"));
+            let ours_p = (b.log_evidence() - log_mass).exp();
+            // pgmpy's joint query carries relative errors of a few 1e-8 (sachs, PKA=HIGH, PKC=HIGH,
+            // Plcg=LOW: pgmpy 0.0019714821748, enumeration of the full joint 0.0019714822545,
+            // ours 0.0019714822545): P(e) is held to 1e-6 here and to 1e-12 against
+            // enumeration in `evidence_probability_equals_enumeration_on_sachs`.
+            assert!(
+                (ours_p - p_ev).abs() < 1e-6 * p_ev,
+                "{name} {q}: P(e) {ours_p} vs {p_ev}"
+            );
+            let m = b.marginal(&jt, t);
+            for (state, p) in q["marginal"].as_object().unwrap() {
+                let k = net.vars[t].states.iter().position(|s| s == state).unwrap();
+                let p = p.as_f64().unwrap();
+                assert!(
+                    (m[k] - p).abs() < 1e-9,
+                    "{name} {q}: ours {} pgmpy {p}",
+                    m[k]
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 100, "only {checked} queries checked");
+}
+
+/// P(evidence) against brute-force enumeration of sachs's 3^11 joint states.
+#[test]
+fn evidence_probability_equals_enumeration_on_sachs() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures");
+    let net = read_bif(std::path::Path::new(&format!("{dir}/bif/sachs.bif.gz"))).unwrap();
+    let jt = JunctionTree::new(&net);
+    let n = net.vars.len();
+    let cards: Vec<usize> = net.vars.iter().map(|v| v.card()).collect();
+    let total: usize = cards.iter().product();
+    let evidence = [(0usize, 2usize), (3, 2), (5, 0)];
+    let (mut z, mut ze) = (0.0, 0.0);
+    let mut x = vec![0usize; n];
+    for idx in 0..total {
+        let mut rem = idx;
+        for v in (0..n).rev() {
+            x[v] = rem % cards[v];
+            rem /= cards[v];
+        }
+        let mut p = 1.0;
+        for v in 0..n {
+            let j = net.parents[v].iter().fold(0, |j, &q| j * cards[q] + x[q]);
+            p *= net.cpts[v][j * cards[v] + x[v]];
+        }
+        z += p;
+        if evidence.iter().all(|&(v, k)| x[v] == k) {
+            ze += p;
+        }
+    }
+    let ev: Vec<(usize, Evidence)> = evidence
+        .iter()
+        .map(|&(v, k)| (v, Evidence::Hard(k)))
+        .collect();
+    let ours = jt.query(&ev).unwrap().log_evidence().exp();
+    assert!(
+        (ours - ze).abs() < 1e-12 * ze,
+        "ours {ours} enumeration {ze}"
+    );
+    let mass = jt.query(&[]).unwrap().log_evidence().exp();
+    assert!((mass - z).abs() < 1e-12, "total mass {mass} vs {z}");
+}
