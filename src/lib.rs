@@ -7,5 +7,6 @@ pub mod gplvm;
 pub mod jtree;
 pub mod linalg;
 pub mod optim;
+pub mod query;
 pub mod serde_mat;
 pub mod table;

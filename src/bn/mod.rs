@@ -2,9 +2,12 @@
 //! parameter learning. Exact inference lives in [`crate::jtree`].
 
 pub mod bif;
+pub mod cpdag;
 pub mod data;
+pub mod estimate;
 pub mod network;
 pub mod score;
+pub mod search;
 
 pub use data::DiscreteData;
 pub use network::{Network, Variable};

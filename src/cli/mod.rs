@@ -1,6 +1,7 @@
 //! Command-line definitions (clap) and dispatch. Every failure is reported by `main` as one line
 //! on stderr with exit code 2.
 
+mod bn;
 mod gplvm;
 
 use clap::{Parser, Subcommand};
@@ -23,12 +24,18 @@ enum Command {
         #[command(subcommand)]
         command: gplvm::GplvmCommand,
     },
+    /// Discrete Bayesian networks: score, learn (structure and parameters), query, compare.
+    Bn {
+        #[command(subcommand)]
+        command: bn::BnCommand,
+    },
 }
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Gplvm { command } => gplvm::run(command),
+        Command::Bn { command } => bn::run(command),
     }
 }
 

@@ -1,0 +1,341 @@
+//! `latentbn bn …`: score, learn and query discrete Bayesian networks.
+
+use super::print_json;
+use anyhow::{Context, anyhow, bail};
+use clap::{Args, Subcommand, ValueEnum};
+use latentbn::bn::bif::{read_bif, write_bif};
+use latentbn::bn::cpdag::shd;
+use latentbn::bn::estimate::{Estimator, fit_parameters};
+use latentbn::bn::score::Score;
+use latentbn::bn::search::{SearchOptions, hill_climb};
+use latentbn::bn::{DiscreteData, Network};
+use latentbn::jtree::JunctionTree;
+use latentbn::query::{Query, parse_hard, parse_values};
+use serde_json::json;
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Subcommand, Debug)]
+pub enum BnCommand {
+    /// Score the structure of a network on data.
+    Score(ScoreArgs),
+    /// Learn structure and parameters from data and write the network as BIF.
+    Learn(LearnArgs),
+    /// Posterior marginals (or a joint) given evidence, by the junction tree.
+    Query(QueryArgs),
+    /// Structural Hamming distance between the CPDAGs of two networks.
+    Shd(ShdArgs),
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum ScoreName {
+    Bic,
+    Aic,
+    K2,
+    Bdeu,
+    /// Log-likelihood.
+    Ll,
+}
+
+fn score_of(name: ScoreName, ess: f64) -> anyhow::Result<Score> {
+    if !(ess.is_finite() && ess > 0.0) {
+        bail!("--ess {ess}: the equivalent sample size must be a positive number");
+    }
+    Ok(match name {
+        ScoreName::Bic => Score::Bic,
+        ScoreName::Aic => Score::Aic,
+        ScoreName::K2 => Score::K2,
+        ScoreName::Bdeu => Score::Bdeu(ess),
+        ScoreName::Ll => Score::LogLikelihood,
+    })
+}
+
+#[derive(Args, Debug)]
+pub struct ScoreArgs {
+    /// Data: CSV with a header of variable names, one row per sample, cells are state names.
+    #[arg(long, value_name = "DATA.csv")]
+    csv: PathBuf,
+    /// The network whose structure is scored; its declared states are used for the data.
+    #[arg(long, value_name = "NET.bif")]
+    bif: PathBuf,
+    #[arg(long, value_enum, default_value = "bic")]
+    score: ScoreName,
+    /// Equivalent sample size of BDeu.
+    #[arg(long, value_name = "X", default_value_t = 10.0)]
+    ess: f64,
+    /// Print `{"score": …}`.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum Method {
+    /// Greedy hill climbing with a tabu list.
+    Hc,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+pub enum ParamsName {
+    /// Maximum likelihood (uniform rows for unseen parent configurations).
+    Mle,
+    /// BDeu posterior mean with equivalent sample size 5 (pgmpy's BayesianEstimator default).
+    Bayes,
+}
+
+#[derive(Args, Debug)]
+pub struct LearnArgs {
+    /// Data: CSV with a header of variable names, cells are state names.
+    #[arg(long, value_name = "DATA.csv")]
+    csv: PathBuf,
+    #[arg(long, value_enum, default_value = "bic")]
+    score: ScoreName,
+    /// Equivalent sample size of BDeu.
+    #[arg(long, value_name = "X", default_value_t = 10.0)]
+    ess: f64,
+    /// Maximum number of parents per variable.
+    #[arg(long, value_name = "K")]
+    max_parents: Option<usize>,
+    /// Length of the tabu list.
+    #[arg(long, value_name = "L", default_value_t = 100)]
+    tabu: usize,
+    /// Random restarts after the first climb.
+    #[arg(long, value_name = "R", default_value_t = 0)]
+    restarts: usize,
+    /// Seed of the restarts' perturbations.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    seed: u64,
+    #[arg(long, value_enum, default_value = "hc")]
+    method: Method,
+    /// Forbidden edges: a CSV of FROM,TO variable names, one edge a line.
+    #[arg(long, value_name = "FILE")]
+    blacklist: Option<PathBuf>,
+    /// Required edges (bnlearn's whitelist), same format.
+    #[arg(long, value_name = "FILE")]
+    whitelist: Option<PathBuf>,
+    /// How the CPTs of the learned structure are estimated.
+    #[arg(long, value_enum, default_value = "bayes")]
+    params: ParamsName,
+    /// Where to write the learned network (BIF).
+    #[arg(long, value_name = "NET.bif")]
+    out: PathBuf,
+    /// Print `{"score": …, "edges": [["FROM","TO"], …], "seconds": …}`.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct QueryArgs {
+    #[arg(long, value_name = "NET.bif")]
+    bif: PathBuf,
+    /// Target variables, comma-separated.
+    #[arg(long, value_name = "X[,Y…]", required_unless_present = "queries")]
+    target: Option<String>,
+    /// Hard evidence: "A=a,B=b".
+    #[arg(long, value_name = "A=a,…", default_value = "")]
+    evidence: String,
+    /// Virtual (likelihood) evidence: "C=0.2:0.8" — one likelihood per state.
+    #[arg(long, value_name = "C=l1:l2…", default_value = "")]
+    soft: String,
+    /// Fixed-marginal (Jeffrey) evidence: "C=0.3:0.7" — the posterior of C is set to this.
+    #[arg(long, value_name = "C=p1:p2…", default_value = "")]
+    marginal: String,
+    /// Answer the joint distribution of the targets instead of their marginals.
+    #[arg(long)]
+    joint: bool,
+    /// Batch: a JSON-lines file, each line {"evidence": {"A": "a"}, "targets": ["X"]} (also
+    /// "soft", "marginal", "joint"); one answer line per query, in order.
+    #[arg(long, value_name = "FILE.jsonl", conflicts_with = "target")]
+    queries: Option<PathBuf>,
+    /// Print JSON (always on for --queries).
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct ShdArgs {
+    /// The two networks (give --bif twice); variables are matched by name.
+    #[arg(long, value_name = "NET.bif", num_args = 1, required = true)]
+    bif: Vec<PathBuf>,
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(cmd: BnCommand) -> anyhow::Result<()> {
+    match cmd {
+        BnCommand::Score(a) => score(a),
+        BnCommand::Learn(a) => learn(a),
+        BnCommand::Query(a) => query(a),
+        BnCommand::Shd(a) => shd_cmd(a),
+    }
+}
+
+fn score(a: ScoreArgs) -> anyhow::Result<()> {
+    let s = score_of(a.score, a.ess)?;
+    let net = read_bif(&a.bif)?;
+    let data = DiscreteData::read_csv_with_states(&a.csv, &net.vars)?;
+    let value = s.dag(&data, &net.parents);
+    if a.json {
+        print_json(&json!({"score": value}));
+    } else {
+        println!("{s} = {value}");
+    }
+    Ok(())
+}
+
+/// Edges from a CSV of FROM,TO names (an optional header FROM,TO / from,to is skipped).
+fn read_edges(path: &Path, data: &DiscreteData) -> anyhow::Result<Vec<(usize, usize)>> {
+    let file = path.display();
+    let text = std::fs::read_to_string(path).with_context(|| format!("{file}: cannot read"))?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || (i == 0 && line.eq_ignore_ascii_case("from,to")) {
+            continue;
+        }
+        let Some((f, t)) = line.split_once(',') else {
+            bail!("{file}:{}: expected FROM,TO", i + 1);
+        };
+        let idx = |name: &str| {
+            data.index_of(name.trim())
+                .ok_or_else(|| anyhow!("{file}:{}: unknown variable '{}'", i + 1, name.trim()))
+        };
+        out.push((idx(f)?, idx(t)?));
+    }
+    Ok(out)
+}
+
+fn learn(a: LearnArgs) -> anyhow::Result<()> {
+    let s = score_of(a.score, a.ess)?;
+    let data = DiscreteData::read_csv(&a.csv)?;
+    let mut opts = SearchOptions::new(s);
+    opts.max_parents = a.max_parents;
+    opts.tabu = a.tabu;
+    opts.restarts = a.restarts;
+    opts.seed = a.seed;
+    if let Some(p) = &a.blacklist {
+        opts.blacklist = read_edges(p, &data)?;
+    }
+    if let Some(p) = &a.whitelist {
+        opts.whitelist = read_edges(p, &data)?;
+    }
+    let start = Instant::now();
+    let result = match a.method {
+        Method::Hc => hill_climb(&data, &opts)?,
+    };
+    let seconds = start.elapsed().as_secs_f64();
+    let est = match a.params {
+        ParamsName::Mle => Estimator::MaximumLikelihood,
+        ParamsName::Bayes => Estimator::Bdeu(5.0),
+    };
+    let net = fit_parameters(&data, &result.parents, est, "learned");
+    write_bif(&net, &a.out).with_context(|| format!("{}: cannot write", a.out.display()))?;
+    let edges: Vec<[&str; 2]> = net
+        .edges()
+        .into_iter()
+        .map(|(u, v)| [net.vars[u].name.as_str(), net.vars[v].name.as_str()])
+        .collect();
+    if a.json {
+        print_json(&json!({"score": result.score, "edges": edges, "seconds": seconds}));
+    } else {
+        println!(
+            "{s} = {} with {} edges in {seconds:.3} s",
+            result.score,
+            edges.len()
+        );
+        println!("wrote {}", a.out.display());
+    }
+    Ok(())
+}
+
+fn query(a: QueryArgs) -> anyhow::Result<()> {
+    let net = read_bif(&a.bif)?;
+    let jt = JunctionTree::new(&net);
+    if let Some(path) = &a.queries {
+        let file = std::fs::File::open(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+        for (i, line) in std::io::BufReader::new(file).lines().enumerate() {
+            let line = line.with_context(|| format!("{}: cannot read", path.display()))?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            let place = || format!("{}:{}", path.display(), i + 1);
+            let q: Query = serde_json::from_str(&line).with_context(place)?;
+            let ans = q.answer(&net, &jt).with_context(place)?;
+            writeln!(out, "{ans}")?;
+        }
+        return Ok(());
+    }
+    let q = Query {
+        targets: a
+            .target
+            .unwrap_or_default()
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect(),
+        evidence: parse_hard(&a.evidence)?,
+        soft: parse_values(&a.soft)?,
+        marginal: parse_values(&a.marginal)?,
+        joint: a.joint,
+    };
+    let ans = q.answer(&net, &jt)?;
+    if a.json {
+        print_json(&ans);
+    } else {
+        for (t, table) in ans.as_object().expect("an object") {
+            println!("{t}:");
+            for (s, p) in table.as_object().expect("an object") {
+                println!("  {s}\t{:.6}", p.as_f64().unwrap_or(f64::NAN));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Parent lists of `b` re-indexed by the variable names of `a`.
+fn aligned(a: &Network, b: &Network, file: &Path) -> anyhow::Result<Vec<Vec<usize>>> {
+    if a.vars.len() != b.vars.len() {
+        bail!(
+            "{}: {} variables, the first network has {}",
+            file.display(),
+            b.vars.len(),
+            a.vars.len()
+        );
+    }
+    let map: Vec<usize> = b
+        .vars
+        .iter()
+        .map(|v| {
+            a.index_of(&v.name).ok_or_else(|| {
+                anyhow!(
+                    "{}: variable '{}' is not in the first network",
+                    file.display(),
+                    v.name
+                )
+            })
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let mut parents = vec![Vec::new(); a.vars.len()];
+    for (v, ps) in b.parents.iter().enumerate() {
+        parents[map[v]] = ps.iter().map(|&p| map[p]).collect();
+    }
+    Ok(parents)
+}
+
+fn shd_cmd(a: ShdArgs) -> anyhow::Result<()> {
+    if a.bif.len() != 2 {
+        bail!("--bif: give exactly two networks ({} given)", a.bif.len());
+    }
+    let n1 = read_bif(&a.bif[0])?;
+    let n2 = read_bif(&a.bif[1])?;
+    let p2 = aligned(&n1, &n2, &a.bif[1])?;
+    let d = shd(&n1.parents, &p2);
+    if a.json {
+        print_json(&json!({"shd": d}));
+    } else {
+        println!("{d}");
+    }
+    Ok(())
+}

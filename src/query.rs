@@ -1,0 +1,262 @@
+//! Questions to a network in the terms users write them: variable and state names, evidence
+//! strings such as `A=a,B=b` and `C=0.2:0.8`, and JSON query lines; answered with the junction
+//! tree as JSON objects `{"X": {"state": p, …}, …}`.
+
+use crate::bn::Network;
+use crate::jtree::{Evidence, InferenceError, JunctionTree};
+use serde::Deserialize;
+use serde_json::{Map, Value, json};
+use std::collections::BTreeMap;
+
+/// A query that cannot be asked or answered; one line naming the value.
+#[derive(Debug, thiserror::Error)]
+pub enum QueryError {
+    #[error("unknown variable '{0}'")]
+    UnknownVariable(String),
+    #[error("'{state}' is not a state of '{var}' (states: {known})")]
+    UnknownState {
+        var: String,
+        state: String,
+        known: String,
+    },
+    #[error("'{0}': expected VARIABLE=VALUE")]
+    Syntax(String),
+    #[error("'{var}': {message}")]
+    BadValues { var: String, message: String },
+    #[error("'{0}' has evidence twice")]
+    Duplicate(String),
+    #[error("'{0}' is both a target and observed")]
+    TargetObserved(String),
+    #[error("no target variables")]
+    NoTargets,
+    #[error(transparent)]
+    Inference(#[from] InferenceError),
+}
+
+/// One query: targets and the three kinds of evidence, by name.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Query {
+    pub targets: Vec<String>,
+    #[serde(default)]
+    pub evidence: BTreeMap<String, String>,
+    /// Virtual (likelihood) evidence.
+    #[serde(default)]
+    pub soft: BTreeMap<String, Vec<f64>>,
+    /// Fixed-marginal (Jeffrey) evidence.
+    #[serde(default)]
+    pub marginal: BTreeMap<String, Vec<f64>>,
+    /// Answer the joint of the targets instead of their marginals.
+    #[serde(default)]
+    pub joint: bool,
+}
+
+fn var(net: &Network, name: &str) -> Result<usize, QueryError> {
+    net.index_of(name)
+        .ok_or_else(|| QueryError::UnknownVariable(name.into()))
+}
+
+fn split_pairs(spec: &str) -> Result<Vec<(String, String)>, QueryError> {
+    spec.split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|item| match item.split_once('=') {
+            Some((a, b)) if !a.trim().is_empty() && !b.trim().is_empty() => {
+                Ok((a.trim().to_string(), b.trim().to_string()))
+            }
+            _ => Err(QueryError::Syntax(item.into())),
+        })
+        .collect()
+}
+
+/// `A=a,B=b` as a name → state map.
+pub fn parse_hard(spec: &str) -> Result<BTreeMap<String, String>, QueryError> {
+    let mut out = BTreeMap::new();
+    for (k, v) in split_pairs(spec)? {
+        if out.insert(k.clone(), v).is_some() {
+            return Err(QueryError::Duplicate(k));
+        }
+    }
+    Ok(out)
+}
+
+/// `C=0.2:0.8,D=…` as a name → values map.
+pub fn parse_values(spec: &str) -> Result<BTreeMap<String, Vec<f64>>, QueryError> {
+    let mut out = BTreeMap::new();
+    for (k, v) in split_pairs(spec)? {
+        let values: Result<Vec<f64>, _> = v.split(':').map(|x| x.trim().parse::<f64>()).collect();
+        let values = values.map_err(|_| QueryError::BadValues {
+            var: k.clone(),
+            message: format!("'{v}' is not a list of numbers separated by ':'"),
+        })?;
+        if out.insert(k.clone(), values).is_some() {
+            return Err(QueryError::Duplicate(k));
+        }
+    }
+    Ok(out)
+}
+
+impl Query {
+    /// The evidence as junction-tree input, checked against the network.
+    pub fn evidence(&self, net: &Network) -> Result<Vec<(usize, Evidence)>, QueryError> {
+        let mut out: Vec<(usize, Evidence)> = Vec::new();
+        let mut seen = std::collections::HashSet::new();
+        for (name, state) in &self.evidence {
+            let v = var(net, name)?;
+            let k = net.vars[v]
+                .states
+                .iter()
+                .position(|s| s == state)
+                .ok_or_else(|| QueryError::UnknownState {
+                    var: name.clone(),
+                    state: state.clone(),
+                    known: net.vars[v].states.join(", "),
+                })?;
+            seen.insert(v);
+            out.push((v, Evidence::Hard(k)));
+        }
+        let lists = [(&self.soft, true), (&self.marginal, false)];
+        for (map, virtual_) in lists {
+            for (name, values) in map {
+                let v = var(net, name)?;
+                if !seen.insert(v) {
+                    return Err(QueryError::Duplicate(name.clone()));
+                }
+                let r = net.vars[v].card();
+                let bad = |message: String| QueryError::BadValues {
+                    var: name.clone(),
+                    message,
+                };
+                if values.len() != r {
+                    return Err(bad(format!("{} values for {r} states", values.len())));
+                }
+                if values.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+                    return Err(bad("values must be finite and ≥ 0".into()));
+                }
+                if values.iter().all(|x| *x == 0.0) {
+                    return Err(bad("all values are 0".into()));
+                }
+                out.push((
+                    v,
+                    if virtual_ {
+                        Evidence::Virtual(values.clone())
+                    } else {
+                        Evidence::Marginal(values.clone())
+                    },
+                ));
+            }
+        }
+        Ok(out)
+    }
+
+    /// The answer as `{"X": {"state": p, …}, …}`, or `{"X,Y": {"x,y": p, …}}` for a joint.
+    pub fn answer(&self, net: &Network, jt: &JunctionTree) -> Result<Value, QueryError> {
+        if self.targets.is_empty() {
+            return Err(QueryError::NoTargets);
+        }
+        let evidence = self.evidence(net)?;
+        let targets: Vec<usize> = self
+            .targets
+            .iter()
+            .map(|t| var(net, t))
+            .collect::<Result<_, _>>()?;
+        if let Some(&t) = targets
+            .iter()
+            .find(|t| evidence.iter().any(|(v, _)| v == *t))
+        {
+            return Err(QueryError::TargetObserved(net.vars[t].name.clone()));
+        }
+        let mut out = Map::new();
+        if self.joint {
+            let table = jt.joint(&targets, &evidence)?;
+            let cards: Vec<usize> = targets.iter().map(|&t| net.vars[t].card()).collect();
+            let mut cells = Map::new();
+            for (i, p) in table.iter().enumerate() {
+                let mut rem = i;
+                let mut states = vec![""; targets.len()];
+                for d in (0..targets.len()).rev() {
+                    states[d] = net.vars[targets[d]].states[rem % cards[d]].as_str();
+                    rem /= cards[d];
+                }
+                cells.insert(states.join(","), json!(p));
+            }
+            out.insert(self.targets.join(","), Value::Object(cells));
+        } else {
+            let beliefs = jt.query(&evidence)?;
+            for (&t, name) in targets.iter().zip(&self.targets) {
+                let m = beliefs.marginal(jt, t);
+                let cells: Map<String, Value> = net.vars[t]
+                    .states
+                    .iter()
+                    .zip(m)
+                    .map(|(s, p)| (s.clone(), json!(p)))
+                    .collect();
+                out.insert(name.clone(), Value::Object(cells));
+            }
+        }
+        Ok(Value::Object(out))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bn::bif::parse_bif;
+
+    const NET: &str = "variable a { type discrete [ 2 ] { yes, no }; }\nvariable b { type discrete [ 2 ] { x, y }; }\n\
+        probability ( a ) { table 0.3, 0.7; }\nprobability ( b | a ) { (yes) 0.9, 0.1; (no) 0.2, 0.8; }\n";
+
+    #[test]
+    fn parses_and_answers_named_queries() {
+        let net = parse_bif(NET, "t.bif").unwrap();
+        let jt = JunctionTree::new(&net);
+        let q = Query {
+            targets: vec!["a".into()],
+            evidence: parse_hard("b=x").unwrap(),
+            ..Default::default()
+        };
+        let ans = q.answer(&net, &jt).unwrap();
+        let p = 0.3 * 0.9 / (0.3 * 0.9 + 0.7 * 0.2);
+        assert!((ans["a"]["yes"].as_f64().unwrap() - p).abs() < 1e-15);
+        let q = Query {
+            targets: vec!["a".into(), "b".into()],
+            joint: true,
+            ..Default::default()
+        };
+        let ans = q.answer(&net, &jt).unwrap();
+        assert!((ans["a,b"]["no,y"].as_f64().unwrap() - 0.56).abs() < 1e-15);
+    }
+
+    #[test]
+    fn bad_queries_name_the_value() {
+        let net = parse_bif(NET, "t.bif").unwrap();
+        let jt = JunctionTree::new(&net);
+        let ask = |ev: &str, soft: &str, t: &str| {
+            let q = Query {
+                targets: vec![t.into()],
+                evidence: parse_hard(ev)?,
+                soft: parse_values(soft)?,
+                ..Default::default()
+            };
+            q.answer(&net, &jt)
+        };
+        let e = |r: Result<Value, QueryError>| r.unwrap_err().to_string();
+        assert_eq!(e(ask("q=x", "", "a")), "unknown variable 'q'");
+        assert_eq!(
+            e(ask("b=z", "", "a")),
+            "'z' is not a state of 'b' (states: x, y)"
+        );
+        assert_eq!(e(ask("b", "", "a")), "'b': expected VARIABLE=VALUE");
+        assert_eq!(
+            e(ask("", "b=0.2:x", "a")),
+            "'b': '0.2:x' is not a list of numbers separated by ':'"
+        );
+        assert_eq!(e(ask("", "b=0.2", "a")), "'b': 1 values for 2 states");
+        assert_eq!(e(ask("b=x", "b=0.2:0.8", "a")), "'b' has evidence twice");
+        assert_eq!(
+            e(ask("a=yes", "", "a")),
+            "'a' is both a target and observed"
+        );
+        assert_eq!(e(ask("", "", "zz")), "unknown variable 'zz'");
+    }
+}

@@ -1,0 +1,243 @@
+//! End-to-end tests of `latentbn bn …`: scores, learning, queries (single and batch), SHD, and
+//! bad input that must end in one line on stderr, exit code 2 and no output file.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_latentbn"))
+}
+
+fn fixture(rel: &str) -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures")).join(rel)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("latentbn-clibn-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn ok_json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
+}
+
+fn fails(out: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "exit {:?}: {err}",
+        out.status.code()
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    assert!(err.contains(needle), "'{err}' lacks '{needle}'");
+}
+
+#[test]
+fn score_matches_pgmpy_and_learn_query_shd_work() {
+    let dir = scratch("flow");
+    let fx: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("bn/asia_scores.json")).unwrap())
+            .unwrap();
+    let out = bin()
+        .args(["bn", "score", "--score", "bic", "--json", "--csv"])
+        .arg(fixture("bn/asia_sample.csv"))
+        .arg("--bif")
+        .arg(fixture("bif/asia.bif.gz"))
+        .output()
+        .unwrap();
+    let ours = ok_json(&out)["score"].as_f64().unwrap();
+    let theirs = fx["dags"]["true"]["scores"]["bic"].as_f64().unwrap();
+    assert!((ours - theirs).abs() < 1e-9 * theirs.abs());
+
+    let learned = dir.join("asia.bif");
+    let out = bin()
+        .args(["bn", "learn", "--score", "bic", "--json", "--csv"])
+        .arg(fixture("bn/asia_sample.csv"))
+        .arg("--out")
+        .arg(&learned)
+        .output()
+        .unwrap();
+    let v = ok_json(&out);
+    assert!(v["edges"].as_array().unwrap().len() >= 4);
+    assert!(v["seconds"].as_f64().unwrap() >= 0.0);
+    // The reported score is the score of the network written (greedy search may stop below
+    // the true DAG's: on this sample it does, −4486.9 against −4481.0).
+    let out = bin()
+        .args(["bn", "score", "--score", "bic", "--json", "--csv"])
+        .arg(fixture("bn/asia_sample.csv"))
+        .arg("--bif")
+        .arg(&learned)
+        .output()
+        .unwrap();
+    let rescored = ok_json(&out)["score"].as_f64().unwrap();
+    assert!((rescored - v["score"].as_f64().unwrap()).abs() < 1e-9 * rescored.abs());
+
+    let out = bin()
+        .args(["bn", "shd", "--json", "--bif"])
+        .arg(&learned)
+        .arg("--bif")
+        .arg(fixture("bif/asia.bif.gz"))
+        .output()
+        .unwrap();
+    let d = ok_json(&out)["shd"].as_u64().unwrap();
+    assert!(d <= 12, "SHD {d}");
+
+    let out = bin()
+        .args([
+            "bn",
+            "query",
+            "--json",
+            "--target",
+            "lung,bronc",
+            "--evidence",
+            "smoke=yes,xray=yes",
+            "--bif",
+        ])
+        .arg(fixture("bif/asia.bif.gz"))
+        .output()
+        .unwrap();
+    let a = ok_json(&out);
+    let s: f64 = a["lung"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|p| p.as_f64().unwrap())
+        .sum();
+    assert!((s - 1.0).abs() < 1e-12);
+    assert!(a["lung"]["yes"].as_f64().unwrap() > 0.1);
+
+    let batch = dir.join("q.jsonl");
+    std::fs::write(
+        &batch,
+        "{\"evidence\": {\"smoke\": \"yes\", \"xray\": \"yes\"}, \"targets\": [\"lung\", \"bronc\"]}\n\
+         {\"evidence\": {}, \"targets\": [\"dysp\"], \"soft\": {\"asia\": [0.9, 0.1]}}\n\
+         {\"targets\": [\"tub\"], \"marginal\": {\"either\": [0.5, 0.5]}}\n",
+    )
+    .unwrap();
+    let out = bin()
+        .args(["bn", "query", "--queries"])
+        .arg(&batch)
+        .arg("--bif")
+        .arg(fixture("bif/asia.bif.gz"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    assert_eq!(lines[0], a, "batch answer equals the single query");
+}
+
+#[test]
+fn bad_input_is_one_line_exit_2() {
+    let dir = scratch("bad");
+    let asia = fixture("bif/asia.bif.gz");
+    let q = |args: &[&str]| {
+        bin()
+            .args(["bn", "query", "--bif"])
+            .arg(&asia)
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    fails(
+        &q(&["--target", "lung", "--evidence", "smoke=maybe"]),
+        "'maybe' is not a state of 'smoke' (states: yes, no)",
+    );
+    fails(
+        &q(&["--target", "lung", "--evidence", "smok=yes"]),
+        "unknown variable 'smok'",
+    );
+    fails(
+        &q(&["--target", "lung", "--soft", "smoke=0.2"]),
+        "'smoke': 1 values for 2 states",
+    );
+    fails(
+        &q(&["--target", "tub", "--evidence", "either=no,lung=yes"]),
+        "the evidence has probability 0",
+    );
+
+    let write = |name: &str, text: &str| -> PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let bad_bif = write(
+        "bad.bif",
+        "variable a { type discrete [ 2 ] { x, y }; }\nprobability ( a ) { table 0.5 0.5; }\n",
+    );
+    let out = bin()
+        .args(["bn", "query", "--target", "a", "--bif"])
+        .arg(&bad_bif)
+        .output()
+        .unwrap();
+    fails(&out, "bad.bif:2: expected ';', found '0.5'");
+    let sum = write(
+        "sum.bif",
+        "variable a { type discrete [ 2 ] { x, y }; }\nprobability ( a ) { table 0.5, 0.6; }\n",
+    );
+    let out = bin()
+        .args(["bn", "query", "--target", "a", "--bif"])
+        .arg(&sum)
+        .output()
+        .unwrap();
+    fails(&out, "a row summing to 1.1");
+    let cyc = write(
+        "cyc.bif",
+        "variable a { type discrete [ 2 ] { x, y }; }\nvariable b { type discrete [ 2 ] { x, y }; }\n\
+         probability ( a | b ) { (x) 0.5, 0.5; (y) 0.5, 0.5; }\nprobability ( b | a ) { (x) 0.5, 0.5; (y) 0.5, 0.5; }\n",
+    );
+    let out = bin()
+        .args(["bn", "query", "--target", "a", "--bif"])
+        .arg(&cyc)
+        .output()
+        .unwrap();
+    fails(&out, "the graph has a cycle");
+
+    let learn = |csv: &Path, out: &Path| {
+        bin()
+            .args(["bn", "learn", "--csv"])
+            .arg(csv)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let out_bif = dir.join("never.bif");
+    fails(
+        &learn(&write("ragged.csv", "a,b\nx,y\nx\n"), &out_bif),
+        "ragged.csv:3: 1 values where the header has 2",
+    );
+    fails(
+        &learn(&write("empty.csv", ""), &out_bif),
+        "empty.csv: no data rows",
+    );
+    assert!(!out_bif.exists());
+    let batch = write(
+        "bad.jsonl",
+        "{\"targets\": [\"lung\"]}\n{\"targets\": [\"nope\"]}\n",
+    );
+    let out = bin()
+        .args(["bn", "query", "--queries"])
+        .arg(&batch)
+        .arg("--bif")
+        .arg(&asia)
+        .output()
+        .unwrap();
+    fails(&out, "bad.jsonl:2: unknown variable 'nope'");
+}
