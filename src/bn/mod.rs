@@ -5,6 +5,7 @@ pub mod bif;
 pub mod cpdag;
 pub mod data;
 pub mod estimate;
+pub mod exact;
 pub mod network;
 pub mod score;
 pub mod search;

@@ -38,6 +38,7 @@ pub struct SearchOptions {
     /// Random restarts after the first climb: each perturbs the best DAG found by random moves
     /// and climbs again.
     pub restarts: usize,
+    /// Seed of tie-breaking between equally good moves and of the restarts.
     pub seed: u64,
 }
 
@@ -247,6 +248,7 @@ fn climb(
     start: Vec<Vec<usize>>,
     c: &Constraints,
     opts: &SearchOptions,
+    rng: &mut StdRng,
 ) -> (Vec<Vec<usize>>, f64, usize) {
     let mut parents = start;
     cache.fill(
@@ -276,11 +278,24 @@ fn climb(
                 .map(|(v, p)| Cache::key(*v, p))
                 .collect(),
         );
+        // The best move; ties (common: score-equivalent DAGs tie exactly) are broken uniformly
+        // at random, as a fixed scan order would bias every tied edge one way.
         let mut best: Option<(f64, Move)> = None;
+        let mut tied = 0u32;
         for (m, f) in moves.iter().zip(&fams) {
             let delta: f64 = f.iter().map(|(v, p)| cache.get(*v, p) - current[*v]).sum();
-            if best.is_none_or(|(d, _)| delta > d) {
-                best = Some((delta, *m));
+            match best {
+                Some((d, _)) if delta < d - 1e-9 * d.abs().max(1.0) => {}
+                Some((d, _)) if delta <= d + 1e-9 * d.abs().max(1.0) => {
+                    tied += 1;
+                    if rng.random_range(0..tied) == 0 {
+                        best = Some((delta.max(d), *m));
+                    }
+                }
+                _ => {
+                    best = Some((delta, *m));
+                    tied = 1;
+                }
             }
         }
         let Some((delta, m)) = best else { break };
@@ -333,8 +348,8 @@ pub fn hill_climb(data: &DiscreteData, opts: &SearchOptions) -> Result<SearchRes
         score: opts.score,
         map: HashMap::new(),
     };
-    let (mut best, mut best_score, mut best_steps) = climb(&mut cache, start, &c, opts);
     let mut rng = StdRng::seed_from_u64(opts.seed);
+    let (mut best, mut best_score, mut best_steps) = climb(&mut cache, start, &c, opts, &mut rng);
     for _ in 0..opts.restarts {
         // Perturb: a handful of random legal moves from the best DAG.
         let mut p = best.clone();
@@ -345,7 +360,7 @@ pub fn hill_climb(data: &DiscreteData, opts: &SearchOptions) -> Result<SearchRes
             }
             apply(&mut p, moves[rng.random_range(0..moves.len())]);
         }
-        let (q, s, steps) = climb(&mut cache, p, &c, opts);
+        let (q, s, steps) = climb(&mut cache, p, &c, opts, &mut rng);
         if s > best_score {
             (best, best_score, best_steps) = (q, s, steps);
         }

@@ -6,6 +6,7 @@ use clap::{Args, Subcommand, ValueEnum};
 use latentbn::bn::bif::{read_bif, write_bif};
 use latentbn::bn::cpdag::shd;
 use latentbn::bn::estimate::{Estimator, fit_parameters};
+use latentbn::bn::exact::{ExactOptions, exact_search};
 use latentbn::bn::score::Score;
 use latentbn::bn::search::{SearchOptions, hill_climb};
 use latentbn::bn::{DiscreteData, Network};
@@ -73,6 +74,9 @@ pub struct ScoreArgs {
 pub enum Method {
     /// Greedy hill climbing with a tabu list.
     Hc,
+    /// Exact search by dynamic programming over subsets (at most 20 variables; parent limit
+    /// 3 unless --max-parents is given).
+    Exact,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -220,15 +224,27 @@ fn learn(a: LearnArgs) -> anyhow::Result<()> {
         opts.whitelist = read_edges(p, &data)?;
     }
     let start = Instant::now();
-    let result = match a.method {
-        Method::Hc => hill_climb(&data, &opts)?,
+    let (parents, best) = match a.method {
+        Method::Hc => {
+            let r = hill_climb(&data, &opts)?;
+            (r.parents, r.score)
+        }
+        Method::Exact => exact_search(
+            &data,
+            &ExactOptions {
+                score: s,
+                max_parents: a.max_parents.unwrap_or(3),
+                blacklist: opts.blacklist.clone(),
+                whitelist: opts.whitelist.clone(),
+            },
+        )?,
     };
     let seconds = start.elapsed().as_secs_f64();
     let est = match a.params {
         ParamsName::Mle => Estimator::MaximumLikelihood,
         ParamsName::Bayes => Estimator::Bdeu(5.0),
     };
-    let net = fit_parameters(&data, &result.parents, est, "learned");
+    let net = fit_parameters(&data, &parents, est, "learned");
     write_bif(&net, &a.out).with_context(|| format!("{}: cannot write", a.out.display()))?;
     let edges: Vec<[&str; 2]> = net
         .edges()
@@ -236,13 +252,9 @@ fn learn(a: LearnArgs) -> anyhow::Result<()> {
         .map(|(u, v)| [net.vars[u].name.as_str(), net.vars[v].name.as_str()])
         .collect();
     if a.json {
-        print_json(&json!({"score": result.score, "edges": edges, "seconds": seconds}));
+        print_json(&json!({"score": best, "edges": edges, "seconds": seconds}));
     } else {
-        println!(
-            "{s} = {} with {} edges in {seconds:.3} s",
-            result.score,
-            edges.len()
-        );
+        println!("{s} = {best} with {} edges in {seconds:.3} s", edges.len());
         println!("wrote {}", a.out.display());
     }
     Ok(())

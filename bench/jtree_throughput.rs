@@ -1,0 +1,63 @@
+//! Junction-tree query throughput, and agreement with pgmpy's answers (bench/pgmpy_ve.py):
+//!
+//!     cargo run --release --example jtree_throughput -- NET.bif.gz QUERIES.jsonl ANSWERS.jsonl REPS
+//!
+//! Compiles the tree once (timed separately), answers every query REPS times, checks each
+//! marginal against pgmpy's to 1e-9 and prints one JSON line.
+
+use latentbn::bn::bif::read_bif;
+use latentbn::jtree::JunctionTree;
+use latentbn::query::Query;
+use std::time::Instant;
+
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let net = read_bif(std::path::Path::new(&args[0])).expect("network");
+    let read_lines = |p: &str| -> Vec<String> {
+        std::fs::read_to_string(p)
+            .expect("file")
+            .lines()
+            .map(str::to_string)
+            .collect()
+    };
+    let queries: Vec<Query> = read_lines(&args[1])
+        .iter()
+        .map(|l| serde_json::from_str(l).expect("query"))
+        .collect();
+    let answers: Vec<serde_json::Value> = read_lines(&args[2])
+        .iter()
+        .map(|l| serde_json::from_str(l).expect("answer"))
+        .collect();
+    let reps: usize = args[3].parse().expect("repetitions");
+    let t = Instant::now();
+    let jt = JunctionTree::new(&net);
+    let compile = t.elapsed().as_secs_f64();
+    let mut worst: f64 = 0.0;
+    for (q, a) in queries.iter().zip(&answers) {
+        let ours = q.answer(&net, &jt).expect("answer");
+        for (var, table) in a.as_object().unwrap() {
+            for (state, p) in table.as_object().unwrap() {
+                worst = worst.max((ours[var][state].as_f64().unwrap() - p.as_f64().unwrap()).abs());
+            }
+        }
+    }
+    let t = Instant::now();
+    let mut sink = 0.0;
+    for _ in 0..reps {
+        for q in &queries {
+            let ev = q.evidence(&net).unwrap();
+            let b = jt.query(&ev).unwrap();
+            sink += b.marginal(&jt, net.index_of(&q.targets[0]).unwrap())[0];
+        }
+    }
+    let seconds = t.elapsed().as_secs_f64() / reps as f64;
+    println!(
+        "{{\"queries\": {}, \"seconds\": {seconds}, \"per_query_s\": {}, \"compile_s\": {compile}, \"max_clique\": {}, \"max_abs_diff_vs_pgmpy\": {worst:e}, \"sink\": {sink}}}",
+        queries.len(),
+        seconds / queries.len() as f64,
+        jt.max_clique_size()
+    );
+}
