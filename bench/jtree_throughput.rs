@@ -49,8 +49,9 @@ fn main() {
     for _ in 0..reps {
         for q in &queries {
             let ev = q.evidence(&net).unwrap();
-            let b = jt.query(&ev).unwrap();
-            sink += b.marginal(&jt, net.index_of(&q.targets[0]).unwrap())[0];
+            let t = net.index_of(&q.targets[0]).unwrap();
+            let b = jt.query_targets(&ev, &[t]).unwrap();
+            sink += b.marginal(&jt, t)[0];
         }
     }
     let seconds = t.elapsed().as_secs_f64() / reps as f64;

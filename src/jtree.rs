@@ -1,8 +1,8 @@
 //! Exact inference in a discrete Bayesian network with the junction tree (Hugin architecture;
 //! Lauritzen & Spiegelhalter 1988, Jensen et al. 1990).
 //!
-//! Build: moralise the DAG, triangulate by greedy min-fill elimination (ties broken by the
-//! smaller clique table), keep the maximal elimination cliques, and join them by a maximum
+//! Build: moralise the DAG, triangulate by greedy elimination (min-fill and min-weight are both
+//! tried and the smaller total clique table kept), keep the maximal elimination cliques, and join them by a maximum
 //! spanning tree on separator size — separators may be empty, so forests and disconnected
 //! networks work. Each CPT goes to the smallest clique holding its family.
 //!
@@ -74,6 +74,12 @@ pub struct JunctionTree {
     root: usize,
     /// Smallest clique holding each variable.
     home: Vec<usize>,
+    /// Neighbours of each clique: (clique, edge index).
+    adj: Vec<Vec<(usize, usize)>>,
+    /// The calibrated tree without evidence: normalised clique marginals …
+    prior_tables: Vec<Vec<f64>>,
+    /// … and separator marginals, per edge.
+    prior_seps: Vec<Vec<f64>>,
 }
 
 /// Beliefs after one propagation.
@@ -81,6 +87,78 @@ pub struct JunctionTree {
 pub struct Beliefs {
     tables: Vec<Vec<f64>>,
     log_evidence: f64,
+}
+
+/// Sums a clique table into a separator table through a projection map.
+fn marginalise(table: &[f64], map: &[u32], len: usize) -> Vec<f64> {
+    let mut sep = vec![0.0; len];
+    for (&k, &t) in map.iter().zip(table) {
+        sep[k as usize] += t;
+    }
+    sep
+}
+
+/// Multiplies a clique table by ratio[k] = new[k] / old[k] (0 where old is 0) through a map.
+fn absorb(table: &mut [f64], map: &[u32], new: &[f64], old: &[f64]) {
+    let ratio: Vec<f64> = new
+        .iter()
+        .zip(old)
+        .map(|(&n, &o)| if o > 0.0 { n / o } else { 0.0 })
+        .collect();
+    for (&k, t) in map.iter().zip(table.iter_mut()) {
+        *t *= ratio[k as usize];
+    }
+}
+
+/// The maximal cliques of a greedy elimination of the undirected graph `adj`: each step removes
+/// the variable whose elimination adds the fewest fill edges (ties: smallest clique table), or
+/// with `by_weight` the one with the smallest clique table (ties: fewest fill edges).
+fn eliminate(adj: &[Vec<bool>], cards: &[usize], by_weight: bool) -> Vec<Vec<usize>> {
+    let n = adj.len();
+    let mut adj = adj.to_vec();
+    let mut alive = vec![true; n];
+    let mut cliques: Vec<Vec<usize>> = Vec::new();
+    for _ in 0..n {
+        let mut best = ((f64::INFINITY, f64::INFINITY), usize::MAX);
+        for v in (0..n).filter(|&v| alive[v]) {
+            let nb: Vec<usize> = (0..n).filter(|&u| alive[u] && adj[v][u]).collect();
+            let mut fill = 0usize;
+            for (i, &a) in nb.iter().enumerate() {
+                for &b in &nb[i + 1..] {
+                    if !adj[a][b] {
+                        fill += 1;
+                    }
+                }
+            }
+            let weight: f64 =
+                nb.iter().map(|&u| cards[u] as f64).product::<f64>() * cards[v] as f64;
+            let key = if by_weight {
+                (weight, fill as f64)
+            } else {
+                (fill as f64, weight)
+            };
+            if key < best.0 {
+                best = (key, v);
+            }
+        }
+        let v = best.1;
+        let nb: Vec<usize> = (0..n).filter(|&u| alive[u] && adj[v][u]).collect();
+        for &a in &nb {
+            for &b in &nb {
+                if a != b {
+                    adj[a][b] = true;
+                }
+            }
+        }
+        let mut c: Vec<usize> = nb.into_iter().chain([v]).collect();
+        c.sort_unstable();
+        if !cliques.iter().any(|k| c.iter().all(|x| k.contains(x))) {
+            cliques.retain(|k| !k.iter().all(|x| c.contains(x)));
+            cliques.push(c);
+        }
+        alive[v] = false;
+    }
+    cliques
 }
 
 /// Strides of a table over `cards`, the last variable fastest.
@@ -146,44 +224,19 @@ impl JunctionTree {
                 }
             }
         }
-        // Greedy min-fill elimination.
-        let mut alive = vec![true; n];
-        let mut raw_cliques: Vec<Vec<usize>> = Vec::new();
-        for _ in 0..n {
-            let mut best = (usize::MAX, f64::INFINITY, usize::MAX);
-            for v in (0..n).filter(|&v| alive[v]) {
-                let nb: Vec<usize> = (0..n).filter(|&u| alive[u] && adj[v][u]).collect();
-                let mut fill = 0;
-                for (i, &a) in nb.iter().enumerate() {
-                    for &b in &nb[i + 1..] {
-                        if !adj[a][b] {
-                            fill += 1;
-                        }
-                    }
-                }
-                let weight: f64 =
-                    nb.iter().map(|&u| cards[u] as f64).product::<f64>() * cards[v] as f64;
-                if (fill, weight) < (best.0, best.1) {
-                    best = (fill, weight, v);
-                }
-            }
-            let v = best.2;
-            let nb: Vec<usize> = (0..n).filter(|&u| alive[u] && adj[v][u]).collect();
-            for &a in &nb {
-                for &b in &nb {
-                    if a != b {
-                        adj[a][b] = true;
-                    }
-                }
-            }
-            let mut c: Vec<usize> = nb.into_iter().chain([v]).collect();
-            c.sort_unstable();
-            if !raw_cliques.iter().any(|k| c.iter().all(|x| k.contains(x))) {
-                raw_cliques.retain(|k| !k.iter().all(|x| c.contains(x)));
-                raw_cliques.push(c);
-            }
-            alive[v] = false;
-        }
+        // Triangulate twice — greedy min-fill and greedy min-weight — and keep the cheaper.
+        let size = |cs: &[Vec<usize>]| -> f64 {
+            cs.iter()
+                .map(|c| c.iter().map(|&v| cards[v] as f64).product::<f64>())
+                .sum()
+        };
+        let by_fill = eliminate(&adj, &cards, false);
+        let by_weight = eliminate(&adj, &cards, true);
+        let raw_cliques = if size(&by_weight) < size(&by_fill) {
+            by_weight
+        } else {
+            by_fill
+        };
         let m = raw_cliques.len();
         // Maximum spanning tree on separator size (Kruskal), joining components by empty ones.
         let mut pairs: Vec<(usize, usize, usize)> = Vec::new();
@@ -270,7 +323,7 @@ impl JunctionTree {
                 }
             }
         }
-        let edges = order
+        let edges: Vec<Edge> = order
             .iter()
             .rev()
             .filter(|&&c| c != root)
@@ -292,14 +345,34 @@ impl JunctionTree {
                 }
             })
             .collect();
-        Self {
+        let mut adj = vec![Vec::new(); m];
+        for (i, e) in edges.iter().enumerate() {
+            adj[e.parent].push((e.child, i));
+            adj[e.child].push((e.parent, i));
+        }
+        let mut jt = Self {
             names: net.vars.iter().map(|v| v.name.clone()).collect(),
             cards,
             cliques,
             edges,
             root,
             home,
+            adj,
+            prior_tables: Vec::new(),
+            prior_seps: Vec::new(),
+        };
+        // Calibrate once without evidence; targeted queries start from here. A network whose
+        // tables have no mass (all-zero CPT rows everywhere) keeps empty priors and is answered
+        // by full propagation only.
+        if let Ok(b) = jt.propagate_likelihoods(&[]) {
+            jt.prior_seps = jt
+                .edges
+                .iter()
+                .map(|e| marginalise(&b.tables[e.child], &e.child_map, e.sep_len))
+                .collect();
+            jt.prior_tables = b.tables;
         }
+        jt
     }
 
     /// Number of variables.
@@ -359,10 +432,7 @@ impl JunctionTree {
         let mut seps: Vec<Vec<f64>> = Vec::with_capacity(self.edges.len());
         // Collect: child → parent, each message normalised.
         for e in &self.edges {
-            let mut sep = vec![0.0; e.sep_len];
-            for (&k, &t) in e.child_map.iter().zip(&tables[e.child]) {
-                sep[k as usize] += t;
-            }
+            let mut sep = marginalise(&tables[e.child], &e.child_map, e.sep_len);
             let s: f64 = sep.iter().sum();
             if s.is_nan() || s <= 0.0 {
                 return Err(InferenceError::Impossible);
@@ -382,19 +452,9 @@ impl JunctionTree {
         tables[self.root].iter_mut().for_each(|t| *t /= z);
         // Distribute: parent → child, dividing out what the child sent.
         for (e, old) in self.edges.iter().zip(&seps).rev() {
-            let mut sep = vec![0.0; e.sep_len];
-            for (&k, &t) in e.parent_map.iter().zip(&tables[e.parent]) {
-                sep[k as usize] += t;
-            }
-            let ratio: Vec<f64> = sep
-                .iter()
-                .zip(old)
-                .map(|(&new, &o)| if o > 0.0 { new / o } else { 0.0 })
-                .collect();
+            let sep = marginalise(&tables[e.parent], &e.parent_map, e.sep_len);
             let child = &mut tables[e.child];
-            for (&k, t) in e.child_map.iter().zip(child.iter_mut()) {
-                *t *= ratio[k as usize];
-            }
+            absorb(child, &e.child_map, &sep, old);
             let s: f64 = child.iter().sum();
             if s > 0.0 {
                 child.iter_mut().for_each(|t| *t /= s);
@@ -406,10 +466,12 @@ impl JunctionTree {
         })
     }
 
-    /// Propagates `evidence` (at most one entry per variable).
-    pub fn query(&self, evidence: &[(usize, Evidence)]) -> Result<Beliefs, InferenceError> {
-        let mut lik: Vec<(usize, Vec<f64>)> = Vec::new();
-        let mut fixed: Vec<(usize, Vec<f64>)> = Vec::new();
+    /// Evidence as per-variable likelihoods, checked; `None` when some of it is fixed-marginal.
+    fn likelihoods(
+        &self,
+        evidence: &[(usize, Evidence)],
+    ) -> Result<Option<Vec<(usize, Vec<f64>)>>, InferenceError> {
+        let mut lik = Vec::with_capacity(evidence.len());
         for (v, ev) in evidence {
             self.check(*v, ev)?;
             match ev {
@@ -419,10 +481,146 @@ impl JunctionTree {
                     lik.push((*v, l));
                 }
                 Evidence::Virtual(l) => lik.push((*v, l.clone())),
-                Evidence::Marginal(q) => {
-                    let s: f64 = q.iter().sum();
-                    fixed.push((*v, q.iter().map(|x| x / s).collect()));
+                Evidence::Marginal(_) => return Ok(None),
+            }
+        }
+        Ok(Some(lik))
+    }
+
+    /// Like [`Self::query`], but only the beliefs of the cliques holding `targets` are made
+    /// current (read them with [`Beliefs::marginal`] for those variables only). It starts from the
+    /// calibrated tree without evidence and passes Hugin ratio messages only inside the smallest
+    /// subtree joining the evidence and the targets — elsewhere every message would be 1 — which
+    /// is what makes single queries fast. Falls back to full propagation for fixed-marginal
+    /// evidence.
+    pub fn query_targets(
+        &self,
+        evidence: &[(usize, Evidence)],
+        targets: &[usize],
+    ) -> Result<Beliefs, InferenceError> {
+        let Some(lik) = self.likelihoods(evidence)? else {
+            return self.query(evidence);
+        };
+        if targets.is_empty() || self.prior_tables.is_empty() {
+            return self.query(evidence);
+        }
+        let m = self.cliques.len();
+        let root = self.home[targets[0]];
+        // Orient the tree from the root.
+        let (mut parent, mut via) = (vec![usize::MAX; m], vec![usize::MAX; m]);
+        parent[root] = root;
+        let mut order = Vec::with_capacity(m);
+        order.push(root);
+        let mut head = 0;
+        while head < order.len() {
+            let c = order[head];
+            head += 1;
+            for &(d, e) in &self.adj[c] {
+                if parent[d] == usize::MAX {
+                    parent[d] = c;
+                    via[d] = e;
+                    order.push(d);
                 }
+            }
+        }
+        // The subtree joining the root, the evidence and the other targets.
+        let mut marked = vec![false; m];
+        marked[root] = true;
+        for start in lik
+            .iter()
+            .map(|(v, _)| self.home[*v])
+            .chain(targets.iter().map(|&t| self.home[t]))
+        {
+            let mut c = start;
+            while !marked[c] {
+                marked[c] = true;
+                c = parent[c];
+            }
+        }
+        let mut tables: Vec<Vec<f64>> = vec![Vec::new(); m];
+        for &c in &order {
+            if marked[c] {
+                tables[c] = self.prior_tables[c].clone();
+            }
+        }
+        for (v, l) in &lik {
+            let c = &self.cliques[self.home[*v]];
+            let pos = c
+                .vars
+                .iter()
+                .position(|x| x == v)
+                .expect("home clique holds the variable");
+            let stride: usize = c.cards[pos + 1..].iter().product();
+            let card = c.cards[pos];
+            for (i, t) in tables[self.home[*v]].iter_mut().enumerate() {
+                *t *= l[(i / stride) % card];
+            }
+        }
+        // Maps of the edge into c from its parent, as (c's map, parent's map).
+        let maps = |c: usize| {
+            let e = &self.edges[via[c]];
+            if e.child == c {
+                (&e.child_map, &e.parent_map, e)
+            } else {
+                (&e.parent_map, &e.child_map, e)
+            }
+        };
+        let mut log_evidence = 0.0;
+        let mut sent: Vec<Vec<f64>> = vec![Vec::new(); self.edges.len()];
+        for &c in order.iter().rev() {
+            if !marked[c] || c == root {
+                continue;
+            }
+            let (cmap, pmap, e) = maps(c);
+            let mut sep = marginalise(&tables[c], cmap, e.sep_len);
+            let s: f64 = sep.iter().sum();
+            if s.is_nan() || s <= 0.0 {
+                return Err(InferenceError::Impossible);
+            }
+            sep.iter_mut().for_each(|x| *x /= s);
+            log_evidence += s.ln();
+            absorb(&mut tables[parent[c]], pmap, &sep, &self.prior_seps[via[c]]);
+            sent[via[c]] = sep;
+        }
+        let z: f64 = tables[root].iter().sum();
+        if z.is_nan() || z <= 0.0 {
+            return Err(InferenceError::Impossible);
+        }
+        log_evidence += z.ln();
+        tables[root].iter_mut().for_each(|t| *t /= z);
+        for &c in &order {
+            if !marked[c] || c == root {
+                continue;
+            }
+            let (cmap, pmap, e) = maps(c);
+            let sep = marginalise(&tables[parent[c]], pmap, e.sep_len);
+            absorb(&mut tables[c], cmap, &sep, &sent[via[c]]);
+            let s: f64 = tables[c].iter().sum();
+            if s > 0.0 {
+                tables[c].iter_mut().for_each(|t| *t /= s);
+            }
+        }
+        Ok(Beliefs {
+            tables,
+            log_evidence,
+        })
+    }
+
+    /// Propagates `evidence` (at most one entry per variable).
+    pub fn query(&self, evidence: &[(usize, Evidence)]) -> Result<Beliefs, InferenceError> {
+        let (fixed_ev, other): (Vec<_>, Vec<_>) = evidence
+            .iter()
+            .cloned()
+            .partition(|(_, e)| matches!(e, Evidence::Marginal(_)));
+        let mut lik = self
+            .likelihoods(&other)?
+            .expect("no fixed-marginal evidence left");
+        let mut fixed: Vec<(usize, Vec<f64>)> = Vec::new();
+        for (v, ev) in &fixed_ev {
+            self.check(*v, ev)?;
+            if let Evidence::Marginal(q) = ev {
+                let s: f64 = q.iter().sum();
+                fixed.push((*v, q.iter().map(|x| x / s).collect()));
             }
         }
         if fixed.is_empty() {
@@ -608,6 +806,36 @@ mod tests {
                     );
                 }
                 assert!((b.log_evidence() - z.ln()).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn targeted_queries_equal_full_propagation() {
+        let net = parse_bif(NET, "t.bif").unwrap();
+        let jt = JunctionTree::new(&net);
+        let cases: Vec<Vec<(usize, Evidence)>> = vec![
+            vec![],
+            vec![(3, Evidence::Hard(1))],
+            vec![
+                (3, Evidence::Hard(0)),
+                (1, Evidence::Virtual(vec![0.2, 1.0, 0.5])),
+            ],
+            vec![(4, Evidence::Hard(1)), (2, Evidence::Hard(0))],
+        ];
+        for ev in &cases {
+            let full = jt.query(ev).unwrap();
+            for t in 0..5 {
+                for other in 0..5 {
+                    let b = jt.query_targets(ev, &[t, other]).unwrap();
+                    for v in [t, other] {
+                        let (a, f) = (b.marginal(&jt, v), full.marginal(&jt, v));
+                        for k in 0..a.len() {
+                            assert!((a[k] - f[k]).abs() < 1e-14, "{ev:?} {v}: {a:?} vs {f:?}");
+                        }
+                    }
+                    assert!((b.log_evidence() - full.log_evidence()).abs() < 1e-12);
+                }
             }
         }
     }

@@ -182,7 +182,7 @@ impl Query {
             }
             out.insert(self.targets.join(","), Value::Object(cells));
         } else {
-            let beliefs = jt.query(&evidence)?;
+            let beliefs = jt.query_targets(&evidence, &targets)?;
             for (&t, name) in targets.iter().zip(&self.targets) {
                 let m = beliefs.marginal(jt, t);
                 let cells: Map<String, Value> = net.vars[t]

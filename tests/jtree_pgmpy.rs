@@ -52,6 +52,13 @@ fn marginals_match_pgmpy_on_five_networks() {
                 "{name} {q}: P(e) {ours_p} vs {p_ev}"
             );
             let m = b.marginal(&jt, t);
+            let mt = jt.query_targets(&evidence, &[t]).unwrap().marginal(&jt, t);
+            for k in 0..m.len() {
+                assert!(
+                    (m[k] - mt[k]).abs() < 1e-12,
+                    "{name} {q}: targeted {mt:?} vs full {m:?}"
+                );
+            }
             for (state, p) in q["marginal"].as_object().unwrap() {
                 let k = net.vars[t].states.iter().position(|s| s == state).unwrap();
                 let p = p.as_f64().unwrap();
