@@ -29,6 +29,9 @@ pub enum Evidence {
     Marginal(Vec<f64>),
 }
 
+/// Per-variable likelihood vectors: hard and virtual evidence as the tree absorbs it.
+type Likelihoods = Vec<(usize, Vec<f64>)>;
+
 /// Why a query has no answer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum InferenceError {
