@@ -473,7 +473,7 @@ impl JunctionTree {
     fn likelihoods(
         &self,
         evidence: &[(usize, Evidence)],
-    ) -> Result<Option<Vec<(usize, Vec<f64>)>>, InferenceError> {
+    ) -> Result<Option<Likelihoods>, InferenceError> {
         let mut lik = Vec::with_capacity(evidence.len());
         for (v, ev) in evidence {
             self.check(*v, ev)?;
