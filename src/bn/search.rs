@@ -102,6 +102,30 @@ impl Move {
     }
 }
 
+/// A fixed random priority per ordered pair of variables, for breaking ties between moves.
+struct Priority {
+    n: usize,
+    pair: Vec<u32>,
+}
+
+impl Priority {
+    fn new(n: usize, rng: &mut StdRng) -> Self {
+        Self {
+            n,
+            pair: (0..n * n).map(|_| rng.random()).collect(),
+        }
+    }
+
+    /// Larger wins: the kind first (add > remove > reverse), then the pair.
+    fn rank(&self, m: Move) -> (u8, u32) {
+        match m {
+            Move::Add(u, v) => (2, self.pair[u * self.n + v]),
+            Move::Remove(u, v) => (1, self.pair[u * self.n + v]),
+            Move::Reverse(u, v) => (0, self.pair[u * self.n + v]),
+        }
+    }
+}
+
 /// Family-score cache keyed by (child, sorted parents).
 struct Cache<'a> {
     data: &'a DiscreteData,
@@ -140,28 +164,6 @@ impl Cache<'_> {
     }
 }
 
-/// Is there a directed path from `from` to `to` (optionally ignoring the edge from → skip)?
-fn reaches(children: &[Vec<usize>], from: usize, to: usize, skip: Option<usize>) -> bool {
-    let mut seen = vec![false; children.len()];
-    let mut stack = vec![from];
-    seen[from] = true;
-    while let Some(x) = stack.pop() {
-        for &c in &children[x] {
-            if x == from && Some(c) == skip {
-                continue;
-            }
-            if c == to {
-                return true;
-            }
-            if !seen[c] {
-                seen[c] = true;
-                stack.push(c);
-            }
-        }
-    }
-    false
-}
-
 fn children_of(parents: &[Vec<usize>]) -> Vec<Vec<usize>> {
     let mut ch = vec![Vec::new(); parents.len()];
     for (v, ps) in parents.iter().enumerate() {
@@ -178,30 +180,28 @@ struct Constraints {
     max_parents: usize,
 }
 
-/// The legal moves from `parents`, each with the families it needs scored.
+/// The legal moves from `parents`: additions that keep the graph acyclic, removals and
+/// reversals (when no other path joins the pair), within the constraints.
 fn legal_moves(parents: &[Vec<usize>], c: &Constraints) -> Vec<Move> {
     let n = parents.len();
+    let reach = reachability(parents);
     let children = children_of(parents);
     let mut moves = Vec::new();
     for v in 0..n {
-        for u in 0..n {
-            if u == v {
-                continue;
-            }
+        for u in (0..n).filter(|&u| u != v) {
             if parents[v].contains(&u) {
-                if !c.white.contains(&(u, v)) {
-                    moves.push(Move::Remove(u, v));
-                    if !c.black.contains(&(v, u))
-                        && parents[u].len() < c.max_parents
-                        && !reaches(&children, u, v, Some(v))
-                    {
-                        moves.push(Move::Reverse(u, v));
-                    }
+                if c.white.contains(&(u, v)) {
+                    continue;
+                }
+                moves.push(Move::Remove(u, v));
+                let other_path = children[u].iter().any(|&w| w != v && has(&reach[w], v));
+                if !c.black.contains(&(v, u)) && parents[u].len() < c.max_parents && !other_path {
+                    moves.push(Move::Reverse(u, v));
                 }
             } else if !parents[u].contains(&v)
                 && !c.black.contains(&(u, v))
                 && parents[v].len() < c.max_parents
-                && !reaches(&children, v, u, None)
+                && !has(&reach[v], u)
             {
                 moves.push(Move::Add(u, v));
             }
@@ -242,14 +242,45 @@ fn apply(parents: &mut [Vec<usize>], m: Move) {
     }
 }
 
+/// Descendants of every variable as bitsets (`reach[a]` holds every b with a path a ⇝ b).
+fn reachability(parents: &[Vec<usize>]) -> Vec<Vec<u64>> {
+    let n = parents.len();
+    let words = n.div_ceil(64);
+    let order =
+        super::network::topological_order(parents).expect("the search keeps the graph acyclic");
+    let children = children_of(parents);
+    let mut reach = vec![vec![0u64; words]; n];
+    for &a in order.iter().rev() {
+        let mut r = vec![0u64; words];
+        for &c in &children[a] {
+            r[c / 64] |= 1 << (c % 64);
+            for (x, y) in r.iter_mut().zip(&reach[c]) {
+                *x |= y;
+            }
+        }
+        reach[a] = r;
+    }
+    reach
+}
+
+fn has(bits: &[u64], b: usize) -> bool {
+    bits[b / 64] >> (b % 64) & 1 == 1
+}
+
 /// One climb from `start`.
+///
+/// Every move's gain is a sum of family gains: add(u → v) = s(v, pa(v) + u) − s(v, pa(v)),
+/// remove likewise, reverse(u → v) = remove-gain(u, v) + add-gain(v, u). The gains of the
+/// families into x are kept in column x of two n×n tables and recomputed only when a move
+/// changes pa(x); legality is read from a reachability table rebuilt each step.
 fn climb(
     cache: &mut Cache<'_>,
     start: Vec<Vec<usize>>,
     c: &Constraints,
     opts: &SearchOptions,
-    rng: &mut StdRng,
+    priority: &Priority,
 ) -> (Vec<Vec<usize>>, f64, usize) {
+    let n = start.len();
     let mut parents = start;
     cache.fill(
         parents
@@ -263,52 +294,92 @@ fn climb(
         .enumerate()
         .map(|(v, p)| cache.get(v, p))
         .collect();
+    // gain_add[u * n + x], gain_rem[u * n + x]: the change of family x's score.
+    let mut gain_add = vec![f64::NEG_INFINITY; n * n];
+    let mut gain_rem = vec![f64::NEG_INFINITY; n * n];
+    let mut dirty: Vec<usize> = (0..n).collect();
     let mut tabu: VecDeque<Move> = VecDeque::new();
+    let mut tabu_count: HashMap<Move, usize> = HashMap::new();
     let mut steps = 0;
     while steps < opts.max_iters {
-        let moves: Vec<Move> = legal_moves(&parents, c)
-            .into_iter()
-            .filter(|m| !tabu.contains(m))
-            .collect();
-        let fams: Vec<Vec<(usize, Vec<usize>)>> =
-            moves.iter().map(|&m| touched(&parents, m)).collect();
-        cache.fill(
-            fams.iter()
-                .flatten()
-                .map(|(v, p)| Cache::key(*v, p))
-                .collect(),
-        );
-        // The best move; ties (common: score-equivalent DAGs tie exactly) are broken uniformly
-        // at random, as a fixed scan order would bias every tied edge one way.
+        // Refresh the gains of the families that changed.
+        let mut keys = Vec::new();
+        for &x in &dirty {
+            for u in (0..n).filter(|&u| u != x) {
+                let mut p = parents[x].clone();
+                if let Some(i) = p.iter().position(|&y| y == u) {
+                    p.remove(i);
+                } else {
+                    p.push(u);
+                }
+                keys.push(Cache::key(x, &p));
+            }
+        }
+        cache.fill(keys);
+        for &x in &dirty {
+            for u in (0..n).filter(|&u| u != x) {
+                let i = u * n + x;
+                let present = parents[x].contains(&u);
+                let mut p = parents[x].clone();
+                if present {
+                    p.retain(|&y| y != u);
+                    gain_rem[i] = cache.get(x, &p) - current[x];
+                    gain_add[i] = f64::NEG_INFINITY;
+                } else {
+                    p.push(u);
+                    gain_add[i] = cache.get(x, &p) - current[x];
+                    gain_rem[i] = f64::NEG_INFINITY;
+                }
+            }
+        }
+        // The best legal, non-tabu move. Ties are common (score-equivalent DAGs tie exactly)
+        // and are broken by a fixed random priority of the moves drawn once per search from
+        // the seed: a consistent preference acts like a variable order, where re-drawing at
+        // every step orients tied edges inconsistently and builds spurious v-structures
+        // (measured on ALARM: the median BIC of 10 seeds fell by ~350). Among tied kinds,
+        // additions come first, then removals, then reversals, as in pgmpy's move generator.
         let mut best: Option<(f64, Move)> = None;
-        let mut tied = 0u32;
-        for (m, f) in moves.iter().zip(&fams) {
-            let delta: f64 = f.iter().map(|(v, p)| cache.get(*v, p) - current[*v]).sum();
-            match best {
-                Some((d, _)) if delta < d - 1e-9 * d.abs().max(1.0) => {}
-                Some((d, _)) if delta <= d + 1e-9 * d.abs().max(1.0) => {
-                    tied += 1;
-                    if rng.random_range(0..tied) == 0 {
-                        best = Some((delta.max(d), *m));
-                    }
+        for m in legal_moves(&parents, c) {
+            if tabu_count.contains_key(&m) {
+                continue;
+            }
+            let delta = match m {
+                Move::Add(u, v) => gain_add[u * n + v],
+                Move::Remove(u, v) => gain_rem[u * n + v],
+                Move::Reverse(u, v) => gain_rem[u * n + v] + gain_add[v * n + u],
+            };
+            let better = match best {
+                None => true,
+                Some((d, bm)) => {
+                    let tol = 1e-9 * d.abs().max(1.0);
+                    delta > d + tol || (delta >= d - tol && priority.rank(m) > priority.rank(bm))
                 }
-                _ => {
-                    best = Some((delta, *m));
-                    tied = 1;
-                }
+            };
+            if better {
+                best = Some((delta, m));
             }
         }
         let Some((delta, m)) = best else { break };
         if delta < opts.epsilon {
             break;
         }
+        dirty.clear();
         for (v, p) in touched(&parents, m) {
             current[v] = cache.get(v, &p);
+            dirty.push(v);
         }
         apply(&mut parents, m);
-        tabu.push_back(m.inverse());
+        let inv = m.inverse();
+        tabu.push_back(inv);
+        *tabu_count.entry(inv).or_insert(0) += 1;
         if tabu.len() > opts.tabu {
-            tabu.pop_front();
+            let old = tabu.pop_front().expect("non-empty");
+            if let Some(k) = tabu_count.get_mut(&old) {
+                *k -= 1;
+                if *k == 0 {
+                    tabu_count.remove(&old);
+                }
+            }
         }
         steps += 1;
     }
@@ -349,7 +420,8 @@ pub fn hill_climb(data: &DiscreteData, opts: &SearchOptions) -> Result<SearchRes
         map: HashMap::new(),
     };
     let mut rng = StdRng::seed_from_u64(opts.seed);
-    let (mut best, mut best_score, mut best_steps) = climb(&mut cache, start, &c, opts, &mut rng);
+    let priority = Priority::new(n, &mut rng);
+    let (mut best, mut best_score, mut best_steps) = climb(&mut cache, start, &c, opts, &priority);
     for _ in 0..opts.restarts {
         // Perturb: a handful of random legal moves from the best DAG.
         let mut p = best.clone();
@@ -360,7 +432,7 @@ pub fn hill_climb(data: &DiscreteData, opts: &SearchOptions) -> Result<SearchRes
             }
             apply(&mut p, moves[rng.random_range(0..moves.len())]);
         }
-        let (q, s, steps) = climb(&mut cache, p, &c, opts, &mut rng);
+        let (q, s, steps) = climb(&mut cache, p, &c, opts, &priority);
         if s > best_score {
             (best, best_score, best_steps) = (q, s, steps);
         }

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Side-by-side BN benchmarks against pgmpy 1.1.2 on this machine (see BENCHMARKS.md).
+#   bash bench/run_bn.sh [PYTHON]     PYTHON: an interpreter with pgmpy==1.1.2
+set -euo pipefail
+cd "$(dirname "$0")/.."
+py=${1:-../venv-bn/bin/python}
+out=$(mktemp -d)
+cargo build --release --locked --examples --bin latentbn
+bin=${CARGO_TARGET_DIR:-target}/release/latentbn
+ex=${CARGO_TARGET_DIR:-target}/release/examples
+echo "# hill climbing, BIC, 5000 rows of ALARM; pgmpy under five hash seeds (its tie order)"
+for h in 0 1 2 3 4; do
+  PYTHONHASHSEED=$h "$py" bench/pgmpy_hc.py "$out" 5000 0
+  echo "  pgmpy SHD to truth: $("$bin" bn shd --bif "$out/alarm_true.bif" --bif "$out/pgmpy_hc.bif")"
+done
+for r in 0 10; do
+  for s in 0 1 2 3 4 5 6 7 8 9; do
+    "$bin" bn learn --csv "$out/alarm_5000.csv" --restarts $r --seed $s --json --out "$out/ours.bif" \
+      | python3 -c "import json,sys; d=json.load(sys.stdin); print('latentbn restarts=$r seed=$s', d['score'], d['seconds'], end=' ')"
+    echo "SHD $("$bin" bn shd --bif "$out/alarm_true.bif" --bif "$out/ours.bif")"
+  done
+done
+echo "# junction tree vs VariableElimination, 100 random queries with 3 observed variables"
+for n in alarm hepar2 win95pts andes; do
+  "$py" bench/pgmpy_ve.py $n 100 "$out"
+  "$ex/jtree_throughput" tests/fixtures/bif/$n.bif.gz "$out/${n}_queries.jsonl" "$out/${n}_answers.jsonl" 20
+done
