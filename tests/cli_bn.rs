@@ -144,6 +144,41 @@ fn score_matches_pgmpy_and_learn_query_shd_work() {
 }
 
 #[test]
+fn bootstrap_reports_strength_and_direction_per_pair() {
+    let out = bin()
+        .args([
+            "bn",
+            "bootstrap",
+            "--resamples",
+            "12",
+            "--seed",
+            "4",
+            "--json",
+            "--csv",
+        ])
+        .arg(fixture("bn/asia_sample.csv"))
+        .output()
+        .unwrap();
+    let rows = ok_json(&out);
+    let rows = rows.as_array().unwrap();
+    assert!(!rows.is_empty());
+    for r in rows {
+        let (s, d) = (
+            r["strength"].as_f64().unwrap(),
+            r["direction"].as_f64().unwrap(),
+        );
+        assert!(s > 0.0 && s <= 1.0 && (0.0..=1.0).contains(&d), "{r}");
+        // A strength is a whole number of resamples out of 12.
+        assert!((s * 12.0 - (s * 12.0).round()).abs() < 1e-9);
+    }
+    // smoke → bronc is one of asia's strongest dependencies.
+    assert!(rows.iter().any(|r| r["from"] == "smoke"
+        && r["to"] == "bronc"
+        && r["strength"].as_f64().unwrap() == 1.0
+        || r["from"] == "bronc" && r["to"] == "smoke" && r["strength"].as_f64().unwrap() == 1.0));
+}
+
+#[test]
 fn bad_input_is_one_line_exit_2() {
     let dir = scratch("bad");
     let asia = fixture("bif/asia.bif.gz");

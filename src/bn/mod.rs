@@ -2,6 +2,7 @@
 //! parameter learning. Exact inference lives in [`crate::jtree`].
 
 pub mod bif;
+pub mod bootstrap;
 pub mod cpdag;
 pub mod data;
 pub mod estimate;

@@ -4,6 +4,7 @@ use super::print_json;
 use anyhow::{Context, anyhow, bail};
 use clap::{Args, Subcommand, ValueEnum};
 use latentbn::bn::bif::{read_bif, write_bif};
+use latentbn::bn::bootstrap::arc_strength;
 use latentbn::bn::cpdag::shd;
 use latentbn::bn::estimate::{Estimator, fit_parameters};
 use latentbn::bn::exact::{ExactOptions, exact_search};
@@ -27,6 +28,9 @@ pub enum BnCommand {
     Query(QueryArgs),
     /// Structural Hamming distance between the CPDAGs of two networks.
     Shd(ShdArgs),
+    /// Bootstrap arc strength: how often each arc appears, and in which direction, over
+    /// resamples of the rows.
+    Bootstrap(BootstrapArgs),
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -87,8 +91,9 @@ pub enum ParamsName {
     Bayes,
 }
 
+/// Data and search settings shared by `learn` and `bootstrap`.
 #[derive(Args, Debug)]
-pub struct LearnArgs {
+pub struct SearchArgs {
     /// Data: CSV with a header of variable names, cells are state names.
     #[arg(long, value_name = "DATA.csv")]
     csv: PathBuf,
@@ -106,17 +111,43 @@ pub struct LearnArgs {
     /// Random restarts after the first climb.
     #[arg(long, value_name = "R", default_value_t = 0)]
     restarts: usize,
-    /// Seed of the restarts' perturbations.
+    /// Seed of tie-breaking between equally good moves, of restarts and of resampling.
     #[arg(long, value_name = "S", default_value_t = 0)]
     seed: u64,
-    #[arg(long, value_enum, default_value = "hc")]
-    method: Method,
     /// Forbidden edges: a CSV of FROM,TO variable names, one edge a line.
     #[arg(long, value_name = "FILE")]
     blacklist: Option<PathBuf>,
     /// Required edges (bnlearn's whitelist), same format.
     #[arg(long, value_name = "FILE")]
     whitelist: Option<PathBuf>,
+}
+
+impl SearchArgs {
+    /// The data and the hill-climbing options these flags describe.
+    fn load(&self) -> anyhow::Result<(DiscreteData, SearchOptions)> {
+        let s = score_of(self.score, self.ess)?;
+        let data = DiscreteData::read_csv(&self.csv)?;
+        let mut opts = SearchOptions::new(s);
+        opts.max_parents = self.max_parents;
+        opts.tabu = self.tabu;
+        opts.restarts = self.restarts;
+        opts.seed = self.seed;
+        if let Some(p) = &self.blacklist {
+            opts.blacklist = read_edges(p, &data)?;
+        }
+        if let Some(p) = &self.whitelist {
+            opts.whitelist = read_edges(p, &data)?;
+        }
+        Ok((data, opts))
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct LearnArgs {
+    #[command(flatten)]
+    search: SearchArgs,
+    #[arg(long, value_enum, default_value = "hc")]
+    method: Method,
     /// How the CPTs of the learned structure are estimated.
     #[arg(long, value_enum, default_value = "bayes")]
     params: ParamsName,
@@ -124,6 +155,18 @@ pub struct LearnArgs {
     #[arg(long, value_name = "NET.bif")]
     out: PathBuf,
     /// Print `{"score": …, "edges": [["FROM","TO"], …], "seconds": …}`.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct BootstrapArgs {
+    #[command(flatten)]
+    search: SearchArgs,
+    /// Number of bootstrap resamples.
+    #[arg(long, value_name = "R", default_value_t = 100)]
+    resamples: usize,
+    /// Print `[{"from", "to", "strength", "direction"}, …]`.
     #[arg(long)]
     json: bool,
 }
@@ -171,6 +214,7 @@ pub fn run(cmd: BnCommand) -> anyhow::Result<()> {
         BnCommand::Learn(a) => learn(a),
         BnCommand::Query(a) => query(a),
         BnCommand::Shd(a) => shd_cmd(a),
+        BnCommand::Bootstrap(a) => bootstrap(a),
     }
 }
 
@@ -210,19 +254,8 @@ fn read_edges(path: &Path, data: &DiscreteData) -> anyhow::Result<Vec<(usize, us
 }
 
 fn learn(a: LearnArgs) -> anyhow::Result<()> {
-    let s = score_of(a.score, a.ess)?;
-    let data = DiscreteData::read_csv(&a.csv)?;
-    let mut opts = SearchOptions::new(s);
-    opts.max_parents = a.max_parents;
-    opts.tabu = a.tabu;
-    opts.restarts = a.restarts;
-    opts.seed = a.seed;
-    if let Some(p) = &a.blacklist {
-        opts.blacklist = read_edges(p, &data)?;
-    }
-    if let Some(p) = &a.whitelist {
-        opts.whitelist = read_edges(p, &data)?;
-    }
+    let (data, opts) = a.search.load()?;
+    let s = opts.score;
     let start = Instant::now();
     let (parents, best) = match a.method {
         Method::Hc => {
@@ -233,7 +266,7 @@ fn learn(a: LearnArgs) -> anyhow::Result<()> {
             &data,
             &ExactOptions {
                 score: s,
-                max_parents: a.max_parents.unwrap_or(3),
+                max_parents: a.search.max_parents.unwrap_or(3),
                 blacklist: opts.blacklist.clone(),
                 whitelist: opts.whitelist.clone(),
             },
@@ -348,6 +381,34 @@ fn shd_cmd(a: ShdArgs) -> anyhow::Result<()> {
         print_json(&json!({"shd": d}));
     } else {
         println!("{d}");
+    }
+    Ok(())
+}
+
+fn bootstrap(a: BootstrapArgs) -> anyhow::Result<()> {
+    if a.resamples == 0 {
+        bail!("--resamples 0: need at least one resample");
+    }
+    let (data, opts) = a.search.load()?;
+    let arcs = arc_strength(&data, &opts, a.resamples, a.search.seed)?;
+    let name = |v: usize| data.vars[v].name.as_str();
+    if a.json {
+        let rows: Vec<_> = arcs
+            .iter()
+            .map(|s| json!({"from": name(s.from), "to": name(s.to), "strength": s.strength, "direction": s.direction}))
+            .collect();
+        print_json(&json!(rows));
+    } else {
+        println!("from,to,strength,direction");
+        for s in &arcs {
+            println!(
+                "{},{},{:.4},{:.4}",
+                name(s.from),
+                name(s.to),
+                s.strength,
+                s.direction
+            );
+        }
     }
     Ok(())
 }
