@@ -128,6 +128,14 @@ pub fn jitchol(a: MatRef<'_, f64>, what: &'static str) -> Result<(Mat<f64>, f64)
 /// Inputs above 700 are clamped (the ψ exponents are never positive beyond round-off).
 #[inline(always)]
 pub fn exp_nonpositive(x: f64) -> f64 {
+    exp_poly::<false>(x)
+}
+
+/// [`exp_nonpositive`] with the polynomial evaluated by fused multiply-adds when `FMA` (only in
+/// functions compiled for a processor that has them).
+#[inline(always)]
+fn exp_poly<const FMA: bool>(x: f64) -> f64 {
+    let madd = |a: f64, b: f64, c: f64| if FMA { a.mul_add(b, c) } else { a * b + c };
     const LOG2E: f64 = std::f64::consts::LOG2_E;
     const LN2_HI: f64 = 6.931_471_803_691_238e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
@@ -153,7 +161,7 @@ pub fn exp_nonpositive(x: f64) -> f64 {
         1.0,
         1.0,
     ] {
-        p = p * r + c;
+        p = madd(p, r, c);
     }
     let ki = t.to_bits().wrapping_sub(MAGIC.to_bits());
     let scale = f64::from_bits(ki.wrapping_add(1023) << 52);
@@ -163,35 +171,52 @@ pub fn exp_nonpositive(x: f64) -> f64 {
 /// xs[i] ← [`exp_nonpositive`](xs[i] + shift[i]), with AVX-512 or AVX2 where the processor has
 /// them.
 pub fn exp_shifted_in_place(xs: &mut [f64], shift: &[f64]) {
-    fn each(xs: &mut [f64], shift: &[f64]) {
+    #[inline(always)]
+    fn each<const FMA: bool>(xs: &mut [f64], shift: &[f64]) {
         xs.iter_mut()
             .zip(shift)
-            .for_each(|(v, s)| *v = exp_nonpositive(*v + s));
+            .for_each(|(v, s)| *v = exp_poly::<FMA>(*v + s));
     }
     #[cfg(target_arch = "x86_64")]
     {
-        #[target_feature(enable = "avx512f")]
+        #[target_feature(enable = "avx512f,fma")]
         fn widest(xs: &mut [f64], shift: &[f64]) {
-            each(xs, shift)
+            each::<true>(xs, shift)
         }
-        #[target_feature(enable = "avx2")]
+        #[target_feature(enable = "avx2,fma")]
         fn wide(xs: &mut [f64], shift: &[f64]) {
-            each(xs, shift)
+            each::<true>(xs, shift)
         }
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: AVX-512F support was just detected at run time.
+        let fma = std::arch::is_x86_feature_detected!("fma");
+        if fma && std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: AVX-512F and FMA support were just detected at run time.
             unsafe { widest(xs, shift) };
             clean_simd_state();
             return;
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 support was just detected at run time.
+        if fma && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 and FMA support were just detected at run time.
             unsafe { wide(xs, shift) };
             clean_simd_state();
             return;
         }
     }
-    each(xs, shift)
+    each::<false>(xs, shift)
+}
+
+/// Σ xs with eight independent partial sums, so the loop vectorises and is not bound by the
+/// latency of one chain of additions (the rounding differs from a left-to-right sum only in
+/// the last bits).
+pub fn sum(xs: &[f64]) -> f64 {
+    let mut acc = [0.0; 8];
+    let chunks = xs.chunks_exact(8);
+    let rest: f64 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for (a, x) in acc.iter_mut().zip(c) {
+            *a += x;
+        }
+    }
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])) + rest
 }
 
 /// Inverse of a lower-triangular matrix, `L⁻¹` (itself lower triangular).
@@ -292,7 +317,33 @@ mod tests {
             .map(|(x, s)| exp_nonpositive(x + s))
             .collect();
         exp_shifted_in_place(&mut xs, &shift);
-        assert_eq!(xs, expect);
+        // The vector paths use fused multiply-adds: equal to a few ulp, not bit for bit.
+        for (a, b) in xs.iter().zip(&expect) {
+            assert!((a - b).abs() <= 4.0 * f64::EPSILON * b.abs(), "{a} vs {b}");
+        }
+        let mut worst = 0.0_f64;
+        let mut ys: Vec<f64> = (0..100_000)
+            .map(|i| -700.0 * (i as f64 / 100_000.0).powi(3))
+            .collect();
+        let zero = vec![0.0; ys.len()];
+        let exact: Vec<f64> = ys.iter().map(|y| y.exp()).collect();
+        exp_shifted_in_place(&mut ys, &zero);
+        for (a, b) in ys.iter().zip(&exact) {
+            worst = worst.max((a - b).abs() / b);
+        }
+        assert!(
+            worst < 4.0 * f64::EPSILON,
+            "vector path worst relative error {worst:e}"
+        );
+    }
+
+    #[test]
+    fn partial_sums_add_up() {
+        let xs: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.37).sin()).collect();
+        let plain: f64 = xs.iter().sum();
+        assert!((sum(&xs) - plain).abs() < 1e-12);
+        assert_eq!(sum(&[]), 0.0);
+        assert_eq!(sum(&[2.5]), 2.5);
     }
 
     #[test]

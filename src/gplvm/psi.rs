@@ -16,7 +16,7 @@
 //! an N×M×M array: per chunk only a (rows × M(M+1)/2) block exists, kept between the forward and
 //! backward pass when the whole set fits [`CACHE_ENTRIES`] and recomputed otherwise.
 
-use crate::linalg::{exp_shifted_in_place, gemm};
+use crate::linalg::{exp_shifted_in_place, gemm, sum};
 use faer::{Accum, Mat, MatRef};
 use rayon::prelude::*;
 
@@ -137,6 +137,9 @@ impl Expansion {
         let mut lhs = Mat::<f64>::zeros(n, 2 * q + 1);
         lhs.col_mut(2 * q).fill(1.0);
         let mut off = vec![0.0; n];
+        // Π_q (1 + αS/ℓ²) per row, so that a_n = −½ log of it costs one log per row; the
+        // product is folded into the log every 16 factors to stay far from overflow.
+        let mut prod = vec![1.0; n];
         for k in 0..q {
             let l2 = ell[k] * ell[k];
             for i in 0..n {
@@ -146,7 +149,14 @@ impl Expansion {
                 w[(i, k)] = wik;
                 lhs[(i, k)] = wik * mu;
                 lhs[(i, q + k)] = wik;
-                off[i] += -0.5 * (self.alpha * s / l2).ln_1p() - self.kappa * wik * mu * mu;
+                prod[i] *= 1.0 + self.alpha * s / l2;
+                off[i] -= self.kappa * wik * mu * mu;
+            }
+            if k % 16 == 15 || k + 1 == q {
+                for (o, p) in off.iter_mut().zip(prod.iter_mut()) {
+                    *o -= 0.5 * p.ln();
+                    *p = 1.0;
+                }
             }
         }
         RowTerms { w, lhs, off }
@@ -187,7 +197,7 @@ impl Expansion {
                     .expect("owned columns are contiguous");
                 let xs = col.as_slice_mut();
                 exp_shifted_in_place(xs, &rows.off);
-                xs.iter().sum()
+                sum(xs)
             })
             .collect();
         (out, sums)
