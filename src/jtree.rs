@@ -79,6 +79,9 @@ pub struct JunctionTree {
     home: Vec<usize>,
     /// Neighbours of each clique: (clique, edge index).
     adj: Vec<Vec<(usize, usize)>>,
+    /// Per variable: the clique holding its CPT, the projection of that clique's entries onto
+    /// the family (parents…, variable), and the family table's size.
+    families: Vec<(usize, Vec<u32>, usize)>,
     /// The calibrated tree without evidence: normalised clique marginals …
     prior_tables: Vec<Vec<f64>>,
     /// … and separator marginals, per edge.
@@ -290,6 +293,7 @@ impl JunctionTree {
             })
             .collect();
         let size_of = |c: &Clique| c.potential.len();
+        let mut families = Vec::with_capacity(n);
         for v in 0..n {
             let fam: Vec<usize> = net.parents[v].iter().copied().chain([v]).collect();
             let target = (0..m)
@@ -301,6 +305,7 @@ impl JunctionTree {
             for (p, &k) in c.potential.iter_mut().zip(&map) {
                 *p *= net.cpts[v][k as usize];
             }
+            families.push((target, map, net.cpts[v].len()));
         }
         let home: Vec<usize> = (0..n)
             .map(|v| {
@@ -361,6 +366,7 @@ impl JunctionTree {
             root,
             home,
             adj,
+            families,
             prior_tables: Vec::new(),
             prior_seps: Vec::new(),
         };
@@ -718,6 +724,20 @@ impl Beliefs {
         let stride: usize = cl.cards[pos + 1..].iter().product();
         for (i, &t) in self.tables[c].iter().enumerate() {
             out[(i / stride) % cl.cards[pos]] += t;
+        }
+        let s: f64 = out.iter().sum();
+        out.iter_mut().for_each(|x| *x /= s);
+        out
+    }
+
+    /// Posterior joint of variable `v` and its parents, as a table laid out like its CPT (row =
+    /// parent configuration, first parent most significant), summing to 1. Needs beliefs from
+    /// [`JunctionTree::query`] (all cliques current).
+    pub fn family(&self, jt: &JunctionTree, v: usize) -> Vec<f64> {
+        let (c, map, len) = &jt.families[v];
+        let mut out = vec![0.0; *len];
+        for (&k, &t) in map.iter().zip(&self.tables[*c]) {
+            out[k as usize] += t;
         }
         let s: f64 = out.iter().sum();
         out.iter_mut().for_each(|x| *x /= s);

@@ -49,6 +49,12 @@ pub struct Query {
     /// Answer the joint of the targets instead of their marginals.
     #[serde(default)]
     pub joint: bool,
+    /// Answer the most probable joint state of the targets.
+    #[serde(default)]
+    pub most_probable: bool,
+    /// Answer P(evidence) (hard and virtual evidence; targets may be empty).
+    #[serde(default)]
+    pub p_evidence: bool,
 }
 
 fn var(net: &Network, name: &str) -> Result<usize, QueryError> {
@@ -149,12 +155,24 @@ impl Query {
         Ok(out)
     }
 
-    /// The answer as `{"X": {"state": p, …}, …}`, or `{"X,Y": {"x,y": p, …}}` for a joint.
+    /// The answer as `{"X": {"state": p, …}, …}`, or `{"X,Y": {"x,y": p, …}}` for a joint,
+    /// `{"most_probable": {"X": "x", …}, "probability": p}` for the most probable state, and
+    /// `{"p_evidence": p}` for the probability of the evidence.
     pub fn answer(&self, net: &Network, jt: &JunctionTree) -> Result<Value, QueryError> {
+        let evidence = self.evidence(net)?;
+        if self.p_evidence {
+            if !self.marginal.is_empty() {
+                return Err(QueryError::BadValues {
+                    var: self.marginal.keys().next().cloned().unwrap_or_default(),
+                    message: "P(evidence) is defined for hard and virtual evidence only".into(),
+                });
+            }
+            let b = jt.query(&evidence)?;
+            return Ok(json!({"p_evidence": b.log_evidence().exp()}));
+        }
         if self.targets.is_empty() {
             return Err(QueryError::NoTargets);
         }
-        let evidence = self.evidence(net)?;
         let targets: Vec<usize> = self
             .targets
             .iter()
@@ -167,6 +185,27 @@ impl Query {
             return Err(QueryError::TargetObserved(net.vars[t].name.clone()));
         }
         let mut out = Map::new();
+        if self.most_probable {
+            let table = jt.joint(&targets, &evidence)?;
+            let (best, p) = table
+                .iter()
+                .enumerate()
+                .fold(
+                    (0, f64::NEG_INFINITY),
+                    |b, (i, &p)| if p > b.1 { (i, p) } else { b },
+                );
+            let mut rem = best;
+            let mut state = Map::new();
+            for (d, &t) in targets.iter().enumerate().rev() {
+                let card = net.vars[t].card();
+                state.insert(
+                    self.targets[d].clone(),
+                    json!(net.vars[t].states[rem % card]),
+                );
+                rem /= card;
+            }
+            return Ok(json!({"most_probable": Value::Object(state), "probability": p}));
+        }
         if self.joint {
             let table = jt.joint(&targets, &evidence)?;
             let cards: Vec<usize> = targets.iter().map(|&t| net.vars[t].card()).collect();
@@ -225,6 +264,21 @@ mod tests {
         };
         let ans = q.answer(&net, &jt).unwrap();
         assert!((ans["a,b"]["no,y"].as_f64().unwrap() - 0.56).abs() < 1e-15);
+        let q = Query {
+            targets: vec!["a".into(), "b".into()],
+            most_probable: true,
+            ..Default::default()
+        };
+        let ans = q.answer(&net, &jt).unwrap();
+        assert_eq!(ans["most_probable"], json!({"a": "no", "b": "y"}));
+        assert!((ans["probability"].as_f64().unwrap() - 0.56).abs() < 1e-15);
+        let q = Query {
+            evidence: parse_hard("b=x").unwrap(),
+            p_evidence: true,
+            ..Default::default()
+        };
+        let ans = q.answer(&net, &jt).unwrap();
+        assert!((ans["p_evidence"].as_f64().unwrap() - (0.3 * 0.9 + 0.7 * 0.2)).abs() < 1e-15);
     }
 
     #[test]

@@ -144,6 +144,64 @@ fn score_matches_pgmpy_and_learn_query_shd_work() {
 }
 
 #[test]
+fn most_probable_state_evidence_probability_and_soft_learning() {
+    let asia = fixture("bif/asia.bif.gz");
+    let out = bin()
+        .args([
+            "bn",
+            "query",
+            "--target",
+            "lung,bronc",
+            "--evidence",
+            "smoke=yes",
+            "--most-probable",
+            "--bif",
+        ])
+        .arg(&asia)
+        .output()
+        .unwrap();
+    let v = ok_json(&out);
+    // p(lung | smoke=yes) = (0.1, 0.9), p(bronc | smoke=yes) = (0.6, 0.4), independent given smoke.
+    assert_eq!(
+        v["most_probable"],
+        serde_json::json!({"lung": "no", "bronc": "yes"})
+    );
+    assert!((v["probability"].as_f64().unwrap() - 0.54).abs() < 1e-12);
+    let out = bin()
+        .args([
+            "bn",
+            "query",
+            "--evidence",
+            "smoke=yes",
+            "--evidence-probability",
+            "--bif",
+        ])
+        .arg(&asia)
+        .output()
+        .unwrap();
+    assert!((ok_json(&out)["p_evidence"].as_f64().unwrap() - 0.5).abs() < 1e-12);
+
+    let dir = scratch("soft");
+    let csv = dir.join("soft.csv");
+    std::fs::write(
+        &csv,
+        "a,b\n0,x\n0,x=0.9|y=0.1\n1,y=0.8|x=0.2\n1,y\n0,x\n1,y=0.6|x=0.4\n",
+    )
+    .unwrap();
+    let out = bin()
+        .args(["bn", "learn", "--json", "--params", "mle", "--csv"])
+        .arg(&csv)
+        .arg("--out")
+        .arg(dir.join("s.bif"))
+        .output()
+        .unwrap();
+    let v = ok_json(&out);
+    assert!(v["em_iterations"].as_u64().unwrap() >= 1);
+    let net = latentbn::bn::bif::read_bif(&dir.join("s.bif")).unwrap();
+    net.validate().unwrap();
+}
+
+#[test]
 fn bootstrap_reports_strength_and_direction_per_pair() {
     let out = bin()
         .args([

@@ -3,7 +3,12 @@
 //! States of a variable are the values seen in its column, ordered numerically when every value
 //! is a number and lexicographically otherwise (a documented, stable order: the same data always
 //! gives the same state indices). When scoring against a network, the network's declared states
-//! take precedence ([`DiscreteData::with_states`]).
+//! take precedence ([`DiscreteData::parse_csv_with_states`]).
+//!
+//! Soft evidence: a cell may hold a distribution over the variable's states instead of one
+//! state, written `state=weight|state=weight…` (weights ≥ 0, normalised per cell; states not
+//! named get 0). This is how a GP-LVM's soft discretisation enters the network; state names
+//! containing `=` or `|` are therefore not allowed.
 
 use super::network::Variable;
 use std::collections::HashMap;
@@ -14,9 +19,12 @@ use std::path::Path;
 #[derive(Clone, Debug, PartialEq)]
 pub struct DiscreteData {
     pub vars: Vec<Variable>,
-    /// `columns[v][row]` is the state index of variable v in that row.
+    /// `columns[v][row]` is the state index of variable v in that row (for a soft column, the
+    /// most probable state).
     pub columns: Vec<Vec<u32>>,
     pub weights: Option<Vec<f64>>,
+    /// Per variable, when its column holds soft evidence: the distributions, row-major N×r.
+    pub soft: Vec<Option<Vec<f64>>>,
 }
 
 /// Why discrete data could not be read; one line naming the place.
@@ -58,6 +66,45 @@ pub enum DataError {
     },
     #[error("{file}: the network's variable '{name}' is not a column of the data")]
     MissingColumn { file: String, name: String },
+    #[error(
+        "{file}:{line}: column '{column}': '{cell}' is not a distribution (state=weight|…, weights ≥ 0, not all 0)"
+    )]
+    BadSoft {
+        file: String,
+        line: usize,
+        column: String,
+        cell: String,
+    },
+}
+
+/// One cell: a state name or a distribution over states.
+enum Cell<'a> {
+    Hard(&'a str),
+    Soft(Vec<(&'a str, f64)>),
+}
+
+fn parse_cell(cell: &str) -> Option<Cell<'_>> {
+    if !cell.contains('=') {
+        return Some(Cell::Hard(cell));
+    }
+    let mut parts = Vec::new();
+    for item in cell.split('|') {
+        let (state, w) = item.split_once('=')?;
+        let w: f64 = w.trim().parse().ok()?;
+        if !(w.is_finite() && w >= 0.0) || state.trim().is_empty() {
+            return None;
+        }
+        parts.push((state.trim(), w));
+    }
+    (parts.iter().map(|p| p.1).sum::<f64>() > 0.0).then_some(Cell::Soft(parts))
+}
+
+/// State names a cell mentions.
+fn cell_states(cell: &str) -> Vec<String> {
+    match parse_cell(cell) {
+        Some(Cell::Soft(parts)) => parts.into_iter().map(|(s, _)| s.to_string()).collect(),
+        _ => vec![cell.to_string()],
+    }
 }
 
 /// The raw cells of a CSV: header and rows of strings, with 1-based line numbers.
@@ -168,26 +215,22 @@ impl DiscreteData {
     /// Parses CSV text of state names; `file` names the source in errors.
     pub fn parse_csv(text: &str, file: &str) -> Result<Self, DataError> {
         let raw = read_raw(text, file)?;
-        let mut vars = Vec::new();
-        let mut columns = Vec::new();
-        for (j, name) in raw.header.iter().enumerate() {
-            let states = ordered_states(raw.rows.iter().map(|(_, r)| r[j].clone()).collect());
-            let index: HashMap<&str, u32> = states
-                .iter()
-                .enumerate()
-                .map(|(k, s)| (s.as_str(), k as u32))
-                .collect();
-            columns.push(raw.rows.iter().map(|(_, r)| index[r[j].as_str()]).collect());
-            vars.push(Variable {
+        let vars: Vec<Variable> = raw
+            .header
+            .iter()
+            .enumerate()
+            .map(|(j, name)| Variable {
                 name: name.clone(),
-                states,
-            });
-        }
-        Ok(Self {
-            vars,
-            columns,
-            weights: None,
-        })
+                states: ordered_states(
+                    raw.rows
+                        .iter()
+                        .flat_map(|(_, r)| cell_states(&r[j]))
+                        .collect(),
+                ),
+            })
+            .collect();
+        let cols: Vec<usize> = (0..vars.len()).collect();
+        Self::from_raw(&raw, file, vars, &cols)
     }
 
     /// Re-reads CSV text against declared variables (a network's): columns are matched by name
@@ -198,41 +241,99 @@ impl DiscreteData {
         vars: &[Variable],
     ) -> Result<Self, DataError> {
         let raw = read_raw(text, file)?;
+        let cols = vars
+            .iter()
+            .map(|v| {
+                raw.header.iter().position(|h| *h == v.name).ok_or_else(|| {
+                    DataError::MissingColumn {
+                        file: file.into(),
+                        name: v.name.clone(),
+                    }
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Self::from_raw(&raw, file, vars.to_vec(), &cols)
+    }
+
+    /// Encodes column `cols[v]` of the raw cells against `vars[v]`'s states.
+    fn from_raw(
+        raw: &RawCsv,
+        file: &str,
+        vars: Vec<Variable>,
+        cols: &[usize],
+    ) -> Result<Self, DataError> {
+        let n = raw.rows.len();
         let mut columns = Vec::with_capacity(vars.len());
-        for v in vars {
-            let Some(j) = raw.header.iter().position(|h| *h == v.name) else {
-                return Err(DataError::MissingColumn {
-                    file: file.into(),
-                    name: v.name.clone(),
-                });
-            };
+        let mut soft = Vec::with_capacity(vars.len());
+        for (v, &j) in vars.iter().zip(cols) {
+            let r = v.card();
             let index: HashMap<&str, u32> = v
                 .states
                 .iter()
                 .enumerate()
                 .map(|(k, s)| (s.as_str(), k as u32))
                 .collect();
-            let mut col = Vec::with_capacity(raw.rows.len());
-            for (no, r) in &raw.rows {
-                match index.get(r[j].as_str()) {
-                    Some(&k) => col.push(k),
+            let unknown = |line: usize, state: &str| DataError::UnknownState {
+                file: file.into(),
+                line,
+                column: v.name.clone(),
+                state: state.into(),
+                known: v.states.join(", "),
+            };
+            let mut col = Vec::with_capacity(n);
+            let mut dist: Option<Vec<f64>> = None;
+            for (row, (line, cells)) in raw.rows.iter().enumerate() {
+                let cell = cells[j].as_str();
+                match parse_cell(cell) {
+                    Some(Cell::Hard(s)) => {
+                        let k = *index.get(s).ok_or_else(|| unknown(*line, s))?;
+                        col.push(k);
+                        if let Some(d) = dist.as_mut() {
+                            d[row * r + k as usize] = 1.0;
+                        }
+                    }
+                    Some(Cell::Soft(parts)) => {
+                        let d = dist.get_or_insert_with(|| {
+                            // Earlier rows were hard: one-hot.
+                            let mut d = vec![0.0; n * r];
+                            for (i, &k) in col.iter().enumerate() {
+                                d[i * r + k as usize] = 1.0;
+                            }
+                            d
+                        });
+                        let total: f64 = parts.iter().map(|p| p.1).sum();
+                        for (s, w) in &parts {
+                            let k = *index.get(s).ok_or_else(|| unknown(*line, s))?;
+                            d[row * r + k as usize] += w / total;
+                        }
+                        // The most probable state, the first on ties.
+                        let best = (0..r).fold(0, |b, k| {
+                            if d[row * r + k] > d[row * r + b] {
+                                k
+                            } else {
+                                b
+                            }
+                        });
+                        col.push(best as u32);
+                    }
                     None => {
-                        return Err(DataError::UnknownState {
+                        return Err(DataError::BadSoft {
                             file: file.into(),
-                            line: *no,
+                            line: *line,
                             column: v.name.clone(),
-                            state: r[j].clone(),
-                            known: v.states.join(", "),
+                            cell: cell.into(),
                         });
                     }
                 }
             }
             columns.push(col);
+            soft.push(dist);
         }
         Ok(Self {
-            vars: vars.to_vec(),
+            vars,
             columns,
             weights: None,
+            soft,
         })
     }
 
@@ -250,6 +351,13 @@ impl DiscreteData {
     /// most significant, as a flat q×r table (row j). Every configuration is present, observed
     /// or not.
     pub fn family_counts(&self, child: usize, parents: &[usize]) -> Vec<f64> {
+        if parents
+            .iter()
+            .chain([&child])
+            .any(|&v| self.soft[v].is_some())
+        {
+            return self.expected_family_counts(child, parents);
+        }
         let r = self.vars[child].states.len();
         let q: usize = parents.iter().map(|&p| self.vars[p].states.len()).product();
         let mut counts = vec![0.0; q * r];
@@ -272,6 +380,50 @@ impl DiscreteData {
                 for ((c, &s), &wi) in config.iter().zip(child_col).zip(w) {
                     counts[c * r + s as usize] += wi;
                 }
+            }
+        }
+        counts
+    }
+}
+
+impl DiscreteData {
+    /// Expected counts when some of the family is soft: each row contributes the product of its
+    /// members' distributions (one-hot for hard cells), i.e. the members are taken as
+    /// independent given the row's evidence. Exact for one soft member, an approximation for
+    /// several (the network's own dependence between them is not used; EM parameter learning,
+    /// [`super::estimate::fit_parameters_em`], does use it).
+    fn expected_family_counts(&self, child: usize, parents: &[usize]) -> Vec<f64> {
+        let members: Vec<usize> = parents.iter().copied().chain([child]).collect();
+        let size: usize = members.iter().map(|&v| self.vars[v].card()).product();
+        let mut counts = vec![0.0; size];
+        let mut cells: Vec<(usize, f64)> = Vec::new();
+        let mut next: Vec<(usize, f64)> = Vec::new();
+        for row in 0..self.n_rows() {
+            cells.clear();
+            cells.push((0, self.weights.as_ref().map_or(1.0, |w| w[row])));
+            for &v in &members {
+                let r = self.vars[v].card();
+                next.clear();
+                match &self.soft[v] {
+                    Some(d) => {
+                        for &(idx, w) in &cells {
+                            for k in 0..r {
+                                let p = d[row * r + k];
+                                if p > 0.0 {
+                                    next.push((idx * r + k, w * p));
+                                }
+                            }
+                        }
+                    }
+                    None => {
+                        let k = self.columns[v][row] as usize;
+                        next.extend(cells.iter().map(|&(idx, w)| (idx * r + k, w)));
+                    }
+                }
+                std::mem::swap(&mut cells, &mut next);
+            }
+            for &(idx, w) in &cells {
+                counts[idx] += w;
             }
         }
         counts
@@ -314,5 +466,26 @@ mod tests {
         assert_eq!(e("a,b\n1\n"), "d.csv:2: 1 values where the header has 2");
         assert_eq!(e("a,b\n1,\n"), "d.csv:2: column 'b' is empty");
         assert_eq!(e("a,a\n1,2\n"), "d.csv:1: column name 'a' appears twice");
+        assert!(
+            e("a,b\n1,x=0.5|y=-1\n")
+                .contains("d.csv:2: column 'b': 'x=0.5|y=-1' is not a distribution")
+        );
+        assert!(e("a,b\n1,x=0|y=0\n").contains("is not a distribution"));
+    }
+
+    #[test]
+    fn soft_cells_give_expected_counts() {
+        let d = DiscreteData::parse_csv("a,b\n0,x\n1,x=0.25|y=0.75\n0,y=2|x=2\n", "s.csv").unwrap();
+        assert_eq!(d.vars[1].states, vec!["x", "y"]);
+        assert!(d.soft[0].is_none());
+        assert_eq!(
+            d.soft[1].as_ref().unwrap(),
+            &vec![1.0, 0.0, 0.25, 0.75, 0.5, 0.5]
+        );
+        assert_eq!(d.columns[1], vec![0, 1, 0]);
+        // b | a: a=0 → x 1 + 0.5, y 0.5; a=1 → x 0.25, y 0.75.
+        assert_eq!(d.family_counts(1, &[0]), vec![1.5, 0.5, 0.25, 0.75]);
+        assert_eq!(d.family_counts(0, &[1]), vec![1.5, 0.25, 0.5, 0.75]);
+        assert_eq!(d.family_counts(1, &[]), vec![1.75, 1.25]);
     }
 }

@@ -6,7 +6,7 @@ use clap::{Args, Subcommand, ValueEnum};
 use latentbn::bn::bif::{read_bif, write_bif};
 use latentbn::bn::bootstrap::arc_strength;
 use latentbn::bn::cpdag::shd;
-use latentbn::bn::estimate::{Estimator, fit_parameters};
+use latentbn::bn::estimate::{Estimator, fit_parameters, fit_parameters_em};
 use latentbn::bn::exact::{ExactOptions, exact_search};
 use latentbn::bn::score::Score;
 use latentbn::bn::search::{SearchOptions, hill_climb};
@@ -64,6 +64,7 @@ pub struct ScoreArgs {
     /// The network whose structure is scored; its declared states are used for the data.
     #[arg(long, value_name = "NET.bif")]
     bif: PathBuf,
+    /// The score: BIC, AIC, K2, BDeu or the log-likelihood.
     #[arg(long, value_enum, default_value = "bic")]
     score: ScoreName,
     /// Equivalent sample size of BDeu.
@@ -94,9 +95,11 @@ pub enum ParamsName {
 /// Data and search settings shared by `learn` and `bootstrap`.
 #[derive(Args, Debug)]
 pub struct SearchArgs {
-    /// Data: CSV with a header of variable names, cells are state names.
+    /// Data: CSV with a header of variable names, cells are state names or soft evidence
+    /// `state=weight|state=weight…`.
     #[arg(long, value_name = "DATA.csv")]
     csv: PathBuf,
+    /// The score the search maximises.
     #[arg(long, value_enum, default_value = "bic")]
     score: ScoreName,
     /// Equivalent sample size of BDeu.
@@ -146,15 +149,20 @@ impl SearchArgs {
 pub struct LearnArgs {
     #[command(flatten)]
     search: SearchArgs,
+    /// Search method.
     #[arg(long, value_enum, default_value = "hc")]
     method: Method,
     /// How the CPTs of the learned structure are estimated.
     #[arg(long, value_enum, default_value = "bayes")]
     params: ParamsName,
+    /// With soft-evidence cells in the data: the most EM iterations for the parameters.
+    #[arg(long, value_name = "N", default_value_t = 100)]
+    em_iters: usize,
     /// Where to write the learned network (BIF).
     #[arg(long, value_name = "NET.bif")]
     out: PathBuf,
-    /// Print `{"score": …, "edges": [["FROM","TO"], …], "seconds": …}`.
+    /// Print `{"score": …, "edges": [["FROM","TO"], …], "seconds": …}` (seconds of search and
+    /// parameter fitting; `em_iterations` too when the data hold soft evidence).
     #[arg(long)]
     json: bool,
 }
@@ -173,10 +181,11 @@ pub struct BootstrapArgs {
 
 #[derive(Args, Debug)]
 pub struct QueryArgs {
+    /// The network (BIF, gzip-compressed or plain).
     #[arg(long, value_name = "NET.bif")]
     bif: PathBuf,
     /// Target variables, comma-separated.
-    #[arg(long, value_name = "X[,Y…]", required_unless_present = "queries")]
+    #[arg(long, value_name = "X[,Y…]", required_unless_present_any = ["queries", "evidence_probability"])]
     target: Option<String>,
     /// Hard evidence: "A=a,B=b".
     #[arg(long, value_name = "A=a,…", default_value = "")]
@@ -188,10 +197,18 @@ pub struct QueryArgs {
     #[arg(long, value_name = "C=p1:p2…", default_value = "")]
     marginal: String,
     /// Answer the joint distribution of the targets instead of their marginals.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["most_probable", "evidence_probability"])]
     joint: bool,
+    /// Answer the most probable joint state of the targets:
+    /// `{"most_probable": {"X": "x", …}, "probability": p}`.
+    #[arg(long, conflicts_with = "evidence_probability")]
+    most_probable: bool,
+    /// Answer the probability of the hard and virtual evidence: `{"p_evidence": p}`.
+    #[arg(long)]
+    evidence_probability: bool,
     /// Batch: a JSON-lines file, each line {"evidence": {"A": "a"}, "targets": ["X"]} (also
-    /// "soft", "marginal", "joint"); one answer line per query, in order.
+    /// "soft", "marginal", "joint", "most_probable", "p_evidence"); one answer line per query,
+    /// in order.
     #[arg(long, value_name = "FILE.jsonl", conflicts_with = "target")]
     queries: Option<PathBuf>,
     /// Print JSON (always on for --queries).
@@ -204,6 +221,7 @@ pub struct ShdArgs {
     /// The two networks (give --bif twice); variables are matched by name.
     #[arg(long, value_name = "NET.bif", num_args = 1, required = true)]
     bif: Vec<PathBuf>,
+    /// Print `{"shd": n}`.
     #[arg(long)]
     json: bool,
 }
@@ -272,12 +290,19 @@ fn learn(a: LearnArgs) -> anyhow::Result<()> {
             },
         )?,
     };
-    let seconds = start.elapsed().as_secs_f64();
     let est = match a.params {
         ParamsName::Mle => Estimator::MaximumLikelihood,
         ParamsName::Bayes => Estimator::Bdeu(5.0),
     };
-    let net = fit_parameters(&data, &parents, est, "learned");
+    let soft = data.soft.iter().any(Option::is_some);
+    let (net, em_iterations) = if soft {
+        let f = fit_parameters_em(&data, &parents, est, "learned", a.em_iters, 1e-9)
+            .context("EM over the soft evidence")?;
+        (f.network, Some(f.iterations))
+    } else {
+        (fit_parameters(&data, &parents, est, "learned"), None)
+    };
+    let seconds = start.elapsed().as_secs_f64();
     write_bif(&net, &a.out).with_context(|| format!("{}: cannot write", a.out.display()))?;
     let edges: Vec<[&str; 2]> = net
         .edges()
@@ -285,7 +310,11 @@ fn learn(a: LearnArgs) -> anyhow::Result<()> {
         .map(|(u, v)| [net.vars[u].name.as_str(), net.vars[v].name.as_str()])
         .collect();
     if a.json {
-        print_json(&json!({"score": best, "edges": edges, "seconds": seconds}));
+        let mut v = json!({"score": best, "edges": edges, "seconds": seconds});
+        if let Some(k) = em_iterations {
+            v["em_iterations"] = json!(k);
+        }
+        print_json(&v);
     } else {
         println!("{s} = {best} with {} edges in {seconds:.3} s", edges.len());
         println!("wrote {}", a.out.display());
@@ -324,9 +353,11 @@ fn query(a: QueryArgs) -> anyhow::Result<()> {
         soft: parse_values(&a.soft)?,
         marginal: parse_values(&a.marginal)?,
         joint: a.joint,
+        most_probable: a.most_probable,
+        p_evidence: a.evidence_probability,
     };
     let ans = q.answer(&net, &jt)?;
-    if a.json {
+    if a.json || q.most_probable || q.p_evidence {
         print_json(&ans);
     } else {
         for (t, table) in ans.as_object().expect("an object") {
