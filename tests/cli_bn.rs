@@ -185,7 +185,7 @@ fn most_probable_state_evidence_probability_and_soft_learning() {
     let csv = dir.join("soft.csv");
     std::fs::write(
         &csv,
-        "a,b\n0,x\n0,x=0.9|y=0.1\n1,y=0.8|x=0.2\n1,y\n0,x\n1,y=0.6|x=0.4\n",
+        "a,b\n0,x\n0,~x=0.9|y=0.1\n1,~y=0.8|x=0.2\n1,y\n0,x\n1,~y=0.6|x=0.4\n",
     )
     .unwrap();
     let out = bin()

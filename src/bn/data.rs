@@ -6,9 +6,10 @@
 //! take precedence ([`DiscreteData::parse_csv_with_states`]).
 //!
 //! Soft evidence: a cell may hold a distribution over the variable's states instead of one
-//! state, written `state=weight|state=weight…` (weights ≥ 0, normalised per cell; states not
-//! named get 0). This is how a GP-LVM's soft discretisation enters the network; state names
-//! containing `=` or `|` are therefore not allowed.
+//! state, written `~state=weight|state=weight…` (weights ≥ 0, normalised per cell; states not
+//! named get 0). This is how a GP-LVM's soft discretisation enters the network. The leading `~`
+//! marks it (published networks have state names such as `>=7.5`); a state name may not start
+//! with `~`, and inside a soft cell may not contain `=` or `|`.
 
 use super::network::Variable;
 use std::collections::HashMap;
@@ -67,7 +68,7 @@ pub enum DataError {
     #[error("{file}: the network's variable '{name}' is not a column of the data")]
     MissingColumn { file: String, name: String },
     #[error(
-        "{file}:{line}: column '{column}': '{cell}' is not a distribution (state=weight|…, weights ≥ 0, not all 0)"
+        "{file}:{line}: column '{column}': '{cell}' is not a distribution (~state=weight|…, weights ≥ 0, not all 0)"
     )]
     BadSoft {
         file: String,
@@ -84,11 +85,11 @@ enum Cell<'a> {
 }
 
 fn parse_cell(cell: &str) -> Option<Cell<'_>> {
-    if !cell.contains('=') {
+    let Some(body) = cell.strip_prefix('~') else {
         return Some(Cell::Hard(cell));
-    }
+    };
     let mut parts = Vec::new();
-    for item in cell.split('|') {
+    for item in body.split('|') {
         let (state, w) = item.split_once('=')?;
         let w: f64 = w.trim().parse().ok()?;
         if !(w.is_finite() && w >= 0.0) || state.trim().is_empty() {
@@ -467,15 +468,17 @@ mod tests {
         assert_eq!(e("a,b\n1,\n"), "d.csv:2: column 'b' is empty");
         assert_eq!(e("a,a\n1,2\n"), "d.csv:1: column name 'a' appears twice");
         assert!(
-            e("a,b\n1,x=0.5|y=-1\n")
-                .contains("d.csv:2: column 'b': 'x=0.5|y=-1' is not a distribution")
+            e("a,b\n1,~x=0.5|y=-1\n")
+                .contains("d.csv:2: column 'b': '~x=0.5|y=-1' is not a distribution")
         );
-        assert!(e("a,b\n1,x=0|y=0\n").contains("is not a distribution"));
+        assert!(e("a,b\n1,~x=0|y=0\n").contains("is not a distribution"));
+        assert!(e("a,b\n1,~\n").contains("is not a distribution"));
     }
 
     #[test]
     fn soft_cells_give_expected_counts() {
-        let d = DiscreteData::parse_csv("a,b\n0,x\n1,x=0.25|y=0.75\n0,y=2|x=2\n", "s.csv").unwrap();
+        let d =
+            DiscreteData::parse_csv("a,b\n0,x\n1,~x=0.25|y=0.75\n0,~y=2|x=2\n", "s.csv").unwrap();
         assert_eq!(d.vars[1].states, vec!["x", "y"]);
         assert!(d.soft[0].is_none());
         assert_eq!(
@@ -487,5 +490,8 @@ mod tests {
         assert_eq!(d.family_counts(1, &[0]), vec![1.5, 0.5, 0.25, 0.75]);
         assert_eq!(d.family_counts(0, &[1]), vec![1.5, 0.25, 0.5, 0.75]);
         assert_eq!(d.family_counts(1, &[]), vec![1.75, 1.25]);
+        // '=' in a plain state name is a state name.
+        let d = DiscreteData::parse_csv("c\n<7.5\n>=7.5\n", "c.csv").unwrap();
+        assert_eq!(d.vars[0].states, vec!["<7.5", ">=7.5"]);
     }
 }

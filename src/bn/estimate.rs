@@ -186,7 +186,7 @@ mod tests {
         }
         // Soft b: EM's log-likelihood never decreases and ends above its start.
         let s = DiscreteData::parse_csv(
-            "a,b\n0,x=0.9|y=0.1\n0,x=0.8|y=0.2\n1,x=0.1|y=0.9\n1,x\n0,y=0.7|x=0.3\n",
+            "a,b\n0,~x=0.9|y=0.1\n0,~x=0.8|y=0.2\n1,~x=0.1|y=0.9\n1,x\n0,~y=0.7|x=0.3\n",
             "s.csv",
         )
         .unwrap();

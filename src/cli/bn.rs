@@ -96,7 +96,7 @@ pub enum ParamsName {
 #[derive(Args, Debug)]
 pub struct SearchArgs {
     /// Data: CSV with a header of variable names, cells are state names or soft evidence
-    /// `state=weight|state=weight…`.
+    /// `~state=weight|state=weight…`.
     #[arg(long, value_name = "DATA.csv")]
     csv: PathBuf,
     /// The score the search maximises.
