@@ -362,24 +362,34 @@ impl DiscreteData {
         let r = self.vars[child].states.len();
         let q: usize = parents.iter().map(|&p| self.vars[p].states.len()).product();
         let mut counts = vec![0.0; q * r];
-        let n = self.n_rows();
-        let mut config = vec![0usize; n];
-        for &p in parents {
-            let card = self.vars[p].states.len();
-            for (c, &s) in config.iter_mut().zip(&self.columns[p]) {
-                *c = *c * card + s as usize;
-            }
-        }
+        // Rows in blocks of 256: the configuration index of a block lives on the stack (no
+        // per-call allocation; the search scores thousands of families).
+        let cols: Vec<(&[u32], usize)> = parents
+            .iter()
+            .map(|&p| (self.columns[p].as_slice(), self.vars[p].card()))
+            .collect();
         let child_col = &self.columns[child];
-        match &self.weights {
-            None => {
-                for (c, &s) in config.iter().zip(child_col) {
-                    counts[c * r + s as usize] += 1.0;
+        let mut config = [0usize; 256];
+        for start in (0..self.n_rows()).step_by(256) {
+            let len = 256.min(self.n_rows() - start);
+            let block = &mut config[..len];
+            block.fill(0);
+            for &(col, card) in &cols {
+                for (c, &s) in block.iter_mut().zip(&col[start..start + len]) {
+                    *c = *c * card + s as usize;
                 }
             }
-            Some(w) => {
-                for ((c, &s), &wi) in config.iter().zip(child_col).zip(w) {
-                    counts[c * r + s as usize] += wi;
+            let states = &child_col[start..start + len];
+            match &self.weights {
+                None => {
+                    for (c, &s) in block.iter().zip(states) {
+                        counts[c * r + s as usize] += 1.0;
+                    }
+                }
+                Some(w) => {
+                    for ((c, &s), &wi) in block.iter().zip(states).zip(&w[start..start + len]) {
+                        counts[c * r + s as usize] += wi;
+                    }
                 }
             }
         }
@@ -388,6 +398,58 @@ impl DiscreteData {
 }
 
 impl DiscreteData {
+    /// Whether any of `vars` has a soft column.
+    pub fn any_soft(&self, vars: &[usize]) -> bool {
+        vars.iter().any(|&v| self.soft[v].is_some())
+    }
+
+    /// The configuration index of `parents` in every row (first parent most significant), and
+    /// the number q of configurations. Hard columns only.
+    pub fn configs(&self, parents: &[usize]) -> (Vec<usize>, usize) {
+        let mut config = vec![0usize; self.n_rows()];
+        let mut q = 1;
+        for &p in parents {
+            let card = self.vars[p].card();
+            q *= card;
+            for (c, &s) in config.iter_mut().zip(&self.columns[p]) {
+                *c = *c * card + s as usize;
+            }
+        }
+        (config, q)
+    }
+
+    /// Counts of `child` under the parents whose row configurations are `base` (from
+    /// [`Self::configs`]) plus `extra` as the least significant parent: one pass over the rows,
+    /// so scoring every single-parent extension of a family costs one pass each. Hard columns
+    /// only.
+    pub fn counts_extended(
+        &self,
+        child: usize,
+        base: &[usize],
+        q: usize,
+        extra: usize,
+    ) -> Vec<f64> {
+        let (r, ce) = (self.vars[child].card(), self.vars[extra].card());
+        let mut counts = vec![0.0; q * ce * r];
+        let rows = base
+            .iter()
+            .zip(&self.columns[extra])
+            .zip(&self.columns[child]);
+        match &self.weights {
+            None => {
+                for ((&b, &e), &s) in rows {
+                    counts[(b * ce + e as usize) * r + s as usize] += 1.0;
+                }
+            }
+            Some(w) => {
+                for (((&b, &e), &s), &wi) in rows.zip(w) {
+                    counts[(b * ce + e as usize) * r + s as usize] += wi;
+                }
+            }
+        }
+        counts
+    }
+
     /// Expected counts when some of the family is soft: each row contributes the product of its
     /// members' distributions (one-hot for hard cells), i.e. the members are taken as
     /// independent given the row's evidence. Exact for one soft member, an approximation for

@@ -159,6 +159,56 @@ impl Cache<'_> {
         self.map.extend(scored);
     }
 
+    /// Scores every family one edge away from (x, pa): pa + u for each candidate u (in one pass
+    /// per u over the rows, from pa's configuration indices computed once) and pa − u for each
+    /// u in pa.
+    fn fill_column(&mut self, x: usize, pa: &[usize]) {
+        let n = self.data.vars.len();
+        let adds: Vec<usize> = (0..n)
+            .filter(|&u| u != x && !pa.contains(&u))
+            .filter(|&u| {
+                let mut p = pa.to_vec();
+                p.push(u);
+                !self.map.contains_key(&Self::key(x, &p))
+            })
+            .collect();
+        let mut fam: Vec<usize> = pa.to_vec();
+        fam.push(x);
+        if !adds.is_empty() && !self.data.any_soft(&fam) && !self.data.any_soft(&adds) {
+            let (data, score) = (self.data, self.score);
+            let (base, q) = data.configs(pa);
+            let (r, total) = (data.vars[x].card(), data.total_weight());
+            let scored: Vec<((usize, Vec<usize>), f64)> = adds
+                .into_par_iter()
+                .map(|u| {
+                    let counts = data.counts_extended(x, &base, q, u);
+                    let mut p = pa.to_vec();
+                    p.push(u);
+                    (
+                        Self::key(x, &p),
+                        score.family_from_counts(&counts, r, total),
+                    )
+                })
+                .collect();
+            self.map.extend(scored);
+        }
+        // Removals, and additions on soft data, the general way.
+        let rest: Vec<(usize, Vec<usize>)> = (0..n)
+            .filter(|&u| u != x)
+            .map(|u| {
+                let mut p = pa.to_vec();
+                match p.iter().position(|&y| y == u) {
+                    Some(i) => {
+                        p.remove(i);
+                    }
+                    None => p.push(u),
+                }
+                Self::key(x, &p)
+            })
+            .collect();
+        self.fill(rest);
+    }
+
     fn get(&self, child: usize, parents: &[usize]) -> f64 {
         self.map[&Self::key(child, parents)]
     }
@@ -303,19 +353,9 @@ fn climb(
     let mut steps = 0;
     while steps < opts.max_iters {
         // Refresh the gains of the families that changed.
-        let mut keys = Vec::new();
         for &x in &dirty {
-            for u in (0..n).filter(|&u| u != x) {
-                let mut p = parents[x].clone();
-                if let Some(i) = p.iter().position(|&y| y == u) {
-                    p.remove(i);
-                } else {
-                    p.push(u);
-                }
-                keys.push(Cache::key(x, &p));
-            }
+            cache.fill_column(x, &parents[x]);
         }
-        cache.fill(keys);
         for &x in &dirty {
             for u in (0..n).filter(|&u| u != x) {
                 let i = u * n + x;
@@ -332,12 +372,13 @@ fn climb(
                 }
             }
         }
-        // The best legal, non-tabu move. Ties are common (score-equivalent DAGs tie exactly)
-        // and are broken by a fixed random priority of the moves drawn once per search from
-        // the seed: a consistent preference acts like a variable order, where re-drawing at
-        // every step orients tied edges inconsistently and builds spurious v-structures
-        // (measured on ALARM: the median BIC of 10 seeds fell by ~350). Among tied kinds,
-        // additions come first, then removals, then reversals, as in pgmpy's move generator.
+        // The best legal, non-tabu move; the larger gain wins as computed, as in pgmpy, so that
+        // score-equivalent moves (which differ only by round-off) are decided consistently by
+        // the data. Exact ties go to a fixed random priority of the moves drawn once per search
+        // from the seed, additions first, then removals, then reversals (pgmpy's generator
+        // order). Measured on ALARM (10 seeds): treating gains within 1e-9 as ties and breaking
+        // them by priority lowered the median BIC by ~120, redrawing the order at every step by
+        // ~470.
         let mut best: Option<(f64, Move)> = None;
         for m in legal_moves(&parents, c) {
             if tabu_count.contains_key(&m) {
@@ -350,10 +391,7 @@ fn climb(
             };
             let better = match best {
                 None => true,
-                Some((d, bm)) => {
-                    let tol = 1e-9 * d.abs().max(1.0);
-                    delta > d + tol || (delta >= d - tol && priority.rank(m) > priority.rank(bm))
-                }
+                Some((d, bm)) => delta > d || (delta == d && priority.rank(m) > priority.rank(bm)),
             };
             if better {
                 best = Some((delta, m));

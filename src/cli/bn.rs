@@ -161,8 +161,8 @@ pub struct LearnArgs {
     /// Where to write the learned network (BIF).
     #[arg(long, value_name = "NET.bif")]
     out: PathBuf,
-    /// Print `{"score": …, "edges": [["FROM","TO"], …], "seconds": …}` (seconds of search and
-    /// parameter fitting; `em_iterations` too when the data hold soft evidence).
+    /// Print `{"score": …, "edges": [["FROM","TO"], …], "seconds": …}` (seconds of the structure
+    /// search; `em_iterations` too when the data hold soft evidence).
     #[arg(long)]
     json: bool,
 }
@@ -290,6 +290,7 @@ fn learn(a: LearnArgs) -> anyhow::Result<()> {
             },
         )?,
     };
+    let seconds = start.elapsed().as_secs_f64();
     let est = match a.params {
         ParamsName::Mle => Estimator::MaximumLikelihood,
         ParamsName::Bayes => Estimator::Bdeu(5.0),
@@ -302,7 +303,6 @@ fn learn(a: LearnArgs) -> anyhow::Result<()> {
     } else {
         (fit_parameters(&data, &parents, est, "learned"), None)
     };
-    let seconds = start.elapsed().as_secs_f64();
     write_bif(&net, &a.out).with_context(|| format!("{}: cannot write", a.out.display()))?;
     let edges: Vec<[&str; 2]> = net
         .edges()
