@@ -377,8 +377,7 @@ fn climb(
         // the data. Exact ties go to a fixed random priority of the moves drawn once per search
         // from the seed, additions first, then removals, then reversals (pgmpy's generator
         // order). Measured on ALARM (10 seeds): treating gains within 1e-9 as ties and breaking
-        // them by priority lowered the median BIC by ~120, redrawing the order at every step by
-        // ~470.
+        // them by priority lowered the median BIC by ~120, redrawing the order at every step by ~320.
         let mut best: Option<(f64, Move)> = None;
         for m in legal_moves(&parents, c) {
             if tabu_count.contains_key(&m) {

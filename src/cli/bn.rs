@@ -111,8 +111,8 @@ pub struct SearchArgs {
     /// Length of the tabu list.
     #[arg(long, value_name = "L", default_value_t = 100)]
     tabu: usize,
-    /// Random restarts after the first climb.
-    #[arg(long, value_name = "R", default_value_t = 0)]
+    /// Random restarts after the first climb (each perturbs the best DAG and climbs again).
+    #[arg(long, value_name = "R", default_value_t = 2)]
     restarts: usize,
     /// Seed of tie-breaking between equally good moves, of restarts and of resampling.
     #[arg(long, value_name = "S", default_value_t = 0)]
