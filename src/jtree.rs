@@ -797,6 +797,32 @@ mod tests {
         (out, z)
     }
 
+    /// No evidence, hard, hard with virtual, and evidence in both components of the forest.
+    fn evidence_cases() -> Vec<Vec<(usize, Evidence)>> {
+        vec![
+            vec![],
+            vec![(3, Evidence::Hard(1))],
+            vec![
+                (3, Evidence::Hard(0)),
+                (1, Evidence::Virtual(vec![0.2, 1.0, 0.5])),
+            ],
+            vec![(4, Evidence::Hard(1)), (2, Evidence::Hard(0))],
+        ]
+    }
+
+    /// No evidence, hard, hard with virtual, and evidence in both components of the forest.
+    fn evidence_cases() -> Vec<Vec<(usize, Evidence)>> {
+        vec![
+            vec![],
+            vec![(3, Evidence::Hard(1))],
+            vec![
+                (3, Evidence::Hard(0)),
+                (1, Evidence::Virtual(vec![0.2, 1.0, 0.5])),
+            ],
+            vec![(4, Evidence::Hard(1)), (2, Evidence::Hard(0))],
+        ]
+    }
+
     const NET: &str = "variable a { type discrete [ 2 ] { 0, 1 }; }\nvariable b { type discrete [ 3 ] { x, y, z }; }\n\
         variable c { type discrete [ 2 ] { u, v }; }\nvariable d { type discrete [ 2 ] { p, q }; }\n\
         variable e { type discrete [ 2 ] { s, t }; }\n\
@@ -808,15 +834,7 @@ mod tests {
     fn marginals_and_evidence_probability_equal_enumeration_on_a_forest() {
         let net = parse_bif(NET, "t.bif").unwrap();
         let jt = JunctionTree::new(&net);
-        let cases: Vec<Vec<(usize, Evidence)>> = vec![
-            vec![],
-            vec![(3, Evidence::Hard(1))],
-            vec![
-                (3, Evidence::Hard(0)),
-                (1, Evidence::Virtual(vec![0.2, 1.0, 0.5])),
-            ],
-            vec![(4, Evidence::Hard(1)), (2, Evidence::Hard(0))],
-        ];
+        let cases = evidence_cases();
         for ev in &cases {
             let b = jt.query(ev).unwrap();
             for t in 0..5 {
@@ -837,15 +855,7 @@ mod tests {
     fn targeted_queries_equal_full_propagation() {
         let net = parse_bif(NET, "t.bif").unwrap();
         let jt = JunctionTree::new(&net);
-        let cases: Vec<Vec<(usize, Evidence)>> = vec![
-            vec![],
-            vec![(3, Evidence::Hard(1))],
-            vec![
-                (3, Evidence::Hard(0)),
-                (1, Evidence::Virtual(vec![0.2, 1.0, 0.5])),
-            ],
-            vec![(4, Evidence::Hard(1)), (2, Evidence::Hard(0))],
-        ];
+        let cases = evidence_cases();
         for ev in &cases {
             let full = jt.query(ev).unwrap();
             for t in 0..5 {

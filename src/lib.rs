@@ -4,6 +4,7 @@
 pub mod bn;
 pub mod fsutil;
 pub mod gplvm;
+pub mod grid;
 pub mod jtree;
 pub mod linalg;
 pub mod optim;

@@ -1,11 +1,12 @@
 //! Numeric tables from text files: the input format of a continuous stream.
 //!
-//! Two layouts are read: comma-separated with a header row of column names (the documented CSV
-//! format; a first line that contains a comma selects it), and whitespace-separated columns (the
-//! layout of classic data sets such as the oil flow data), whose first line is a header when any
-//! of its fields is not a number and whose columns are otherwise named `x1`, `x2`, …. Every value
-//! must be a finite number; errors name the file, the line and the column.
+//! Two layouts are read ([`crate::grid`]): comma-separated with a header row of column names
+//! (the documented CSV format), and whitespace-separated columns (the layout of classic data sets
+//! such as the oil flow data), whose first line is a header when any of its fields is not a
+//! number and whose columns are otherwise named `x1`, `x2`, …. Every value must be a finite
+//! number; errors name the file, the line and the column.
 
+use crate::grid::{GridError, Header, parse_grid, read_text};
 use faer::Mat;
 use std::path::Path;
 
@@ -19,20 +20,8 @@ pub struct NumericTable {
 /// Why a table could not be read; the message is one line naming the place.
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: String,
-        source: std::io::Error,
-    },
-    #[error("{file}: no data rows")]
-    Empty { file: String },
-    #[error("{file}:{line}: {found} values where the header has {expected}")]
-    Ragged {
-        file: String,
-        line: usize,
-        found: usize,
-        expected: usize,
-    },
+    #[error(transparent)]
+    Grid(#[from] GridError),
     #[error("{file}:{line}: column '{column}': '{cell}' is not a number")]
     NotNumeric {
         file: String,
@@ -47,98 +36,52 @@ pub enum TableError {
         column: String,
         cell: String,
     },
-    #[error("{file}:1: the header has an empty column name (column {index})")]
-    EmptyName { file: String, index: usize },
 }
 
 /// Reads a numeric table from a file.
 pub fn read_numeric(path: &Path) -> Result<NumericTable, TableError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| TableError::Io {
-        file: file.clone(),
-        source,
-    })?;
-    parse_numeric(&text, &file)
+    parse_numeric(&read_text(path)?, &path.display().to_string())
 }
 
 /// Parses a numeric table; `file` names the source in errors.
 pub fn parse_numeric(text: &str, file: &str) -> Result<NumericTable, TableError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
-        .filter(|(_, l)| !l.trim().is_empty());
-    let Some((first_no, first)) = lines.next() else {
-        return Err(TableError::Empty { file: file.into() });
-    };
-    let csv = first.contains(',');
-    let split = |l: &str| -> Vec<String> {
-        if csv {
-            l.split(',')
-                .map(|c| c.trim().trim_matches('"').to_string())
-                .collect()
-        } else {
-            l.split_whitespace().map(str::to_string).collect()
-        }
-    };
-    let head = split(first);
-    let header = csv || head.iter().any(|c| c.parse::<f64>().is_err());
-    let (columns, mut pending) = if header {
-        if let Some(index) = head.iter().position(String::is_empty) {
-            return Err(TableError::EmptyName {
-                file: file.into(),
-                index: index + 1,
-            });
-        }
-        (head, None)
-    } else {
-        let names = (1..=head.len()).map(|i| format!("x{i}")).collect();
-        (names, Some((first_no, first)))
-    };
-    let width = columns.len();
-    let mut data = Vec::new();
-    let mut rows = 0;
-    let mut push = |line: usize, l: &str| -> Result<(), TableError> {
-        let cells = split(l);
-        if cells.len() != width {
-            return Err(TableError::Ragged {
-                file: file.into(),
-                line,
-                found: cells.len(),
-                expected: width,
-            });
-        }
+    let grid = parse_grid(text, file, Header::Auto)?;
+    let width = grid.header.len();
+    let mut data = Vec::with_capacity(grid.rows.len() * width);
+    for (line, cells) in &grid.rows {
         for (j, cell) in cells.iter().enumerate() {
-            let v: f64 = cell.parse().map_err(|_| TableError::NotNumeric {
-                file: file.into(),
-                line,
-                column: columns[j].clone(),
-                cell: cell.clone(),
+            let place = |cell: &str| {
+                (
+                    file.to_string(),
+                    *line,
+                    grid.header[j].clone(),
+                    cell.to_string(),
+                )
+            };
+            let v: f64 = cell.parse().map_err(|_| {
+                let (file, line, column, cell) = place(cell);
+                TableError::NotNumeric {
+                    file,
+                    line,
+                    column,
+                    cell,
+                }
             })?;
             if !v.is_finite() {
+                let (file, line, column, cell) = place(cell);
                 return Err(TableError::NotFinite {
-                    file: file.into(),
+                    file,
                     line,
-                    column: columns[j].clone(),
-                    cell: cell.clone(),
+                    column,
+                    cell,
                 });
             }
             data.push(v);
         }
-        rows += 1;
-        Ok(())
-    };
-    if let Some((no, l)) = pending.take() {
-        push(no, l)?;
     }
-    for (no, l) in lines {
-        push(no, l)?;
-    }
-    if rows == 0 {
-        return Err(TableError::Empty { file: file.into() });
-    }
+    let rows = grid.rows.len();
     Ok(NumericTable {
-        columns,
+        columns: grid.header,
         values: Mat::from_fn(rows, width, |i, j| data[i * width + j]),
     })
 }

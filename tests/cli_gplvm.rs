@@ -48,25 +48,27 @@ fn fit_then_assign_then_bound_round_trip() {
     let dir = scratch("fit");
     let csv = circle_csv(&dir);
     let model = dir.join("model.json");
-    let out = bin()
-        .args(["gplvm", "fit", "--csv"])
-        .arg(&csv)
-        .args([
-            "--latent",
-            "2",
-            "--inducing",
-            "6",
-            "--iters",
-            "150",
-            "--seed",
-            "3",
-            "--json",
-            "--out",
-        ])
-        .arg(&model)
-        .output()
-        .unwrap();
-    let v = stdout_json(&out);
+    let fit = |out: &Path| {
+        bin()
+            .args(["gplvm", "fit", "--csv"])
+            .arg(&csv)
+            .args([
+                "--latent",
+                "2",
+                "--inducing",
+                "6",
+                "--iters",
+                "150",
+                "--seed",
+                "3",
+                "--json",
+                "--out",
+            ])
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let v = stdout_json(&fit(&model));
     for key in [
         "elbo",
         "log_prior",
@@ -86,25 +88,10 @@ fn fit_then_assign_then_bound_round_trip() {
     assert!(v["log_prior"].as_f64().unwrap() <= 0.0);
 
     // The same seed gives the same fit, to the last bit.
-    let again = bin()
-        .args(["gplvm", "fit", "--csv"])
-        .arg(&csv)
-        .args([
-            "--latent",
-            "2",
-            "--inducing",
-            "6",
-            "--iters",
-            "150",
-            "--seed",
-            "3",
-            "--json",
-            "--out",
-        ])
-        .arg(dir.join("again.json"))
-        .output()
-        .unwrap();
-    assert_eq!(stdout_json(&again)["elbo"], v["elbo"]);
+    assert_eq!(
+        stdout_json(&fit(&dir.join("again.json")))["elbo"],
+        v["elbo"]
+    );
 
     let out = bin()
         .args(["gplvm", "assign", "--json", "--model"])

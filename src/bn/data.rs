@@ -12,6 +12,7 @@
 //! with `~`, and inside a soft cell may not contain `=` or `|`.
 
 use super::network::Variable;
+use crate::grid::{Grid, GridError, Header, parse_grid, read_text};
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -31,30 +32,14 @@ pub struct DiscreteData {
 /// Why discrete data could not be read; one line naming the place.
 #[derive(Debug, thiserror::Error)]
 pub enum DataError {
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: String,
-        source: std::io::Error,
-    },
-    #[error("{file}: no data rows")]
-    Empty { file: String },
-    #[error("{file}:{line}: {found} values where the header has {expected}")]
-    Ragged {
-        file: String,
-        line: usize,
-        found: usize,
-        expected: usize,
-    },
+    #[error(transparent)]
+    Grid(#[from] GridError),
     #[error("{file}:{line}: column '{column}' is empty")]
     EmptyCell {
         file: String,
         line: usize,
         column: String,
     },
-    #[error("{file}:1: column name '{name}' appears twice")]
-    DuplicateColumn { file: String, name: String },
-    #[error("{file}:1: the header has an empty column name (column {index})")]
-    EmptyName { file: String, index: usize },
     #[error(
         "{file}:{line}: column '{column}': state '{state}' is not one of the network's ({known})"
     )]
@@ -108,65 +93,19 @@ fn cell_states(cell: &str) -> Vec<String> {
     }
 }
 
-/// The raw cells of a CSV: header and rows of strings, with 1-based line numbers.
-struct RawCsv {
-    header: Vec<String>,
-    rows: Vec<(usize, Vec<String>)>,
-}
-
-fn read_raw(text: &str, file: &str) -> Result<RawCsv, DataError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
-        .filter(|(_, l)| !l.trim().is_empty());
-    let split = |l: &str| -> Vec<String> {
-        l.split(',')
-            .map(|c| c.trim().trim_matches('"').to_string())
-            .collect()
-    };
-    let Some((_, first)) = lines.next() else {
-        return Err(DataError::Empty { file: file.into() });
-    };
-    let header = split(first);
-    if let Some(i) = header.iter().position(String::is_empty) {
-        return Err(DataError::EmptyName {
-            file: file.into(),
-            index: i + 1,
-        });
-    }
-    for (i, name) in header.iter().enumerate() {
-        if header[..i].contains(name) {
-            return Err(DataError::DuplicateColumn {
-                file: file.into(),
-                name: name.clone(),
-            });
-        }
-    }
-    let mut rows = Vec::new();
-    for (no, l) in lines {
-        let cells = split(l);
-        if cells.len() != header.len() {
-            return Err(DataError::Ragged {
-                file: file.into(),
-                line: no,
-                found: cells.len(),
-                expected: header.len(),
-            });
-        }
+/// The cells of a data file, every one non-empty.
+fn read_raw(text: &str, file: &str) -> Result<Grid, DataError> {
+    let grid = parse_grid(text, file, Header::Required)?;
+    for (line, cells) in &grid.rows {
         if let Some(j) = cells.iter().position(String::is_empty) {
             return Err(DataError::EmptyCell {
                 file: file.into(),
-                line: no,
-                column: header[j].clone(),
+                line: *line,
+                column: grid.header[j].clone(),
             });
         }
-        rows.push((no, cells));
     }
-    if rows.is_empty() {
-        return Err(DataError::Empty { file: file.into() });
-    }
-    Ok(RawCsv { header, rows })
+    Ok(grid)
 }
 
 /// Observed states in the documented order: numeric when all parse as numbers, else
@@ -206,10 +145,7 @@ impl DiscreteData {
     /// Reads a CSV file of state names.
     pub fn read_csv(path: &Path) -> Result<Self, DataError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| DataError::Io {
-            file: file.clone(),
-            source,
-        })?;
+        let text = read_text(path)?;
         Self::parse_csv(&text, &file)
     }
 
@@ -258,7 +194,7 @@ impl DiscreteData {
 
     /// Encodes column `cols[v]` of the raw cells against `vars[v]`'s states.
     fn from_raw(
-        raw: &RawCsv,
+        raw: &Grid,
         file: &str,
         vars: Vec<Variable>,
         cols: &[usize],
@@ -341,10 +277,7 @@ impl DiscreteData {
     /// Reads a CSV file against declared variables; see [`Self::parse_csv_with_states`].
     pub fn read_csv_with_states(path: &Path, vars: &[Variable]) -> Result<Self, DataError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| DataError::Io {
-            file: file.clone(),
-            source,
-        })?;
+        let text = read_text(path)?;
         Self::parse_csv_with_states(&text, &file, vars)
     }
 
