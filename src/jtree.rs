@@ -810,19 +810,6 @@ mod tests {
         ]
     }
 
-    /// No evidence, hard, hard with virtual, and evidence in both components of the forest.
-    fn evidence_cases() -> Vec<Vec<(usize, Evidence)>> {
-        vec![
-            vec![],
-            vec![(3, Evidence::Hard(1))],
-            vec![
-                (3, Evidence::Hard(0)),
-                (1, Evidence::Virtual(vec![0.2, 1.0, 0.5])),
-            ],
-            vec![(4, Evidence::Hard(1)), (2, Evidence::Hard(0))],
-        ]
-    }
-
     const NET: &str = "variable a { type discrete [ 2 ] { 0, 1 }; }\nvariable b { type discrete [ 3 ] { x, y, z }; }\n\
         variable c { type discrete [ 2 ] { u, v }; }\nvariable d { type discrete [ 2 ] { p, q }; }\n\
         variable e { type discrete [ 2 ] { s, t }; }\n\
