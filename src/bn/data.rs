@@ -293,40 +293,27 @@ impl DiscreteData {
             return self.expected_family_counts(child, parents);
         }
         let r = self.vars[child].states.len();
-        let q: usize = parents.iter().map(|&p| self.vars[p].states.len()).product();
-        let mut counts = vec![0.0; q * r];
-        // Rows in blocks of 256: the configuration index of a block lives on the stack (no
-        // per-call allocation; the search scores thousands of families).
-        let cols: Vec<(&[u32], usize)> = parents
-            .iter()
-            .map(|&p| (self.columns[p].as_slice(), self.vars[p].card()))
-            .collect();
-        let child_col = &self.columns[child];
-        let mut config = [0usize; 256];
-        for start in (0..self.n_rows()).step_by(256) {
-            let len = 256.min(self.n_rows() - start);
-            let block = &mut config[..len];
-            block.fill(0);
-            for &(col, card) in &cols {
-                for (c, &s) in block.iter_mut().zip(&col[start..start + len]) {
-                    *c = *c * card + s as usize;
-                }
+        match parents.split_last() {
+            // The last parent is the extension of the others' configurations.
+            Some((&last, rest)) => {
+                let (base, q) = self.configs(rest);
+                self.counts_extended(child, &base, q, last)
             }
-            let states = &child_col[start..start + len];
-            match &self.weights {
-                None => {
-                    for (c, &s) in block.iter().zip(states) {
-                        counts[c * r + s as usize] += 1.0;
+            None => {
+                let mut counts = vec![0.0; r];
+                match &self.weights {
+                    None => self.columns[child]
+                        .iter()
+                        .for_each(|&s| counts[s as usize] += 1.0),
+                    Some(w) => {
+                        for (&s, &wi) in self.columns[child].iter().zip(w) {
+                            counts[s as usize] += wi;
+                        }
                     }
                 }
-                Some(w) => {
-                    for ((c, &s), &wi) in block.iter().zip(states).zip(&w[start..start + len]) {
-                        counts[c * r + s as usize] += wi;
-                    }
-                }
+                counts
             }
         }
-        counts
     }
 }
 
@@ -363,24 +350,27 @@ impl DiscreteData {
         extra: usize,
     ) -> Vec<f64> {
         let (r, ce) = (self.vars[child].card(), self.vars[extra].card());
-        let mut counts = vec![0.0; q * ce * r];
         let rows = base
             .iter()
             .zip(&self.columns[extra])
             .zip(&self.columns[child]);
         match &self.weights {
             None => {
+                // Integer increments: a repeated cell costs one cycle, not a float add's four.
+                let mut counts = vec![0u32; q * ce * r];
                 for ((&b, &e), &s) in rows {
-                    counts[(b * ce + e as usize) * r + s as usize] += 1.0;
+                    counts[(b * ce + e as usize) * r + s as usize] += 1;
                 }
+                counts.into_iter().map(f64::from).collect()
             }
             Some(w) => {
+                let mut counts = vec![0.0; q * ce * r];
                 for (((&b, &e), &s), &wi) in rows.zip(w) {
                     counts[(b * ce + e as usize) * r + s as usize] += wi;
                 }
+                counts
             }
         }
-        counts
     }
 
     /// Expected counts when some of the family is soft: each row contributes the product of its
