@@ -77,21 +77,72 @@ pub struct JunctionTree {
     root: usize,
     /// Smallest clique holding each variable.
     home: Vec<usize>,
-    /// Neighbours of each clique: (clique, edge index).
-    adj: Vec<Vec<(usize, usize)>>,
+    /// Per variable, in its home clique's table: the stride of its index and its number of
+    /// states (runs of `stride` entries share one of its states, cycling).
+    layout: Vec<(usize, usize)>,
+    /// Per clique, the index of the edge to its parent (unused for the root).
+    up: Vec<usize>,
     /// Per variable: the clique holding its CPT, the projection of that clique's entries onto
     /// the family (parents…, variable), and the family table's size.
     families: Vec<(usize, Vec<u32>, usize)>,
     /// The calibrated tree without evidence: normalised clique marginals …
-    prior_tables: Vec<Vec<f64>>,
+    prior_tables: Tables,
     /// … and separator marginals, per edge.
     prior_seps: Vec<Vec<f64>>,
+}
+
+/// Clique tables of one propagation in one buffer (a query allocates once); a clique that the
+/// propagation did not touch has an empty table.
+#[derive(Clone, Debug, Default)]
+struct Tables {
+    buf: Vec<f64>,
+    /// (start, length) in `buf` per clique.
+    spans: Vec<(usize, usize)>,
+}
+
+impl Tables {
+    fn gather<'a>(parts: impl Iterator<Item = Option<&'a [f64]>>) -> Self {
+        let parts: Vec<Option<&[f64]>> = parts.collect();
+        let total = parts.iter().flatten().map(|p| p.len()).sum();
+        let mut buf = Vec::with_capacity(total);
+        let spans = parts
+            .into_iter()
+            .map(|p| match p {
+                Some(t) => {
+                    let start = buf.len();
+                    buf.extend_from_slice(t);
+                    (start, t.len())
+                }
+                None => (0, 0),
+            })
+            .collect();
+        Self { buf, spans }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.spans.is_empty()
+    }
+}
+
+impl std::ops::Index<usize> for Tables {
+    type Output = [f64];
+    fn index(&self, c: usize) -> &[f64] {
+        let (start, len) = self.spans[c];
+        &self.buf[start..start + len]
+    }
+}
+
+impl std::ops::IndexMut<usize> for Tables {
+    fn index_mut(&mut self, c: usize) -> &mut [f64] {
+        let (start, len) = self.spans[c];
+        &mut self.buf[start..start + len]
+    }
 }
 
 /// Beliefs after one propagation.
 #[derive(Clone, Debug)]
 pub struct Beliefs {
-    tables: Vec<Vec<f64>>,
+    tables: Tables,
     log_evidence: f64,
 }
 
@@ -353,11 +404,21 @@ impl JunctionTree {
                 }
             })
             .collect();
-        let mut adj = vec![Vec::new(); m];
+        let mut up = vec![usize::MAX; m];
         for (i, e) in edges.iter().enumerate() {
-            adj[e.parent].push((e.child, i));
-            adj[e.child].push((e.parent, i));
+            up[e.child] = i;
         }
+        let layout = (0..n)
+            .map(|v| {
+                let c = &cliques[home[v]];
+                let pos = c
+                    .vars
+                    .iter()
+                    .position(|&x| x == v)
+                    .expect("home clique holds the variable");
+                (c.cards[pos + 1..].iter().product(), c.cards[pos])
+            })
+            .collect();
         let mut jt = Self {
             names: net.vars.iter().map(|v| v.name.clone()).collect(),
             cards,
@@ -365,9 +426,10 @@ impl JunctionTree {
             edges,
             root,
             home,
-            adj,
+            layout,
+            up,
             families,
-            prior_tables: Vec::new(),
+            prior_tables: Tables::default(),
             prior_seps: Vec::new(),
         };
         // Calibrate once without evidence; targeted queries start from here. A network whose
@@ -421,21 +483,22 @@ impl JunctionTree {
         }
     }
 
+    /// Multiplies the home-clique table of `v` by the likelihood `l` of v's states.
+    fn multiply_likelihood(&self, table: &mut [f64], v: usize, l: &[f64]) {
+        let (stride, card) = self.layout[v];
+        let mut k = 0;
+        for run in table.chunks_mut(stride) {
+            let lk = l[k];
+            run.iter_mut().for_each(|t| *t *= lk);
+            k = if k + 1 == card { 0 } else { k + 1 };
+        }
+    }
+
     /// One propagation with hard and virtual evidence given as per-variable likelihoods.
     fn propagate_likelihoods(&self, lik: &[(usize, Vec<f64>)]) -> Result<Beliefs, InferenceError> {
-        let mut tables: Vec<Vec<f64>> = self.cliques.iter().map(|c| c.potential.clone()).collect();
+        let mut tables = Tables::gather(self.cliques.iter().map(|c| Some(&c.potential[..])));
         for (v, l) in lik {
-            let c = &self.cliques[self.home[*v]];
-            let pos = c
-                .vars
-                .iter()
-                .position(|x| x == v)
-                .expect("home clique holds the variable");
-            let stride: usize = c.cards[pos + 1..].iter().product();
-            let card = c.cards[pos];
-            for (i, t) in tables[self.home[*v]].iter_mut().enumerate() {
-                *t *= l[(i / stride) % card];
-            }
+            self.multiply_likelihood(&mut tables[self.home[*v]], *v, l);
         }
         let mut log_evidence = 0.0;
         let mut seps: Vec<Vec<f64>> = Vec::with_capacity(self.edges.len());
@@ -514,99 +577,75 @@ impl JunctionTree {
             return self.query(evidence);
         }
         let m = self.cliques.len();
-        let root = self.home[targets[0]];
-        // Orient the tree from the root.
-        let (mut parent, mut via) = (vec![usize::MAX; m], vec![usize::MAX; m]);
-        parent[root] = root;
-        let mut order = Vec::with_capacity(m);
-        order.push(root);
-        let mut head = 0;
-        while head < order.len() {
-            let c = order[head];
-            head += 1;
-            for &(d, e) in &self.adj[c] {
-                if parent[d] == usize::MAX {
-                    parent[d] = c;
-                    via[d] = e;
-                    order.push(d);
-                }
-            }
-        }
-        // The subtree joining the root, the evidence and the other targets.
-        let mut marked = vec![false; m];
-        marked[root] = true;
-        for start in lik
+        // The subtree joining the cliques that matter, in the tree's own orientation: count how
+        // many of their root paths pass each clique; the lowest clique all paths pass is the
+        // subtree's top, and the subtree is every counted clique below it.
+        let mut homes: Vec<usize> = lik
             .iter()
             .map(|(v, _)| self.home[*v])
             .chain(targets.iter().map(|&t| self.home[t]))
-        {
-            let mut c = start;
-            while !marked[c] {
-                marked[c] = true;
-                c = parent[c];
+            .collect();
+        homes.sort_unstable();
+        homes.dedup();
+        let mut count = vec![0usize; m];
+        for &h in &homes {
+            let mut c = h;
+            loop {
+                count[c] += 1;
+                if c == self.root {
+                    break;
+                }
+                c = self.edges[self.up[c]].parent;
             }
         }
-        let mut tables: Vec<Vec<f64>> = vec![Vec::new(); m];
-        for &c in &order {
-            if marked[c] {
-                tables[c] = self.prior_tables[c].clone();
-            }
+        let mut top = homes[0];
+        while count[top] < homes.len() {
+            top = self.edges[self.up[top]].parent;
         }
+        let inside = |c: usize| count[c] > 0 && (count[c] < homes.len() || c == top);
+        let mut tables = Tables::gather((0..m).map(|c| inside(c).then(|| &self.prior_tables[c])));
         for (v, l) in &lik {
-            let c = &self.cliques[self.home[*v]];
-            let pos = c
-                .vars
-                .iter()
-                .position(|x| x == v)
-                .expect("home clique holds the variable");
-            let stride: usize = c.cards[pos + 1..].iter().product();
-            let card = c.cards[pos];
-            for (i, t) in tables[self.home[*v]].iter_mut().enumerate() {
-                *t *= l[(i / stride) % card];
-            }
+            self.multiply_likelihood(&mut tables[self.home[*v]], *v, l);
         }
-        // Maps of the edge into c from its parent, as (c's map, parent's map).
-        let maps = |c: usize| {
-            let e = &self.edges[via[c]];
-            if e.child == c {
-                (&e.child_map, &e.parent_map, e)
-            } else {
-                (&e.parent_map, &e.child_map, e)
-            }
-        };
         let mut log_evidence = 0.0;
         let mut sent: Vec<Vec<f64>> = vec![Vec::new(); self.edges.len()];
-        for &c in order.iter().rev() {
-            if !marked[c] || c == root {
+        // Collect towards the top (edges are stored children first).
+        for (i, e) in self.edges.iter().enumerate() {
+            if !inside(e.child) || e.child == top {
                 continue;
             }
-            let (cmap, pmap, e) = maps(c);
-            let mut sep = marginalise(&tables[c], cmap, e.sep_len);
+            let mut sep = marginalise(&tables[e.child], &e.child_map, e.sep_len);
             let s: f64 = sep.iter().sum();
             if s.is_nan() || s <= 0.0 {
                 return Err(InferenceError::Impossible);
             }
             sep.iter_mut().for_each(|x| *x /= s);
             log_evidence += s.ln();
-            absorb(&mut tables[parent[c]], pmap, &sep, &self.prior_seps[via[c]]);
-            sent[via[c]] = sep;
+            absorb(
+                &mut tables[e.parent],
+                &e.parent_map,
+                &sep,
+                &self.prior_seps[i],
+            );
+            sent[i] = sep;
         }
-        let z: f64 = tables[root].iter().sum();
+        let z: f64 = tables[top].iter().sum();
         if z.is_nan() || z <= 0.0 {
             return Err(InferenceError::Impossible);
         }
         log_evidence += z.ln();
-        tables[root].iter_mut().for_each(|t| *t /= z);
-        for &c in &order {
-            if !marked[c] || c == root {
+        tables[top].iter_mut().for_each(|t| *t /= z);
+        // Distribute back down.
+        for (i, e) in self.edges.iter().enumerate().rev() {
+            if !inside(e.child) || e.child == top {
                 continue;
             }
-            let (cmap, pmap, e) = maps(c);
-            let sep = marginalise(&tables[parent[c]], pmap, e.sep_len);
-            absorb(&mut tables[c], cmap, &sep, &sent[via[c]]);
-            let s: f64 = tables[c].iter().sum();
+            let sep = marginalise(&tables[e.parent], &e.parent_map, e.sep_len);
+            let child = &mut tables[e.child];
+            absorb(child, &e.child_map, &sep, &sent[i]);
+            let s: f64 = child.iter().sum();
             if s > 0.0 {
-                tables[c].iter_mut().for_each(|t| *t /= s);
+                child.iter_mut().for_each(|t| *t /= s);
             }
         }
         Ok(Beliefs {
@@ -717,13 +756,12 @@ impl JunctionTree {
 impl Beliefs {
     /// Posterior marginal of variable `v`.
     pub fn marginal(&self, jt: &JunctionTree, v: usize) -> Vec<f64> {
-        let c = jt.home[v];
-        let cl = &jt.cliques[c];
-        let mut out = vec![0.0; jt.cards[v]];
-        let pos = cl.vars.iter().position(|&x| x == v).expect("home clique");
-        let stride: usize = cl.cards[pos + 1..].iter().product();
-        for (i, &t) in self.tables[c].iter().enumerate() {
-            out[(i / stride) % cl.cards[pos]] += t;
+        let (stride, card) = jt.layout[v];
+        let mut out = vec![0.0; card];
+        let mut k = 0;
+        for run in self.tables[jt.home[v]].chunks(stride) {
+            out[k] += crate::linalg::sum(run);
+            k = if k + 1 == card { 0 } else { k + 1 };
         }
         let s: f64 = out.iter().sum();
         out.iter_mut().for_each(|x| *x /= s);
