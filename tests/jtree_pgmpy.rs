@@ -5,6 +5,8 @@ use latentbn::bn::bif::read_bif;
 use latentbn::jtree::{Evidence, JunctionTree};
 use serde_json::Value;
 
+mod common;
+
 #[test]
 fn marginals_match_pgmpy_on_five_networks() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures");
@@ -80,28 +82,14 @@ fn evidence_probability_equals_enumeration_on_sachs() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures");
     let net = read_bif(std::path::Path::new(&format!("{dir}/bif/sachs.bif.gz"))).unwrap();
     let jt = JunctionTree::new(&net);
-    let n = net.vars.len();
-    let cards: Vec<usize> = net.vars.iter().map(|v| v.card()).collect();
-    let total: usize = cards.iter().product();
     let evidence = [(0usize, 2usize), (3, 2), (5, 0)];
     let (mut z, mut ze) = (0.0, 0.0);
-    let mut x = vec![0usize; n];
-    for idx in 0..total {
-        let mut rem = idx;
-        for v in (0..n).rev() {
-            x[v] = rem % cards[v];
-            rem /= cards[v];
-        }
-        let mut p = 1.0;
-        for v in 0..n {
-            let j = net.parents[v].iter().fold(0, |j, &q| j * cards[q] + x[q]);
-            p *= net.cpts[v][j * cards[v] + x[v]];
-        }
+    common::enumerate(&net, |x, p| {
         z += p;
         if evidence.iter().all(|&(v, k)| x[v] == k) {
             ze += p;
         }
-    }
+    });
     let ev: Vec<(usize, Evidence)> = evidence
         .iter()
         .map(|&(v, k)| (v, Evidence::Hard(k)))
