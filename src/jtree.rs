@@ -494,16 +494,37 @@ impl JunctionTree {
         }
     }
 
-    /// One propagation with hard and virtual evidence given as per-variable likelihoods.
+    /// One propagation with hard and virtual evidence given as per-variable likelihoods, over
+    /// the whole tree from the clique potentials.
     fn propagate_likelihoods(&self, lik: &[(usize, Vec<f64>)]) -> Result<Beliefs, InferenceError> {
-        let mut tables = Tables::gather(self.cliques.iter().map(|c| Some(&c.potential[..])));
+        let tables = Tables::gather(self.cliques.iter().map(|c| Some(&c.potential[..])));
+        self.hugin(tables, lik, self.root, |_| true, None)
+    }
+
+    /// Hugin passes over the subtree of cliques where `inside` holds, whose top is `top`:
+    /// evidence likelihoods into their home cliques, collect to `top` (each message normalised,
+    /// its scale summed in log space), distribute back down. `start_seps` are the separators the
+    /// tables are calibrated to — collect messages are divided by them — or `None` when the
+    /// tables are bare potentials.
+    fn hugin(
+        &self,
+        mut tables: Tables,
+        lik: &[(usize, Vec<f64>)],
+        top: usize,
+        inside: impl Fn(usize) -> bool,
+        start_seps: Option<&[Vec<f64>]>,
+    ) -> Result<Beliefs, InferenceError> {
         for (v, l) in lik {
             self.multiply_likelihood(&mut tables[self.home[*v]], *v, l);
         }
+        let below_top = |c: usize| inside(c) && c != top;
         let mut log_evidence = 0.0;
-        let mut seps: Vec<Vec<f64>> = Vec::with_capacity(self.edges.len());
-        // Collect: child → parent, each message normalised.
-        for e in &self.edges {
+        let mut sent: Vec<Vec<f64>> = vec![Vec::new(); self.edges.len()];
+        // Collect towards the top (edges are stored children first).
+        for (i, e) in self.edges.iter().enumerate() {
+            if !below_top(e.child) {
+                continue;
+            }
             let mut sep = marginalise(&tables[e.child], &e.child_map, e.sep_len);
             let s: f64 = sep.iter().sum();
             if s.is_nan() || s <= 0.0 {
@@ -511,22 +532,30 @@ impl JunctionTree {
             }
             sep.iter_mut().for_each(|x| *x /= s);
             log_evidence += s.ln();
-            for (&k, t) in e.parent_map.iter().zip(tables[e.parent].iter_mut()) {
-                *t *= sep[k as usize];
+            match start_seps {
+                Some(old) => absorb(&mut tables[e.parent], &e.parent_map, &sep, &old[i]),
+                None => {
+                    for (&k, t) in e.parent_map.iter().zip(tables[e.parent].iter_mut()) {
+                        *t *= sep[k as usize];
+                    }
+                }
             }
-            seps.push(sep);
+            sent[i] = sep;
         }
-        let z: f64 = tables[self.root].iter().sum();
+        let z: f64 = tables[top].iter().sum();
         if z.is_nan() || z <= 0.0 {
             return Err(InferenceError::Impossible);
         }
         log_evidence += z.ln();
-        tables[self.root].iter_mut().for_each(|t| *t /= z);
-        // Distribute: parent → child, dividing out what the child sent.
-        for (e, old) in self.edges.iter().zip(&seps).rev() {
+        tables[top].iter_mut().for_each(|t| *t /= z);
+        // Distribute back down, dividing out what each child sent.
+        for (i, e) in self.edges.iter().enumerate().rev() {
+            if !below_top(e.child) {
+                continue;
+            }
             let sep = marginalise(&tables[e.parent], &e.parent_map, e.sep_len);
             let child = &mut tables[e.child];
-            absorb(child, &e.child_map, &sep, old);
+            absorb(child, &e.child_map, &sep, &sent[i]);
             let s: f64 = child.iter().sum();
             if s > 0.0 {
                 child.iter_mut().for_each(|t| *t /= s);
@@ -603,55 +632,8 @@ impl JunctionTree {
             top = self.edges[self.up[top]].parent;
         }
         let inside = |c: usize| count[c] > 0 && (count[c] < homes.len() || c == top);
-        let mut tables = Tables::gather((0..m).map(|c| inside(c).then(|| &self.prior_tables[c])));
-        for (v, l) in &lik {
-            self.multiply_likelihood(&mut tables[self.home[*v]], *v, l);
-        }
-        let mut log_evidence = 0.0;
-        let mut sent: Vec<Vec<f64>> = vec![Vec::new(); self.edges.len()];
-        // Collect towards the top (edges are stored children first).
-        for (i, e) in self.edges.iter().enumerate() {
-            if !inside(e.child) || e.child == top {
-                continue;
-            }
-            let mut sep = marginalise(&tables[e.child], &e.child_map, e.sep_len);
-            let s: f64 = sep.iter().sum();
-            if s.is_nan() || s <= 0.0 {
-                return Err(InferenceError::Impossible);
-            }
-            sep.iter_mut().for_each(|x| *x /= s);
-            log_evidence += s.ln();
-            absorb(
-                &mut tables[e.parent],
-                &e.parent_map,
-                &sep,
-                &self.prior_seps[i],
-            );
-            sent[i] = sep;
-        }
-        let z: f64 = tables[top].iter().sum();
-        if z.is_nan() || z <= 0.0 {
-            return Err(InferenceError::Impossible);
-        }
-        log_evidence += z.ln();
-        tables[top].iter_mut().for_each(|t| *t /= z);
-        // Distribute back down.
-        for (i, e) in self.edges.iter().enumerate().rev() {
-            if !inside(e.child) || e.child == top {
-                continue;
-            }
-            let sep = marginalise(&tables[e.parent], &e.parent_map, e.sep_len);
-            let child = &mut tables[e.child];
-            absorb(child, &e.child_map, &sep, &sent[i]);
-            let s: f64 = child.iter().sum();
-            if s > 0.0 {
-                child.iter_mut().for_each(|t| *t /= s);
-            }
-        }
-        Ok(Beliefs {
-            tables,
-            log_evidence,
-        })
+        let tables = Tables::gather((0..m).map(|c| inside(c).then(|| &self.prior_tables[c])));
+        self.hugin(tables, &lik, top, inside, Some(&self.prior_seps))
     }
 
     /// Propagates `evidence` (at most one entry per variable).
