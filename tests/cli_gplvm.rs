@@ -133,6 +133,25 @@ fn fit_then_assign_then_bound_round_trip() {
         "only {same} of 40 training rows kept their state"
     );
 
+    // One changed digit in the file is refused.
+    let text = std::fs::read_to_string(&model).unwrap();
+    let pos = text.find("\"noise_variance\":").unwrap() + "\"noise_variance\":".len() + 2;
+    let mut bytes = text.clone().into_bytes();
+    bytes[pos] = if bytes[pos] == b'7' { b'3' } else { b'7' };
+    let corrupt = dir.join("corrupt.json");
+    std::fs::write(&corrupt, &bytes).unwrap();
+    let out = bin()
+        .args(["gplvm", "assign", "--model"])
+        .arg(&corrupt)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("checksum mismatch"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
     // The model file is a parameter file: `bound` on the standardised data gives the fit's ELBO.
     let text = std::fs::read_to_string(&model).unwrap();
     let m: serde_json::Value = serde_json::from_str(&text).unwrap();

@@ -70,6 +70,10 @@ pub struct GplvmModel {
     #[serde(flatten)]
     pub params: Params,
     pub fit: FitSummary,
+    /// `crc32:` and the CRC-32 of the file written with this field empty; set by [`Self::save`]
+    /// and checked by [`Self::load`], so a corrupted file is refused.
+    #[serde(default)]
+    pub checksum: String,
 }
 
 /// Why training could not start or failed; messages name the offending value.
@@ -105,6 +109,12 @@ pub enum LoadError {
     Version { file: String, found: u32 },
     #[error("{file}: invalid model: {detail}")]
     Invalid { file: String, detail: String },
+    #[error("{file}: checksum mismatch (stored {stored}, content {actual}): the file is corrupted")]
+    Checksum {
+        file: String,
+        stored: String,
+        actual: String,
+    },
 }
 
 impl GplvmModel {
@@ -174,6 +184,7 @@ impl GplvmModel {
             standardisation,
             y,
             params,
+            checksum: String::new(),
             fit: FitSummary {
                 elbo,
                 log_prior,
@@ -228,8 +239,20 @@ impl GplvmModel {
 
     /// Writes the model atomically.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
-        let text = serde_json::to_vec(self).map_err(std::io::Error::other)?;
+        let mut sealed = self.clone();
+        sealed.checksum = sealed.content_checksum().map_err(std::io::Error::other)?;
+        let text = serde_json::to_vec(&sealed).map_err(std::io::Error::other)?;
         crate::fsutil::write_atomic(path, &text)
+    }
+
+    /// The checksum of the model's serialisation with an empty `checksum` field (serde_json
+    /// writes floats in their shortest round-trip form, so a read model serialises to the same
+    /// bytes it was read from).
+    fn content_checksum(&self) -> Result<String, serde_json::Error> {
+        let mut blank = self.clone();
+        blank.checksum.clear();
+        let bytes = serde_json::to_vec(&blank)?;
+        Ok(format!("crc32:{:08x}", crc32fast::hash(&bytes)))
     }
 
     /// Reads and checks a model file.
@@ -266,6 +289,18 @@ impl GplvmModel {
             });
         }
         let model: Self = serde_json::from_str(&text).map_err(parse)?;
+        let actual = model.content_checksum().map_err(parse)?;
+        if model.checksum != actual {
+            return Err(LoadError::Checksum {
+                file,
+                stored: if model.checksum.is_empty() {
+                    "none".into()
+                } else {
+                    model.checksum.clone()
+                },
+                actual,
+            });
+        }
         model
             .check()
             .map_err(|detail| LoadError::Invalid { file, detail })?;
@@ -313,5 +348,40 @@ impl Standardisation {
         Mat::from_fn(values.nrows(), values.ncols(), |i, j| {
             (values[(i, j)] - self.mean[j]) / self.sd[j]
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn save_then_load_gives_the_same_model_to_the_last_bit() {
+        let values = Mat::from_fn(30, 3, |i, j| {
+            ((i * 7 + j * 3) as f64 * 0.37).sin() + 0.1 * j as f64
+        });
+        let opts = TrainOptions {
+            latent_dim: 2,
+            inducing: 5,
+            max_iters: 40,
+            seed: 2,
+            prior: Some(SeparationPrior::default()),
+            standardise: true,
+        };
+        let cols = vec!["a".into(), "b".into(), "c".into()];
+        let model =
+            GplvmModel::train(cols, values.as_ref(), &opts, |_| ControlFlow::Continue(())).unwrap();
+        let path = std::env::temp_dir().join(format!("latentbn-model-{}.json", std::process::id()));
+        model.save(&path).unwrap();
+        let back = GplvmModel::load(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        assert_eq!(back.params, model.params);
+        assert_eq!(back.y, model.y);
+        assert_eq!(back.fit.trace, model.fit.trace);
+        assert_eq!(back.standardisation, model.standardisation);
+        assert!(back.checksum.starts_with("crc32:"));
+        let (a, b) = (model.assign_training(), back.assign_training());
+        assert_eq!(a.hard, b.hard);
+        assert_eq!(a.soft, b.soft);
     }
 }
