@@ -737,8 +737,16 @@ impl JunctionTree {
 
 impl Beliefs {
     /// Posterior marginal of variable `v`.
+    ///
+    /// # Panics
+    /// When `v` was not a target of the [`JunctionTree::query_targets`] that made these beliefs
+    /// (its clique was not propagated; reading it would give no distribution).
     pub fn marginal(&self, jt: &JunctionTree, v: usize) -> Vec<f64> {
         let (stride, card) = jt.layout[v];
+        assert!(
+            !self.tables[jt.home[v]].is_empty(),
+            "variable {v} was not a target of this query"
+        );
         let mut out = vec![0.0; card];
         let mut k = 0;
         for run in self.tables[jt.home[v]].chunks(stride) {
