@@ -262,6 +262,12 @@ impl GplvmModel {
             file: file.clone(),
             source,
         })?;
+        Self::parse(&text, &file)
+    }
+
+    /// Reads and checks model-file text; `file` names the source in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Self, LoadError> {
+        let file = file.to_string();
         // Check the tag and version before the body, so an old or foreign file says so.
         #[derive(Deserialize)]
         struct Header {
@@ -272,7 +278,7 @@ impl GplvmModel {
             file: file.clone(),
             detail: detail.to_string(),
         };
-        let head: Header = serde_json::from_str(&text).map_err(parse)?;
+        let head: Header = serde_json::from_str(text).map_err(parse)?;
         match head.format.as_deref() {
             Some(FORMAT) => {}
             other => {
@@ -288,7 +294,7 @@ impl GplvmModel {
                 found: head.version.unwrap_or(0),
             });
         }
-        let model: Self = serde_json::from_str(&text).map_err(parse)?;
+        let model: Self = serde_json::from_str(text).map_err(parse)?;
         let actual = model.content_checksum().map_err(parse)?;
         if model.checksum != actual {
             return Err(LoadError::Checksum {
