@@ -75,15 +75,32 @@ pub fn bound_and_gradient(
     evaluate(obs, p, true).map(|(b, g)| (b, g.expect("gradient requested")))
 }
 
-fn kl_divergence(p: &Params) -> f64 {
+/// KL(q(X) ‖ N(0, I)) = ½ Σ (μ² + S − log S − 1) for q(X) = N(mean, diag var).
+pub(super) fn kl_divergence(mean: MatRef<'_, f64>, var: MatRef<'_, f64>) -> f64 {
     let mut kl = 0.0;
-    for j in 0..p.q() {
-        for i in 0..p.n() {
-            let (mu, s) = (p.x_mean[(i, j)], p.x_var[(i, j)]);
+    for j in 0..mean.ncols() {
+        for i in 0..mean.nrows() {
+            let (mu, s) = (mean[(i, j)], var[(i, j)]);
             kl += 0.5 * (mu * mu + s - s.ln() - 1.0);
         }
     }
     kl
+}
+
+/// Adds the gradient of −KL to gradients with respect to the mean and variance of q(X):
+/// ∂/∂μ = −μ, ∂/∂S = −½(1 − 1/S).
+pub(super) fn add_neg_kl_gradient(
+    mean: MatRef<'_, f64>,
+    var: MatRef<'_, f64>,
+    dmean: &mut Mat<f64>,
+    dvar: &mut Mat<f64>,
+) {
+    for j in 0..mean.ncols() {
+        for i in 0..mean.nrows() {
+            dmean[(i, j)] -= mean[(i, j)];
+            dvar[(i, j)] -= 0.5 * (1.0 - 1.0 / var[(i, j)]);
+        }
+    }
 }
 
 /// The quantities of the collapsed bound shared by its value, its gradient and the posterior.
@@ -183,7 +200,7 @@ fn evaluate(
         + 0.5 * data_fit;
     let value = Bound {
         likelihood,
-        kl: kl_divergence(p),
+        kl: kl_divergence(p.x_mean.as_ref(), p.x_var.as_ref()),
     };
     if !want_grad {
         return Ok((value, None));
@@ -219,13 +236,7 @@ fn evaluate(
     );
     let mut x_mean = g.mean;
     let mut x_var = g.var;
-    // −KL: ∂/∂μ = −μ, ∂/∂S = −½(1 − 1/S).
-    for j in 0..p.q() {
-        for i in 0..p.n() {
-            x_mean[(i, j)] -= p.x_mean[(i, j)];
-            x_var[(i, j)] -= 0.5 * (1.0 - 1.0 / p.x_var[(i, j)]);
-        }
-    }
+    add_neg_kl_gradient(p.x_mean.as_ref(), p.x_var.as_ref(), &mut x_mean, &mut x_var);
     let noise_variance = if p.noise_variance > CONST_JITTER {
         -dbeta * beta * beta
     } else {

@@ -9,7 +9,7 @@
 //! −½D log(2π/β) − ½β[‖y*‖² − 2y*ᵀαᵀψ1*ᵀ + tr(ααᵀψ2*)] − ½βD[ψ0* − tr(Wψ2*)] − KL(q(x*)‖p),
 //! starting from the q(x) of the nearest training observation.
 
-use super::bound::{Collapsed, Observations, mul};
+use super::bound::{Collapsed, Observations, add_neg_kl_gradient, kl_divergence, mul};
 use super::kernel::rbf;
 use super::params::Params;
 use super::psi::{PsiInputs, psi_backward, psi_stats};
@@ -87,13 +87,7 @@ impl Posterior {
         let mut st = psi_stats(&inp);
         let aat = mul(self.alpha.as_ref(), self.alpha.transpose());
         let ya = mul(y, self.alpha.transpose());
-        let mut kl = 0.0;
-        for j in 0..mean.ncols() {
-            for i in 0..mean.nrows() {
-                let (mu, s) = (mean[(i, j)], var[(i, j)]);
-                kl += 0.5 * (mu * mu + s - s.ln() - 1.0);
-            }
-        }
+        let kl = kl_divergence(mean, var);
         let value = -0.5 * n * d * (2.0 * std::f64::consts::PI / beta).ln()
             - 0.5 * beta * frobenius_dot(y, y)
             + beta * frobenius_dot(ya.as_ref(), st.psi1.as_ref())
@@ -109,14 +103,8 @@ impl Posterior {
             dpsi1.as_ref(),
             dpsi2.as_ref(),
         );
-        let mut dm = g.mean;
-        let mut ds = g.var;
-        for j in 0..mean.ncols() {
-            for i in 0..mean.nrows() {
-                dm[(i, j)] -= mean[(i, j)];
-                ds[(i, j)] -= 0.5 * (1.0 - 1.0 / var[(i, j)]);
-            }
-        }
+        let (mut dm, mut ds) = (g.mean, g.var);
+        add_neg_kl_gradient(mean, var, &mut dm, &mut ds);
         (value, dm, ds)
     }
 
