@@ -21,14 +21,7 @@ fn main() {
         serde_json::from_str(&std::fs::read_to_string(&args[1]).expect("params")).expect("params");
     let iters: usize = args[2].parse().expect("iterations");
     let v = t.values.as_ref();
-    let (n, d) = (v.nrows(), v.ncols());
-    let mean: Vec<f64> = (0..d)
-        .map(|j| v.col(j).iter().sum::<f64>() / n as f64)
-        .collect();
-    let sd: Vec<f64> = (0..d)
-        .map(|j| (v.col(j).iter().map(|x| (x - mean[j]).powi(2)).sum::<f64>() / n as f64).sqrt())
-        .collect();
-    let obs = Observations::new(Standardisation { mean, sd }.apply(v));
+    let obs = Observations::new(Standardisation::of(v).apply(v));
     let start_elbo = bound(&obs, &init).expect("bound").elbo();
     let t0 = Instant::now();
     let opts = FitOptions {

@@ -6,6 +6,7 @@
 //! inputs a random subset of the means; lengthscales 1/fracs with fracs the PCA eigenvalue
 //! fractions scaled so the largest is 1; σ_f² = 1 and σ² = 1.
 
+use super::model::Standardisation;
 use super::params::Params;
 use faer::{Mat, MatRef, Side};
 use rand::Rng;
@@ -69,10 +70,9 @@ pub fn pca_init(y: MatRef<'_, f64>, q: usize, m: usize, rng: &mut impl Rng) -> P
 /// Columns shifted to mean 0 and scaled to unit (population) standard deviation; constant
 /// columns are only centred.
 fn standardise_columns(mut x: Mat<f64>) -> Mat<f64> {
-    let n = x.nrows() as f64;
+    let stats = Standardisation::of(x.as_ref());
     for j in 0..x.ncols() {
-        let mean = x.col(j).iter().sum::<f64>() / n;
-        let sd = (x.col(j).iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+        let (mean, sd) = (stats.mean[j], stats.sd[j]);
         let scale = if sd > 0.0 { 1.0 / sd } else { 1.0 };
         x.col_mut(j)
             .iter_mut()

@@ -155,7 +155,7 @@ impl GplvmModel {
                 });
             }
         }
-        let standardisation = opts.standardise.then(|| column_stats(values));
+        let standardisation = opts.standardise.then(|| Standardisation::of(values));
         let y = match &standardisation {
             Some(s) => s.apply(values),
             None => values.to_owned(),
@@ -336,19 +336,20 @@ impl GplvmModel {
     }
 }
 
-fn column_stats(values: MatRef<'_, f64>) -> Standardisation {
-    let n = values.nrows() as f64;
-    let (mut mean, mut sd) = (Vec::new(), Vec::new());
-    for j in 0..values.ncols() {
-        let m = values.col(j).iter().sum::<f64>() / n;
-        let v = values.col(j).iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
-        mean.push(m);
-        sd.push(v.sqrt());
-    }
-    Standardisation { mean, sd }
-}
-
 impl Standardisation {
+    /// Each column's mean and population standard deviation.
+    pub fn of(values: MatRef<'_, f64>) -> Self {
+        let n = values.nrows() as f64;
+        let (mut mean, mut sd) = (Vec::new(), Vec::new());
+        for j in 0..values.ncols() {
+            let m = values.col(j).iter().sum::<f64>() / n;
+            let v = values.col(j).iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
+            mean.push(m);
+            sd.push(v.sqrt());
+        }
+        Self { mean, sd }
+    }
+
     /// (values − mean) / sd, column by column.
     pub fn apply(&self, values: MatRef<'_, f64>) -> Mat<f64> {
         Mat::from_fn(values.nrows(), values.ncols(), |i, j| {
