@@ -2,8 +2,10 @@
 //! variational GP-LVMs (Ek, Song & Kragic).
 
 pub mod bn;
+pub mod dataset;
 pub mod fsutil;
 pub mod gplvm;
+pub mod grasp;
 pub mod grid;
 pub mod jtree;
 pub mod linalg;

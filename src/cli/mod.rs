@@ -3,6 +3,7 @@
 
 mod bn;
 mod gplvm;
+mod grasp;
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -24,6 +25,11 @@ enum Command {
         #[command(subcommand)]
         command: gplvm::GplvmCommand,
     },
+    /// The synthetic grasp world: the built-in stream data.
+    Grasp {
+        #[command(subcommand)]
+        command: grasp::GraspCommand,
+    },
     /// Discrete Bayesian networks: score, learn (structure and parameters), query, compare.
     Bn {
         #[command(subcommand)]
@@ -36,6 +42,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Gplvm { command } => gplvm::run(command),
         Command::Bn { command } => bn::run(command),
+        Command::Grasp { command } => grasp::run(command),
     }
 }
 

@@ -1,0 +1,628 @@
+//! Stream datasets: the directory format every command reads — the built-in grasp world and a
+//! user's own data alike.
+//!
+//! A dataset directory holds `streams.json` (the manifest) and one CSV with every column. The
+//! manifest lists per stream its name, group (e.g. O, A, C, T), kind (`continuous` or
+//! `discrete`), CSV columns and, for a discrete stream, its states; optionally the objects (name,
+//! class, mesh file) and the CSV column naming each row's object; the train/test split (test
+//! row indices, with the seed that drew them); and the true structure when it is known (edges
+//! parent → child between stream names). Loading validates everything and reports the first
+//! problem as one line naming the file (and line or column).
+
+use crate::fsutil::write_atomic;
+use crate::grid::{self, Header};
+use serde::{Deserialize, Serialize};
+use std::collections::{HashMap, HashSet};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+pub const MANIFEST: &str = "streams.json";
+pub const FORMAT: &str = "latentbn-streams";
+pub const VERSION: u32 = 1;
+
+/// Continuous streams go through a GP-LVM; discrete ones are BN variables as they are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StreamKind {
+    Continuous,
+    Discrete,
+}
+
+/// One stream as the manifest describes it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StreamSpec {
+    pub name: String,
+    pub group: String,
+    pub kind: StreamKind,
+    pub columns: Vec<String>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub states: Vec<String>,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub description: String,
+}
+
+/// An object the rows refer to.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectEntry {
+    pub name: String,
+    pub class: String,
+    /// Mesh file (Wavefront OBJ) relative to the dataset directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<String>,
+}
+
+/// Which rows are held out.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Split {
+    pub seed: u64,
+    pub test_fraction: f64,
+    /// Test rows (0-based data rows, increasing).
+    pub test: Vec<usize>,
+}
+
+/// The manifest, `streams.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    pub format: String,
+    pub version: u32,
+    /// The CSV file, relative to the directory.
+    pub csv: String,
+    pub streams: Vec<StreamSpec>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub objects: Vec<ObjectEntry>,
+    /// CSV column naming each row's object (one of `objects`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object_column: Option<String>,
+    pub split: Split,
+    /// True structure, as (parent, child) stream names, when known.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub structure: Vec<(String, String)>,
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub notes: String,
+}
+
+/// The values of one stream, one row per data row.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StreamValues {
+    /// Row-major, `columns.len()` values per row.
+    Continuous(Vec<f64>),
+    /// State index per row.
+    Discrete(Vec<u32>),
+}
+
+/// A loaded, validated dataset.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Dataset {
+    pub manifest: Manifest,
+    /// Aligned with `manifest.streams`.
+    pub values: Vec<StreamValues>,
+    /// Index into `manifest.objects` per row, when there is an object column.
+    pub row_objects: Option<Vec<usize>>,
+    pub rows: usize,
+}
+
+/// Why a dataset cannot be loaded or saved; one line naming the place.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    #[error("{file}: cannot read: {source}")]
+    Read {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}: cannot write: {source}")]
+    Write {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}:{line}:{column}: {message}")]
+    Json {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    #[error("{file}: {message}")]
+    Invalid { file: String, message: String },
+    #[error("{file}:{line}: {message}")]
+    Row {
+        file: String,
+        line: usize,
+        message: String,
+    },
+    #[error(transparent)]
+    Grid(#[from] grid::GridError),
+}
+
+impl Dataset {
+    /// Index of a stream by name.
+    pub fn stream(&self, name: &str) -> Option<usize> {
+        self.manifest.streams.iter().position(|s| s.name == name)
+    }
+
+    /// Training rows (those not in the test split), increasing.
+    pub fn train_rows(&self) -> Vec<usize> {
+        let test: HashSet<usize> = self.manifest.split.test.iter().copied().collect();
+        (0..self.rows).filter(|r| !test.contains(r)).collect()
+    }
+
+    /// Loads and validates the dataset in `dir`.
+    pub fn load(dir: &Path) -> Result<Dataset, DatasetError> {
+        let manifest_path = dir.join(MANIFEST);
+        let file = manifest_path.display().to_string();
+        let text =
+            std::fs::read_to_string(&manifest_path).map_err(|source| DatasetError::Read {
+                file: file.clone(),
+                source,
+            })?;
+        let manifest: Manifest = serde_json::from_str(&text).map_err(|e| DatasetError::Json {
+            file: file.clone(),
+            line: e.line(),
+            column: e.column(),
+            message: e
+                .to_string()
+                .split(" at line ")
+                .next()
+                .unwrap_or_default()
+                .to_string(),
+        })?;
+        validate_manifest(&manifest, &file)?;
+        let csv_path = dir.join(&manifest.csv);
+        let csv_file = csv_path.display().to_string();
+        let text = grid::read_text(&csv_path)?;
+        let grid = grid::parse_grid(&text, &csv_file, Header::Required)?;
+        let column = |name: &str, stream: &str| {
+            grid.header
+                .iter()
+                .position(|h| h == name)
+                .ok_or_else(|| DatasetError::Invalid {
+                    file: csv_file.clone(),
+                    message: format!(
+                        "column '{name}' of stream '{stream}' is missing from the header"
+                    ),
+                })
+        };
+        let rows = grid.rows.len();
+        let mut values = Vec::with_capacity(manifest.streams.len());
+        for s in &manifest.streams {
+            let idx: Vec<usize> = s
+                .columns
+                .iter()
+                .map(|c| column(c, &s.name))
+                .collect::<Result<_, _>>()?;
+            values.push(match s.kind {
+                StreamKind::Continuous => {
+                    let mut data = Vec::with_capacity(rows * idx.len());
+                    for (line, cells) in &grid.rows {
+                        for (&i, name) in idx.iter().zip(&s.columns) {
+                            let cell = &cells[i];
+                            match cell.parse::<f64>() {
+                                Ok(v) if v.is_finite() => data.push(v),
+                                _ => {
+                                    return Err(DatasetError::Row {
+                                        file: csv_file.clone(),
+                                        line: *line,
+                                        message: format!(
+                                            "column '{name}': '{cell}' is not a finite number"
+                                        ),
+                                    });
+                                }
+                            }
+                        }
+                    }
+                    StreamValues::Continuous(data)
+                }
+                StreamKind::Discrete => {
+                    let states: HashMap<&str, u32> = s
+                        .states
+                        .iter()
+                        .enumerate()
+                        .map(|(k, v)| (v.as_str(), k as u32))
+                        .collect();
+                    let mut data = Vec::with_capacity(rows);
+                    for (line, cells) in &grid.rows {
+                        let cell = &cells[idx[0]];
+                        let Some(&k) = states.get(cell.as_str()) else {
+                            return Err(DatasetError::Row {
+                                file: csv_file.clone(),
+                                line: *line,
+                                message: format!(
+                                    "column '{}': '{cell}' is not a state of stream '{}' ({})",
+                                    s.columns[0],
+                                    s.name,
+                                    s.states.join(", ")
+                                ),
+                            });
+                        };
+                        data.push(k);
+                    }
+                    StreamValues::Discrete(data)
+                }
+            });
+        }
+        let row_objects = match &manifest.object_column {
+            None => None,
+            Some(name) => {
+                let i = grid.header.iter().position(|h| h == name).ok_or_else(|| {
+                    DatasetError::Invalid {
+                        file: csv_file.clone(),
+                        message: format!("object column '{name}' is missing from the header"),
+                    }
+                })?;
+                let by_name: HashMap<&str, usize> = manifest
+                    .objects
+                    .iter()
+                    .enumerate()
+                    .map(|(k, o)| (o.name.as_str(), k))
+                    .collect();
+                let mut objects = Vec::with_capacity(rows);
+                for (line, cells) in &grid.rows {
+                    let Some(&k) = by_name.get(cells[i].as_str()) else {
+                        return Err(DatasetError::Row {
+                            file: csv_file.clone(),
+                            line: *line,
+                            message: format!(
+                                "object '{}' is not in the manifest's objects",
+                                cells[i]
+                            ),
+                        });
+                    };
+                    objects.push(k);
+                }
+                Some(objects)
+            }
+        };
+        if let Some(&bad) = manifest.split.test.iter().find(|&&r| r >= rows) {
+            return Err(DatasetError::Invalid {
+                file,
+                message: format!("split: test row {bad} is beyond the {rows} data rows"),
+            });
+        }
+        Ok(Dataset {
+            manifest,
+            values,
+            row_objects,
+            rows,
+        })
+    }
+
+    /// Writes `streams.json` and the CSV into `dir` (created if missing), each atomically.
+    pub fn save(&self, dir: &Path) -> Result<(), DatasetError> {
+        validate_manifest(&self.manifest, &dir.join(MANIFEST).display().to_string())?;
+        std::fs::create_dir_all(dir).map_err(|source| DatasetError::Write {
+            file: dir.display().to_string(),
+            source,
+        })?;
+        let write = |path: PathBuf, bytes: &[u8]| {
+            write_atomic(&path, bytes).map_err(|source| DatasetError::Write {
+                file: path.display().to_string(),
+                source,
+            })
+        };
+        write(dir.join(&self.manifest.csv), self.to_csv().as_bytes())?;
+        let mut json = serde_json::to_string_pretty(&self.manifest).expect("a manifest serialises");
+        json.push('\n');
+        write(dir.join(MANIFEST), json.as_bytes())
+    }
+
+    /// The CSV text: the object column (if any), then every stream's columns in order.
+    pub fn to_csv(&self) -> String {
+        let m = &self.manifest;
+        let mut header: Vec<&str> = Vec::new();
+        if let Some(c) = &m.object_column {
+            header.push(c);
+        }
+        for s in &m.streams {
+            header.extend(s.columns.iter().map(String::as_str));
+        }
+        let mut out = header.join(",");
+        out.push('\n');
+        for r in 0..self.rows {
+            let mut first = true;
+            let mut sep = |out: &mut String| {
+                if !first {
+                    out.push(',');
+                }
+                first = false;
+            };
+            if let Some(objects) = &self.row_objects {
+                sep(&mut out);
+                out.push_str(&m.objects[objects[r]].name);
+            }
+            for (s, v) in m.streams.iter().zip(&self.values) {
+                match v {
+                    StreamValues::Continuous(data) => {
+                        let d = s.columns.len();
+                        for x in &data[r * d..(r + 1) * d] {
+                            sep(&mut out);
+                            let _ = write!(out, "{x}");
+                        }
+                    }
+                    StreamValues::Discrete(data) => {
+                        sep(&mut out);
+                        out.push_str(&s.states[data[r] as usize]);
+                    }
+                }
+            }
+            out.push('\n');
+        }
+        out
+    }
+}
+
+/// Checks the manifest on its own: names, kinds, states, split, structure.
+fn validate_manifest(m: &Manifest, file: &str) -> Result<(), DatasetError> {
+    let bad = |message: String| DatasetError::Invalid {
+        file: file.to_string(),
+        message,
+    };
+    if m.format != FORMAT {
+        return Err(bad(format!(
+            "format is '{}', expected '{FORMAT}'",
+            m.format
+        )));
+    }
+    if m.version != VERSION {
+        return Err(bad(format!(
+            "format version {} is not supported (this build reads version {VERSION})",
+            m.version
+        )));
+    }
+    if m.streams.is_empty() {
+        return Err(bad("no streams".into()));
+    }
+    let mut names = HashSet::new();
+    let mut columns = HashSet::new();
+    if let Some(c) = &m.object_column {
+        columns.insert(c.as_str());
+    }
+    for s in &m.streams {
+        if s.name.is_empty() || s.name.contains([',', '=', '|', '~']) || s.name.trim() != s.name {
+            return Err(bad(format!(
+                "stream name '{}' is empty or contains , = | ~ or spaces at its ends",
+                s.name
+            )));
+        }
+        if !names.insert(s.name.as_str()) {
+            return Err(bad(format!("stream name '{}' appears twice", s.name)));
+        }
+        if s.columns.is_empty() {
+            return Err(bad(format!("stream '{}' has no columns", s.name)));
+        }
+        for c in &s.columns {
+            if !columns.insert(c.as_str()) {
+                return Err(bad(format!(
+                    "column '{c}' (stream '{}') is used twice",
+                    s.name
+                )));
+            }
+        }
+        match s.kind {
+            StreamKind::Discrete => {
+                if s.columns.len() != 1 {
+                    return Err(bad(format!(
+                        "discrete stream '{}' must have exactly one column",
+                        s.name
+                    )));
+                }
+                if s.states.is_empty() {
+                    return Err(bad(format!("discrete stream '{}' lists no states", s.name)));
+                }
+                let mut seen = HashSet::new();
+                if let Some(dup) = s.states.iter().find(|x| !seen.insert(x.as_str())) {
+                    return Err(bad(format!(
+                        "stream '{}': state '{dup}' appears twice",
+                        s.name
+                    )));
+                }
+            }
+            StreamKind::Continuous => {
+                if !s.states.is_empty() {
+                    return Err(bad(format!(
+                        "continuous stream '{}' must not list states",
+                        s.name
+                    )));
+                }
+            }
+        }
+    }
+    let mut objects = HashSet::new();
+    if let Some(dup) = m.objects.iter().find(|o| !objects.insert(o.name.as_str())) {
+        return Err(bad(format!("object '{}' appears twice", dup.name)));
+    }
+    if m.object_column.is_some() && m.objects.is_empty() {
+        return Err(bad(
+            "an object column is named but no objects are listed".into()
+        ));
+    }
+    let f = m.split.test_fraction;
+    if !(0.0..1.0).contains(&f) {
+        return Err(bad(format!("split: test_fraction {f} is not in [0, 1)")));
+    }
+    if m.split.test.windows(2).any(|w| w[0] >= w[1]) {
+        return Err(bad("split: test rows must be strictly increasing".into()));
+    }
+    for (p, c) in &m.structure {
+        for n in [p, c] {
+            if !names.contains(n.as_str()) {
+                return Err(bad(format!("structure: '{n}' is not a stream")));
+            }
+        }
+        if p == c {
+            return Err(bad(format!("structure: self-loop on '{p}'")));
+        }
+    }
+    if let Some(cycle) = find_cycle(m) {
+        return Err(bad(format!("structure: cycle through '{cycle}'")));
+    }
+    Ok(())
+}
+
+/// A stream on a directed cycle of the structure, if there is one.
+fn find_cycle(m: &Manifest) -> Option<String> {
+    let index: HashMap<&str, usize> = m
+        .streams
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.name.as_str(), i))
+        .collect();
+    let n = m.streams.len();
+    let mut indegree = vec![0; n];
+    let mut children = vec![Vec::new(); n];
+    for (p, c) in &m.structure {
+        let (p, c) = (index[p.as_str()], index[c.as_str()]);
+        children[p].push(c);
+        indegree[c] += 1;
+    }
+    let mut ready: Vec<usize> = (0..n).filter(|&i| indegree[i] == 0).collect();
+    while let Some(v) = ready.pop() {
+        for &c in &children[v] {
+            indegree[c] -= 1;
+            if indegree[c] == 0 {
+                ready.push(c);
+            }
+        }
+    }
+    (0..n)
+        .find(|&i| indegree[i] > 0)
+        .map(|i| m.streams[i].name.clone())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tiny() -> Dataset {
+        let manifest = Manifest {
+            format: FORMAT.into(),
+            version: VERSION,
+            csv: "data.csv".into(),
+            streams: vec![
+                StreamSpec {
+                    name: "pos".into(),
+                    group: "A".into(),
+                    kind: StreamKind::Continuous,
+                    columns: vec!["pos_x".into(), "pos_y".into()],
+                    states: vec![],
+                    description: String::new(),
+                },
+                StreamSpec {
+                    name: "task".into(),
+                    group: "T".into(),
+                    kind: StreamKind::Discrete,
+                    columns: vec!["task".into()],
+                    states: vec!["a".into(), "b".into()],
+                    description: String::new(),
+                },
+            ],
+            objects: vec![ObjectEntry {
+                name: "cup".into(),
+                class: "mug".into(),
+                mesh: None,
+            }],
+            object_column: Some("object".into()),
+            split: Split {
+                seed: 3,
+                test_fraction: 0.34,
+                test: vec![1],
+            },
+            structure: vec![("pos".into(), "task".into())],
+            notes: String::new(),
+        };
+        Dataset {
+            manifest,
+            values: vec![
+                StreamValues::Continuous(vec![0.1, -2.5, 1e-9, 3.0, 7.25, 0.0]),
+                StreamValues::Discrete(vec![1, 0, 1]),
+            ],
+            row_objects: Some(vec![0, 0, 0]),
+            rows: 3,
+        }
+    }
+
+    fn scratch(name: &str) -> PathBuf {
+        let d =
+            std::env::temp_dir().join(format!("latentbn-dataset-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    #[test]
+    fn save_then_load_is_the_identity() {
+        let d = scratch("roundtrip");
+        let data = tiny();
+        data.save(&d).unwrap();
+        let back = Dataset::load(&d).unwrap();
+        assert_eq!(back, data);
+        assert_eq!(back.train_rows(), vec![0, 2]);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    fn load_err(edit: impl Fn(&mut String, &mut String), name: &str) -> String {
+        let d = scratch(name);
+        tiny().save(&d).unwrap();
+        let mut manifest = std::fs::read_to_string(d.join(MANIFEST)).unwrap();
+        let mut csv = std::fs::read_to_string(d.join("data.csv")).unwrap();
+        edit(&mut manifest, &mut csv);
+        std::fs::write(d.join(MANIFEST), manifest).unwrap();
+        std::fs::write(d.join("data.csv"), csv).unwrap();
+        let e = Dataset::load(&d).unwrap_err().to_string();
+        std::fs::remove_dir_all(&d).unwrap();
+        assert!(!e.contains('\n'), "{e}");
+        e
+    }
+
+    #[test]
+    fn bad_directories_are_one_line_errors_naming_the_problem() {
+        let e = load_err(|_, c| *c = c.replace("pos_y", "pos_z"), "missing");
+        assert!(
+            e.contains("data.csv") && e.contains("'pos_y' of stream 'pos' is missing"),
+            "{e}"
+        );
+        let e = load_err(
+            |m, _| *m = m.replace("\"continuous\"", "\"ordinal\""),
+            "kind",
+        );
+        assert!(
+            e.contains("streams.json:") && e.contains("unknown variant `ordinal`"),
+            "{e}"
+        );
+        let e = load_err(|_, c| *c = c.replace("-2.5", "NaN"), "nan");
+        assert!(
+            e.contains("data.csv:2: column 'pos_y': 'NaN' is not a finite number"),
+            "{e}"
+        );
+        let e = load_err(
+            |m, _| *m = m.replace("\"task\",\n      \"group\"", "\"pos\",\n      \"group\""),
+            "dup",
+        );
+        assert!(e.contains("stream name 'pos' appears twice"), "{e}");
+        let e = load_err(|_, c| *c = c.replacen(",b\n", ",c\n", 1), "state");
+        assert!(
+            e.contains("'c' is not a state of stream 'task' (a, b)"),
+            "{e}"
+        );
+        let e = load_err(|_, c| *c = c.replacen("cup", "pan", 1), "object");
+        assert!(e.contains("data.csv:2: object 'pan'"), "{e}");
+        let e = load_err(
+            |m, _| *m = m.replace("\"version\": 1", "\"version\": 9"),
+            "version",
+        );
+        assert!(e.contains("version 9 is not supported"), "{e}");
+        let e = load_err(
+            |m, _| *m = m.replace("\"test\": [\n      1\n    ]", "\"test\": [7]"),
+            "split",
+        );
+        assert!(e.contains("test row 7 is beyond the 3 data rows"), "{e}");
+        let e = load_err(
+            |m, _| *m = m.replace("\"structure\": [", "\"structure\": [[\"task\", \"pos\"],"),
+            "cycle",
+        );
+        assert!(e.contains("structure: cycle through"), "{e}");
+        let e = load_err(|m, _| m.truncate(m.len() / 2), "truncated");
+        assert!(e.contains("streams.json:") && e.contains("EOF"), "{e}");
+    }
+}

@@ -1,0 +1,225 @@
+//! The built-in grasp world at its default size: deterministic bytes, physically sound grasps,
+//! labels within the affordances, streams of the documented dimensions, a directory that
+//! loads back to the same dataset — and the `grasp generate` command.
+
+use latentbn::dataset::{Dataset, StreamValues};
+use latentbn::grasp::hand::Hand;
+use latentbn::grasp::planner::{CONTACT_DISTANCE, clearance};
+use latentbn::grasp::tutor::{Task, affords};
+use latentbn::grasp::{WorldConfig, generate};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("latentbn-world-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    for sub in ["", "meshes"] {
+        let mut entries: Vec<_> = std::fs::read_dir(dir.join(sub))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.is_file())
+            .collect();
+        entries.sort();
+        for p in entries {
+            out.push((
+                p.strip_prefix(dir).unwrap().display().to_string(),
+                std::fs::read(&p).unwrap(),
+            ));
+        }
+    }
+    out
+}
+
+#[test]
+fn the_default_world_is_sound_deterministic_and_round_trips() {
+    let config = WorldConfig::default();
+    let world = generate(&config, &|_, _| {}).unwrap();
+    let d = &world.dataset;
+    assert_eq!(world.objects.len(), 48);
+    assert_eq!(
+        d.rows,
+        48 * config.grasps_per_object,
+        "every object keeps its grasps"
+    );
+
+    // Physically sound: ≥ 2 contacts, none further than the contact distance, no link inside
+    // the object beyond 0.1 mm, joints within their limits.
+    let hand = Hand::default();
+    for g in &world.grasps {
+        let object = &world.objects[g.object];
+        assert!(
+            g.grasp.contacts.len() >= 2,
+            "{}: {} contacts",
+            object.name,
+            g.grasp.contacts.len()
+        );
+        assert!(
+            g.grasp
+                .contacts
+                .iter()
+                .all(|c| c.distance < CONTACT_DISTANCE)
+        );
+        let gap = clearance(&hand, object, &g.grasp.pose, &g.grasp.joints);
+        assert!(gap > -1e-4, "{}: interpenetration {gap} m", object.name);
+        assert!(hand.within_limits(&g.grasp.joints));
+    }
+
+    // Labels within the affordances, and the paper's exclusions in particular.
+    let obcl = d.stream("obcl").unwrap();
+    let task = d.stream("task").unwrap();
+    let (StreamValues::Discrete(classes), StreamValues::Discrete(tasks)) =
+        (&d.values[obcl], &d.values[task])
+    else {
+        panic!("obcl and task are discrete")
+    };
+    let mut seen = std::collections::HashSet::new();
+    for (g, (&c, &t)) in world.grasps.iter().zip(classes.iter().zip(tasks)) {
+        let class = world.objects[g.object].class;
+        assert_eq!(c, class as u32);
+        assert_eq!(Task::ALL[t as usize], g.task);
+        assert!(affords(class, g.task), "{class:?} labelled {:?}", g.task);
+        seen.insert((class.name(), g.task.name()));
+    }
+    for forbidden in [
+        ("glass", "tool-use"),
+        ("hammer", "pouring"),
+        ("hammer", "dish-washing"),
+        ("screwdriver", "pouring"),
+        ("screwdriver", "dish-washing"),
+    ] {
+        assert!(!seen.contains(&forbidden), "{forbidden:?}");
+    }
+    for t in Task::ALL {
+        assert!(seen.iter().any(|s| s.1 == t.name()), "no {t:?} at all");
+    }
+
+    // Streams of the documented dimensions, all finite.
+    let dims: Vec<(&str, usize)> = d
+        .manifest
+        .streams
+        .iter()
+        .map(|s| (s.name.as_str(), s.columns.len()))
+        .collect();
+    let expected = [
+        ("obcl", 1),
+        ("size", 3),
+        ("cvex", 1),
+        ("shape", 3),
+        ("upos", 3),
+        ("dir", 4),
+        ("fcfg", 20),
+        ("coc", 3),
+        ("fvol", 1),
+        ("cont", 2),
+        ("task", 1),
+    ];
+    assert_eq!(dims, expected);
+    for (s, v) in d.manifest.streams.iter().zip(&d.values) {
+        match v {
+            StreamValues::Continuous(x) => {
+                assert_eq!(x.len(), d.rows * s.columns.len(), "{}", s.name);
+                assert!(x.iter().all(|v| v.is_finite()), "{}", s.name);
+            }
+            StreamValues::Discrete(x) => assert_eq!(x.len(), d.rows),
+        }
+    }
+    // dir is a unit quaternion with w >= 0.
+    let StreamValues::Continuous(q) = &d.values[d.stream("dir").unwrap()] else {
+        unreachable!()
+    };
+    for r in q.chunks(4) {
+        assert!(r[0] >= 0.0 && (r.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() < 1e-9);
+    }
+    let held_out = d.manifest.split.test.len() as f64 / d.rows as f64;
+    assert!((held_out - config.test_fraction).abs() < 1e-3);
+
+    // Saved and loaded back: the same dataset; generated again: the same bytes.
+    let (a, b) = (scratch("a"), scratch("b"));
+    world.save(&a).unwrap();
+    assert_eq!(&Dataset::load(&a).unwrap(), d);
+    generate(&config, &|_, _| {}).unwrap().save(&b).unwrap();
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(fa.len(), 2 + 48);
+    for ((na, ba), (nb, bb)) in fa.iter().zip(&fb) {
+        assert_eq!(na, nb);
+        assert!(ba == bb, "{na} differs between two runs with the same seed");
+    }
+    let other = generate(&WorldConfig { seed: 2, ..config }, &|_, _| {}).unwrap();
+    assert_ne!(other.dataset.to_csv(), d.to_csv());
+    for dir in [a, b] {
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
+
+#[test]
+fn grasp_generate_writes_a_loadable_directory_and_rejects_bad_flags() {
+    let bin = env!("CARGO_BIN_EXE_latentbn");
+    let out = scratch("cli");
+    let run = Command::new(bin)
+        .args(["grasp", "generate", "--out"])
+        .arg(&out)
+        .args([
+            "--models-per-class",
+            "2",
+            "--grasps-per-object",
+            "8",
+            "--seed",
+            "7",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(v["rows"], 96);
+    assert_eq!(v["objects"], 12);
+    let total: u64 = v["tasks"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|c| c.as_u64().unwrap())
+        .sum();
+    assert_eq!(total, 96);
+    let d = Dataset::load(&out).unwrap();
+    assert_eq!(d.rows, 96);
+    assert!(out.join("meshes/mug_1.obj").is_file());
+    std::fs::remove_dir_all(&out).unwrap();
+
+    for (flags, needle) in [
+        (
+            &["--models-per-class", "0"][..],
+            "--models-per-class must be at least 1",
+        ),
+        (
+            &["--grasps-per-object", "0"][..],
+            "--grasps-per-object must be at least 1",
+        ),
+        (
+            &["--test-fraction", "1.5"][..],
+            "--test-fraction 1.5 is not in [0, 1)",
+        ),
+        (&["--seed", "x"][..], "invalid value 'x'"),
+    ] {
+        let dir = scratch("bad");
+        let r = Command::new(bin)
+            .args(["grasp", "generate", "--out"])
+            .arg(&dir)
+            .args(flags)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{flags:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains(needle), "'{err}' lacks '{needle}'");
+        assert!(!dir.exists(), "{flags:?} left {dir:?} behind");
+    }
+}
