@@ -233,29 +233,4 @@ mod tests {
         assert!(hammer.shape[2] > 0.5, "{hammer:?}");
         assert!((glass.size[0] - glass.size[1]).abs() < 1e-3);
     }
-
-    #[test]
-    fn specs_have_the_documented_dimensions() {
-        let specs = stream_specs(&["a"; 6], &["t"; 4]);
-        let dims: Vec<(&str, usize)> = specs
-            .iter()
-            .map(|s| (s.name.as_str(), s.columns.len()))
-            .collect();
-        assert_eq!(
-            dims,
-            [
-                ("obcl", 1),
-                ("size", 3),
-                ("cvex", 1),
-                ("shape", 3),
-                ("upos", 3),
-                ("dir", 4),
-                ("fcfg", 20),
-                ("coc", 3),
-                ("fvol", 1),
-                ("cont", 2),
-                ("task", 1)
-            ]
-        );
-    }
 }

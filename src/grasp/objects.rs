@@ -101,6 +101,26 @@ pub enum Solid {
     },
 }
 
+impl Solid {
+    pub fn cuboid(hx: f64, hy: f64, hz: f64) -> Solid {
+        Solid::Cuboid {
+            half: Vector::new(hx, hy, hz),
+        }
+    }
+
+    pub fn cylinder(radius: f64, height: f64) -> Solid {
+        Solid::Cylinder { radius, height }
+    }
+
+    pub fn frustum(bottom: f64, top: f64, height: f64) -> Solid {
+        Solid::Frustum {
+            bottom,
+            top,
+            height,
+        }
+    }
+}
+
 /// One part: a solid placed in the object frame, with a role.
 #[derive(Clone, Debug)]
 pub struct Part {
@@ -410,111 +430,45 @@ pub fn catalogue(models_per_class: usize) -> Vec<Object> {
 pub fn model(class: ObjectClass, k: usize) -> Object {
     let mut rng = StdRng::seed_from_u64(0x6f62_6a65_6374 ^ ((class as u64) << 32) ^ k as u64);
     let mut u = |lo: f64, hi: f64| rng.random_range(lo..hi);
-    let at = |x: f64, y: f64, z: f64| Pose::translation(x, y, z);
+    let at = |z: f64| Pose::translation(0.0, 0.0, z);
     let part = |solid, pose, role| Part { solid, pose, role };
+    use Role::*;
     let parts = match class {
         ObjectClass::Knife => {
             let (hl, hw, ht) = (u(0.09, 0.12), u(0.009, 0.012), u(0.006, 0.009));
             let (bl, bw, bt) = (u(0.09, 0.20), u(0.008, 0.018), u(0.001, 0.0015));
+            let blade = Pose::translation(0.0, bw - hw, hl + bl / 2.0);
             vec![
-                part(
-                    Solid::Cuboid {
-                        half: Vector::new(ht, hw, hl / 2.0),
-                    },
-                    at(0.0, 0.0, hl / 2.0),
-                    Role::Handle,
-                ),
-                part(
-                    Solid::Cuboid {
-                        half: Vector::new(bt, bw, bl / 2.0),
-                    },
-                    at(0.0, bw - hw, hl + bl / 2.0),
-                    Role::Working,
-                ),
+                part(Solid::cuboid(ht, hw, hl / 2.0), at(hl / 2.0), Handle),
+                part(Solid::cuboid(bt, bw, bl / 2.0), blade, Working),
             ]
         }
         ObjectClass::Hammer => {
             let (r, l) = (u(0.011, 0.016), u(0.24, 0.32));
             let (hx, hc) = (u(0.045, 0.065), u(0.013, 0.018));
+            let head = Pose::translation(u(-0.3, 0.3) * hx, 0.0, l);
             vec![
-                part(
-                    Solid::Cylinder {
-                        radius: r,
-                        height: l,
-                    },
-                    Pose::IDENTITY,
-                    Role::Handle,
-                ),
-                part(
-                    Solid::Cuboid {
-                        half: Vector::new(hx, hc, hc),
-                    },
-                    at(u(-0.3, 0.3) * hx, 0.0, l),
-                    Role::Working,
-                ),
+                part(Solid::cylinder(r, l), Pose::IDENTITY, Handle),
+                part(Solid::cuboid(hx, hc, hc), head, Working),
             ]
         }
         ObjectClass::Screwdriver => {
             let (r, l) = (u(0.012, 0.019), u(0.08, 0.12));
             let (sr, sl) = (u(0.0025, 0.004), u(0.06, 0.16));
+            let taper = u(0.75, 0.95);
             vec![
-                part(
-                    Solid::Frustum {
-                        bottom: r,
-                        top: r * u(0.75, 0.95),
-                        height: l,
-                    },
-                    Pose::IDENTITY,
-                    Role::Handle,
-                ),
-                part(
-                    Solid::Cylinder {
-                        radius: sr,
-                        height: sl,
-                    },
-                    at(0.0, 0.0, l),
-                    Role::Working,
-                ),
-                part(
-                    Solid::Frustum {
-                        bottom: sr,
-                        top: 0.0,
-                        height: 0.008,
-                    },
-                    at(0.0, 0.0, l + sl),
-                    Role::Working,
-                ),
+                part(Solid::frustum(r, r * taper, l), Pose::IDENTITY, Handle),
+                part(Solid::cylinder(sr, sl), at(l), Working),
+                part(Solid::frustum(sr, 0.0, 0.008), at(l + sl), Working),
             ]
         }
         ObjectClass::Bottle => {
             let (r, h) = (u(0.028, 0.045), u(0.12, 0.20));
             let (nr, sh, nh) = (u(0.011, 0.015), u(0.025, 0.05), u(0.03, 0.06));
             vec![
-                part(
-                    Solid::Cylinder {
-                        radius: r,
-                        height: h,
-                    },
-                    Pose::IDENTITY,
-                    Role::Body,
-                ),
-                part(
-                    Solid::Frustum {
-                        bottom: r,
-                        top: nr,
-                        height: sh,
-                    },
-                    at(0.0, 0.0, h),
-                    Role::Body,
-                ),
-                part(
-                    Solid::Cylinder {
-                        radius: nr,
-                        height: nh,
-                    },
-                    at(0.0, 0.0, h + sh),
-                    Role::Neck,
-                ),
+                part(Solid::cylinder(r, h), Pose::IDENTITY, Body),
+                part(Solid::frustum(r, nr, sh), at(h), Body),
+                part(Solid::cylinder(nr, nh), at(h + sh), Neck),
             ]
         }
         ObjectClass::Glass if k % 4 == 3 => {
@@ -522,68 +476,34 @@ pub fn model(class: ObjectClass, k: usize) -> Object {
             let (fr, sl, sr) = (u(0.028, 0.035), u(0.05, 0.08), u(0.0035, 0.005));
             let (b0, b1, bh) = (u(0.018, 0.024), u(0.033, 0.044), u(0.07, 0.09));
             vec![
-                part(
-                    Solid::Cylinder {
-                        radius: fr,
-                        height: 0.006,
-                    },
-                    Pose::IDENTITY,
-                    Role::Body,
-                ),
-                part(
-                    Solid::Cylinder {
-                        radius: sr,
-                        height: sl,
-                    },
-                    at(0.0, 0.0, 0.006),
-                    Role::Body,
-                ),
-                part(
-                    Solid::Frustum {
-                        bottom: b0,
-                        top: b1,
-                        height: bh,
-                    },
-                    at(0.0, 0.0, 0.006 + sl),
-                    Role::Body,
-                ),
+                part(Solid::cylinder(fr, 0.006), Pose::IDENTITY, Body),
+                part(Solid::cylinder(sr, sl), at(0.006), Body),
+                part(Solid::frustum(b0, b1, bh), at(0.006 + sl), Body),
             ]
         }
         ObjectClass::Glass => {
             let (r0, h) = (u(0.024, 0.032), u(0.08, 0.15));
+            let flare = u(1.1, 1.35);
             vec![part(
-                Solid::Frustum {
-                    bottom: r0,
-                    top: r0 * u(1.1, 1.35),
-                    height: h,
-                },
+                Solid::frustum(r0, r0 * flare, h),
                 Pose::IDENTITY,
-                Role::Body,
+                Body,
             )]
         }
         ObjectClass::Mug => {
             let (r, h) = (u(0.033, 0.045), u(0.075, 0.11));
             let (major, tube) = (u(0.022, 0.03).min(0.45 * h), u(0.005, 0.007));
             let sweep = 100f64.to_radians();
+            let handle = Solid::Arc {
+                major,
+                tube,
+                from: -sweep,
+                to: sweep,
+            };
+            let mount = Pose::translation(r - 0.15 * major, 0.0, h * u(0.45, 0.55));
             vec![
-                part(
-                    Solid::Cylinder {
-                        radius: r,
-                        height: h,
-                    },
-                    Pose::IDENTITY,
-                    Role::Body,
-                ),
-                part(
-                    Solid::Arc {
-                        major,
-                        tube,
-                        from: -sweep,
-                        to: sweep,
-                    },
-                    at(r - 0.15 * major, 0.0, h * u(0.45, 0.55)),
-                    Role::Handle,
-                ),
+                part(Solid::cylinder(r, h), Pose::IDENTITY, Body),
+                part(handle, mount, Handle),
             ]
         }
     };
@@ -629,10 +549,7 @@ mod tests {
             ObjectClass::Glass,
             0,
             vec![Part {
-                solid: Solid::Cylinder {
-                    radius: 0.03,
-                    height: 0.1,
-                },
+                solid: Solid::cylinder(0.03, 0.1),
                 pose: Pose::IDENTITY,
                 role: Role::Body,
             }],
