@@ -9,6 +9,7 @@ pub mod grasp;
 pub mod grid;
 pub mod jtree;
 pub mod linalg;
+pub mod mixture;
 pub mod optim;
 pub mod query;
 pub mod serde_mat;
