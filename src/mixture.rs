@@ -162,10 +162,11 @@ impl Mixture {
         let f = &self.factors[k];
         let mut maha = 0.0;
         for i in 0..q {
-            let mut z = 0.0;
-            for j in 0..=i {
-                z += f.inv_chol[i * q + j] * (x[j] - self.means[(k, j)]);
-            }
+            let z: f64 = x[..=i]
+                .iter()
+                .enumerate()
+                .map(|(j, xj)| f.inv_chol[i * q + j] * (xj - self.means[(k, j)]))
+                .sum();
             maha += z * z;
         }
         -0.5 * (q as f64 * (2.0 * std::f64::consts::PI).ln() + maha) - f.half_log_det
