@@ -12,5 +12,6 @@ pub mod linalg;
 pub mod mixture;
 pub mod optim;
 pub mod query;
+pub mod sealed;
 pub mod serde_mat;
 pub mod table;

@@ -2,7 +2,7 @@
 //! probability table per variable.
 
 /// A discrete variable and its states, in order.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Variable {
     pub name: String,
     pub states: Vec<String>,
@@ -19,7 +19,7 @@ impl Variable {
 ///
 /// `cpts[v]` is a flat table of q_v × r_v probabilities: row j is the parent configuration with
 /// the first parent in `parents[v]` most significant, column k the state of v.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Network {
     pub name: String,
     pub vars: Vec<Variable>,

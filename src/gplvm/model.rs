@@ -93,29 +93,7 @@ pub enum TrainError {
     Fit(#[from] super::fit::FitError),
 }
 
-/// Why a model file could not be loaded.
-#[derive(Debug, thiserror::Error)]
-pub enum LoadError {
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: String,
-        source: std::io::Error,
-    },
-    #[error("{file}: not a latentbn GP-LVM model file: {detail}")]
-    Parse { file: String, detail: String },
-    #[error("{file}: format '{found}' is not '{FORMAT}'")]
-    Format { file: String, found: String },
-    #[error("{file}: model file version {found}, but this build reads version {VERSION}")]
-    Version { file: String, found: u32 },
-    #[error("{file}: invalid model: {detail}")]
-    Invalid { file: String, detail: String },
-    #[error("{file}: checksum mismatch (stored {stored}, content {actual}): the file is corrupted")]
-    Checksum {
-        file: String,
-        stored: String,
-        actual: String,
-    },
-}
+pub use crate::sealed::LoadError;
 
 impl GplvmModel {
     /// Trains a model on `values` (N×D, raw), calling `on_iter` after every optimiser step.
@@ -237,80 +215,29 @@ impl GplvmModel {
         mean_separation(self.params.z.as_ref(), &self.params.lengthscales)
     }
 
-    /// Writes the model atomically.
+    /// Writes the model atomically, sealed with its checksum.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
-        let mut sealed = self.clone();
-        sealed.checksum = sealed.content_checksum().map_err(std::io::Error::other)?;
-        let text = serde_json::to_vec(&sealed).map_err(std::io::Error::other)?;
-        crate::fsutil::write_atomic(path, &text)
-    }
-
-    /// The checksum of the model's serialisation with an empty `checksum` field (serde_json
-    /// writes floats in their shortest round-trip form, so a read model serialises to the same
-    /// bytes it was read from).
-    fn content_checksum(&self) -> Result<String, serde_json::Error> {
-        let mut blank = self.clone();
-        blank.checksum.clear();
-        let bytes = serde_json::to_vec(&blank)?;
-        Ok(format!("crc32:{:08x}", crc32fast::hash(&bytes)))
+        crate::sealed::save(self, path)
     }
 
     /// Reads and checks a model file.
     pub fn load(path: &Path) -> Result<Self, LoadError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| LoadError::Io {
-            file: file.clone(),
-            source,
-        })?;
-        Self::parse(&text, &file)
+        crate::sealed::load(path)
     }
 
     /// Reads and checks model-file text; `file` names the source in errors.
     pub fn parse(text: &str, file: &str) -> Result<Self, LoadError> {
-        let file = file.to_string();
-        // Check the tag and version before the body, so an old or foreign file says so.
-        #[derive(Deserialize)]
-        struct Header {
-            format: Option<String>,
-            version: Option<u32>,
-        }
-        let parse = |detail: serde_json::Error| LoadError::Parse {
-            file: file.clone(),
-            detail: detail.to_string(),
-        };
-        let head: Header = serde_json::from_str(text).map_err(parse)?;
-        match head.format.as_deref() {
-            Some(FORMAT) => {}
-            other => {
-                return Err(LoadError::Format {
-                    file,
-                    found: other.unwrap_or("(missing)").into(),
-                });
-            }
-        }
-        if head.version != Some(VERSION) {
-            return Err(LoadError::Version {
-                file,
-                found: head.version.unwrap_or(0),
-            });
-        }
-        let model: Self = serde_json::from_str(text).map_err(parse)?;
-        let actual = model.content_checksum().map_err(parse)?;
-        if model.checksum != actual {
-            return Err(LoadError::Checksum {
-                file,
-                stored: if model.checksum.is_empty() {
-                    "none".into()
-                } else {
-                    model.checksum.clone()
-                },
-                actual,
-            });
-        }
-        model
-            .check()
-            .map_err(|detail| LoadError::Invalid { file, detail })?;
-        Ok(model)
+        crate::sealed::parse(text, file)
+    }
+}
+
+impl crate::sealed::Sealed for GplvmModel {
+    const FORMAT: &'static str = FORMAT;
+    const VERSION: u32 = VERSION;
+    const WHAT: &'static str = "GP-LVM model";
+
+    fn checksum_mut(&mut self) -> &mut String {
+        &mut self.checksum
     }
 
     fn check(&self) -> Result<(), String> {

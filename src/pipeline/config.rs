@@ -1,0 +1,326 @@
+//! What a run does: GP-LVM options per stream, the network's learning options, and the
+//! evaluation settings — with defaults for everything, read from TOML.
+//!
+//! ```toml
+//! seed = 0
+//! [gplvm]              # every continuous stream
+//! latent = 2
+//! inducing = 10
+//! iters = 1000
+//! prior = true
+//! prior_beta = 10.0
+//! prior_width = 0.5
+//! compare_without_prior = true
+//! [streams.fcfg]       # one stream's overrides (any key of [gplvm])
+//! inducing = 12
+//! [bn]
+//! score = "bic"        # "bic" | "bdeu"
+//! ess = 10.0           # BDeu's equivalent sample size (score)
+//! search = "auto"      # "auto" (exact up to 20 streams) | "exact" | "hill-climb"
+//! max_parents = 3
+//! evidence = "hard"    # "hard" | "soft" (EM over the GP-LVM's soft assignments)
+//! parameter_ess = 1.0  # BDeu smoothing of the CPTs
+//! [auto_m]
+//! enabled = true
+//! candidates = [4, 6, 8, 10, 12, 16]
+//! iters = 300
+//! used_fraction = 0.9
+//! [evaluate]
+//! target = "task"
+//! evidence_groups = ["A", "O"]
+//! position = "upos"
+//! neighbours = 5
+//! samples = 400
+//! sphere_points = 256
+//! ```
+
+use crate::gplvm::SeparationPrior;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// GP-LVM options of one continuous stream.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StreamOptions {
+    pub latent: usize,
+    pub inducing: usize,
+    pub iters: usize,
+    pub prior: bool,
+    pub prior_beta: f64,
+    pub prior_width: f64,
+    /// Also fit the stream without the prior, for the Fig. 1 comparison.
+    pub compare_without_prior: bool,
+}
+
+impl Default for StreamOptions {
+    fn default() -> Self {
+        let p = SeparationPrior::default();
+        StreamOptions {
+            latent: 2,
+            inducing: 10,
+            iters: 1000,
+            prior: true,
+            prior_beta: p.beta,
+            prior_width: p.width,
+            compare_without_prior: true,
+        }
+    }
+}
+
+/// Per-stream overrides: any subset of [`StreamOptions`].
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StreamOverrides {
+    pub latent: Option<usize>,
+    pub inducing: Option<usize>,
+    pub iters: Option<usize>,
+    pub prior: Option<bool>,
+    pub prior_beta: Option<f64>,
+    pub prior_width: Option<f64>,
+    pub compare_without_prior: Option<bool>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScoreName {
+    Bic,
+    Bdeu,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SearchName {
+    Auto,
+    Exact,
+    HillClimb,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EvidenceMode {
+    Hard,
+    Soft,
+}
+
+/// How the network is learned.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BnOptions {
+    pub score: ScoreName,
+    pub ess: f64,
+    pub search: SearchName,
+    pub max_parents: usize,
+    pub evidence: EvidenceMode,
+    pub parameter_ess: f64,
+}
+
+impl Default for BnOptions {
+    fn default() -> Self {
+        BnOptions {
+            score: ScoreName::Bic,
+            ess: 10.0,
+            search: SearchName::Auto,
+            max_parents: 3,
+            evidence: EvidenceMode::Hard,
+            parameter_ess: 1.0,
+        }
+    }
+}
+
+/// Choosing M per stream automatically (see [`super::auto_m`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AutoMOptions {
+    pub enabled: bool,
+    pub candidates: Vec<usize>,
+    pub iters: usize,
+    pub used_fraction: f64,
+}
+
+impl Default for AutoMOptions {
+    fn default() -> Self {
+        AutoMOptions {
+            enabled: true,
+            candidates: vec![4, 6, 8, 10, 12, 16],
+            iters: 300,
+            used_fraction: 0.9,
+        }
+    }
+}
+
+/// What the evaluation reports.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvaluateOptions {
+    /// The discrete stream classified (Table I).
+    pub target: String,
+    /// Groups whose streams are the classification's evidence.
+    pub evidence_groups: Vec<String>,
+    /// The continuous stream whose likelihood is mapped on the sphere (Fig. 2).
+    pub position: String,
+    /// k of the k-nearest-neighbour baseline.
+    pub neighbours: usize,
+    /// Latent samples per conditional mixture.
+    pub samples: usize,
+    /// Directions on the sphere (a Fibonacci lattice).
+    pub sphere_points: usize,
+}
+
+impl Default for EvaluateOptions {
+    fn default() -> Self {
+        EvaluateOptions {
+            target: "task".into(),
+            evidence_groups: vec!["A".into(), "O".into()],
+            position: "upos".into(),
+            neighbours: 5,
+            samples: 400,
+            sphere_points: 256,
+        }
+    }
+}
+
+/// A run's configuration.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PipelineConfig {
+    pub seed: u64,
+    pub gplvm: StreamOptions,
+    pub streams: BTreeMap<String, StreamOverrides>,
+    pub bn: BnOptions,
+    pub auto_m: AutoMOptions,
+    pub evaluate: EvaluateOptions,
+}
+
+/// Why a configuration is not usable; one line naming the file or key.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{file}: cannot read: {source}")]
+    Read { file: String, source: std::io::Error },
+    #[error("{file}: {message}")]
+    Parse { file: String, message: String },
+    #[error("{0}")]
+    Invalid(String),
+}
+
+impl PipelineConfig {
+    /// Reads a TOML file (missing keys take their defaults).
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            file: file.clone(),
+            source,
+        })?;
+        let config: PipelineConfig = toml::from_str(&text).map_err(|e| {
+            let place = e
+                .span()
+                .map(|s| format!("line {}: ", text[..s.start].matches('\n').count() + 1))
+                .unwrap_or_default();
+            ConfigError::Parse {
+                file: file.clone(),
+                message: format!("{place}{}", e.message()),
+            }
+        })?;
+        config.validate().map_err(|e| ConfigError::Parse {
+            file,
+            message: e.to_string(),
+        })?;
+        Ok(config)
+    }
+
+    /// The options of stream `name`: the defaults with its overrides applied.
+    pub fn stream(&self, name: &str) -> StreamOptions {
+        let mut o = self.gplvm.clone();
+        if let Some(v) = self.streams.get(name) {
+            o.latent = v.latent.unwrap_or(o.latent);
+            o.inducing = v.inducing.unwrap_or(o.inducing);
+            o.iters = v.iters.unwrap_or(o.iters);
+            o.prior = v.prior.unwrap_or(o.prior);
+            o.prior_beta = v.prior_beta.unwrap_or(o.prior_beta);
+            o.prior_width = v.prior_width.unwrap_or(o.prior_width);
+            o.compare_without_prior = v.compare_without_prior.unwrap_or(o.compare_without_prior);
+        }
+        o
+    }
+
+    /// Whether M was set for this stream explicitly (then automatic M leaves it alone).
+    pub fn inducing_fixed(&self, name: &str) -> bool {
+        self.streams.get(name).is_some_and(|o| o.inducing.is_some())
+    }
+
+    /// Checks value ranges; the message names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |m: String| Err(ConfigError::Invalid(m));
+        let mut all = vec![("gplvm".to_string(), self.gplvm.clone())];
+        all.extend(self.streams.keys().map(|k| (format!("streams.{k}"), self.stream(k))));
+        for (key, o) in all {
+            if o.latent == 0 {
+                return bad(format!("{key}.latent must be at least 1"));
+            }
+            if o.inducing < 2 {
+                return bad(format!("{key}.inducing must be at least 2"));
+            }
+            if !(o.prior_beta.is_finite() && o.prior_beta >= 0.0) {
+                return bad(format!("{key}.prior_beta must be a finite number >= 0"));
+            }
+            if !(o.prior_width.is_finite() && o.prior_width > 0.0) {
+                return bad(format!("{key}.prior_width must be a finite number > 0"));
+            }
+        }
+        if !(self.bn.ess.is_finite() && self.bn.ess > 0.0) {
+            return bad("bn.ess must be > 0".into());
+        }
+        if !(self.bn.parameter_ess.is_finite() && self.bn.parameter_ess > 0.0) {
+            return bad("bn.parameter_ess must be > 0 (it keeps unseen states possible)".into());
+        }
+        if self.auto_m.enabled && self.auto_m.candidates.iter().any(|&m| m < 2) {
+            return bad("auto_m.candidates must all be at least 2".into());
+        }
+        if self.auto_m.enabled && self.auto_m.candidates.is_empty() {
+            return bad("auto_m.candidates is empty".into());
+        }
+        if !(0.0..=1.0).contains(&self.auto_m.used_fraction) {
+            return bad("auto_m.used_fraction must be in [0, 1]".into());
+        }
+        let e = &self.evaluate;
+        if e.neighbours == 0 || e.samples == 0 || e.sphere_points < 4 {
+            return bad("evaluate: neighbours and samples must be >= 1, sphere_points >= 4".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<PipelineConfig, String> {
+        let dir = std::env::temp_dir().join(format!("latentbn-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(format!("c{}.toml", text.len()));
+        std::fs::write(&path, text).unwrap();
+        let r = PipelineConfig::load(&path).map_err(|e| e.to_string());
+        std::fs::remove_file(&path).unwrap();
+        r
+    }
+
+    #[test]
+    fn defaults_overrides_and_errors() {
+        let c = parse("seed = 3\n[gplvm]\ninducing = 12\n[streams.fcfg]\nlatent = 3\n").unwrap();
+        assert_eq!(c.seed, 3);
+        assert_eq!(c.stream("upos").inducing, 12);
+        assert_eq!((c.stream("fcfg").latent, c.stream("fcfg").inducing), (3, 12));
+        assert!(!c.inducing_fixed("fcfg"));
+        assert_eq!(c.bn, BnOptions::default());
+
+        let e = parse("[gplvm]\ninducing = \"many\"\n").unwrap_err();
+        assert!(e.contains(".toml: line 2: invalid type"), "{e}");
+        let e = parse("[bn]\nsearch = \"greedy\"\n").unwrap_err();
+        assert!(e.contains("line 2") && e.contains("unknown variant"), "{e}");
+        let e = parse("[gplvm]\nlatnet = 2\n").unwrap_err();
+        assert!(e.contains("unknown field `latnet`"), "{e}");
+        let e = parse("[streams.upos]\ninducing = 1\n").unwrap_err();
+        assert!(e.contains("streams.upos.inducing must be at least 2"), "{e}");
+        assert!(!e.contains('\n'));
+    }
+}
