@@ -11,6 +11,7 @@ pub mod jtree;
 pub mod linalg;
 pub mod mixture;
 pub mod optim;
+pub mod pipeline;
 pub mod query;
 pub mod sealed;
 pub mod serde_mat;

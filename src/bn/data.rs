@@ -142,6 +142,25 @@ impl DiscreteData {
         self.vars.iter().position(|v| v.name == name)
     }
 
+    /// The hard states as CSV text (a header of variable names, one row of state names per
+    /// sample), readable by [`Self::read_csv`] and `latentbn bn …`.
+    pub fn to_csv(&self) -> String {
+        let names: Vec<&str> = self.vars.iter().map(|v| v.name.as_str()).collect();
+        let mut out = names.join(",");
+        out.push('\n');
+        for r in 0..self.n_rows() {
+            let row: Vec<&str> = self
+                .vars
+                .iter()
+                .zip(&self.columns)
+                .map(|(v, c)| v.states[c[r] as usize].as_str())
+                .collect();
+            out.push_str(&row.join(","));
+            out.push('\n');
+        }
+        out
+    }
+
     /// Reads a CSV file of state names.
     pub fn read_csv(path: &Path) -> Result<Self, DataError> {
         let file = path.display().to_string();

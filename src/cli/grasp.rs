@@ -66,8 +66,13 @@ fn generate_cmd(a: GenerateArgs) -> anyhow::Result<()> {
     for &t in labels {
         counts[t as usize] += 1;
     }
+    let (ceiling, ceiling_all) = world.tutor_ceiling();
     if a.json {
         print_json(&json!({
+            "tutor_ceiling": {
+                "accuracy_per_task": ceiling,
+                "accuracy": ceiling_all,
+            },
             "out": a.out.display().to_string(),
             "rows": d.rows,
             "objects": world.objects.len(),
@@ -91,6 +96,16 @@ fn generate_cmd(a: GenerateArgs) -> anyhow::Result<()> {
             .map(|(t, c)| format!("{} {c}", t.name()))
             .collect();
         println!("tasks: {}", tasks.join(", "));
+        let best: Vec<String> = Task::ALL
+            .iter()
+            .zip(ceiling)
+            .map(|(t, c)| format!("{} {:.0} %", t.name(), 100.0 * c))
+            .collect();
+        println!(
+            "tutor ceiling (most probable task of each grasp's region): {}, overall {:.0} %",
+            best.join(", "),
+            100.0 * ceiling_all
+        );
     }
     Ok(())
 }

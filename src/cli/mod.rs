@@ -4,6 +4,7 @@
 mod bn;
 mod gplvm;
 mod grasp;
+mod run;
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -25,6 +26,11 @@ enum Command {
         #[command(subcommand)]
         command: gplvm::GplvmCommand,
     },
+    /// The whole method on a dataset (the built-in grasp world by default): GP-LVM states,
+    /// network, evaluation; writes the model and the report.
+    Run(run::RunArgs),
+    /// Ask a trained run: the posterior of a stream given evidence, decoded samples.
+    Infer(run::InferArgs),
     /// The synthetic grasp world: the built-in stream data.
     Grasp {
         #[command(subcommand)]
@@ -43,6 +49,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Gplvm { command } => gplvm::run(command),
         Command::Bn { command } => bn::run(command),
         Command::Grasp { command } => grasp::run(command),
+        Command::Run(a) => run::run(a),
+        Command::Infer(a) => run::infer(a),
     }
 }
 

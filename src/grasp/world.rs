@@ -9,7 +9,7 @@ use super::features::{TRUE_STRUCTURE, grasp_features, object_features, stream_sp
 use super::hand::Hand;
 use super::objects::{Object, ObjectClass, catalogue};
 use super::planner::{Grasp, attempt};
-use super::tutor::{Task, label};
+use super::tutor::{Task, label, region, task_distribution};
 use crate::dataset::{
     Dataset, DatasetError, FORMAT, Manifest, ObjectEntry, Split, StreamValues, VERSION,
 };
@@ -234,6 +234,28 @@ impl World {
             })?;
         }
         self.dataset.save(dir)
+    }
+}
+
+impl World {
+    /// The best any classifier can do against the tutor's noise: predict each grasp's most
+    /// probable task given its class and region (which the streams only partly reveal). Per
+    /// task, the share of its grasps this gets right (recall), and overall; on all grasps.
+    pub fn tutor_ceiling(&self) -> ([f64; 4], f64) {
+        let mut right = [0usize; 4];
+        let mut total = [0usize; 4];
+        for g in &self.grasps {
+            let object = &self.objects[g.object];
+            let p = task_distribution(object.class, region(object, &g.grasp));
+            let best = (0..4).fold(0, |b, k| if p[k] > p[b] { k } else { b });
+            let t = Task::ALL.iter().position(|&x| x == g.task).expect("a task");
+            total[t] += 1;
+            right[t] += usize::from(best == t);
+        }
+        let recall = std::array::from_fn(|t| right[t] as f64 / total[t].max(1) as f64);
+        let overall =
+            right.iter().sum::<usize>() as f64 / total.iter().sum::<usize>().max(1) as f64;
+        (recall, overall)
     }
 }
 

@@ -196,7 +196,10 @@ pub struct PipelineConfig {
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     #[error("{file}: cannot read: {source}")]
-    Read { file: String, source: std::io::Error },
+    Read {
+        file: String,
+        source: std::io::Error,
+    },
     #[error("{file}: {message}")]
     Parse { file: String, message: String },
     #[error("{0}")]
@@ -252,7 +255,11 @@ impl PipelineConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         let bad = |m: String| Err(ConfigError::Invalid(m));
         let mut all = vec![("gplvm".to_string(), self.gplvm.clone())];
-        all.extend(self.streams.keys().map(|k| (format!("streams.{k}"), self.stream(k))));
+        all.extend(
+            self.streams
+                .keys()
+                .map(|k| (format!("streams.{k}"), self.stream(k))),
+        );
         for (key, o) in all {
             if o.latent == 0 {
                 return bad(format!("{key}.latent must be at least 1"));
@@ -309,7 +316,10 @@ mod tests {
         let c = parse("seed = 3\n[gplvm]\ninducing = 12\n[streams.fcfg]\nlatent = 3\n").unwrap();
         assert_eq!(c.seed, 3);
         assert_eq!(c.stream("upos").inducing, 12);
-        assert_eq!((c.stream("fcfg").latent, c.stream("fcfg").inducing), (3, 12));
+        assert_eq!(
+            (c.stream("fcfg").latent, c.stream("fcfg").inducing),
+            (3, 12)
+        );
         assert!(!c.inducing_fixed("fcfg"));
         assert_eq!(c.bn, BnOptions::default());
 
@@ -320,7 +330,10 @@ mod tests {
         let e = parse("[gplvm]\nlatnet = 2\n").unwrap_err();
         assert!(e.contains("unknown field `latnet`"), "{e}");
         let e = parse("[streams.upos]\ninducing = 1\n").unwrap_err();
-        assert!(e.contains("streams.upos.inducing must be at least 2"), "{e}");
+        assert!(
+            e.contains("streams.upos.inducing must be at least 2"),
+            "{e}"
+        );
         assert!(!e.contains('\n'));
     }
 }

@@ -1,0 +1,243 @@
+//! `latentbn run` (the whole method on a dataset, the built-in grasp world by default) and
+//! `latentbn infer` (questions to a trained run).
+
+use super::{print_json, progress_bar};
+use anyhow::Context;
+use clap::Args;
+use latentbn::dataset::Dataset;
+use latentbn::grasp::{WorldConfig, generate};
+use latentbn::pipeline::config::EvidenceMode;
+use latentbn::pipeline::report::{report_json, report_markdown};
+use latentbn::pipeline::train::discretise;
+use latentbn::pipeline::{Event, PipelineConfig, PipelineModel, evaluate, train};
+use latentbn::query::parse_hard;
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use serde_json::json;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// A dataset directory (streams.json + CSV); without it the built-in grasp world is
+    /// generated into RUNDIR/data first.
+    #[arg(long, value_name = "DIR")]
+    data: Option<PathBuf>,
+    /// Directory for model.json, evaluation.json, report.json, report.md and states.csv (the
+    /// training rows' states, for `latentbn bn …`); created.
+    #[arg(long, value_name = "RUNDIR")]
+    out: PathBuf,
+    /// Run configuration (TOML); every key is optional (see `latentbn::pipeline::config`).
+    #[arg(long, value_name = "FILE.toml")]
+    config: Option<PathBuf>,
+    /// Print the report as one JSON object on stdout instead of a summary.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct InferArgs {
+    /// A run directory written by `latentbn run` (or its model.json).
+    #[arg(long, value_name = "RUNDIR")]
+    model: PathBuf,
+    /// Evidence as STREAM=STATE pairs separated by commas; a continuous stream may instead be
+    /// given an observed vector, its values separated by ':' (e.g. upos=0.01:0.0:0.12).
+    #[arg(long, value_name = "SPEC", default_value = "")]
+    evidence: String,
+    /// The stream asked about.
+    #[arg(long, value_name = "STREAM")]
+    target: String,
+    /// Decoded samples of a continuous target (latent points from eq. 9, through the GP).
+    #[arg(long, value_name = "K", default_value_t = 10)]
+    samples: usize,
+    /// Seed of the samples.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    seed: u64,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: RunArgs) -> anyhow::Result<()> {
+    let config = match &a.config {
+        Some(p) => PipelineConfig::load(p)?,
+        None => PipelineConfig::default(),
+    };
+    let mut seconds = Vec::new();
+    let mut clock = Instant::now();
+    let mut lap = |name: &str, seconds: &mut Vec<(String, f64)>| {
+        seconds.push((name.to_string(), clock.elapsed().as_secs_f64()));
+        clock = Instant::now();
+    };
+    // A user's data is checked before anything is written.
+    let given = a.data.as_deref().map(Dataset::load).transpose()?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create", a.out.display()))?;
+    let (data, data_dir) = match given {
+        Some(d) => (d, a.data.clone().expect("given")),
+        None => {
+            let dir = a.out.join("data");
+            let bar = progress_bar(48, a.json);
+            bar.set_message("grasp world");
+            generate(&WorldConfig::default(), &|done, _| {
+                bar.set_position(done as u64)
+            })?
+            .save(&dir)?;
+            bar.finish_and_clear();
+            lap("generate", &mut seconds);
+            (Dataset::load(&dir)?, dir)
+        }
+    };
+    let continuous = data
+        .manifest
+        .streams
+        .iter()
+        .filter(|s| s.kind == latentbn::dataset::StreamKind::Continuous)
+        .count();
+    let bar = progress_bar(continuous as u64, a.json);
+    bar.set_message("GP-LVMs");
+    let model = train(&data, &config, &|e| {
+        match e {
+            Event::Stage(name) => bar.set_message(name.to_string()),
+            Event::StreamDone { stream, done, .. } => {
+                bar.set_position(done as u64);
+                bar.set_message(format!("{stream} done"));
+            }
+            Event::Iteration {
+                stream, iter, elbo, ..
+            } if iter % 50 == 0 => {
+                bar.set_message(format!("{stream}: iteration {iter}, bound {elbo:.1}"));
+            }
+            Event::Iteration { .. } => {}
+        }
+        ControlFlow::Continue(())
+    })?;
+    bar.finish_and_clear();
+    lap("train", &mut seconds);
+    let model_path = a.out.join("model.json");
+    model
+        .save(&model_path)
+        .with_context(|| format!("{}: cannot write", model_path.display()))?;
+    let evaluation = evaluate(&model, &data)?;
+    lap("evaluate", &mut seconds);
+    let total: f64 = seconds.iter().map(|s| s.1).sum();
+    seconds.push(("total".into(), total));
+    let write = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
+        let p = a.out.join(name);
+        latentbn::fsutil::write_atomic(&p, bytes)
+            .with_context(|| format!("{}: cannot write", p.display()))
+    };
+    let report = report_json(&evaluation, &seconds);
+    write("evaluation.json", &serde_json::to_vec(&evaluation)?)?;
+    let states = discretise(&data, &data.train_rows(), &model.models, EvidenceMode::Hard);
+    write("states.csv", states.to_csv().as_bytes())?;
+    write(
+        "report.json",
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    write(
+        "report.md",
+        report_markdown(&evaluation, &seconds).as_bytes(),
+    )?;
+    if a.json {
+        print_json(&report);
+    } else {
+        println!(
+            "trained on {} rows of {} -> {}",
+            model.train_rows,
+            data_dir.display(),
+            a.out.display()
+        );
+        if let Some(c) = &evaluation.classification {
+            let acc: Vec<String> = c
+                .classes
+                .iter()
+                .zip(&c.network.accuracy_per_class)
+                .zip(&c.baseline.accuracy_per_class)
+                .map(|((t, n), b)| format!("{t} {:.0} % (baseline {:.0} %)", 100.0 * n, 100.0 * b))
+                .collect();
+            println!("{} accuracy: {}", c.target, acc.join(", "));
+        }
+        if let Some(shd) = evaluation.structure.shd {
+            println!(
+                "{} edges learned, SHD to the true structure {shd}",
+                evaluation.structure.edges.len()
+            );
+        }
+        println!(
+            "{total:.1} s; report: {}",
+            a.out.join("report.md").display()
+        );
+    }
+    Ok(())
+}
+
+fn model_path(p: &Path) -> PathBuf {
+    if p.is_dir() {
+        p.join("model.json")
+    } else {
+        p.to_path_buf()
+    }
+}
+
+pub fn infer(a: InferArgs) -> anyhow::Result<()> {
+    let model = PipelineModel::load(&model_path(&a.model))?;
+    let evidence = model.evidence(&parse_hard(&a.evidence)?)?;
+    let target = model.stream(&a.target)?;
+    if evidence.iter().any(|(s, _)| *s == target) {
+        anyhow::bail!("'{}' is both the target and observed", a.target);
+    }
+    let p = model.posterior(&evidence, target)?;
+    let states = &model.network.vars[target].states;
+    let mut out = json!({
+        "target": a.target,
+        "posterior": states.iter().cloned().zip(p.iter().map(|&x| json!(x))).collect::<serde_json::Map<_, _>>(),
+    });
+    if model.is_continuous(target) && a.samples > 0 {
+        let d = model.decode(target, &p, a.samples, &mut StdRng::seed_from_u64(a.seed))?;
+        let rows = |m: &faer::Mat<f64>| -> Vec<Vec<f64>> {
+            (0..m.nrows())
+                .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+                .collect()
+        };
+        out["columns"] = json!(model.streams[target].columns);
+        out["samples"] = json!(rows(&d.mean));
+        out["variance"] = json!(rows(&d.variance));
+        out["latent"] = json!(rows(&d.latent));
+    }
+    if a.json {
+        print_json(&out);
+    } else {
+        println!("p({} | evidence):", a.target);
+        for (s, x) in states.iter().zip(&p) {
+            println!("  {s:>14} {x:.4}");
+        }
+        if let Some(samples) = out.get("samples").and_then(|v| v.as_array()) {
+            println!(
+                "decoded samples ({}), mean ± sd:",
+                model.streams[target].columns.join(", ")
+            );
+            for (m, v) in samples
+                .iter()
+                .zip(out["variance"].as_array().expect("variance"))
+            {
+                let cells: Vec<String> = m
+                    .as_array()
+                    .expect("row")
+                    .iter()
+                    .zip(v.as_array().expect("row"))
+                    .map(|(m, v)| {
+                        format!(
+                            "{:.4} ± {:.4}",
+                            m.as_f64().unwrap_or(f64::NAN),
+                            v.as_f64().unwrap_or(f64::NAN).sqrt()
+                        )
+                    })
+                    .collect();
+                println!("  {}", cells.join(", "));
+            }
+        }
+    }
+    Ok(())
+}

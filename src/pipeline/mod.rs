@@ -1,0 +1,14 @@
+//! The method end to end (paper Sections II–III): every continuous stream discretised by its
+//! own GP-LVM, a network learned over all streams, questions answered with the junction tree,
+//! and answers taken back to the continuous domain through a latent mixture and the GP.
+
+pub mod config;
+pub mod evaluate;
+pub mod model;
+pub mod report;
+pub mod train;
+
+pub use config::PipelineConfig;
+pub use evaluate::{Evaluation, evaluate};
+pub use model::PipelineModel;
+pub use train::{Event, TrainError, train};

@@ -1,0 +1,360 @@
+//! The trained pipeline: one GP-LVM and latent mixture per continuous stream, the network over
+//! all streams, and what it takes to answer questions with them — stored as one sealed file.
+
+use super::config::PipelineConfig;
+use crate::bn::Network;
+use crate::dataset::{StreamKind, StreamSpec};
+use crate::gplvm::{Assignment, GplvmModel, Posterior};
+use crate::jtree::{Evidence, InferenceError, JunctionTree};
+use crate::mixture::Mixture;
+use faer::{Mat, MatRef};
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::Arc;
+
+pub const FORMAT: &str = "latentbn-pipeline";
+pub const VERSION: u32 = 1;
+
+/// How well a stream's inducing points work as states (Fig. 1's numbers).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeparationStats {
+    pub m: usize,
+    pub q: usize,
+    /// Final bound L (without the prior's term).
+    pub elbo: f64,
+    /// Inducing points that are the hard state of at least one training row.
+    pub states_used: usize,
+    /// Smallest and mean pairwise inducing-point distance, in lengthscale units.
+    pub min_separation: f64,
+    pub mean_separation: f64,
+    /// Mean over training rows of the largest soft-assignment weight (1: crisp states).
+    pub mean_max_responsibility: f64,
+}
+
+impl SeparationStats {
+    pub fn of(model: &GplvmModel, assignment: &Assignment) -> Self {
+        let n = assignment.hard.len().max(1);
+        let crisp: f64 = (0..assignment.soft.nrows())
+            .map(|i| {
+                (0..assignment.soft.ncols())
+                    .map(|k| assignment.soft[(i, k)])
+                    .fold(0.0, f64::max)
+            })
+            .sum();
+        SeparationStats {
+            m: model.params.m(),
+            q: model.params.q(),
+            elbo: model.fit.elbo,
+            states_used: assignment.states_used(),
+            min_separation: model.min_separation(),
+            mean_separation: model.mean_separation(),
+            mean_max_responsibility: crisp / n as f64,
+        }
+    }
+}
+
+/// One candidate of the automatic choice of M.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AutoMPoint {
+    pub m: usize,
+    pub states_used: usize,
+    pub elbo_per_point: f64,
+    pub min_separation: f64,
+}
+
+/// The automatic choice of M for one stream and the curve it was read from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AutoMCurve {
+    pub chosen: usize,
+    pub points: Vec<AutoMPoint>,
+}
+
+/// A continuous stream's discretisation and its way back to the continuous domain.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct StreamModel {
+    pub gplvm: GplvmModel,
+    pub mixture: Mixture,
+    pub with_prior: SeparationStats,
+    pub without_prior: Option<SeparationStats>,
+    pub auto_m: Option<AutoMCurve>,
+}
+
+/// Samples of a continuous stream decoded through the GP.
+#[derive(Clone, Debug)]
+pub struct Decoded {
+    /// Latent samples (K×Q).
+    pub latent: Mat<f64>,
+    /// Predictive means in the stream's units (K×D).
+    pub mean: Mat<f64>,
+    /// Predictive variances in the stream's units (K×D; the GP's variance, with noise, scaled
+    /// by each column's variance).
+    pub variance: Mat<f64>,
+}
+
+/// What queries need beyond the stored parameters; rebuilt on load.
+#[derive(Debug)]
+struct Runtime {
+    tree: JunctionTree,
+    posteriors: Vec<Option<Posterior>>,
+}
+
+/// Why a question cannot be answered.
+#[derive(Debug, thiserror::Error)]
+pub enum QueryError {
+    #[error("no stream is called '{0}'")]
+    UnknownStream(String),
+    #[error("stream '{0}' is discrete: it has no GP-LVM")]
+    NotContinuous(String),
+    #[error("'{state}' is not a state of stream '{stream}' ({known})")]
+    UnknownState {
+        stream: String,
+        state: String,
+        known: String,
+    },
+    #[error("stream '{stream}' has {expected} columns, the observation has {found} values")]
+    Dimension {
+        stream: String,
+        expected: usize,
+        found: usize,
+    },
+    #[error(transparent)]
+    Inference(#[from] InferenceError),
+    #[error("the GP posterior of stream '{0}' is not positive definite")]
+    Posterior(String),
+}
+
+/// A trained pipeline.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PipelineModel {
+    pub format: String,
+    pub version: u32,
+    pub config: PipelineConfig,
+    pub streams: Vec<StreamSpec>,
+    /// Aligned with `streams`; `None` for discrete streams.
+    pub models: Vec<Option<StreamModel>>,
+    pub network: Network,
+    /// How the structure was found, e.g. "exact search, BIC, at most 3 parents".
+    pub search: String,
+    pub train_rows: usize,
+    #[serde(default)]
+    pub checksum: String,
+    #[serde(skip)]
+    runtime: Option<Arc<Runtime>>,
+}
+
+impl PipelineModel {
+    /// Assembles a trained model and prepares it for queries.
+    pub(crate) fn new(
+        config: PipelineConfig,
+        streams: Vec<StreamSpec>,
+        models: Vec<Option<StreamModel>>,
+        network: Network,
+        search: String,
+        train_rows: usize,
+    ) -> Result<Self, String> {
+        let mut m = PipelineModel {
+            format: FORMAT.into(),
+            version: VERSION,
+            config,
+            streams,
+            models,
+            network,
+            search,
+            train_rows,
+            checksum: String::new(),
+            runtime: None,
+        };
+        m.prepare()?;
+        Ok(m)
+    }
+
+    /// Rebuilds the junction tree, the GP posteriors and the mixtures' factors.
+    fn prepare(&mut self) -> Result<(), String> {
+        let mut posteriors = Vec::with_capacity(self.models.len());
+        for (s, m) in self.streams.iter().zip(&mut self.models) {
+            posteriors.push(match m {
+                None => None,
+                Some(m) => {
+                    m.mixture
+                        .prepare()
+                        .map_err(|e| format!("stream '{}': {e}", s.name))?;
+                    Some(
+                        m.gplvm
+                            .posterior()
+                            .map_err(|e| format!("stream '{}': {e}", s.name))?,
+                    )
+                }
+            });
+        }
+        self.network.validate()?;
+        self.runtime = Some(Arc::new(Runtime {
+            tree: JunctionTree::new(&self.network),
+            posteriors,
+        }));
+        Ok(())
+    }
+
+    fn runtime(&self) -> &Runtime {
+        self.runtime
+            .as_ref()
+            .expect("a loaded or trained model is prepared")
+    }
+
+    /// Writes the model atomically, sealed with its checksum.
+    pub fn save(&self, path: &Path) -> std::io::Result<()> {
+        crate::sealed::save(self, path)
+    }
+
+    /// Reads, checks and prepares a model file.
+    pub fn load(path: &Path) -> Result<Self, crate::sealed::LoadError> {
+        let mut model: Self = crate::sealed::load(path)?;
+        model
+            .prepare()
+            .map_err(|detail| crate::sealed::LoadError::Invalid {
+                file: path.display().to_string(),
+                what: "pipeline model",
+                detail,
+            })?;
+        Ok(model)
+    }
+
+    /// Index of a stream by name.
+    pub fn stream(&self, name: &str) -> Result<usize, QueryError> {
+        self.streams
+            .iter()
+            .position(|s| s.name == name)
+            .ok_or_else(|| QueryError::UnknownStream(name.into()))
+    }
+
+    /// The model of a continuous stream.
+    pub fn continuous(&self, stream: usize) -> Result<&StreamModel, QueryError> {
+        self.models[stream]
+            .as_ref()
+            .ok_or_else(|| QueryError::NotContinuous(self.streams[stream].name.clone()))
+    }
+
+    /// The state index called `state` of a stream.
+    pub fn state(&self, stream: usize, state: &str) -> Result<usize, QueryError> {
+        let states = &self.network.vars[stream].states;
+        states
+            .iter()
+            .position(|s| s == state)
+            .ok_or_else(|| QueryError::UnknownState {
+                stream: self.streams[stream].name.clone(),
+                state: state.into(),
+                known: states.join(", "),
+            })
+    }
+
+    /// States of raw observations (rows, in the stream's units) of a continuous stream.
+    pub fn assign(&self, stream: usize, raw: MatRef<'_, f64>) -> Result<Assignment, QueryError> {
+        let m = self.continuous(stream)?;
+        let d = self.streams[stream].columns.len();
+        if raw.ncols() != d {
+            return Err(QueryError::Dimension {
+                stream: self.streams[stream].name.clone(),
+                expected: d,
+                found: raw.ncols(),
+            });
+        }
+        m.gplvm
+            .assign_new(raw)
+            .map_err(|_| QueryError::Posterior(self.streams[stream].name.clone()))
+    }
+
+    /// The posterior over the states of `target` given the evidence.
+    pub fn posterior(
+        &self,
+        evidence: &[(usize, Evidence)],
+        target: usize,
+    ) -> Result<Vec<f64>, QueryError> {
+        let rt = self.runtime();
+        let beliefs = rt.tree.query_targets(evidence, &[target])?;
+        Ok(beliefs.marginal(&rt.tree, target))
+    }
+
+    /// `count` samples of a continuous stream given a distribution `mu` over its states (eq. 9),
+    /// decoded through the GP into the stream's units.
+    pub fn decode<R: Rng>(
+        &self,
+        stream: usize,
+        mu: &[f64],
+        count: usize,
+        rng: &mut R,
+    ) -> Result<Decoded, QueryError> {
+        let m = self.continuous(stream)?;
+        let latent = m.mixture.sample(mu, count, rng);
+        let post = self.runtime().posteriors[stream]
+            .as_ref()
+            .expect("continuous streams have posteriors");
+        let pred = post.predict(latent.as_ref(), true);
+        let d = pred.mean.ncols();
+        let (shift, scale) = match &m.gplvm.standardisation {
+            Some(s) => (s.mean.clone(), s.sd.clone()),
+            None => (vec![0.0; d], vec![1.0; d]),
+        };
+        let mean = Mat::from_fn(count, d, |i, j| pred.mean[(i, j)] * scale[j] + shift[j]);
+        let variance = Mat::from_fn(count, d, |i, j| pred.variance[i] * scale[j] * scale[j]);
+        Ok(Decoded {
+            latent,
+            mean,
+            variance,
+        })
+    }
+
+    /// Evidence from `stream=value` pairs: a state name, or for a continuous stream an observed
+    /// vector `v1:v2:…` in the stream's units (mapped to its state through q(x*)).
+    pub fn evidence(
+        &self,
+        pairs: &std::collections::BTreeMap<String, String>,
+    ) -> Result<Vec<(usize, Evidence)>, QueryError> {
+        pairs
+            .iter()
+            .map(|(name, value)| {
+                let s = self.stream(name)?;
+                if let Ok(k) = self.state(s, value) {
+                    return Ok((s, Evidence::Hard(k)));
+                }
+                let numbers: Option<Vec<f64>> =
+                    value.split(':').map(|x| x.trim().parse().ok()).collect();
+                match numbers {
+                    Some(v) if self.is_continuous(s) && v.iter().all(|x: &f64| x.is_finite()) => {
+                        let row = Mat::from_fn(1, v.len(), |_, j| v[j]);
+                        Ok((s, Evidence::Hard(self.assign(s, row.as_ref())?.hard[0])))
+                    }
+                    _ => Err(self.state(s, value).expect_err("not a state")),
+                }
+            })
+            .collect()
+    }
+
+    /// Whether a stream is continuous.
+    pub fn is_continuous(&self, stream: usize) -> bool {
+        self.streams[stream].kind == StreamKind::Continuous
+    }
+}
+
+impl crate::sealed::Sealed for PipelineModel {
+    const FORMAT: &'static str = FORMAT;
+    const VERSION: u32 = VERSION;
+    const WHAT: &'static str = "pipeline model";
+
+    fn checksum_mut(&mut self) -> &mut String {
+        &mut self.checksum
+    }
+
+    /// Consistency of the parts (the runtime is rebuilt by [`PipelineModel::load`]).
+    fn check(&self) -> Result<(), String> {
+        if self.models.len() != self.streams.len() || self.network.vars.len() != self.streams.len()
+        {
+            return Err("streams, stream models and network variables differ in number".into());
+        }
+        for (s, m) in self.streams.iter().zip(&self.models) {
+            if (s.kind == StreamKind::Continuous) != m.is_some() {
+                return Err(format!("stream '{}' has the wrong kind of model", s.name));
+            }
+        }
+        Ok(())
+    }
+}

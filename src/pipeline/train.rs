@@ -1,0 +1,379 @@
+//! Training: each continuous stream's GP-LVM (with automatic M when asked), the latent
+//! mixtures, then the network's structure and parameters over all streams.
+
+use super::config::{EvidenceMode, PipelineConfig, ScoreName, SearchName, StreamOptions};
+use super::model::{AutoMCurve, AutoMPoint, PipelineModel, SeparationStats, StreamModel};
+use crate::bn::estimate::{Estimator, fit_parameters, fit_parameters_em};
+use crate::bn::exact::{ExactOptions, MAX_VARS, exact_search};
+use crate::bn::score::Score;
+use crate::bn::search::{SearchOptions, hill_climb};
+use crate::bn::{DiscreteData, Variable};
+use crate::dataset::{Dataset, StreamKind, StreamValues};
+use crate::gplvm::model::TrainOptions;
+use crate::gplvm::{GplvmModel, SeparationPrior};
+use crate::mixture::{Mixture, MixtureOptions};
+use faer::Mat;
+use rayon::prelude::*;
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// What training reports as it goes.
+#[derive(Clone, Debug)]
+pub enum Event<'a> {
+    /// A stage started: `streams`, `network`.
+    Stage(&'a str),
+    /// One optimiser step of a stream's final GP-LVM fit.
+    Iteration {
+        stream: &'a str,
+        iter: usize,
+        max: usize,
+        elbo: f64,
+    },
+    /// A stream's GP-LVM is done.
+    StreamDone {
+        stream: &'a str,
+        done: usize,
+        total: usize,
+    },
+}
+
+/// Why training failed.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error("cancelled")]
+    Cancelled,
+    #[error("config: [streams.{0}] names no continuous stream of the data")]
+    UnknownOverride(String),
+    #[error("stream '{stream}': {source}")]
+    Gplvm {
+        stream: String,
+        source: crate::gplvm::model::TrainError,
+    },
+    #[error("stream '{stream}': mixture: {source}")]
+    Mixture {
+        stream: String,
+        source: crate::mixture::MixtureError,
+    },
+    #[error("structure search: {0}")]
+    Search(String),
+    #[error("parameters: {0}")]
+    Parameters(String),
+    #[error("the training split is empty")]
+    NoTrainingRows,
+}
+
+/// The state names of a continuous stream with M inducing points.
+pub fn state_names(m: usize) -> Vec<String> {
+    (0..m).map(|k| format!("u{k}")).collect()
+}
+
+/// The training rows of a continuous stream as an N×D matrix.
+pub fn rows_of(data: &Dataset, stream: usize, rows: &[usize]) -> Mat<f64> {
+    let d = data.manifest.streams[stream].columns.len();
+    let StreamValues::Continuous(v) = &data.values[stream] else {
+        panic!("stream {stream} is not continuous")
+    };
+    Mat::from_fn(rows.len(), d, |i, j| v[rows[i] * d + j])
+}
+
+/// Trains the pipeline on the dataset's training split.
+pub fn train(
+    data: &Dataset,
+    config: &PipelineConfig,
+    events: &(dyn Fn(Event<'_>) -> ControlFlow<()> + Sync),
+) -> Result<PipelineModel, TrainError> {
+    let specs = &data.manifest.streams;
+    for name in config.streams.keys() {
+        if !specs
+            .iter()
+            .any(|s| &s.name == name && s.kind == StreamKind::Continuous)
+        {
+            return Err(TrainError::UnknownOverride(name.clone()));
+        }
+    }
+    let rows = data.train_rows();
+    if rows.is_empty() {
+        return Err(TrainError::NoTrainingRows);
+    }
+    let cancelled = AtomicBool::new(false);
+    let check = |flow: ControlFlow<()>| {
+        if flow.is_break() {
+            cancelled.store(true, Ordering::Relaxed);
+        }
+        !cancelled.load(Ordering::Relaxed)
+    };
+    if !check(events(Event::Stage("streams"))) {
+        return Err(TrainError::Cancelled);
+    }
+    let continuous: Vec<usize> = (0..specs.len())
+        .filter(|&s| specs[s].kind == StreamKind::Continuous)
+        .collect();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let trained: Vec<Result<(usize, StreamModel), TrainError>> = continuous
+        .par_iter()
+        .map(|&s| {
+            let name = specs[s].name.as_str();
+            let y = rows_of(data, s, &rows);
+            let seed = config.seed.wrapping_add(s as u64);
+            let mut opts = config.stream(name);
+            let auto_m = if config.auto_m.enabled && !config.inducing_fixed(name) {
+                let curve = choose_m(config, &opts, name, &y, seed, &check)?;
+                opts.inducing = curve.chosen;
+                Some(curve)
+            } else {
+                None
+            };
+            let fit = |prior: bool, report: bool| {
+                let train_opts = train_options(&opts, prior, seed, opts.iters);
+                GplvmModel::train(specs[s].columns.clone(), y.as_ref(), &train_opts, |p| {
+                    let flow = if report {
+                        events(Event::Iteration {
+                            stream: name,
+                            iter: p.iter,
+                            max: opts.iters,
+                            elbo: p.elbo,
+                        })
+                    } else {
+                        ControlFlow::Continue(())
+                    };
+                    if check(flow) {
+                        ControlFlow::Continue(())
+                    } else {
+                        ControlFlow::Break(())
+                    }
+                })
+                .map_err(|source| TrainError::Gplvm {
+                    stream: name.into(),
+                    source,
+                })
+            };
+            let gplvm = fit(opts.prior, true)?;
+            let assignment = gplvm.assign_training();
+            let with_prior = SeparationStats::of(&gplvm, &assignment);
+            let without_prior = if opts.compare_without_prior && opts.prior {
+                let other = fit(false, false)?;
+                Some(SeparationStats::of(&other, &other.assign_training()))
+            } else {
+                None
+            };
+            let mixture = Mixture::fit(
+                gplvm.params.x_mean.as_ref(),
+                gplvm.params.z.as_ref(),
+                &MixtureOptions::default(),
+            )
+            .map_err(|source| TrainError::Mixture {
+                stream: name.into(),
+                source,
+            })?;
+            if cancelled.load(Ordering::Relaxed) {
+                return Err(TrainError::Cancelled);
+            }
+            let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
+            check(events(Event::StreamDone {
+                stream: name,
+                done: finished,
+                total: continuous.len(),
+            }));
+            Ok((
+                s,
+                StreamModel {
+                    gplvm,
+                    mixture,
+                    with_prior,
+                    without_prior,
+                    auto_m,
+                },
+            ))
+        })
+        .collect();
+    if cancelled.load(Ordering::Relaxed) {
+        return Err(TrainError::Cancelled);
+    }
+    let mut models: Vec<Option<StreamModel>> = (0..specs.len()).map(|_| None).collect();
+    for r in trained {
+        let (s, m) = r?;
+        models[s] = Some(m);
+    }
+    if !check(events(Event::Stage("network"))) {
+        return Err(TrainError::Cancelled);
+    }
+    let discrete = discretise(data, &rows, &models, config.bn.evidence);
+    let soft_used = discrete.soft.iter().any(Option::is_some);
+    let score = match config.bn.score {
+        ScoreName::Bic => Score::Bic,
+        ScoreName::Bdeu => Score::Bdeu(config.bn.ess),
+    };
+    let n = specs.len();
+    let exact = match config.bn.search {
+        SearchName::Auto => n <= MAX_VARS,
+        SearchName::Exact => true,
+        SearchName::HillClimb => false,
+    };
+    let parents = if exact {
+        let opts = ExactOptions {
+            score,
+            max_parents: config.bn.max_parents,
+            blacklist: Vec::new(),
+            whitelist: Vec::new(),
+        };
+        exact_search(&discrete, &opts)
+            .map_err(|e| TrainError::Search(e.to_string()))?
+            .0
+    } else {
+        let mut opts = SearchOptions::new(score);
+        opts.max_parents = Some(config.bn.max_parents);
+        opts.restarts = 2;
+        opts.seed = config.seed;
+        hill_climb(&discrete, &opts)
+            .map_err(|e| TrainError::Search(e.to_string()))?
+            .parents
+    };
+    let est = Estimator::Bdeu(config.bn.parameter_ess);
+    let network = if soft_used {
+        fit_parameters_em(&discrete, &parents, est, "latentbn", 50, 1e-6)
+            .map_err(|e| TrainError::Parameters(e.to_string()))?
+            .network
+    } else {
+        fit_parameters(&discrete, &parents, est, "latentbn")
+    };
+    let search = format!(
+        "{} search, {}, at most {} parents, {} evidence, CPTs: BDeu posterior mean (ess {})",
+        if exact { "exact" } else { "hill-climbing" },
+        score,
+        config.bn.max_parents,
+        if soft_used { "soft (EM)" } else { "hard" },
+        config.bn.parameter_ess
+    );
+    PipelineModel::new(
+        config.clone(),
+        specs.clone(),
+        models,
+        network,
+        search,
+        rows.len(),
+    )
+    .map_err(TrainError::Parameters)
+}
+
+fn train_options(opts: &StreamOptions, prior: bool, seed: u64, iters: usize) -> TrainOptions {
+    TrainOptions {
+        latent_dim: opts.latent,
+        inducing: opts.inducing,
+        max_iters: iters,
+        seed,
+        prior: prior.then_some(SeparationPrior {
+            beta: opts.prior_beta,
+            width: opts.prior_width,
+        }),
+        standardise: true,
+    }
+}
+
+/// Automatic M: fit each candidate M (with the stream's prior setting, `auto_m.iters`
+/// iterations) and take the largest M whose inducing points are nearly all used as states —
+/// at least `used_fraction` of them are the hard state of some training row. With the
+/// separation prior, inducing points beyond the data's clusters are left empty or crowd
+/// together, so states-used stops growing with M; this is the elbow of that curve. When no
+/// candidate qualifies, the smallest is taken.
+fn choose_m(
+    config: &PipelineConfig,
+    opts: &StreamOptions,
+    name: &str,
+    y: &Mat<f64>,
+    seed: u64,
+    check: &(dyn Fn(ControlFlow<()>) -> bool + Sync),
+) -> Result<AutoMCurve, TrainError> {
+    let mut candidates: Vec<usize> = config
+        .auto_m
+        .candidates
+        .iter()
+        .copied()
+        .filter(|&m| m <= y.nrows())
+        .collect();
+    candidates.sort_unstable();
+    candidates.dedup();
+    let mut points = Vec::with_capacity(candidates.len());
+    for &m in &candidates {
+        let o = StreamOptions {
+            inducing: m,
+            ..opts.clone()
+        };
+        let model = GplvmModel::train(
+            vec![String::new(); y.ncols()],
+            y.as_ref(),
+            &train_options(&o, opts.prior, seed, config.auto_m.iters),
+            |_| {
+                if check(ControlFlow::Continue(())) {
+                    ControlFlow::Continue(())
+                } else {
+                    ControlFlow::Break(())
+                }
+            },
+        )
+        .map_err(|source| TrainError::Gplvm {
+            stream: name.into(),
+            source,
+        })?;
+        let a = model.assign_training();
+        points.push(AutoMPoint {
+            m,
+            states_used: a.states_used(),
+            elbo_per_point: model.fit.elbo / y.nrows() as f64,
+            min_separation: model.min_separation(),
+        });
+    }
+    let chosen = points
+        .iter()
+        .filter(|p| p.states_used as f64 >= config.auto_m.used_fraction * p.m as f64)
+        .map(|p| p.m)
+        .max()
+        .or(candidates.first().copied())
+        .unwrap_or(opts.inducing);
+    Ok(AutoMCurve { chosen, points })
+}
+
+/// The discrete data the network learns from: discrete streams as they are, continuous ones
+/// as their training rows' hard states (and their soft assignments when asked).
+pub fn discretise(
+    data: &Dataset,
+    rows: &[usize],
+    models: &[Option<StreamModel>],
+    mode: EvidenceMode,
+) -> DiscreteData {
+    let mut vars = Vec::new();
+    let mut columns = Vec::new();
+    let mut soft = Vec::new();
+    for (s, spec) in data.manifest.streams.iter().enumerate() {
+        match (&models[s], &data.values[s]) {
+            (Some(m), _) => {
+                let a = m.gplvm.assign_training();
+                vars.push(Variable {
+                    name: spec.name.clone(),
+                    states: state_names(a.soft.ncols()),
+                });
+                columns.push(a.hard.iter().map(|&k| k as u32).collect());
+                soft.push((mode == EvidenceMode::Soft).then(|| {
+                    let (n, k) = (a.soft.nrows(), a.soft.ncols());
+                    (0..n * k).map(|t| a.soft[(t / k, t % k)]).collect()
+                }));
+            }
+            (None, StreamValues::Discrete(v)) => {
+                vars.push(Variable {
+                    name: spec.name.clone(),
+                    states: spec.states.clone(),
+                });
+                columns.push(rows.iter().map(|&r| v[r]).collect());
+                soft.push(None);
+            }
+            (None, StreamValues::Continuous(_)) => {
+                unreachable!("every continuous stream has a model")
+            }
+        }
+    }
+    DiscreteData {
+        vars,
+        columns,
+        weights: None,
+        soft,
+    }
+}

@@ -1,0 +1,294 @@
+//! The method end to end on a small grasp world (seconds): train, evaluate, report; the model
+//! saved and loaded answers to the last bit; `latentbn run` and `latentbn infer` as a user
+//! calls them, and their one-line errors.
+
+use latentbn::dataset::Dataset;
+use latentbn::grasp::{WorldConfig, generate};
+use latentbn::jtree::Evidence;
+use latentbn::pipeline::report::report_json;
+use latentbn::pipeline::{PipelineConfig, PipelineModel, evaluate, train};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("latentbn-e2e-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn small_world(dir: &Path) -> Dataset {
+    let config = WorldConfig {
+        models_per_class: 2,
+        grasps_per_object: 30,
+        ..WorldConfig::default()
+    };
+    generate(&config, &|_, _| {}).unwrap().save(dir).unwrap();
+    Dataset::load(dir).unwrap()
+}
+
+const SMALL: &str = "seed = 1\n[gplvm]\ninducing = 5\niters = 120\n[auto_m]\ncandidates = [3, 5]\niters = 60\n[evaluate]\nsamples = 60\nsphere_points = 64\n";
+
+fn small_config(dir: &Path) -> PathBuf {
+    let path = dir.join("small.toml");
+    std::fs::write(&path, SMALL).unwrap();
+    path
+}
+
+#[test]
+fn train_evaluate_report_and_reload_to_the_last_bit() {
+    let dir = scratch("lib");
+    let data = small_world(&dir.join("data"));
+    let config = PipelineConfig::load(&small_config(&dir)).unwrap();
+    let model = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap();
+    assert_eq!(model.train_rows, data.train_rows().len());
+    let e = evaluate(&model, &data).unwrap();
+
+    let c = e.classification.as_ref().unwrap();
+    assert_eq!(
+        c.classes,
+        ["hand-over", "pouring", "tool-use", "dish-washing"]
+    );
+    let total: usize = c.network.counts.iter().flatten().sum();
+    assert_eq!(total, data.manifest.split.test.len());
+    assert_eq!(c.baseline.counts.iter().flatten().sum::<usize>(), total);
+
+    // Fig. 2: the tasks an object never has get (almost) no mass; every object's heat sums to 1.
+    let a = e.affordance.as_ref().unwrap();
+    assert_eq!(a.objects.len(), 12);
+    assert!(
+        a.by_class["glass"]["tool-use"] < 0.05,
+        "{:?}",
+        a.by_class["glass"]
+    );
+    for class in ["hammer", "screwdriver"] {
+        assert!(a.by_class[class]["pouring"] < 0.05 && a.by_class[class]["dish-washing"] < 0.05);
+    }
+    for o in &a.objects {
+        let s: f64 = o.heat.iter().flatten().sum();
+        assert!((s - 1.0).abs() < 1e-9, "{}: {s}", o.object);
+        assert!((o.mass.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+    }
+    // Fig. 1: both fits per continuous stream, M chosen among the candidates.
+    assert_eq!(e.streams.len(), 9);
+    for s in &e.streams {
+        let auto = s.auto_m.as_ref().unwrap();
+        assert!([3, 5].contains(&auto.chosen) && s.with_prior.m == auto.chosen);
+        assert_eq!(s.without_prior.as_ref().unwrap().m, auto.chosen);
+        assert!(s.with_prior.states_used <= s.with_prior.m);
+    }
+    assert!(e.structure.shd.is_some());
+
+    let report = report_json(&e, &[("total".into(), 1.0)]);
+    for key in [
+        "confusion",
+        "tasks",
+        "accuracy_per_task",
+        "baseline_accuracy_per_task",
+        "affordance",
+        "streams",
+        "edges",
+        "shd",
+        "seconds",
+    ] {
+        assert!(!report[key].is_null(), "report lacks {key}");
+    }
+
+    // Saved and loaded: the same answers, bit for bit.
+    let path = dir.join("model.json");
+    model.save(&path).unwrap();
+    let back = PipelineModel::load(&path).unwrap();
+    let upos = model.stream("upos").unwrap();
+    let evidence = vec![
+        (model.stream("obcl").unwrap(), Evidence::Hard(5)),
+        (model.stream("task").unwrap(), Evidence::Hard(1)),
+    ];
+    let p = model.posterior(&evidence, upos).unwrap();
+    assert_eq!(p, back.posterior(&evidence, upos).unwrap());
+    let d1 = model
+        .decode(upos, &p, 20, &mut StdRng::seed_from_u64(3))
+        .unwrap();
+    let d2 = back
+        .decode(upos, &p, 20, &mut StdRng::seed_from_u64(3))
+        .unwrap();
+    assert_eq!(d1.mean, d2.mean);
+    assert_eq!(d1.variance, d2.variance);
+    assert_eq!(evaluate(&back, &data).unwrap(), e);
+
+    // A truncated or other-version model file is refused with a clear message.
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, &text[..text.len() / 2]).unwrap();
+    let err = PipelineModel::load(&path).unwrap_err().to_string();
+    assert!(err.contains("not a latentbn pipeline model file"), "{err}");
+    std::fs::write(&path, text.replacen("\"version\":1", "\"version\":7", 1)).unwrap();
+    let err = PipelineModel::load(&path).unwrap_err().to_string();
+    assert!(err.contains("pipeline model file version 7"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn run_and_infer_from_the_command_line() {
+    let bin = env!("CARGO_BIN_EXE_latentbn");
+    let dir = scratch("cli");
+    small_world(&dir.join("data"));
+    let config = small_config(&dir);
+    let out = dir.join("run");
+    let r = Command::new(bin)
+        .args(["run", "--json", "--data"])
+        .arg(dir.join("data"))
+        .arg("--out")
+        .arg(&out)
+        .arg("--config")
+        .arg(&config)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(report["confusion"].as_array().unwrap().len(), 4);
+    for f in [
+        "model.json",
+        "evaluation.json",
+        "report.json",
+        "report.md",
+        "states.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("## Table I") && md.contains("## Fig. 1"));
+
+    let r = Command::new(bin)
+        .args(["infer", "--json", "--model"])
+        .arg(&out)
+        .args([
+            "--evidence",
+            "obcl=mug,task=pouring",
+            "--target",
+            "upos",
+            "--samples",
+            "5",
+        ])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let p: f64 = v["posterior"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|x| x.as_f64().unwrap())
+        .sum();
+    assert!((p - 1.0).abs() < 1e-9);
+    assert_eq!(v["samples"].as_array().unwrap().len(), 5);
+    assert_eq!(v["samples"][0].as_array().unwrap().len(), 3);
+    assert!(v["variance"][0][0].as_f64().unwrap() > 0.0);
+    // An observed vector is evidence too.
+    let r = Command::new(bin)
+        .args(["infer", "--json", "--model"])
+        .arg(&out)
+        .args([
+            "--evidence",
+            "obcl=hammer,upos=0.0:0.02:0.1",
+            "--target",
+            "task",
+        ])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+
+    let r2 = dir.join("r2");
+    let bad = [
+        (
+            vec![
+                "infer",
+                "--model",
+                out.to_str().unwrap(),
+                "--evidence",
+                "obcl=spoon",
+                "--target",
+                "task",
+            ],
+            "'spoon' is not a state of stream 'obcl'",
+        ),
+        (
+            vec![
+                "infer",
+                "--model",
+                out.to_str().unwrap(),
+                "--evidence",
+                "colour=red",
+                "--target",
+                "task",
+            ],
+            "no stream is called 'colour'",
+        ),
+        (
+            vec![
+                "infer",
+                "--model",
+                out.to_str().unwrap(),
+                "--evidence",
+                "upos=1:2",
+                "--target",
+                "task",
+            ],
+            "stream 'upos' has 3 columns, the observation has 2 values",
+        ),
+        (
+            vec![
+                "infer",
+                "--model",
+                out.to_str().unwrap(),
+                "--evidence",
+                "task=pouring",
+                "--target",
+                "task",
+            ],
+            "both the target and observed",
+        ),
+        (
+            vec!["infer", "--model", "/nonexistent/run", "--target", "task"],
+            "cannot read",
+        ),
+        (
+            vec![
+                "run",
+                "--data",
+                "/nonexistent/data",
+                "--out",
+                r2.to_str().unwrap(),
+            ],
+            "/nonexistent/data/streams.json: cannot read",
+        ),
+    ];
+    for (args, needle) in bad {
+        let r = Command::new(bin).args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains(needle), "'{err}' lacks '{needle}'");
+    }
+    assert!(
+        !r2.exists(),
+        "a run on missing data left its output directory"
+    );
+    std::fs::write(&config, "[gplvm]\ninducing = 1\n").unwrap();
+    let r = Command::new(bin)
+        .args(["run", "--data"])
+        .arg(dir.join("data"))
+        .arg("--out")
+        .arg(dir.join("r3"))
+        .arg("--config")
+        .arg(&config)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(
+        err.contains("small.toml: gplvm.inducing must be at least 2"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
