@@ -117,6 +117,18 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
     assert_eq!(d1.variance, d2.variance);
     assert_eq!(evaluate(&back, &data).unwrap(), e);
 
+    // The density of an observation: higher at a decoded sample's mean than far away, and
+    // the same estimate from the reloaded model.
+    let near: Vec<f64> = (0..3).map(|j| d1.mean[(0, j)]).collect();
+    let far = [near[0] + 0.5, near[1] - 0.5, near[2] + 0.5];
+    let at = |m: &PipelineModel, y: &[f64]| {
+        m.log_density(upos, &p, y, 200, &mut StdRng::seed_from_u64(9))
+            .unwrap()
+    };
+    assert!(at(&model, &near) > at(&model, &far) + 10.0);
+    assert!(at(&model, &near).is_finite());
+    assert_eq!(at(&model, &near), at(&back, &near));
+
     // A truncated or other-version model file is refused with a clear message.
     let text = std::fs::read_to_string(&path).unwrap();
     std::fs::write(&path, &text[..text.len() / 2]).unwrap();
@@ -184,6 +196,23 @@ fn run_and_infer_from_the_command_line() {
     assert_eq!(v["samples"].as_array().unwrap().len(), 5);
     assert_eq!(v["samples"][0].as_array().unwrap().len(), 3);
     assert!(v["variance"][0][0].as_f64().unwrap() > 0.0);
+    let r = Command::new(bin)
+        .args(["infer", "--json", "--model"])
+        .arg(&out)
+        .args([
+            "--evidence",
+            "obcl=mug",
+            "--target",
+            "upos",
+            "--samples",
+            "0",
+            "--at",
+            "0.0:0.0:0.05",
+        ])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert!(v["log_density"].as_f64().unwrap().is_finite(), "{v}");
     // An observed vector is evidence too.
     let r = Command::new(bin)
         .args(["infer", "--json", "--model"])

@@ -51,6 +51,13 @@ pub struct InferArgs {
     /// Decoded samples of a continuous target (latent points from eq. 9, through the GP).
     #[arg(long, value_name = "K", default_value_t = 10)]
     samples: usize,
+    /// An observation of a continuous target (values separated by ':'): print log p(y | evidence)
+    /// under the conditional mixture taken through the GP (Monte Carlo over --density-samples).
+    #[arg(long, value_name = "V1:V2:…")]
+    at: Option<String>,
+    /// Latent samples of the density estimate.
+    #[arg(long, value_name = "K", default_value_t = 1000)]
+    density_samples: usize,
     /// Seed of the samples.
     #[arg(long, value_name = "S", default_value_t = 0)]
     seed: u64,
@@ -206,9 +213,31 @@ pub fn infer(a: InferArgs) -> anyhow::Result<()> {
         out["variance"] = json!(rows(&d.variance));
         out["latent"] = json!(rows(&d.latent));
     }
+    if let Some(spec) = &a.at {
+        let y: Vec<f64> = spec
+            .split(':')
+            .map(|v| v.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+            .collect::<Option<_>>()
+            .with_context(|| {
+                format!("--at '{spec}' is not a list of finite numbers separated by ':'")
+            })?;
+        if !model.is_continuous(target) {
+            anyhow::bail!("--at needs a continuous target; '{}' is discrete", a.target);
+        }
+        let mut rng = StdRng::seed_from_u64(a.seed ^ 0x5eed);
+        out["log_density"] =
+            json!(model.log_density(target, &p, &y, a.density_samples.max(1), &mut rng)?);
+    }
     if a.json {
         print_json(&out);
     } else {
+        if let Some(ld) = out.get("log_density") {
+            println!(
+                "log p({} = {} | evidence) = {ld}",
+                a.target,
+                a.at.as_deref().unwrap_or_default()
+            );
+        }
         println!("p({} | evidence):", a.target);
         for (s, x) in states.iter().zip(&p) {
             println!("  {s:>14} {x:.4}");

@@ -303,6 +303,41 @@ impl PipelineModel {
         })
     }
 
+    /// log p(y | μ) of an observation `y` (the stream's units) under the conditional mixture
+    /// taken through the GP, by Monte Carlo over `count` latent samples:
+    /// p(y | μ) ≈ (1/K) Σ_s N(y | f̄(x_s), diag v(x_s)), x_s ~ Σ_k μ_k N(u_k, Σ_k), with f̄ and
+    /// v the GP's predictive mean and variance (noise included).
+    pub fn log_density<R: Rng>(
+        &self,
+        stream: usize,
+        mu: &[f64],
+        y: &[f64],
+        count: usize,
+        rng: &mut R,
+    ) -> Result<f64, QueryError> {
+        let d = self.streams[stream].columns.len();
+        if y.len() != d {
+            return Err(QueryError::Dimension {
+                stream: self.streams[stream].name.clone(),
+                expected: d,
+                found: y.len(),
+            });
+        }
+        let s = self.decode(stream, mu, count, rng)?;
+        let terms: Vec<f64> = (0..count)
+            .map(|i| {
+                (0..d)
+                    .map(|j| {
+                        let v = s.variance[(i, j)];
+                        -0.5 * ((2.0 * std::f64::consts::PI * v).ln()
+                            + (y[j] - s.mean[(i, j)]).powi(2) / v)
+                    })
+                    .sum::<f64>()
+            })
+            .collect();
+        Ok(crate::mixture::log_sum_exp(&terms) - (count as f64).ln())
+    }
+
     /// Evidence from `stream=value` pairs: a state name, or for a continuous stream an observed
     /// vector `v1:v2:…` in the stream's units (mapped to its state through q(x*)).
     pub fn evidence(
