@@ -3,6 +3,7 @@
 
 pub mod bn;
 pub mod dataset;
+pub mod figures;
 pub mod fsutil;
 pub mod gplvm;
 pub mod grasp;

@@ -12,6 +12,14 @@ use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    // latentbn chooses its own graphics adapter (figures prefer the software one); Mesa's
+    // implicit device-select Vulkan layer would only connect to Wayland to rank devices and, on
+    // a headless machine, print a libwayland warning on stderr. Set before any thread starts.
+    if std::env::var_os("NODEVICE_SELECT").is_none() {
+        // SAFETY: the process is still single-threaded here; nothing reads the environment
+        // concurrently.
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
+    }
     let args = match cli::Cli::try_parse() {
         Ok(a) => a,
         Err(e) if !e.use_stderr() => {

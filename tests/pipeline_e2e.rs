@@ -2,49 +2,21 @@
 //! saved and loaded answers to the last bit; `latentbn run` and `latentbn infer` as a user
 //! calls them, and their one-line errors.
 
-use latentbn::dataset::Dataset;
-use latentbn::grasp::{WorldConfig, generate};
+mod support;
+
 use latentbn::jtree::Evidence;
 use latentbn::pipeline::report::report_json;
-use latentbn::pipeline::{PipelineConfig, PipelineModel, evaluate, train};
+use latentbn::pipeline::{PipelineModel, evaluate};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
-use std::ops::ControlFlow;
-use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("latentbn-e2e-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
-fn small_world(dir: &Path) -> Dataset {
-    let config = WorldConfig {
-        models_per_class: 2,
-        grasps_per_object: 30,
-        ..WorldConfig::default()
-    };
-    generate(&config, &|_, _| {}).unwrap().save(dir).unwrap();
-    Dataset::load(dir).unwrap()
-}
-
-const SMALL: &str = "seed = 1\n[gplvm]\ninducing = 5\niters = 120\n[auto_m]\ncandidates = [3, 5]\niters = 60\n[evaluate]\nsamples = 60\nsphere_points = 64\n";
-
-fn small_config(dir: &Path) -> PathBuf {
-    let path = dir.join("small.toml");
-    std::fs::write(&path, SMALL).unwrap();
-    path
-}
+use support::{scratch, small_config, small_run, small_world};
 
 #[test]
 fn train_evaluate_report_and_reload_to_the_last_bit() {
     let dir = scratch("lib");
-    let data = small_world(&dir.join("data"));
-    let config = PipelineConfig::load(&small_config(&dir)).unwrap();
-    let model = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap();
+    let (data, model, e) = small_run(&dir);
     assert_eq!(model.train_rows, data.train_rows().len());
-    let e = evaluate(&model, &data).unwrap();
 
     let c = e.classification.as_ref().unwrap();
     assert_eq!(
@@ -148,7 +120,7 @@ fn run_and_infer_from_the_command_line() {
     let config = small_config(&dir);
     let out = dir.join("run");
     let r = Command::new(bin)
-        .args(["run", "--json", "--data"])
+        .args(["run", "--json", "--no-figures", "--data"])
         .arg(dir.join("data"))
         .arg("--out")
         .arg(&out)

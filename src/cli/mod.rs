@@ -4,6 +4,7 @@
 mod bn;
 mod gplvm;
 mod grasp;
+mod render;
 mod run;
 
 use clap::{Parser, Subcommand};
@@ -31,6 +32,8 @@ enum Command {
     Run(run::RunArgs),
     /// Ask a trained run: the posterior of a stream given evidence, decoded samples.
     Infer(run::InferArgs),
+    /// One figure of a trained run as PNG (headless; a software adapter suffices).
+    Render(render::RenderArgs),
     /// The synthetic grasp world: the built-in stream data.
     Grasp {
         #[command(subcommand)]
@@ -50,6 +53,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bn { command } => bn::run(command),
         Command::Grasp { command } => grasp::run(command),
         Command::Run(a) => run::run(a),
+        Command::Render(a) => render::run(a),
         Command::Infer(a) => run::infer(a),
     }
 }

@@ -31,6 +31,9 @@ pub struct RunArgs {
     /// Run configuration (TOML); every key is optional (see `latentbn::pipeline::config`).
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
+    /// Do not write the figures (RUNDIR/figures/*.png).
+    #[arg(long)]
+    no_figures: bool,
     /// Print the report as one JSON object on stdout instead of a summary.
     #[arg(long)]
     json: bool,
@@ -128,6 +131,20 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         .with_context(|| format!("{}: cannot write", model_path.display()))?;
     let evaluation = evaluate(&model, &data)?;
     lap("evaluate", &mut seconds);
+    let figures = if a.no_figures {
+        Vec::new()
+    } else {
+        let run = latentbn::figures::Run {
+            model: &model,
+            evaluation: &evaluation,
+            data: Some((&data, data_dir.as_path())),
+        };
+        let mut h = latentbn::figures::headless::Headless::new()?;
+        latentbn::figures::export_all(&mut h, &run, &a.out.join("figures"))?
+    };
+    if !figures.is_empty() {
+        lap("figures", &mut seconds);
+    }
     let total: f64 = seconds.iter().map(|s| s.1).sum();
     seconds.push(("total".into(), total));
     let write = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {

@@ -274,6 +274,67 @@ impl Mesh {
         Ok(())
     }
 
+    /// Reads Wavefront OBJ text: `v` and `f` lines (polygons as fans, `i/t/n` indices, negative
+    /// indices from the end), each `o` starting a part; other lines are ignored. Errors name
+    /// the file and line.
+    pub fn parse_obj(text: &str, file: &str) -> Result<Mesh, String> {
+        let mut mesh = Mesh::default();
+        let mut part = 0u32;
+        let mut seen_faces = false;
+        for (no, line) in text.lines().enumerate() {
+            let mut words = line.split_whitespace();
+            let bad = |what: &str| format!("{file}:{}: {what}", no + 1);
+            match words.next() {
+                Some("v") => {
+                    let xyz: Vec<f64> = words
+                        .take(3)
+                        .map(|w| w.parse::<f64>())
+                        .collect::<Result<_, _>>()
+                        .map_err(|_| bad("a vertex needs three numbers"))?;
+                    if xyz.len() != 3 || xyz.iter().any(|v| !v.is_finite()) {
+                        return Err(bad("a vertex needs three finite numbers"));
+                    }
+                    mesh.vertices.push(Vector::new(xyz[0], xyz[1], xyz[2]));
+                }
+                Some("f") => {
+                    let n = mesh.vertices.len() as i64;
+                    let idx: Vec<u32> =
+                        words
+                            .map(|w| {
+                                let i: i64 =
+                                    w.split('/').next().unwrap_or("").parse().map_err(|_| {
+                                        bad(&format!("'{w}' is not a vertex index"))
+                                    })?;
+                                let i = if i < 0 { n + i } else { i - 1 };
+                                if (0..n).contains(&i) {
+                                    Ok(i as u32)
+                                } else {
+                                    Err(bad(&format!("vertex {w} does not exist (there are {n})")))
+                                }
+                            })
+                            .collect::<Result<_, _>>()?;
+                    if idx.len() < 3 {
+                        return Err(bad("a face needs at least three vertices"));
+                    }
+                    for k in 1..idx.len() - 1 {
+                        mesh.triangles.push([idx[0], idx[k], idx[k + 1]]);
+                        mesh.part_of.push(part);
+                    }
+                    seen_faces = true;
+                }
+                Some("o") | Some("g") if seen_faces => {
+                    part += 1;
+                    seen_faces = false;
+                }
+                _ => {}
+            }
+        }
+        if mesh.triangles.is_empty() {
+            return Err(format!("{file}: no faces"));
+        }
+        Ok(mesh)
+    }
+
     /// The mesh as Wavefront OBJ text, one `o` group per part.
     pub fn to_obj(&self, name: &str) -> String {
         let mut out = String::new();
@@ -356,5 +417,19 @@ mod tests {
         assert_eq!(obj.lines().filter(|l| l.starts_with("v ")).count(), 8);
         assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), 12);
         assert!(obj.contains("o box_part0"));
+        let mut two = m.clone();
+        two.append(&Mesh::cylinder(0.2, 1.0, 8));
+        let back = Mesh::parse_obj(&two.to_obj("two"), "two.obj").unwrap();
+        assert_eq!(back, two);
+        assert!(
+            Mesh::parse_obj("v 0 0 0\nf 1 2 3\n", "x.obj")
+                .unwrap_err()
+                .contains("x.obj:2: vertex 2 does not exist")
+        );
+        assert!(
+            Mesh::parse_obj("v 0 0\n", "x.obj")
+                .unwrap_err()
+                .contains("x.obj:1:")
+        );
     }
 }

@@ -6,9 +6,11 @@ pub mod config;
 pub mod evaluate;
 pub mod model;
 pub mod report;
+pub mod rundir;
 pub mod train;
 
 pub use config::PipelineConfig;
 pub use evaluate::{Evaluation, evaluate};
 pub use model::PipelineModel;
+pub use rundir::RunDir;
 pub use train::{Event, TrainError, train};

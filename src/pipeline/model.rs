@@ -77,6 +77,9 @@ pub struct StreamModel {
     pub mixture: Mixture,
     pub with_prior: SeparationStats,
     pub without_prior: Option<SeparationStats>,
+    /// The same stream fitted without the prior (same M, seed and iterations), for Fig. 1's
+    /// side-by-side view.
+    pub without_prior_model: Option<GplvmModel>,
     pub auto_m: Option<AutoMCurve>,
 }
 

@@ -150,12 +150,14 @@ pub fn train(
             let gplvm = fit(opts.prior, true)?;
             let assignment = gplvm.assign_training();
             let with_prior = SeparationStats::of(&gplvm, &assignment);
-            let without_prior = if opts.compare_without_prior && opts.prior {
-                let other = fit(false, false)?;
-                Some(SeparationStats::of(&other, &other.assign_training()))
+            let without_prior_model = if opts.compare_without_prior && opts.prior {
+                Some(fit(false, false)?)
             } else {
                 None
             };
+            let without_prior = without_prior_model
+                .as_ref()
+                .map(|m| SeparationStats::of(m, &m.assign_training()));
             let mixture = Mixture::fit(
                 gplvm.params.x_mean.as_ref(),
                 gplvm.params.z.as_ref(),
@@ -181,6 +183,7 @@ pub fn train(
                     mixture,
                     with_prior,
                     without_prior,
+                    without_prior_model,
                     auto_m,
                 },
             ))

@@ -1,0 +1,97 @@
+//! Training curves: each stream's bound per data point over the optimiser's iterations, and
+//! the automatic-M sweep's states used against M (the diagonal: every inducing point used).
+
+use super::plot::{Axes, CATEGORY, INK, PAPER, legend};
+use egui::{Color32, Painter, Rect, Stroke, pos2};
+
+/// One stream's curves.
+#[derive(Clone, Debug)]
+pub struct StreamCurves {
+    pub name: String,
+    /// Bound per point after each iteration.
+    pub trace: Vec<f64>,
+    /// (M, states used) of the automatic-M sweep.
+    pub sweep: Vec<(usize, usize)>,
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = 0.05 * (hi - lo).max(1e-9);
+    (lo - pad, hi + pad)
+}
+
+/// Paints both panels into `rect`.
+pub fn paint(p: &Painter, rect: Rect, streams: &[StreamCurves]) {
+    p.rect_filled(rect, 0.0, PAPER);
+    let (left, right) = rect.split_left_right_at_fraction(0.5);
+    let colour = |i: usize| CATEGORY[i % CATEGORY.len()];
+    // The bound climbs fast and then slowly: show iterations from the 5th on, so the scale is
+    // the end of the climb, not the random start.
+    let skip = |t: &Vec<f64>| t.len().min(5);
+    let longest = streams.iter().map(|s| s.trace.len()).max().unwrap_or(1) as f64;
+    let y = range(
+        streams
+            .iter()
+            .flat_map(|s| s.trace[skip(&s.trace)..].iter().copied()),
+    );
+    let axes = Axes::inside(left, 0.0, (0.0, longest), y);
+    for (i, s) in streams.iter().enumerate() {
+        let pts: Vec<_> = s
+            .trace
+            .iter()
+            .enumerate()
+            .skip(skip(&s.trace))
+            .map(|(k, v)| axes.to_screen(k as f64, *v))
+            .collect();
+        p.add(egui::Shape::line(pts, Stroke::new(1.5, colour(i))));
+    }
+    axes.draw(
+        p,
+        "bound per point while training",
+        "iteration",
+        "bound / N",
+    );
+
+    let m_max = streams
+        .iter()
+        .flat_map(|s| s.sweep.iter().map(|q| q.0))
+        .max()
+        .unwrap_or(2) as f64;
+    let axes = Axes::inside(right, 110.0, (0.0, m_max + 1.0), (0.0, m_max + 1.0));
+    p.line_segment(
+        [
+            axes.to_screen(0.0, 0.0),
+            axes.to_screen(m_max + 1.0, m_max + 1.0),
+        ],
+        Stroke::new(1.0, Color32::from_gray(190)),
+    );
+    for (i, s) in streams.iter().enumerate() {
+        let pts: Vec<_> = s
+            .sweep
+            .iter()
+            .map(|&(m, u)| axes.to_screen(m as f64, u as f64))
+            .collect();
+        for q in &pts {
+            p.circle_filled(*q, 3.0, colour(i));
+        }
+        p.add(egui::Shape::line(pts, Stroke::new(1.2, colour(i))));
+    }
+    axes.draw(
+        p,
+        "automatic M: states used",
+        "M (inducing points)",
+        "states used",
+    );
+    let entries: Vec<(String, Color32)> = streams
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.name.clone(), colour(i)))
+        .collect();
+    legend(p, pos2(axes.rect.right() + 14.0, axes.rect.top()), &entries);
+    let _ = INK;
+}
