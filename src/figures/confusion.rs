@@ -75,13 +75,10 @@ pub fn paint(p: &Painter, rect: Rect, view: &ConfusionView) {
                 StrokeKind::Inside,
             );
             let text = if t > 0.5 { Color32::WHITE } else { INK };
-            p.text(
-                cell.center(),
-                Align2::CENTER_CENTER,
-                view.cell_text(i, j),
-                font(13.0),
-                text,
-            );
+            for (k, line) in view.cell_text(i, j).lines().enumerate() {
+                let at = cell.center() + vec2(0.0, if k == 0 { -8.0 } else { 8.0 });
+                p.text(at, Align2::CENTER_CENTER, line, font(13.0), text);
+            }
         }
         let row = cells[i * k];
         p.text(
