@@ -14,6 +14,8 @@ pub mod mixture;
 pub mod optim;
 pub mod pipeline;
 pub mod query;
+#[cfg(feature = "rerun")]
+pub mod rerun_log;
 pub mod sealed;
 pub mod serde_mat;
 pub mod table;

@@ -58,6 +58,8 @@ pub struct FitArgs {
     /// Print one JSON object with the results on stdout instead of a summary.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    rerun: super::RerunArgs,
 }
 
 #[derive(Args, Debug)]
@@ -97,6 +99,7 @@ pub fn run(cmd: GplvmCommand) -> anyhow::Result<()> {
 }
 
 fn fit(a: FitArgs) -> anyhow::Result<()> {
+    let logger = a.rerun.open()?;
     for (flag, v) in [
         ("--prior-beta", a.prior_beta),
         ("--prior-width", a.prior_width),
@@ -131,6 +134,20 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
     model
         .save(&a.out)
         .with_context(|| format!("{}: cannot write the model", a.out.display()))?;
+    #[cfg(feature = "rerun")]
+    if let Some(log) = &logger {
+        let n = model.params.n() as f64;
+        log.bound(
+            "fit",
+            &model.fit.trace.iter().map(|v| v / n).collect::<Vec<_>>(),
+        )?;
+        let view = latentbn::figures::latent::LatentView::new(&model, "fit", 100)
+            .map_err(anyhow::Error::msg)?;
+        log.latent("fit", &view)?;
+        log.flush()?;
+    }
+    #[cfg(not(feature = "rerun"))]
+    let _ = logger;
     let states_used = model.assign_training().states_used();
     let f = &model.fit;
     if a.json {

@@ -58,6 +58,42 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// `--rerun save FILE.rrd | spawn | connect [ADDR]`: log the results to the rerun viewer.
+#[derive(clap::Args, Debug, Default)]
+pub struct RerunArgs {
+    /// Log to rerun: `save FILE.rrd`, `spawn` (start a viewer) or `connect [ADDR]`.
+    #[arg(long, num_args = 1..=2, value_names = ["MODE", "ARG"])]
+    rerun: Option<Vec<String>>,
+}
+
+#[cfg(feature = "rerun")]
+pub type Logger = latentbn::rerun_log::Logger;
+
+/// Without the `rerun` feature there is nothing to log to.
+#[cfg(not(feature = "rerun"))]
+pub enum Logger {}
+
+impl RerunArgs {
+    /// Opens the recording when asked for; the flag is checked before any work starts.
+    pub fn open(&self) -> anyhow::Result<Option<Logger>> {
+        let Some(words) = &self.rerun else {
+            return Ok(None);
+        };
+        #[cfg(feature = "rerun")]
+        {
+            let sink = latentbn::rerun_log::Sink::parse(words).map_err(anyhow::Error::msg)?;
+            Ok(Some(Logger::open(&sink)?))
+        }
+        #[cfg(not(feature = "rerun"))]
+        {
+            anyhow::bail!(
+                "--rerun {}: this build has no rerun support (built without the 'rerun' feature)",
+                words.join(" ")
+            )
+        }
+    }
+}
+
 /// A progress bar on stderr, shown only when stdout is a terminal and `--json` was not given.
 pub fn progress_bar(len: u64, json: bool) -> ProgressBar {
     let bar = ProgressBar::new(len);

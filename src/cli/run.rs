@@ -34,6 +34,8 @@ pub struct RunArgs {
     /// Do not write the figures (RUNDIR/figures/*.png).
     #[arg(long)]
     no_figures: bool,
+    #[command(flatten)]
+    rerun: super::RerunArgs,
     /// Print the report as one JSON object on stdout instead of a summary.
     #[arg(long)]
     json: bool,
@@ -80,6 +82,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         seconds.push((name.to_string(), clock.elapsed().as_secs_f64()));
         clock = Instant::now();
     };
+    let logger = a.rerun.open()?;
     // A user's data is checked before anything is written.
     let given = a.data.as_deref().map(Dataset::load).transpose()?;
     std::fs::create_dir_all(&a.out)
@@ -145,6 +148,19 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     if !figures.is_empty() {
         lap("figures", &mut seconds);
     }
+    #[cfg(feature = "rerun")]
+    if let Some(log) = &logger {
+        let run = latentbn::figures::Run {
+            model: &model,
+            evaluation: &evaluation,
+            data: Some((&data, data_dir.as_path())),
+        };
+        log.run(&run)?;
+        log.flush()?;
+        lap("rerun", &mut seconds);
+    }
+    #[cfg(not(feature = "rerun"))]
+    let _ = logger;
     let total: f64 = seconds.iter().map(|s| s.1).sum();
     seconds.push(("total".into(), total));
     let write = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {

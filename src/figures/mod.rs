@@ -168,7 +168,7 @@ impl Run<'_> {
     }
 
     /// The meshes of the first object of each class (Fig. 2's rows).
-    fn meshes(&self) -> Result<Vec<(String, Mesh)>, FigureError> {
+    pub fn meshes(&self) -> Result<Vec<(String, Mesh)>, FigureError> {
         let (data, dir) = self.data.ok_or_else(|| {
             FigureError::Missing("the affordance figure needs the dataset's meshes (--data)".into())
         })?;
