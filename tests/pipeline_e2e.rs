@@ -293,3 +293,41 @@ fn run_and_infer_from_the_command_line() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn training_in_the_background_cancels_within_a_second() {
+    use latentbn::pipeline::worker::{Report, Worker};
+    use latentbn::pipeline::{Event, PipelineConfig, train};
+    use std::time::{Duration, Instant};
+    let dir = scratch("worker");
+    let data = small_world(&dir.join("data"));
+    // The default configuration: long enough that the cancel lands mid-fit.
+    let config = PipelineConfig::default();
+    let mut w: Worker<String, usize> = Worker::spawn(move |ctx| {
+        let model = train(&data, &config, &|e| match e {
+            Event::Iteration { stream, iter, .. } => ctx.send(format!("{stream} {iter}")),
+            _ => ctx.flow(),
+        })
+        .map_err(|e| e.to_string())?;
+        Ok(model.train_rows)
+    });
+    let mut iterations = 0;
+    while iterations < 20 {
+        match w.wait(Duration::from_secs(30)).expect("training reports") {
+            Report::Event(_) => iterations += 1,
+            other => panic!("training ended early: {other:?}"),
+        }
+    }
+    let t = Instant::now();
+    assert!(
+        w.stop(Duration::from_secs(1)),
+        "the worker did not stop within 1 s"
+    );
+    let mut last = None;
+    while let Some(r) = w.poll() {
+        last = Some(r);
+    }
+    assert!(matches!(last, Some(Report::Cancelled)), "{last:?}");
+    assert!(t.elapsed() < Duration::from_secs(1), "{:?}", t.elapsed());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

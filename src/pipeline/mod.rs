@@ -8,6 +8,7 @@ pub mod model;
 pub mod report;
 pub mod rundir;
 pub mod train;
+pub mod worker;
 
 pub use config::PipelineConfig;
 pub use evaluate::{Evaluation, evaluate};
