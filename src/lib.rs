@@ -1,6 +1,7 @@
 //! latentbn: Bayesian networks over high-dimensional observation streams, discretised by sparse
 //! variational GP-LVMs (Ek, Song & Kragic).
 
+pub mod app;
 pub mod bn;
 pub mod dataset;
 pub mod figures;

@@ -1,6 +1,7 @@
 //! Command-line definitions (clap) and dispatch. Every failure is reported by `main` as one line
 //! on stderr with exit code 2.
 
+mod app;
 mod bn;
 mod gplvm;
 mod grasp;
@@ -27,6 +28,8 @@ enum Command {
         #[command(subcommand)]
         command: gplvm::GplvmCommand,
     },
+    /// The interactive explorer (a window): trains the built-in grasp world in the background.
+    App,
     /// The whole method on a dataset (the built-in grasp world by default): GP-LVM states,
     /// network, evaluation; writes the model and the report.
     Run(run::RunArgs),
@@ -52,6 +55,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Gplvm { command } => gplvm::run(command),
         Command::Bn { command } => bn::run(command),
         Command::Grasp { command } => grasp::run(command),
+        Command::App => app::run(),
         Command::Run(a) => run::run(a),
         Command::Render(a) => render::run(a),
         Command::Infer(a) => run::infer(a),

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 pub const SMALL: &str = "seed = 1\n[gplvm]\ninducing = 5\niters = 300\n[auto_m]\ncandidates = [3, 5]\niters = 60\n[evaluate]\nsamples = 60\nsphere_points = 64\n";
 
 /// A fresh scratch directory named for the test.
+#[allow(dead_code)]
 pub fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("latentbn-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -17,6 +18,7 @@ pub fn scratch(name: &str) -> PathBuf {
 }
 
 /// The small world, saved in `dir` and loaded back.
+#[allow(dead_code)]
 pub fn small_world(dir: &Path) -> Dataset {
     let config = WorldConfig {
         models_per_class: 2,
@@ -28,6 +30,7 @@ pub fn small_world(dir: &Path) -> Dataset {
 }
 
 /// The small configuration written to `dir/small.toml`.
+#[allow(dead_code)]
 pub fn small_config(dir: &Path) -> PathBuf {
     std::fs::create_dir_all(dir).unwrap();
     let path = dir.join("small.toml");
