@@ -177,13 +177,7 @@ impl Logger {
             let Some(o) = a.objects.iter().find(|o| &o.object == name) else {
                 continue;
             };
-            let top = o
-                .heat
-                .iter()
-                .flatten()
-                .copied()
-                .fold(0.0, f64::max)
-                .max(1e-300);
+            let top = o.heat_peak();
             let positions: Vec<[f32; 3]> = mesh
                 .vertices
                 .iter()

@@ -32,13 +32,7 @@ pub fn render(
         let Some(a) = affordance.objects.iter().find(|o| &o.object == name) else {
             continue;
         };
-        let top = a
-            .heat
-            .iter()
-            .flatten()
-            .copied()
-            .fold(0.0, f64::max)
-            .max(1e-300);
+        let top = a.heat_peak();
         let (lo, hi) = mesh.aabb();
         let radius = 0.5 * (hi - lo).length() as f32 * 1.12;
         let mid = (lo + hi) * 0.5;

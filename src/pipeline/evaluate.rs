@@ -72,6 +72,19 @@ pub struct ObjectAffordance {
     pub heat: Vec<Vec<f64>>,
 }
 
+impl ObjectAffordance {
+    /// The largest heat over the object's tasks and directions: dividing by it normalises the
+    /// object's maps across tasks to [0, 1] (positive even for an all-zero map).
+    pub fn heat_peak(&self) -> f64 {
+        self.heat
+            .iter()
+            .flatten()
+            .copied()
+            .fold(0.0, f64::max)
+            .max(1e-300)
+    }
+}
+
 /// Fig. 2 data for every object.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Affordance {
