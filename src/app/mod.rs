@@ -61,6 +61,10 @@ pub struct Explorer {
     /// Frames drawn (a responsiveness counter for tests and the frame-time benchmark).
     pub frames: u64,
     worker: Option<Worker<Progress, Trained>>,
+    /// Views computed from the trained run, kept until it changes (the latent view is a GP
+    /// prediction on a 100 × 100 grid, the graph a layered layout: not per-frame work).
+    latent_cache: Option<(usize, latent::LatentView)>,
+    graph_cache: Option<figures::graph::GraphView>,
 }
 
 impl Explorer {
@@ -75,6 +79,8 @@ impl Explorer {
             stream: None,
             frames: 0,
             worker: None,
+            latent_cache: None,
+            graph_cache: None,
         };
         e.retrain();
         e
@@ -165,6 +171,8 @@ impl Explorer {
                         .map(|s| s.to_string())
                     });
                     self.trained = Some(t);
+                    self.latent_cache = None;
+                    self.graph_cache = None;
                     self.status = Status::Ready;
                 }
                 Report::Failed(m) => self.status = Status::Failed(m),
@@ -283,11 +291,6 @@ impl Explorer {
             });
             return;
         };
-        let run = figures::Run {
-            model: &t.model,
-            evaluation: &t.evaluation,
-            data: None,
-        };
         let rect = ui.available_rect_before_wrap();
         let painter = ui.painter_at(rect);
         match self.view {
@@ -295,15 +298,25 @@ impl Explorer {
                 let Some(s) = self.stream.as_deref().and_then(|n| t.model.stream(n).ok()) else {
                     return;
                 };
-                if let Ok(view) = run.latent_view(s, true) {
-                    latent::paint(ui.ctx(), &painter, rect, &view);
+                if self.latent_cache.as_ref().is_none_or(|(k, _)| *k != s) {
+                    let run = figures::Run {
+                        model: &t.model,
+                        evaluation: &t.evaluation,
+                        data: None,
+                    };
+                    self.latent_cache = run.latent_view(s, true).ok().map(|v| (s, v));
+                }
+                if let Some((_, view)) = &self.latent_cache {
+                    latent::paint(ui.ctx(), &painter, rect, view);
                 }
             }
             View::Network => {
-                let groups: Vec<String> = t.model.streams.iter().map(|s| s.group.clone()).collect();
-                let view =
-                    figures::graph::GraphView::new(&t.model.network, &groups, "learned network");
-                figures::graph::paint(&painter, rect, &view);
+                let view = self.graph_cache.get_or_insert_with(|| {
+                    let groups: Vec<String> =
+                        t.model.streams.iter().map(|s| s.group.clone()).collect();
+                    figures::graph::GraphView::new(&t.model.network, &groups, "learned network")
+                });
+                figures::graph::paint(&painter, rect, view);
             }
             View::Confusion => {
                 if let Some(c) = &t.evaluation.classification {
