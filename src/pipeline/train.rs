@@ -117,7 +117,7 @@ pub fn train(
             let seed = config.seed.wrapping_add(s as u64);
             let mut opts = config.stream(name);
             let auto_m = if config.auto_m.enabled && !config.inducing_fixed(name) {
-                let curve = choose_m(config, &opts, name, &y, seed, &check)?;
+                let curve = choose_m(config, &opts, name, &specs[s].columns, &y, seed, &check)?;
                 opts.inducing = curve.chosen;
                 Some(curve)
             } else {
@@ -125,26 +125,18 @@ pub fn train(
             };
             let fit = |prior: bool, report: bool| {
                 let train_opts = train_options(&opts, prior, seed, opts.iters);
-                GplvmModel::train(specs[s].columns.clone(), y.as_ref(), &train_opts, |p| {
+                fit_stream(name, &specs[s].columns, &y, &train_opts, &|iter, elbo| {
                     let flow = if report {
                         events(Event::Iteration {
                             stream: name,
-                            iter: p.iter,
+                            iter,
                             max: opts.iters,
-                            elbo: p.elbo,
+                            elbo,
                         })
                     } else {
                         ControlFlow::Continue(())
                     };
-                    if check(flow) {
-                        ControlFlow::Continue(())
-                    } else {
-                        ControlFlow::Break(())
-                    }
-                })
-                .map_err(|source| TrainError::Gplvm {
-                    stream: name.into(),
-                    source,
+                    check(flow)
                 })
             };
             let gplvm = fit(opts.prior, true)?;
@@ -258,6 +250,28 @@ pub fn train(
     .map_err(TrainError::Parameters)
 }
 
+/// One GP-LVM fit of a stream; `keep_going(iteration, bound)` is asked after every optimiser
+/// step and stops the fit when it says no.
+fn fit_stream(
+    name: &str,
+    columns: &[String],
+    y: &Mat<f64>,
+    opts: &TrainOptions,
+    keep_going: &dyn Fn(usize, f64) -> bool,
+) -> Result<GplvmModel, TrainError> {
+    GplvmModel::train(columns.to_vec(), y.as_ref(), opts, |p| {
+        if keep_going(p.iter, p.elbo) {
+            ControlFlow::Continue(())
+        } else {
+            ControlFlow::Break(())
+        }
+    })
+    .map_err(|source| TrainError::Gplvm {
+        stream: name.into(),
+        source,
+    })
+}
+
 fn train_options(opts: &StreamOptions, prior: bool, seed: u64, iters: usize) -> TrainOptions {
     TrainOptions {
         latent_dim: opts.latent,
@@ -282,6 +296,7 @@ fn choose_m(
     config: &PipelineConfig,
     opts: &StreamOptions,
     name: &str,
+    columns: &[String],
     y: &Mat<f64>,
     seed: u64,
     check: &(dyn Fn(ControlFlow<()>) -> bool + Sync),
@@ -301,21 +316,9 @@ fn choose_m(
             inducing: m,
             ..opts.clone()
         };
-        let model = GplvmModel::train(
-            vec![String::new(); y.ncols()],
-            y.as_ref(),
-            &train_options(&o, opts.prior, seed, config.auto_m.iters),
-            |_| {
-                if check(ControlFlow::Continue(())) {
-                    ControlFlow::Continue(())
-                } else {
-                    ControlFlow::Break(())
-                }
-            },
-        )
-        .map_err(|source| TrainError::Gplvm {
-            stream: name.into(),
-            source,
+        let train_opts = train_options(&o, opts.prior, seed, config.auto_m.iters);
+        let model = fit_stream(name, columns, y, &train_opts, &|_, _| {
+            check(ControlFlow::Continue(()))
         })?;
         let a = model.assign_training();
         points.push(AutoMPoint {
