@@ -1,67 +1,237 @@
-//! The explorer driven headless by egui_kittest: it starts training at once, keeps drawing
-//! frames while the worker trains, shows the result; cancel stops the worker within a second.
+//! The explorer driven headless by egui_kittest: it starts training at once and keeps drawing
+//! frames (the latent space moving) while the worker trains; cancel stops it within a second;
+//! the M slider and "Retrain" change the number of inducing points; clicking a node and a
+//! state changes the posteriors; a failure is a message while the app goes on; snapshots of
+//! the main views.
 
 mod support;
 
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use latentbn::app::{Explorer, Status};
+use latentbn::app::{Explorer, Settings, Source, Status, View};
 use latentbn::grasp::WorldConfig;
 use latentbn::pipeline::PipelineConfig;
+use std::path::Path;
 use std::time::{Duration, Instant};
 
-fn small() -> (WorldConfig, PipelineConfig) {
-    let world = WorldConfig {
-        models_per_class: 2,
-        grasps_per_object: 30,
-        ..WorldConfig::default()
-    };
+fn small(dir: &Path) -> Settings {
     let config: PipelineConfig = toml::from_str(support::SMALL).unwrap();
-    (world, config)
+    Settings {
+        source: Source::World(WorldConfig {
+            models_per_class: 2,
+            grasps_per_object: 30,
+            ..WorldConfig::default()
+        }),
+        config,
+        workdir: dir.join("world"),
+        ..Settings::default()
+    }
+}
+
+/// A scratch directory without the process id: the status bar shows the data directory, and
+/// the snapshots must not change from run to run.
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join("latentbn-app-tests").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn harness(settings: Settings) -> Harness<'static, Explorer> {
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_ui_state(|ui, e: &mut Explorer| e.ui(ui), Explorer::new(settings))
+}
+
+/// Steps until training ends; the number of frames drawn meanwhile.
+fn train_to_end(h: &mut Harness<'_, Explorer>) -> usize {
+    let start = Instant::now();
+    let mut frames = 0;
+    while h.state().training() {
+        assert!(
+            start.elapsed() < Duration::from_secs(180),
+            "training did not finish"
+        );
+        h.step();
+        frames += 1;
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    if let Status::Failed(m) = &h.state().status {
+        panic!("training failed: {m}");
+    }
+    h.run();
+    frames
 }
 
 #[test]
 fn trains_in_the_background_while_frames_keep_coming_and_cancel_stops_it() {
-    let (world, config) = small();
-    let mut harness = Harness::builder()
-        .with_size(egui::vec2(1100.0, 700.0))
-        .build_ui_state(
-            |ui, e: &mut Explorer| e.ui(ui),
-            Explorer::new(world, config),
-        );
+    let dir = scratch("app-train");
+    let mut h = harness(small(&dir));
     let start = Instant::now();
-    let mut frames_while_training = 0;
-    while harness.state().training() {
+    let mut frames = 0;
+    let mut saw_live = false;
+    while h.state().training() {
         assert!(
-            start.elapsed() < Duration::from_secs(120),
+            start.elapsed() < Duration::from_secs(180),
             "training did not finish"
         );
-        harness.step();
-        frames_while_training += 1;
+        h.step();
+        frames += 1;
+        saw_live |= h.state().live_view("fcfg").is_some();
         std::thread::sleep(Duration::from_millis(10));
     }
-    assert!(
-        matches!(harness.state().status, Status::Ready),
-        "training failed"
-    );
-    assert!(
-        frames_while_training > 10,
-        "only {frames_while_training} frames while training"
-    );
-    harness.run();
-    harness.get_by_label("Retrain").click();
-    harness.step();
-    assert!(harness.state().training());
-    harness.step();
-    harness.get_by_label("Cancel").click();
+    assert!(matches!(h.state().status, Status::Ready), "training failed");
+    assert!(frames > 10, "only {frames} frames while training");
+    assert!(saw_live, "no intermediate latent state reached the UI");
+    h.run();
+    h.get_by_label("Retrain").click();
+    h.step();
+    assert!(h.state().training());
+    h.step();
+    h.get_by_label("Cancel").click();
     let t = Instant::now();
-    while harness.state().training() {
+    while h.state().training() {
         assert!(
             t.elapsed() < Duration::from_secs(1),
             "cancel took more than a second"
         );
-        harness.step();
+        h.step();
         std::thread::sleep(Duration::from_millis(5));
     }
-    assert!(matches!(harness.state().status, Status::Cancelled));
+    assert!(matches!(h.state().status, Status::Cancelled));
+    // Closing during training: the jobs end within a second.
+    h.get_by_label("Retrain").click();
+    h.step();
+    assert!(h.state().training());
+    let t = Instant::now();
+    assert!(h.state_mut().shutdown(Duration::from_secs(1)));
+    assert!(t.elapsed() < Duration::from_secs(1));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_posteriors() {
+    let dir = scratch("app-tune");
+    let mut h = harness(small(&dir));
+    train_to_end(&mut h);
+    let stream = h
+        .state()
+        .settings
+        .stream
+        .clone()
+        .expect("a stream is shown");
+    let s = h
+        .state()
+        .trained
+        .as_ref()
+        .unwrap()
+        .model
+        .stream(&stream)
+        .unwrap();
+    let before = h
+        .state()
+        .latent
+        .view(s, true)
+        .expect("drawn")
+        .inducing
+        .len();
+    h.snapshot("app_latent");
+
+    // M: switch off the automatic choice, move the slider, retrain the stream.
+    h.get_by_label("choose M automatically").click();
+    h.run();
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "M")
+        .set_value_accesskit(8.0);
+    h.run();
+    h.get_by_label(&format!("Retrain {stream}")).click();
+    h.step();
+    assert!(h.state().training());
+    train_to_end(&mut h);
+    let after = h
+        .state()
+        .latent
+        .view(s, true)
+        .expect("drawn")
+        .inducing
+        .len();
+    assert_ne!(before, 8);
+    assert_eq!(after, 8, "the latent view shows {after} red crosses");
+    let t = h.state().trained.clone().unwrap();
+    assert_eq!(t.model.network.vars[s].card(), 8);
+
+    // Evidence: open the network, click the object-class node, pick a class.
+    h.get_by_label("Network").click();
+    h.run();
+    let task = t.model.stream("task").unwrap();
+    let p0 = marginal(&mut h, task);
+    h.get_by_label("obcl").click();
+    h.run();
+    h.get_by_label("obcl = glass").click();
+    h.run();
+    let p1 = marginal(&mut h, task);
+    assert!(
+        p0.iter().zip(&p1).any(|(a, b)| (a - b).abs() > 1e-3),
+        "p(task) did not change: {p0:?} -> {p1:?}"
+    );
+    // No glass is used as a tool (the tutor's affordances).
+    let tool = t.model.state(task, "tool-use").unwrap();
+    assert!(p1[tool] < 0.01, "p(tool-use | glass) = {}", p1[tool]);
+    h.snapshot("app_network");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The posterior bars of stream `v` as the network view has them.
+fn marginal(h: &mut Harness<'_, Explorer>, v: usize) -> Vec<f64> {
+    h.state_mut().posteriors().unwrap().unwrap()[v].clone()
+}
+
+#[test]
+fn results_views_and_the_3d_cell() {
+    let dir = scratch("app-results");
+    let mut h = harness(small(&dir));
+    train_to_end(&mut h);
+    h.get_by_label("Table I").click();
+    h.run();
+    h.snapshot("app_table1");
+    h.get_by_label("Affordances").click();
+    h.run();
+    h.snapshot("app_affordance");
+    let t = h.state().trained.clone().unwrap();
+    let first = t.affordance.as_ref().unwrap().rows[0].0.clone();
+    h.get_by_label(&format!("{first} / pouring")).click();
+    h.run();
+    assert!(h.state().affordance.open_cell().is_some());
+    assert_eq!(h.state().settings.view, View::Affordance);
+    h.get_by_label("Back to the grid").click();
+    h.run();
+    assert!(h.state().affordance.open_cell().is_none());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_failing_job_is_a_message_and_the_app_goes_on() {
+    let dir = scratch("app-fail");
+    let mut settings = small(&dir);
+    settings.source = Source::Directory(dir.join("no-such-data"));
+    let mut h = harness(settings);
+    let start = Instant::now();
+    while h.state().training() {
+        assert!(start.elapsed() < Duration::from_secs(10));
+        h.step();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let Status::Failed(m) = &h.state().status else {
+        panic!("the missing directory did not fail");
+    };
+    assert!(m.contains("no-such-data"), "{m}");
+    h.run();
+    let shown = h.query_by_label_contains("training failed").is_some();
+    assert!(shown, "the failure is not on screen");
+    // The app goes on: train the built-in world instead.
+    h.state_mut().settings.source = small(&dir).source;
+    h.get_by_label("Retrain").click();
+    h.step();
+    assert!(h.state().training());
+    train_to_end(&mut h);
+    assert!(h.state().trained.is_some());
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -331,3 +331,45 @@ fn training_in_the_background_cancels_within_a_second() {
     assert!(t.elapsed() < Duration::from_secs(1), "{:?}", t.elapsed());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn retraining_one_stream_keeps_the_others_and_relearns_the_network() {
+    use latentbn::pipeline::{PipelineConfig, TrainError, retrain_stream};
+    use std::ops::ControlFlow;
+    let dir = scratch("retrain");
+    let (data, model, _) = small_run(&dir);
+    let mut config = PipelineConfig::load(&small_config(&dir)).unwrap();
+    config.stream_overrides_mut("fcfg").inducing = Some(7);
+    let go = |_: latentbn::pipeline::Event<'_>| ControlFlow::Continue(());
+    let new = retrain_stream(&data, &config, &model, "fcfg", &go).unwrap();
+    let s = new.stream("fcfg").unwrap();
+    let m = new.models[s].as_ref().unwrap();
+    assert_eq!(m.gplvm.params.m(), 7);
+    assert!(m.auto_m.is_none(), "M was fixed: no automatic choice");
+    assert_eq!(new.network.vars[s].card(), 7);
+    for (k, (a, b)) in model.models.iter().zip(&new.models).enumerate() {
+        if k == s {
+            continue;
+        }
+        match (a, b) {
+            (Some(a), Some(b)) => assert!(
+                a.gplvm.params.x_mean == b.gplvm.params.x_mean
+                    && a.gplvm.params.z == b.gplvm.params.z,
+                "stream {k} changed"
+            ),
+            (None, None) => {}
+            _ => panic!("stream {k} changed kind"),
+        }
+    }
+    // The network is learned again over the new states: fcfg's CPT has 7 entries per row.
+    let rows: usize = new.network.parents[s]
+        .iter()
+        .map(|&p| new.network.vars[p].card())
+        .product();
+    assert_eq!(new.network.cpts[s].len(), 7 * rows);
+    assert!(matches!(
+        retrain_stream(&data, &config, &model, "task", &go),
+        Err(TrainError::UnknownStream(_))
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+}

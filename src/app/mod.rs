@@ -3,38 +3,44 @@
 //! headless and the eframe shell (`latentbn app`) only hosts it.
 //!
 //! Training runs on a [`Worker`] thread: the UI polls its reports every frame (never blocks),
-//! shows the stage and the current bound, can cancel, and shows a failure as a message.
+//! shows the stage and the current bound and the latent space moving, can cancel, and shows a
+//! failure as a message. Saving, exporting and logging run on a second worker.
+//!
+//! | module | what |
+//! |---|---|
+//! | `settings` | what persists between runs |
+//! | `job` | the training jobs and the prepared run ([`Trained`]) |
+//! | `streams` | the streams panel: Q, M, prior, iterations; retrain one stream |
+//! | `latent` | the latent view: zoom, pan, hover, colour by, with/without prior |
+//! | `network` | the graph with posterior bars and evidence |
+//! | `results` | Table I, Fig. 2 and its 3D orbit view |
+//! | `files` | path dialogs, save, export, rerun |
 
-use crate::dataset::Dataset;
-use crate::figures::{self, latent};
-use crate::grasp::{WorldConfig, generate};
+pub mod files;
+pub mod job;
+pub mod latent;
+pub mod network;
+pub mod results;
+pub mod settings;
+pub mod streams;
+
+pub use job::{Progress, Trained};
+pub use settings::{Settings, Source, View};
+
+use crate::figures::Figure;
+use crate::figures::latent::LatentView;
 use crate::pipeline::worker::{Report, Worker};
-use crate::pipeline::{Evaluation, Event, PipelineConfig, PipelineModel, evaluate, train};
+use egui::{Key, KeyboardShortcut, Modifiers};
+use files::{Answer, Dialog, Purpose};
+use std::collections::BTreeMap;
+use std::sync::Arc;
 use std::time::Duration;
 
-/// What the worker sends while training.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Progress {
-    Stage(String),
-    Iteration {
-        stream: String,
-        iter: usize,
-        max: usize,
-        elbo: f64,
-    },
-}
-
-/// A finished run.
-pub struct Trained {
-    pub model: PipelineModel,
-    pub evaluation: Evaluation,
-    pub data: Dataset,
-}
-
-/// Where the explorer stands.
+/// Where training stands.
 pub enum Status {
     Training {
         stage: String,
+        /// Stream, iteration, iterations, bound of the last optimiser step.
         last: Option<(String, usize, usize, f64)>,
     },
     Ready,
@@ -42,89 +48,110 @@ pub enum Status {
     Failed(String),
 }
 
-/// The views of the central area.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum View {
-    Latent,
-    Network,
-    Confusion,
-}
+const OPEN: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
+const LOAD: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::L);
+const SAVE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
+const EXPORT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::E);
+const RETRAIN: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::R);
+const CANCEL: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::Escape);
 
 /// The explorer: data, training, views.
 pub struct Explorer {
-    pub world: WorldConfig,
-    pub config: PipelineConfig,
+    pub settings: Settings,
     pub status: Status,
-    pub trained: Option<Trained>,
-    pub view: View,
-    pub stream: Option<String>,
+    pub trained: Option<Arc<Trained>>,
     /// Frames drawn (a responsiveness counter for tests and the frame-time benchmark).
     pub frames: u64,
+    /// The last file job's outcome (text, whether it failed).
+    pub message: Option<(String, bool)>,
+    /// Counts trained runs: views made from an older run are remade.
+    generation: u64,
     worker: Option<Worker<Progress, Trained>>,
-    /// Views computed from the trained run, kept until it changes (the latent view is a GP
-    /// prediction on a 100 × 100 grid, the graph a layered layout: not per-frame work).
-    latent_cache: Option<(usize, latent::LatentView)>,
-    graph_cache: Option<figures::graph::GraphView>,
+    side_job: Option<Worker<(), String>>,
+    /// The latest latent space of each stream while it trains.
+    live: BTreeMap<String, LatentView>,
+    dialog: Option<Dialog>,
+    pub latent: latent::LatentPanel,
+    pub network: network::NetworkPanel,
+    pub affordance: results::AffordancePanel,
 }
 
 impl Explorer {
-    /// Starts training at once on the built-in grasp world (`world`) with `config`.
-    pub fn new(world: WorldConfig, config: PipelineConfig) -> Explorer {
+    /// Starts training at once with `settings` (the built-in grasp world by default).
+    pub fn new(settings: Settings) -> Explorer {
         let mut e = Explorer {
-            world,
-            config,
+            settings,
             status: Status::Ready,
             trained: None,
-            view: View::Latent,
-            stream: None,
             frames: 0,
+            message: None,
+            generation: 0,
             worker: None,
-            latent_cache: None,
-            graph_cache: None,
+            side_job: None,
+            live: BTreeMap::new(),
+            dialog: None,
+            latent: Default::default(),
+            network: Default::default(),
+            affordance: Default::default(),
         };
         e.retrain();
         e
     }
 
-    /// (Re)starts training in the background.
-    pub fn retrain(&mut self) {
+    /// Starts a background job (stopping the one running).
+    fn start(
+        &mut self,
+        stage: &str,
+        job: impl FnOnce(&job::Ctx) -> Result<Trained, String> + Send + 'static,
+    ) {
         if let Some(mut w) = self.worker.take() {
             w.stop(Duration::from_secs(1));
         }
-        let (world, config) = (self.world.clone(), self.config.clone());
+        self.live.clear();
         self.status = Status::Training {
-            stage: "grasp world".into(),
+            stage: stage.into(),
             last: None,
         };
-        self.worker = Some(Worker::spawn(move |ctx| {
-            let _ = ctx.send(Progress::Stage("grasp world".into()));
-            let data = generate(&world, &|_, _| {})
-                .map_err(|e| e.to_string())?
-                .dataset;
-            let model = train(&data, &config, &|e| match e {
-                Event::Stage(s) => ctx.send(Progress::Stage(s.into())),
-                Event::Iteration {
-                    stream,
-                    iter,
-                    max,
-                    elbo,
-                } => ctx.send(Progress::Iteration {
-                    stream: stream.into(),
-                    iter,
-                    max,
-                    elbo,
-                }),
-                Event::StreamDone { .. } => ctx.flow(),
-            })
-            .map_err(|e| e.to_string())?;
-            let _ = ctx.send(Progress::Stage("evaluation".into()));
-            let evaluation = evaluate(&model, &data).map_err(|e| e.to_string())?;
-            Ok(Trained {
-                model,
-                evaluation,
-                data,
-            })
-        }));
+        self.worker = Some(Worker::spawn(job));
+    }
+
+    /// (Re)trains everything in the background.
+    pub fn retrain(&mut self) {
+        let (source, workdir, config) = (
+            self.settings.source.clone(),
+            self.settings.workdir.clone(),
+            self.settings.config.clone(),
+        );
+        self.start("starting", move |ctx| {
+            job::train_all(ctx, &source, &workdir, &config)
+        });
+    }
+
+    /// Retrains one stream with its options from the streams panel, then the network.
+    pub fn retrain_stream(&mut self, stream: &str) {
+        let Some(t) = self.trained.clone() else {
+            return;
+        };
+        let (config, stream) = (self.settings.config.clone(), stream.to_string());
+        self.start("starting", move |ctx| {
+            job::train_one(ctx, &t, &config, &stream)
+        });
+    }
+
+    /// Opens a data directory and trains on it.
+    pub fn open_data(&mut self, dir: std::path::PathBuf) {
+        self.settings.source = Source::Directory(dir);
+        self.settings.stream = None;
+        self.retrain();
+    }
+
+    /// Loads a run directory (its data beside it, or the current data).
+    pub fn load_run(&mut self, dir: std::path::PathBuf) {
+        let data = self.trained.as_ref().map(|t| t.data_dir.clone());
+        self.settings.run_dir = dir.clone();
+        self.start("loading", move |ctx| {
+            job::load_run(ctx, &dir, data.as_deref())
+        });
     }
 
     /// Asks the worker to stop (it reports `Cancelled` within a second).
@@ -134,15 +161,49 @@ impl Explorer {
         }
     }
 
-    /// Whether training is running.
+    /// Cancels the jobs and waits up to `timeout` for them to end (closing the window: no
+    /// file is left half-written); whether they ended.
+    pub fn shutdown(&mut self, timeout: Duration) -> bool {
+        self.cancel();
+        let training = self.worker.take().is_none_or(|mut w| w.stop(timeout));
+        let files = self.side_job.take().is_none_or(|mut w| w.stop(timeout));
+        training && files
+    }
+
+    /// Whether a training job is running.
     pub fn training(&self) -> bool {
         matches!(self.status, Status::Training { .. })
     }
 
-    /// Takes the worker's reports without blocking.
+    /// Whether a file job (save, export, rerun) is running.
+    pub fn busy_with_files(&self) -> bool {
+        self.side_job.is_some()
+    }
+
+    /// The posterior of every stream given the network view's evidence.
+    pub fn posteriors(&mut self) -> Option<network::Marginals> {
+        let t = self.trained.clone()?;
+        Some(self.network.posteriors(&t, self.generation).clone())
+    }
+
+    /// The latest latent space of a stream still training.
+    pub fn live_view(&self, stream: &str) -> Option<&LatentView> {
+        self.live.get(stream)
+    }
+
+    /// Runs `f` on the trained run on the file worker.
+    fn side(&mut self, f: impl FnOnce(&Arc<Trained>) -> Result<String, String> + Send + 'static) {
+        let Some(t) = self.trained.clone() else {
+            self.message = Some(("nothing trained yet".into(), true));
+            return;
+        };
+        self.message = Some(("working…".into(), false));
+        self.side_job = Some(Worker::spawn(move |_| f(&t)));
+    }
+
+    /// Takes the workers' reports without blocking.
     pub fn poll(&mut self) {
-        let Some(w) = &self.worker else { return };
-        while let Some(r) = w.poll() {
+        while let Some(r) = self.worker.as_ref().and_then(Worker::poll) {
             match r {
                 Report::Event(Progress::Stage(s)) => {
                     if let Status::Training { stage, .. } = &mut self.status {
@@ -159,25 +220,61 @@ impl Explorer {
                         *last = Some((stream, iter, max, elbo));
                     }
                 }
-                Report::Done(t) => {
-                    self.stream = self.stream.take().or_else(|| {
-                        figures::Run {
-                            model: &t.model,
-                            evaluation: &t.evaluation,
-                            data: None,
-                        }
-                        .continuous_streams()
-                        .first()
-                        .map(|s| s.to_string())
-                    });
-                    self.trained = Some(t);
-                    self.latent_cache = None;
-                    self.graph_cache = None;
-                    self.status = Status::Ready;
+                Report::Event(Progress::Latent { stream, view }) => {
+                    self.live.insert(stream, *view);
                 }
+                Report::Done(t) => self.finished(t),
                 Report::Failed(m) => self.status = Status::Failed(m),
                 Report::Cancelled => self.status = Status::Cancelled,
             }
+        }
+        if let Some(r) = self.side_job.as_ref().and_then(Worker::poll) {
+            match r {
+                Report::Done(m) => self.message = Some((m, false)),
+                Report::Failed(m) => self.message = Some((m, true)),
+                Report::Cancelled => self.message = Some(("cancelled".into(), true)),
+                Report::Event(()) => return,
+            }
+            self.side_job = None;
+        }
+    }
+
+    fn finished(&mut self, t: Trained) {
+        let continuous: Vec<String> = t
+            .run()
+            .continuous_streams()
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        if self
+            .settings
+            .stream
+            .as_ref()
+            .is_none_or(|s| !continuous.contains(s))
+        {
+            self.settings.stream = continuous.first().cloned();
+        }
+        let same_streams = self.trained.as_ref().is_some_and(|old| {
+            old.model
+                .network
+                .vars
+                .iter()
+                .map(|v| (&v.name, v.card()))
+                .eq(t.model.network.vars.iter().map(|v| (&v.name, v.card())))
+        });
+        let t = Arc::new(t);
+        self.trained = Some(t.clone());
+        self.generation += 1;
+        self.latent.reset();
+        self.affordance.reset();
+        if !same_streams {
+            self.network.reset();
+        }
+        self.live.clear();
+        self.status = Status::Ready;
+        if self.settings.rerun {
+            let sink = self.settings.rerun_sink.clone();
+            self.side(move |t| files::log_rerun(t, &sink));
         }
     }
 
@@ -185,18 +282,230 @@ impl Explorer {
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         self.frames += 1;
         self.poll();
-        if self.training() {
+        if self.training() || self.side_job.is_some() {
             ui.ctx().request_repaint_after(Duration::from_millis(50));
         }
-        egui::Panel::top("status").show(ui, |ui| self.status_bar(ui));
-        egui::Panel::left("streams").show(ui, |ui| self.side(ui));
+        self.shortcuts(ui.ctx());
+        egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
+        egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
+        egui::Panel::left("streams")
+            .default_size(260.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
+            });
+        if self.settings.view == View::Network
+            && let Some(t) = self.trained.clone()
+        {
+            egui::Panel::right("evidence")
+                .default_size(240.0)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical()
+                        .show(ui, |ui| self.network.side(ui, &t, self.generation));
+                });
+        }
         egui::CentralPanel::default().show(ui, |ui| self.central(ui));
+        if let Some(d) = &mut self.dialog {
+            match d.ui(ui.ctx()) {
+                Answer::Open => {}
+                Answer::Closed => self.dialog = None,
+                Answer::Chosen(purpose, path) => {
+                    self.dialog = None;
+                    self.chosen(purpose, path);
+                }
+            }
+        }
+    }
+
+    fn shortcuts(&mut self, ctx: &egui::Context) {
+        if self.dialog.is_some() {
+            return;
+        }
+        let pressed = |s: &KeyboardShortcut| ctx.input_mut(|i| i.consume_shortcut(s));
+        if pressed(&OPEN) {
+            self.ask(Purpose::OpenData);
+        } else if pressed(&LOAD) {
+            self.ask(Purpose::LoadRun);
+        } else if pressed(&SAVE) {
+            self.ask(Purpose::SaveRun);
+        } else if pressed(&EXPORT) {
+            self.ask(Purpose::ExportAll);
+        } else if pressed(&RETRAIN) && !self.training() {
+            self.retrain();
+        } else if pressed(&CANCEL) && self.training() {
+            self.cancel();
+        }
+    }
+
+    /// Opens the path dialog for `purpose`, starting from the folder last used.
+    pub fn ask(&mut self, purpose: Purpose) {
+        let start = match purpose {
+            Purpose::OpenData => match &self.settings.source {
+                Source::Directory(d) => d.clone(),
+                Source::World(_) => self.settings.workdir.clone(),
+            },
+            Purpose::LoadRun | Purpose::SaveRun => self.settings.run_dir.clone(),
+            Purpose::ExportFigure | Purpose::ExportAll => self.settings.export_dir.clone(),
+        };
+        self.dialog = Some(Dialog {
+            purpose,
+            path: start.display().to_string(),
+        });
+    }
+
+    /// Acts on a path chosen in the dialog.
+    pub fn chosen(&mut self, purpose: Purpose, path: std::path::PathBuf) {
+        match purpose {
+            Purpose::OpenData => self.open_data(path),
+            Purpose::LoadRun => self.load_run(path),
+            Purpose::SaveRun => {
+                self.settings.run_dir = path.clone();
+                let copy = matches!(self.settings.source, Source::World(_));
+                self.side(move |t| files::save_run(t, &path, copy));
+            }
+            Purpose::ExportAll | Purpose::ExportFigure => {
+                self.settings.export_dir = path.clone();
+                let figure = (purpose == Purpose::ExportFigure).then(|| self.current_figure());
+                let stream = self.settings.stream.clone();
+                self.side(move |t| files::export(t, figure, stream.as_deref(), &path));
+            }
+        }
+    }
+
+    /// The figure the central view shows.
+    fn current_figure(&self) -> Figure {
+        match self.settings.view {
+            View::Latent if self.settings.compare => Figure::LatentCompare,
+            View::Latent => Figure::Latent,
+            View::Network => Figure::Bn,
+            View::Confusion => Figure::Confusion,
+            View::Affordance => Figure::Affordance,
+        }
+    }
+
+    fn menu_bar(&mut self, ui: &mut egui::Ui) {
+        egui::MenuBar::new().ui(ui, |ui| {
+            let ctx = ui.ctx().clone();
+            let has_run = self.trained.is_some();
+            let files_free = !self.busy_with_files();
+            ui.menu_button("File", |ui| {
+                let item =
+                    |ui: &mut egui::Ui, text: &str, s: &KeyboardShortcut, tip: &str, on: bool| {
+                        ui.add_enabled(
+                            on,
+                            egui::Button::new(text).shortcut_text(ctx.format_shortcut(s)),
+                        )
+                        .on_hover_text(tip)
+                        .clicked()
+                    };
+                if item(
+                    ui,
+                    "Open data…",
+                    &OPEN,
+                    "Train on a dataset directory (streams.json + CSV)",
+                    true,
+                ) {
+                    self.ask(Purpose::OpenData);
+                }
+                if ui
+                    .button("Built-in grasp world")
+                    .on_hover_text("Train on the synthetic grasp world again")
+                    .clicked()
+                {
+                    self.settings.source = Source::World(Default::default());
+                    self.retrain();
+                }
+                if item(
+                    ui,
+                    "Load run…",
+                    &LOAD,
+                    "Open a run directory written by `latentbn run` or Save run",
+                    true,
+                ) {
+                    self.ask(Purpose::LoadRun);
+                }
+                if item(
+                    ui,
+                    "Save run…",
+                    &SAVE,
+                    "Write model.json and evaluation.json into a directory",
+                    has_run && files_free,
+                ) {
+                    self.ask(Purpose::SaveRun);
+                }
+                ui.separator();
+                if ui
+                    .add_enabled(has_run && files_free, egui::Button::new("Export figure…"))
+                    .on_hover_text("The figure in view as PNG")
+                    .clicked()
+                {
+                    self.ask(Purpose::ExportFigure);
+                }
+                if item(
+                    ui,
+                    "Export all figures…",
+                    &EXPORT,
+                    "Every figure as PNG, as `latentbn run` writes them",
+                    has_run && files_free,
+                ) {
+                    self.ask(Purpose::ExportAll);
+                }
+            });
+            ui.menu_button("Train", |ui| {
+                if ui
+                    .add_enabled(
+                        !self.training(),
+                        egui::Button::new("Retrain all")
+                            .shortcut_text(ctx.format_shortcut(&RETRAIN)),
+                    )
+                    .on_hover_text(
+                        "Train every stream and the network again with the current settings",
+                    )
+                    .clicked()
+                {
+                    self.retrain();
+                }
+                if ui
+                    .add_enabled(
+                        self.training(),
+                        egui::Button::new("Cancel").shortcut_text(ctx.format_shortcut(&CANCEL)),
+                    )
+                    .on_hover_text("Stop training (within a second)")
+                    .clicked()
+                {
+                    self.cancel();
+                }
+            });
+            ui.separator();
+            let rerun = cfg!(feature = "rerun");
+            ui.add_enabled(
+                rerun,
+                egui::Checkbox::new(&mut self.settings.rerun, "log to rerun"),
+            )
+            .on_hover_text(if rerun {
+                "Log each finished run to the rerun viewer"
+            } else {
+                "This build has no rerun logging (the `rerun` feature is off)"
+            })
+            .on_disabled_hover_text("This build has no rerun logging (the `rerun` feature is off)");
+            if self.settings.rerun {
+                ui.add(
+                    egui::TextEdit::singleline(&mut self.settings.rerun_sink).desired_width(140.0),
+                )
+                .on_hover_text("spawn | save FILE.rrd | connect [ADDR]");
+                if ui
+                    .add_enabled(has_run && files_free, egui::Button::new("Log now"))
+                    .on_hover_text("Log the current run")
+                    .clicked()
+                {
+                    let sink = self.settings.rerun_sink.clone();
+                    self.side(move |t| files::log_rerun(t, &sink));
+                }
+            }
+        });
     }
 
     fn status_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
-            ui.strong("latentbn");
-            ui.separator();
             match &self.status {
                 Status::Training { stage, last } => {
                     ui.spinner();
@@ -209,7 +518,7 @@ impl Explorer {
                     ui.label(text);
                     if ui
                         .button("Cancel")
-                        .on_hover_text("Stop training (within a second)")
+                        .on_hover_text("Stop training (within a second; Escape)")
                         .clicked()
                     {
                         self.cancel();
@@ -219,7 +528,7 @@ impl Explorer {
                     ui.label("ready");
                     if ui
                         .button("Retrain")
-                        .on_hover_text("Train again with the current settings")
+                        .on_hover_text("Train everything again with the current settings (Ctrl+R)")
                         .clicked()
                     {
                         self.retrain();
@@ -229,7 +538,7 @@ impl Explorer {
                     ui.label("cancelled");
                     if ui
                         .button("Retrain")
-                        .on_hover_text("Start training again")
+                        .on_hover_text("Start training again (Ctrl+R)")
                         .clicked()
                     {
                         self.retrain();
@@ -240,94 +549,163 @@ impl Explorer {
                         egui::Color32::from_rgb(200, 30, 30),
                         format!("training failed: {m}"),
                     );
-                    if ui.button("Retrain").on_hover_text("Try again").clicked() {
+                    if ui
+                        .button("Retrain")
+                        .on_hover_text("Try again (Ctrl+R)")
+                        .clicked()
+                    {
                         self.retrain();
                     }
                 }
             }
+            if let Some((m, failed)) = &self.message {
+                ui.separator();
+                if *failed {
+                    ui.colored_label(egui::Color32::from_rgb(200, 30, 30), m);
+                } else {
+                    ui.label(m);
+                }
+            }
+            if let Some(t) = &self.trained {
+                ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                    ui.label(format!(
+                        "{} · {} training rows",
+                        t.data_dir.display(),
+                        t.model.train_rows
+                    ));
+                });
+            }
         });
     }
 
-    fn side(&mut self, ui: &mut egui::Ui) {
+    fn side_panel(&mut self, ui: &mut egui::Ui) {
         ui.heading("View");
-        for (v, name) in [
-            (View::Latent, "Latent space"),
-            (View::Network, "Network"),
-            (View::Confusion, "Table I"),
+        for (v, name, tip) in [
+            (
+                View::Latent,
+                "Latent space",
+                "A stream's latent space (Fig. 1)",
+            ),
+            (
+                View::Network,
+                "Network",
+                "The learned network; set evidence on its nodes",
+            ),
+            (
+                View::Confusion,
+                "Table I",
+                "Task classification: network and baseline",
+            ),
+            (
+                View::Affordance,
+                "Affordances",
+                "Fig. 2: grasp likelihood per object and task",
+            ),
         ] {
-            ui.selectable_value(&mut self.view, v, name);
+            ui.selectable_value(&mut self.settings.view, v, name)
+                .on_hover_text(tip);
+        }
+        if self.settings.view == View::Latent {
+            ui.checkbox(&mut self.settings.compare, "with / without prior")
+                .on_hover_text(
+                    "The stream fitted with and without the separation prior, side by side",
+                );
+            if let Some(t) = &self.trained {
+                let current = self
+                    .settings
+                    .colour_by
+                    .clone()
+                    .unwrap_or_else(|| "none".into());
+                egui::ComboBox::from_label("colour by")
+                    .selected_text(current)
+                    .show_ui(ui, |ui| {
+                        ui.selectable_value(&mut self.settings.colour_by, None, "none");
+                        for v in &t.states.vars {
+                            ui.selectable_value(
+                                &mut self.settings.colour_by,
+                                Some(v.name.clone()),
+                                &v.name,
+                            );
+                        }
+                    })
+                    .response
+                    .on_hover_text("Colour the points by their state in another stream");
+            }
         }
         ui.separator();
         ui.heading("Streams");
-        let names: Vec<String> = match &self.trained {
-            Some(t) => figures::Run {
-                model: &t.model,
-                evaluation: &t.evaluation,
-                data: None,
+        let busy = self.training();
+        let action = streams::ui(
+            ui,
+            &mut self.settings.config,
+            self.trained.as_deref(),
+            self.settings.stream.as_deref(),
+            busy,
+        );
+        match action {
+            streams::Action::None => {}
+            streams::Action::Select(s) => {
+                self.settings.stream = Some(s);
+                self.settings.view = View::Latent;
             }
-            .continuous_streams()
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
-            None => Vec::new(),
-        };
-        for n in names {
-            let selected = self.stream.as_deref() == Some(n.as_str());
-            if ui
-                .selectable_label(selected, &n)
-                .on_hover_text("Show this stream's latent space")
-                .clicked()
-            {
-                self.stream = Some(n);
-                self.view = View::Latent;
-            }
+            streams::Action::Retrain(s) => self.retrain_stream(&s),
         }
     }
 
     fn central(&mut self, ui: &mut egui::Ui) {
-        let Some(t) = &self.trained else {
+        let live = self
+            .training()
+            .then(|| {
+                let training = match &self.status {
+                    Status::Training {
+                        last: Some((s, ..)),
+                        ..
+                    } => Some(s.clone()),
+                    _ => None,
+                };
+                self.settings
+                    .stream
+                    .as_ref()
+                    .and_then(|s| self.live.get(s))
+                    .or_else(|| training.and_then(|s| self.live.get(&s)))
+                    .cloned()
+            })
+            .flatten();
+        if self.settings.view == View::Latent
+            && let Some(view) = &live
+        {
+            latent::live(ui, view);
+            return;
+        }
+        let Some(t) = self.trained.clone() else {
             ui.centered_and_justified(|ui| {
-                ui.label("The latent spaces appear when the first training finishes.");
+                ui.label("The latent spaces appear as training goes.");
             });
             return;
         };
-        let rect = ui.available_rect_before_wrap();
-        let painter = ui.painter_at(rect);
-        match self.view {
+        match self.settings.view {
             View::Latent => {
-                let Some(s) = self.stream.as_deref().and_then(|n| t.model.stream(n).ok()) else {
+                let Some(s) = self
+                    .settings
+                    .stream
+                    .as_deref()
+                    .and_then(|n| t.model.stream(n).ok())
+                else {
                     return;
                 };
-                if self.latent_cache.as_ref().is_none_or(|(k, _)| *k != s) {
-                    let run = figures::Run {
-                        model: &t.model,
-                        evaluation: &t.evaluation,
-                        data: None,
-                    };
-                    self.latent_cache = run.latent_view(s, true).ok().map(|v| (s, v));
-                }
-                if let Some((_, view)) = &self.latent_cache {
-                    latent::paint(ui.ctx(), &painter, rect, view);
-                }
+                let colour = self.settings.colour_by.clone();
+                self.latent.ui(
+                    ui,
+                    &t,
+                    self.generation,
+                    s,
+                    colour.as_deref(),
+                    self.settings.compare,
+                );
             }
-            View::Network => {
-                let view = self.graph_cache.get_or_insert_with(|| {
-                    let groups: Vec<String> =
-                        t.model.streams.iter().map(|s| s.group.clone()).collect();
-                    figures::graph::GraphView::new(&t.model.network, &groups, "learned network")
-                });
-                figures::graph::paint(&painter, rect, view);
-            }
-            View::Confusion => {
-                if let Some(c) = &t.evaluation.classification {
-                    let view = figures::confusion::ConfusionView {
-                        title: format!("argmax p({} | {})", c.target, c.evidence.join(", ")),
-                        classes: c.classes.clone(),
-                        counts: c.network.counts.clone(),
-                    };
-                    figures::confusion::paint(&painter, rect, &view);
-                }
-            }
+            View::Network => self.network.ui(ui, &t, self.generation),
+            View::Confusion => results::confusion_ui(ui, &t),
+            View::Affordance => self.affordance.ui(ui, &t),
         }
     }
 }

@@ -1,19 +1,64 @@
-//! `latentbn app`: the interactive explorer in a window (eframe, wgpu renderer), training the
-//! built-in grasp world in the background from the first frame.
+//! `latentbn app` (and `latentbn` with no command): the interactive explorer in a window
+//! (eframe, wgpu renderer), training in the background from the first frame. Its settings
+//! persist in `$XDG_CONFIG_HOME/latentbn/app.json`.
 
-use latentbn::app::Explorer;
-use latentbn::grasp::WorldConfig;
-use latentbn::pipeline::PipelineConfig;
+use clap::Args;
+use latentbn::app::{Explorer, Settings};
+use std::path::PathBuf;
 
-struct Shell(Explorer);
+#[derive(Args, Debug, Default)]
+pub struct AppArgs {
+    /// Start from the default settings (the built-in grasp world) instead of the stored ones.
+    #[arg(long)]
+    fresh: bool,
+    /// Where the settings are stored.
+    #[arg(long, value_name = "FILE.json")]
+    settings: Option<PathBuf>,
+}
 
-impl eframe::App for Shell {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
-        self.0.ui(ui);
+struct Shell {
+    explorer: Explorer,
+    path: PathBuf,
+}
+
+impl Shell {
+    fn store(&self) {
+        if let Err(e) = self.explorer.settings.save(&self.path) {
+            eprintln!("warning: {}: settings not saved: {e}", self.path.display());
+        }
     }
 }
 
-pub fn run() -> anyhow::Result<()> {
+impl eframe::App for Shell {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        let before = self.explorer.settings.clone();
+        self.explorer.ui(ui);
+        // Settings are small: stored when they change, so a crash loses nothing.
+        if self.explorer.settings != before && !ui.ctx().egui_is_using_pointer() {
+            self.store();
+        }
+    }
+
+    fn on_exit(&mut self) {
+        self.store();
+        // Training stops within a second; a save or export in flight is given a little longer.
+        if !self.explorer.shutdown(std::time::Duration::from_secs(3)) {
+            eprintln!("warning: a background job did not stop in time");
+        }
+    }
+}
+
+pub fn run(a: AppArgs) -> anyhow::Result<()> {
+    let path = a.settings.unwrap_or_else(Settings::default_path);
+    let settings = if a.fresh {
+        Settings::default()
+    } else {
+        let (s, problem) = Settings::load(&path);
+        if let Some(p) = problem {
+            eprintln!("warning: {p}");
+        }
+        s
+    };
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("latentbn")
@@ -24,11 +69,11 @@ pub fn run() -> anyhow::Result<()> {
     eframe::run_native(
         "latentbn",
         options,
-        Box::new(|_cc| {
-            Ok(Box::new(Shell(Explorer::new(
-                WorldConfig::default(),
-                PipelineConfig::default(),
-            ))))
+        Box::new(move |_cc| {
+            Ok(Box::new(Shell {
+                explorer: Explorer::new(settings),
+                path,
+            }))
         }),
     )
     .map_err(|e| anyhow::anyhow!("the window could not open: {e}"))

@@ -17,8 +17,9 @@ use std::io::IsTerminal;
 #[derive(Parser, Debug)]
 #[command(name = "latentbn", version, about, long_about = None)]
 pub struct Cli {
+    /// Without a command: the interactive explorer (`app`).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -28,8 +29,9 @@ enum Command {
         #[command(subcommand)]
         command: gplvm::GplvmCommand,
     },
-    /// The interactive explorer (a window): trains the built-in grasp world in the background.
-    App,
+    /// The interactive explorer (a window): trains the built-in grasp world in the background
+    /// (the default when no command is given).
+    App(app::AppArgs),
     /// The whole method on a dataset (the built-in grasp world by default): GP-LVM states,
     /// network, evaluation; writes the model and the report.
     Run(run::RunArgs),
@@ -51,11 +53,14 @@ enum Command {
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
-    match cli.command {
+    let Some(command) = cli.command else {
+        return app::run(app::AppArgs::default());
+    };
+    match command {
         Command::Gplvm { command } => gplvm::run(command),
         Command::Bn { command } => bn::run(command),
         Command::Grasp { command } => grasp::run(command),
-        Command::App => app::run(),
+        Command::App(a) => app::run(a),
         Command::Run(a) => run::run(a),
         Command::Render(a) => render::run(a),
         Command::Infer(a) => run::infer(a),

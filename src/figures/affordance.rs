@@ -4,11 +4,11 @@
 
 use super::headless::RenderError;
 use super::plot::{INK, PAPER, font};
-use super::render3d::{Cell, Renderer3d, SPHERE_OPACITY, heat_colour};
+use super::render3d::{Cell, Orbit, Renderer3d, SPHERE_OPACITY, heat_colour};
 use crate::grasp::mesh::Mesh;
-use crate::pipeline::evaluate::Affordance;
+use crate::pipeline::evaluate::{Affordance, ObjectAffordance};
 use eframe::egui_wgpu::wgpu;
-use egui::{Align2, Color32, ColorImage, Painter, Rect, TextureOptions, pos2, vec2};
+use egui::{Align2, Color32, ColorImage, Painter, Rect, TextureHandle, TextureOptions, pos2, vec2};
 use image::RgbaImage;
 
 /// Rendered cells, ready to lay out.
@@ -16,6 +16,35 @@ pub struct AffordanceView {
     pub tasks: Vec<String>,
     /// Per row: the object's name, class, p(task | O) per task and one image per task.
     pub rows: Vec<(String, String, Vec<f64>, Vec<RgbaImage>)>,
+    /// The cells uploaded once, row-major (the app paints the view every frame).
+    textures: std::sync::OnceLock<Vec<TextureHandle>>,
+}
+
+impl AffordanceView {
+    /// The cell of `row` and `task` on screen for a figure painted into `rect` (the app opens
+    /// a clicked cell in the 3D view).
+    pub fn cells(&self, rect: Rect) -> Vec<(usize, usize, Rect)> {
+        let (grid, side) = layout(rect, self);
+        let mut out = Vec::new();
+        for r in 0..self.rows.len() {
+            for c in 0..self.tasks.len() {
+                let y = grid.top() + r as f32 * side;
+                let cell =
+                    Rect::from_min_size(pos2(grid.left() + c as f32 * side, y), vec2(side, side))
+                        .shrink(2.0);
+                out.push((r, c, cell));
+            }
+        }
+        out
+    }
+}
+
+/// The grid of cells inside `rect` and the side of one cell.
+fn layout(rect: Rect, view: &AffordanceView) -> (Rect, f32) {
+    let grid = Rect::from_min_max(rect.min + vec2(96.0, 56.0), rect.max - vec2(60.0, 8.0));
+    let (cols, rows) = (view.tasks.len().max(1), view.rows.len().max(1));
+    let side = (grid.width() / cols as f32).min(grid.height() / rows as f32);
+    (grid, side)
 }
 
 /// Renders the cells of the chosen objects (`size` pixels square each).
@@ -32,37 +61,81 @@ pub fn render(
         let Some(a) = affordance.objects.iter().find(|o| &o.object == name) else {
             continue;
         };
-        let top = a.heat_peak();
-        let (lo, hi) = mesh.aabb();
-        let radius = 0.5 * (hi - lo).length() as f32 * 1.12;
-        let mid = (lo + hi) * 0.5;
-        let centre = [mid.x as f32, mid.y as f32, mid.z as f32];
         let mut images = Vec::new();
-        for heat in &a.heat {
-            let scaled: Vec<f64> = heat.iter().map(|h| h / top).collect();
-            let cell = Cell {
+        for task in 0..a.heat.len() {
+            images.push(render_cell(
+                renderer,
+                device,
+                queue,
+                affordance,
+                a,
                 mesh,
-                centre,
-                radius,
-                directions: &affordance.directions,
-                heat: &scaled,
-            };
-            images.push(renderer.render(device, queue, &cell, size)?);
+                task,
+                Orbit::default(),
+                size,
+            )?);
         }
         rows.push((a.object.clone(), a.class.clone(), a.mass.clone(), images));
     }
     Ok(AffordanceView {
         tasks: affordance.tasks.clone(),
         rows,
+        textures: Default::default(),
     })
+}
+
+/// One cell: `object`'s mesh inside its sphere coloured for `task` (the object's heat
+/// normalised across its tasks), seen from `orbit`.
+#[allow(clippy::too_many_arguments)]
+pub fn render_cell(
+    renderer: &Renderer3d,
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    affordance: &Affordance,
+    object: &ObjectAffordance,
+    mesh: &Mesh,
+    task: usize,
+    orbit: Orbit,
+    size: u32,
+) -> Result<RgbaImage, RenderError> {
+    let top = object.heat_peak();
+    let (lo, hi) = mesh.aabb();
+    let radius = 0.5 * (hi - lo).length() as f32 * 1.12;
+    let mid = (lo + hi) * 0.5;
+    let scaled: Vec<f64> = object.heat[task].iter().map(|h| h / top).collect();
+    let cell = Cell {
+        orbit,
+        mesh,
+        centre: [mid.x as f32, mid.y as f32, mid.z as f32],
+        radius,
+        directions: &affordance.directions,
+        heat: &scaled,
+    };
+    renderer.render(device, queue, &cell, size)
 }
 
 /// Lays the rendered cells out in `rect` with task headers, object names and masses.
 pub fn paint(ctx: &egui::Context, p: &Painter, rect: Rect, view: &AffordanceView) {
     p.rect_filled(rect, 0.0, PAPER);
-    let grid = Rect::from_min_max(rect.min + vec2(96.0, 56.0), rect.max - vec2(60.0, 8.0));
+    let (grid, side) = layout(rect, view);
     let (cols, rows) = (view.tasks.len().max(1), view.rows.len().max(1));
-    let side = (grid.width() / cols as f32).min(grid.height() / rows as f32);
+    let textures = view.textures.get_or_init(|| {
+        let mut out = Vec::new();
+        for (name, _, _, images) in &view.rows {
+            for (c, image) in images.iter().enumerate() {
+                let pixels = ColorImage::from_rgba_unmultiplied(
+                    [image.width() as usize, image.height() as usize],
+                    image.as_raw(),
+                );
+                out.push(ctx.load_texture(
+                    format!("affordance-{name}-{c}"),
+                    pixels,
+                    TextureOptions::LINEAR,
+                ));
+            }
+        }
+        out
+    });
     p.text(
         pos2(rect.center().x, rect.top() + 6.0),
         Align2::CENTER_TOP,
@@ -89,21 +162,12 @@ pub fn paint(ctx: &egui::Context, p: &Painter, rect: Rect, view: &AffordanceView
             font(13.0),
             INK,
         );
-        for (c, image) in images.iter().enumerate() {
+        for c in 0..images.len() {
             let cell =
                 Rect::from_min_size(pos2(grid.left() + c as f32 * side, y), vec2(side, side))
                     .shrink(2.0);
-            let pixels = ColorImage::from_rgba_unmultiplied(
-                [image.width() as usize, image.height() as usize],
-                image.as_raw(),
-            );
-            let texture = ctx.load_texture(
-                format!("affordance-{name}-{c}"),
-                pixels,
-                TextureOptions::LINEAR,
-            );
             p.image(
-                texture.id(),
+                textures[r * images.len() + c].id(),
                 cell,
                 Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0)),
                 Color32::WHITE,

@@ -3,9 +3,15 @@
 //! the inducing points as red crosses.
 
 use super::plot::{Axes, CATEGORY, CROSS, INK, PAPER, cross, font, legend, mix};
-use crate::gplvm::{GplvmModel, Posterior};
-use egui::{Align2, Color32, ColorImage, Painter, Rect, TextureOptions, pos2, vec2};
+use crate::gplvm::{GplvmModel, Params, Posterior};
+use egui::{
+    Align2, Color32, ColorImage, Painter, Pos2, Rect, TextureHandle, TextureOptions, pos2, vec2,
+};
 use faer::Mat;
+use std::sync::OnceLock;
+
+/// A latent window: the ranges of the two dimensions shown.
+pub type Window = ((f64, f64), (f64, f64));
 
 /// Everything the latent figure draws, computed from a model.
 #[derive(Clone, Debug)]
@@ -21,9 +27,46 @@ pub struct LatentView {
     pub colour_by: Option<(Vec<u32>, Vec<String>)>,
     /// Inducing points in the two dimensions.
     pub inducing: Vec<[f64; 2]>,
-    /// log Σ_d predictive variance on a grid × grid lattice, row 0 at the top.
+    /// log Σ_d predictive variance on a grid × grid lattice over (`x`, `y`), row 0 at the top;
+    /// `grid` 0 for a view without background (a model still training).
     pub grid: usize,
     pub log_variance: Vec<f64>,
+    /// The background uploaded once (painting every frame must not re-upload it).
+    texture: Uploaded,
+}
+
+/// A texture made on first paint.
+#[derive(Clone, Default)]
+struct Uploaded(OnceLock<TextureHandle>);
+
+impl std::fmt::Debug for Uploaded {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.get().is_some() {
+            "uploaded"
+        } else {
+            "not uploaded"
+        })
+    }
+}
+
+/// The two most relevant latent dimensions (largest σ_f²/ℓ², i.e. shortest lengthscales).
+fn shown_dims(p: &Params) -> [usize; 2] {
+    let mut order: Vec<usize> = (0..p.q()).collect();
+    order.sort_by(|&a, &b| p.lengthscales[a].total_cmp(&p.lengthscales[b]));
+    [order[0], *order.get(1).unwrap_or(&order[0])]
+}
+
+/// The means' and inducing points' range in the shown dimensions, padded 7.5 % (GPy).
+fn default_window(points: &[[f64; 2]], inducing: &[[f64; 2]]) -> Window {
+    let range = |d: usize| {
+        let all = points.iter().chain(inducing).map(|v| v[d]);
+        let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+        let pad = 0.075 * (hi - lo).max(1e-9);
+        (lo - pad, hi + pad)
+    };
+    (range(0), range(1))
 }
 
 impl LatentView {
@@ -41,27 +84,22 @@ impl LatentView {
         title: &str,
         grid: usize,
     ) -> LatentView {
-        let p = &model.params;
-        let q = p.q();
-        let mut order: Vec<usize> = (0..q).collect();
-        order.sort_by(|&a, &b| p.lengthscales[a].total_cmp(&p.lengthscales[b]));
-        let dims = [order[0], *order.get(1).unwrap_or(&order[0])];
-        let n = p.n();
-        let points: Vec<[f64; 2]> = (0..n)
-            .map(|i| [p.x_mean[(i, dims[0])], p.x_mean[(i, dims[1])]])
-            .collect();
-        let inducing: Vec<[f64; 2]> = (0..p.m())
-            .map(|k| [p.z[(k, dims[0])], p.z[(k, dims[1])]])
-            .collect();
-        let range = |d: usize| {
-            let all = points.iter().chain(&inducing).map(|v| v[d]);
-            let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            });
-            let pad = 0.075 * (hi - lo).max(1e-9);
-            (lo - pad, hi + pad)
-        };
-        let (x, y) = (range(0), range(1));
+        Self::in_window(model, post, title, grid, None)
+    }
+
+    /// As [`Self::with_posterior`], the background computed over `window` (default: the data's
+    /// range) — the explorer recomputes it for a zoomed-in window.
+    pub fn in_window(
+        model: &GplvmModel,
+        post: &Posterior,
+        title: &str,
+        grid: usize,
+        window: Option<Window>,
+    ) -> LatentView {
+        let mut view = Self::live(&model.params, title);
+        let (x, y) = window.unwrap_or((view.x, view.y));
+        let q = model.params.q();
+        let dims = view.dims;
         let mut at = Mat::<f64>::zeros(grid * grid, q);
         for r in 0..grid {
             for c in 0..grid {
@@ -72,11 +110,28 @@ impl LatentView {
         }
         let pred = post.predict(at.as_ref(), false);
         let d = model.y.ncols() as f64;
-        let log_variance = pred
+        view.log_variance = pred
             .variance
             .iter()
             .map(|v| (d * v.max(1e-300)).ln())
             .collect();
+        view.grid = grid;
+        view.x = x;
+        view.y = y;
+        view
+    }
+
+    /// Points and inducing points of parameters reached while training, without background
+    /// (the explorer's moving latent space).
+    pub fn live(p: &Params, title: &str) -> LatentView {
+        let dims = shown_dims(p);
+        let points: Vec<[f64; 2]> = (0..p.n())
+            .map(|i| [p.x_mean[(i, dims[0])], p.x_mean[(i, dims[1])]])
+            .collect();
+        let inducing: Vec<[f64; 2]> = (0..p.m())
+            .map(|k| [p.z[(k, dims[0])], p.z[(k, dims[1])]])
+            .collect();
+        let (x, y) = default_window(&points, &inducing);
         LatentView {
             title: title.into(),
             dims,
@@ -85,9 +140,15 @@ impl LatentView {
             points,
             colour_by: None,
             inducing,
-            grid,
-            log_variance,
+            grid: 0,
+            log_variance: Vec::new(),
+            texture: Uploaded::default(),
         }
+    }
+
+    /// The data's window (what a reset zoom shows).
+    pub fn data_window(&self) -> Window {
+        default_window(&self.points, &self.inducing)
     }
 
     /// Colours the points by a discrete stream (one category per training row).
@@ -119,35 +180,73 @@ fn grey(t: f64) -> u8 {
 }
 
 /// The plot area: room on the right for the colour bar (and the legend).
-fn axes(rect: Rect, view: &LatentView) -> Axes {
+fn axes(rect: Rect, view: &LatentView, (x, y): Window) -> Axes {
     let legend_width = if view.colour_by.is_some() { 120.0 } else { 0.0 };
-    Axes::inside(rect, 56.0 + legend_width, view.x, view.y)
+    Axes::inside(rect, 56.0 + legend_width, x, y)
 }
 
-/// Paints the figure into `rect`. The background texture is uploaded through `ctx`.
+/// The plot area of a figure painted into `rect` showing `window`, and the latent point under
+/// a screen position (for zoom, pan and hover).
+pub fn plot_area(rect: Rect, view: &LatentView, window: Window) -> Axes {
+    axes(rect, view, window)
+}
+
+/// The latent coordinates of screen position `s` in `axes`.
+pub fn to_latent(axes: &Axes, s: Pos2) -> [f64; 2] {
+    let fx = ((s.x - axes.rect.left()) / axes.rect.width()) as f64;
+    let fy = ((axes.rect.bottom() - s.y) / axes.rect.height()) as f64;
+    [
+        axes.x.0 + fx * (axes.x.1 - axes.x.0),
+        axes.y.0 + fy * (axes.y.1 - axes.y.0),
+    ]
+}
+
+/// Paints the figure into `rect`. The background texture is uploaded through `ctx` once.
 pub fn paint(ctx: &egui::Context, p: &Painter, rect: Rect, view: &LatentView) {
+    paint_window(ctx, p, rect, view, (view.x, view.y));
+}
+
+/// Paints the figure into `rect` showing `window` (zoomed or panned; the background covers
+/// the window it was computed for).
+pub fn paint_window(
+    ctx: &egui::Context,
+    p: &Painter,
+    rect: Rect,
+    view: &LatentView,
+    window: Window,
+) {
     p.rect_filled(rect, 0.0, PAPER);
-    let axes = axes(rect, view);
-    let texture = ctx.load_texture(
-        format!("latent-variance-{}", view.title),
-        view.background(),
-        TextureOptions::NEAREST,
-    );
-    p.image(
-        texture.id(),
-        axes.rect,
-        Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0)),
-        Color32::WHITE,
-    );
+    let axes = axes(rect, view, window);
+    let inside = p.with_clip_rect(axes.rect.intersect(p.clip_rect()));
+    if view.grid > 0 {
+        let texture = view.texture.0.get_or_init(|| {
+            ctx.load_texture(
+                format!("latent-variance-{}", view.title),
+                view.background(),
+                TextureOptions::NEAREST,
+            )
+        });
+        inside.image(
+            texture.id(),
+            Rect::from_two_pos(
+                axes.to_screen(view.x.0, view.y.1),
+                axes.to_screen(view.x.1, view.y.0),
+            ),
+            Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0)),
+            Color32::WHITE,
+        );
+    } else {
+        inside.rect_filled(axes.rect, 0.0, Color32::from_gray(235));
+    }
     for (i, v) in view.points.iter().enumerate() {
         let colour = match &view.colour_by {
             Some((cats, _)) => CATEGORY[cats[i] as usize % CATEGORY.len()],
             None => INK,
         };
-        p.circle_filled(axes.to_screen(v[0], v[1]), 1.8, colour);
+        inside.circle_filled(axes.to_screen(v[0], v[1]), 1.8, colour);
     }
     for u in &view.inducing {
-        cross(p, axes.to_screen(u[0], u[1]), 5.0, CROSS);
+        cross(&inside, axes.to_screen(u[0], u[1]), 5.0, CROSS);
     }
     axes.draw(
         p,
@@ -217,7 +316,7 @@ pub fn paint(ctx: &egui::Context, p: &Painter, rect: Rect, view: &LatentView) {
 
 /// Where the inducing points land on screen for a figure painted into `rect` (for checks).
 pub fn inducing_on_screen(rect: Rect, view: &LatentView) -> Vec<egui::Pos2> {
-    let axes = axes(rect, view);
+    let axes = axes(rect, view, (view.x, view.y));
     view.inducing
         .iter()
         .map(|u| axes.to_screen(u[0], u[1]))

@@ -24,12 +24,54 @@ pub struct Renderer3d {
 
 /// One cell: a mesh, the sphere's centre and radius, and the likelihood per direction.
 pub struct Cell<'a> {
+    /// Where the camera looks from.
+    pub orbit: Orbit,
     pub mesh: &'a Mesh,
     pub centre: [f32; 3],
     pub radius: f32,
     pub directions: &'a [[f64; 3]],
     /// Likelihood per direction, already normalised to [0, 1] (across tasks).
     pub heat: &'a [f64],
+}
+
+/// An orbit camera around a cell's centre: azimuth and elevation (radians) of the eye and its
+/// distance in sphere radii. The default is the figure's view (from the front right, above).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Orbit {
+    pub yaw: f32,
+    pub pitch: f32,
+    pub distance: f32,
+}
+
+impl Default for Orbit {
+    fn default() -> Self {
+        let d = normalise([1.0, -1.5, 0.9]);
+        Orbit {
+            yaw: d[1].atan2(d[0]),
+            pitch: d[2].asin(),
+            distance: 3.4,
+        }
+    }
+}
+
+impl Orbit {
+    /// Unit vector from the centre to the eye.
+    pub fn direction(&self) -> [f32; 3] {
+        let (sy, cy) = self.yaw.sin_cos();
+        let (sp, cp) = self.pitch.sin_cos();
+        [cp * cy, cp * sy, sp]
+    }
+
+    /// Turns by a drag of (`dx`, `dy`) radians; the elevation stays short of the poles.
+    pub fn rotate(&mut self, dx: f32, dy: f32) {
+        self.yaw -= dx;
+        self.pitch = (self.pitch + dy).clamp(-1.45, 1.45);
+    }
+
+    /// Moves in (`factor` < 1) or out, between 1.6 and 8 radii.
+    pub fn zoom(&mut self, factor: f32) {
+        self.distance = (self.distance * factor).clamp(1.6, 8.0);
+    }
 }
 
 /// Heat colour map (dark: unlikely; yellow-white: likely), like matplotlib's "inferno".
@@ -163,8 +205,8 @@ impl Renderer3d {
         );
         let depth = target(DEPTH, wgpu::TextureUsages::RENDER_ATTACHMENT);
         let eye = {
-            let d = normalise([1.0, -1.5, 0.9]);
-            let dist = cell.radius * 3.4;
+            let d = cell.orbit.direction();
+            let dist = cell.radius * cell.orbit.distance;
             [
                 cell.centre[0] + d[0] * dist,
                 cell.centre[1] + d[1] * dist,
@@ -172,7 +214,12 @@ impl Renderer3d {
             ]
         };
         let view_proj = mul(
-            perspective(0.6, 1.0, cell.radius * 0.5, cell.radius * 8.0),
+            perspective(
+                0.6,
+                1.0,
+                cell.radius * 0.5f32.min(cell.orbit.distance - 1.2),
+                cell.radius * (cell.orbit.distance + 4.6),
+            ),
             look_at(eye, cell.centre, [0.0, 0.0, 1.0]),
         );
         let uniforms = |colour: [f32; 4]| {

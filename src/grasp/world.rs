@@ -25,7 +25,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 const ATTEMPTS_PER_GRASP: usize = 50;
 
 /// What to generate.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct WorldConfig {
     pub seed: u64,
     pub models_per_class: usize,

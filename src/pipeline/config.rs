@@ -246,6 +246,12 @@ impl PipelineConfig {
         o
     }
 
+    /// Stream `name`'s overrides, created empty when it has none (the explorer's streams panel
+    /// edits them).
+    pub fn stream_overrides_mut(&mut self, name: &str) -> &mut StreamOverrides {
+        self.streams.entry(name.to_string()).or_default()
+    }
+
     /// Whether M was set for this stream explicitly (then automatic M leaves it alone).
     pub fn inducing_fixed(&self, name: &str) -> bool {
         self.streams.get(name).is_some_and(|o| o.inducing.is_some())

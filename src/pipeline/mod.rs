@@ -14,4 +14,4 @@ pub use config::PipelineConfig;
 pub use evaluate::{Evaluation, evaluate};
 pub use model::PipelineModel;
 pub use rundir::RunDir;
-pub use train::{Event, TrainError, train};
+pub use train::{Event, TrainError, retrain_stream, train};

@@ -277,6 +277,15 @@ impl PipelineModel {
         Ok(beliefs.marginal(&rt.tree, target))
     }
 
+    /// The posterior of every stream given the evidence, from one junction-tree propagation
+    /// (the explorer's posterior bars).
+    pub fn marginals(&self, evidence: &[(usize, Evidence)]) -> Result<Vec<Vec<f64>>, QueryError> {
+        let rt = self.runtime();
+        let all: Vec<usize> = (0..self.streams.len()).collect();
+        let beliefs = rt.tree.query_targets(evidence, &all)?;
+        Ok(all.iter().map(|&v| beliefs.marginal(&rt.tree, v)).collect())
+    }
+
     /// `count` samples of a continuous stream given a distribution `mu` over its states (eq. 9),
     /// decoded through the GP into the stream's units.
     pub fn decode<R: Rng>(

@@ -30,6 +30,15 @@ pub enum RunDirError {
 }
 
 impl RunDir {
+    /// Writes `dir/model.json` and `dir/evaluation.json` (each atomically), the part of a run
+    /// directory that [`RunDir::load`] needs; creates `dir`.
+    pub fn save(dir: &Path, model: &PipelineModel, evaluation: &Evaluation) -> std::io::Result<()> {
+        std::fs::create_dir_all(dir)?;
+        model.save(&dir.join("model.json"))?;
+        let json = serde_json::to_vec(evaluation).map_err(std::io::Error::other)?;
+        crate::fsutil::write_atomic(&dir.join("evaluation.json"), &json)
+    }
+
     /// Reads `dir/model.json`, `dir/evaluation.json` and the dataset (`data`, or `dir/data`).
     pub fn load(dir: &Path, data: Option<&Path>) -> Result<RunDir, RunDirError> {
         let model = PipelineModel::load(&dir.join("model.json"))?;

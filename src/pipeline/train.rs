@@ -10,7 +10,7 @@ use crate::bn::search::{SearchOptions, hill_climb};
 use crate::bn::{DiscreteData, Variable};
 use crate::dataset::{Dataset, StreamKind, StreamValues};
 use crate::gplvm::model::TrainOptions;
-use crate::gplvm::{GplvmModel, SeparationPrior};
+use crate::gplvm::{GplvmModel, Params, Progress, SeparationPrior};
 use crate::mixture::{Mixture, MixtureOptions};
 use faer::Mat;
 use rayon::prelude::*;
@@ -22,12 +22,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub enum Event<'a> {
     /// A stage started: `streams`, `network`.
     Stage(&'a str),
-    /// One optimiser step of a stream's final GP-LVM fit.
+    /// One optimiser step of a stream's final GP-LVM fit, with the parameters reached (the
+    /// explorer draws the latent space moving from them).
     Iteration {
         stream: &'a str,
         iter: usize,
         max: usize,
         elbo: f64,
+        params: &'a Params,
     },
     /// A stream's GP-LVM is done.
     StreamDone {
@@ -60,6 +62,10 @@ pub enum TrainError {
     Parameters(String),
     #[error("the training split is empty")]
     NoTrainingRows,
+    #[error("no continuous stream is called '{0}'")]
+    UnknownStream(String),
+    #[error("the model was trained on other streams than the data has")]
+    Mismatch,
 }
 
 /// The state names of a continuous stream with M inducing points.
@@ -82,29 +88,8 @@ pub fn train(
     config: &PipelineConfig,
     events: &(dyn Fn(Event<'_>) -> ControlFlow<()> + Sync),
 ) -> Result<PipelineModel, TrainError> {
+    let run = Session::start(data, config, events)?;
     let specs = &data.manifest.streams;
-    for name in config.streams.keys() {
-        if !specs
-            .iter()
-            .any(|s| &s.name == name && s.kind == StreamKind::Continuous)
-        {
-            return Err(TrainError::UnknownOverride(name.clone()));
-        }
-    }
-    let rows = data.train_rows();
-    if rows.is_empty() {
-        return Err(TrainError::NoTrainingRows);
-    }
-    let cancelled = AtomicBool::new(false);
-    let check = |flow: ControlFlow<()>| {
-        if flow.is_break() {
-            cancelled.store(true, Ordering::Relaxed);
-        }
-        !cancelled.load(Ordering::Relaxed)
-    };
-    if !check(events(Event::Stage("streams"))) {
-        return Err(TrainError::Cancelled);
-    }
     let continuous: Vec<usize> = (0..specs.len())
         .filter(|&s| specs[s].kind == StreamKind::Continuous)
         .collect();
@@ -112,155 +97,263 @@ pub fn train(
     let trained: Vec<Result<(usize, StreamModel), TrainError>> = continuous
         .par_iter()
         .map(|&s| {
-            let name = specs[s].name.as_str();
-            let y = rows_of(data, s, &rows);
-            let seed = config.seed.wrapping_add(s as u64);
-            let mut opts = config.stream(name);
-            let auto_m = if config.auto_m.enabled && !config.inducing_fixed(name) {
-                let curve = choose_m(config, &opts, name, &specs[s].columns, &y, seed, &check)?;
-                opts.inducing = curve.chosen;
-                Some(curve)
-            } else {
-                None
-            };
-            let fit = |prior: bool, report: bool| {
-                let train_opts = train_options(&opts, prior, seed, opts.iters);
-                fit_stream(name, &specs[s].columns, &y, &train_opts, &|iter, elbo| {
-                    let flow = if report {
-                        events(Event::Iteration {
-                            stream: name,
-                            iter,
-                            max: opts.iters,
-                            elbo,
-                        })
-                    } else {
-                        ControlFlow::Continue(())
-                    };
-                    check(flow)
-                })
-            };
-            let gplvm = fit(opts.prior, true)?;
-            let assignment = gplvm.assign_training();
-            let with_prior = SeparationStats::of(&gplvm, &assignment);
-            let without_prior_model = if opts.compare_without_prior && opts.prior {
-                Some(fit(false, false)?)
-            } else {
-                None
-            };
-            let without_prior = without_prior_model
-                .as_ref()
-                .map(|m| SeparationStats::of(m, &m.assign_training()));
-            let mixture = Mixture::fit(
-                gplvm.params.x_mean.as_ref(),
-                gplvm.params.z.as_ref(),
-                &MixtureOptions::default(),
-            )
-            .map_err(|source| TrainError::Mixture {
-                stream: name.into(),
-                source,
-            })?;
-            if cancelled.load(Ordering::Relaxed) {
-                return Err(TrainError::Cancelled);
-            }
+            let m = run.stream(s)?;
             let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
-            check(events(Event::StreamDone {
-                stream: name,
+            run.check(events(Event::StreamDone {
+                stream: &specs[s].name,
                 done: finished,
                 total: continuous.len(),
             }));
-            Ok((
-                s,
-                StreamModel {
-                    gplvm,
-                    mixture,
-                    with_prior,
-                    without_prior,
-                    without_prior_model,
-                    auto_m,
-                },
-            ))
+            Ok((s, m))
         })
         .collect();
-    if cancelled.load(Ordering::Relaxed) {
-        return Err(TrainError::Cancelled);
-    }
+    run.cancelled()?;
     let mut models: Vec<Option<StreamModel>> = (0..specs.len()).map(|_| None).collect();
     for r in trained {
         let (s, m) = r?;
         models[s] = Some(m);
     }
-    if !check(events(Event::Stage("network"))) {
-        return Err(TrainError::Cancelled);
-    }
-    let discrete = discretise(data, &rows, &models, config.bn.evidence);
-    let soft_used = discrete.soft.iter().any(Option::is_some);
-    let score = match config.bn.score {
-        ScoreName::Bic => Score::Bic,
-        ScoreName::Bdeu => Score::Bdeu(config.bn.ess),
-    };
-    let n = specs.len();
-    let exact = match config.bn.search {
-        SearchName::Auto => n <= MAX_VARS,
-        SearchName::Exact => true,
-        SearchName::HillClimb => false,
-    };
-    let parents = if exact {
-        let opts = ExactOptions {
-            score,
-            max_parents: config.bn.max_parents,
-            blacklist: Vec::new(),
-            whitelist: Vec::new(),
-        };
-        exact_search(&discrete, &opts)
-            .map_err(|e| TrainError::Search(e.to_string()))?
-            .0
-    } else {
-        let mut opts = SearchOptions::new(score);
-        opts.max_parents = Some(config.bn.max_parents);
-        opts.restarts = 2;
-        opts.seed = config.seed;
-        hill_climb(&discrete, &opts)
-            .map_err(|e| TrainError::Search(e.to_string()))?
-            .parents
-    };
-    let est = Estimator::Bdeu(config.bn.parameter_ess);
-    let network = if soft_used {
-        fit_parameters_em(&discrete, &parents, est, "latentbn", 50, 1e-6)
-            .map_err(|e| TrainError::Parameters(e.to_string()))?
-            .network
-    } else {
-        fit_parameters(&discrete, &parents, est, "latentbn")
-    };
-    let search = format!(
-        "{} search, {}, at most {} parents, {} evidence, CPTs: BDeu posterior mean (ess {})",
-        if exact { "exact" } else { "hill-climbing" },
-        score,
-        config.bn.max_parents,
-        if soft_used { "soft (EM)" } else { "hard" },
-        config.bn.parameter_ess
-    );
-    PipelineModel::new(
-        config.clone(),
-        specs.clone(),
-        models,
-        network,
-        search,
-        rows.len(),
-    )
-    .map_err(TrainError::Parameters)
+    run.network(models)
 }
 
-/// One GP-LVM fit of a stream; `keep_going(iteration, bound)` is asked after every optimiser
-/// step and stops the fit when it says no.
+/// Retrains one continuous stream of a trained model with the stream's options in `config`
+/// (the other streams keep their GP-LVMs), then learns the network over all streams again —
+/// what the explorer's "retrain stream" does after M, Q or the prior changed.
+pub fn retrain_stream(
+    data: &Dataset,
+    config: &PipelineConfig,
+    previous: &PipelineModel,
+    stream: &str,
+    events: &(dyn Fn(Event<'_>) -> ControlFlow<()> + Sync),
+) -> Result<PipelineModel, TrainError> {
+    let specs = &data.manifest.streams;
+    if previous.streams.len() != specs.len()
+        || previous
+            .streams
+            .iter()
+            .zip(specs)
+            .any(|(a, b)| a.name != b.name || a.kind != b.kind)
+    {
+        return Err(TrainError::Mismatch);
+    }
+    let s = specs
+        .iter()
+        .position(|x| x.name == stream && x.kind == StreamKind::Continuous)
+        .ok_or_else(|| TrainError::UnknownStream(stream.into()))?;
+    let run = Session::start(data, config, events)?;
+    let model = run.stream(s)?;
+    run.check(events(Event::StreamDone {
+        stream,
+        done: 1,
+        total: 1,
+    }));
+    run.cancelled()?;
+    let mut models = previous.models.clone();
+    models[s] = Some(model);
+    run.network(models)
+}
+
+/// One training job: the data, the configuration, where events go and whether it was
+/// cancelled (any event answered with `Break`, from any thread).
+struct Session<'a> {
+    data: &'a Dataset,
+    config: &'a PipelineConfig,
+    events: &'a (dyn Fn(Event<'_>) -> ControlFlow<()> + Sync),
+    rows: Vec<usize>,
+    cancelled: AtomicBool,
+}
+
+impl<'a> Session<'a> {
+    /// Checks the configuration against the data and reports the `streams` stage.
+    fn start(
+        data: &'a Dataset,
+        config: &'a PipelineConfig,
+        events: &'a (dyn Fn(Event<'_>) -> ControlFlow<()> + Sync),
+    ) -> Result<Session<'a>, TrainError> {
+        let specs = &data.manifest.streams;
+        for name in config.streams.keys() {
+            if !specs
+                .iter()
+                .any(|s| &s.name == name && s.kind == StreamKind::Continuous)
+            {
+                return Err(TrainError::UnknownOverride(name.clone()));
+            }
+        }
+        let rows = data.train_rows();
+        if rows.is_empty() {
+            return Err(TrainError::NoTrainingRows);
+        }
+        let session = Session {
+            data,
+            config,
+            events,
+            rows,
+            cancelled: AtomicBool::new(false),
+        };
+        if !session.check(events(Event::Stage("streams"))) {
+            return Err(TrainError::Cancelled);
+        }
+        Ok(session)
+    }
+
+    /// Records a `Break` answer; whether to go on.
+    fn check(&self, flow: ControlFlow<()>) -> bool {
+        if flow.is_break() {
+            self.cancelled.store(true, Ordering::Relaxed);
+        }
+        !self.cancelled.load(Ordering::Relaxed)
+    }
+
+    fn cancelled(&self) -> Result<(), TrainError> {
+        if self.cancelled.load(Ordering::Relaxed) {
+            Err(TrainError::Cancelled)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Stream `s`'s GP-LVM (after the automatic choice of M when asked), its comparison fit
+    /// without the prior and its latent mixture.
+    fn stream(&self, s: usize) -> Result<StreamModel, TrainError> {
+        let (data, config, events) = (self.data, self.config, self.events);
+        let spec = &data.manifest.streams[s];
+        let name = spec.name.as_str();
+        let y = rows_of(data, s, &self.rows);
+        let seed = config.seed.wrapping_add(s as u64);
+        let mut opts = config.stream(name);
+        let check = |flow: ControlFlow<()>| self.check(flow);
+        let auto_m = if config.auto_m.enabled && !config.inducing_fixed(name) {
+            let curve = choose_m(config, &opts, name, &spec.columns, &y, seed, &check)?;
+            opts.inducing = curve.chosen;
+            Some(curve)
+        } else {
+            None
+        };
+        let fit = |prior: bool, report: bool| {
+            let train_opts = train_options(&opts, prior, seed, opts.iters);
+            fit_stream(name, &spec.columns, &y, &train_opts, &|p| {
+                let flow = if report {
+                    events(Event::Iteration {
+                        stream: name,
+                        iter: p.iter,
+                        max: opts.iters,
+                        elbo: p.elbo,
+                        params: p.params,
+                    })
+                } else {
+                    ControlFlow::Continue(())
+                };
+                self.check(flow)
+            })
+        };
+        let gplvm = fit(opts.prior, true)?;
+        let assignment = gplvm.assign_training();
+        let with_prior = SeparationStats::of(&gplvm, &assignment);
+        let without_prior_model = if opts.compare_without_prior && opts.prior {
+            Some(fit(false, false)?)
+        } else {
+            None
+        };
+        let without_prior = without_prior_model
+            .as_ref()
+            .map(|m| SeparationStats::of(m, &m.assign_training()));
+        let mixture = Mixture::fit(
+            gplvm.params.x_mean.as_ref(),
+            gplvm.params.z.as_ref(),
+            &MixtureOptions::default(),
+        )
+        .map_err(|source| TrainError::Mixture {
+            stream: name.into(),
+            source,
+        })?;
+        self.cancelled()?;
+        Ok(StreamModel {
+            gplvm,
+            mixture,
+            with_prior,
+            without_prior,
+            without_prior_model,
+            auto_m,
+        })
+    }
+
+    /// The network's structure and parameters over all streams, and the assembled model.
+    fn network(&self, models: Vec<Option<StreamModel>>) -> Result<PipelineModel, TrainError> {
+        let (data, config) = (self.data, self.config);
+        if !self.check((self.events)(Event::Stage("network"))) {
+            return Err(TrainError::Cancelled);
+        }
+        let specs = &data.manifest.streams;
+        let discrete = discretise(data, &self.rows, &models, config.bn.evidence);
+        let soft_used = discrete.soft.iter().any(Option::is_some);
+        let score = match config.bn.score {
+            ScoreName::Bic => Score::Bic,
+            ScoreName::Bdeu => Score::Bdeu(config.bn.ess),
+        };
+        let n = specs.len();
+        let exact = match config.bn.search {
+            SearchName::Auto => n <= MAX_VARS,
+            SearchName::Exact => true,
+            SearchName::HillClimb => false,
+        };
+        let parents = if exact {
+            let opts = ExactOptions {
+                score,
+                max_parents: config.bn.max_parents,
+                blacklist: Vec::new(),
+                whitelist: Vec::new(),
+            };
+            exact_search(&discrete, &opts)
+                .map_err(|e| TrainError::Search(e.to_string()))?
+                .0
+        } else {
+            let mut opts = SearchOptions::new(score);
+            opts.max_parents = Some(config.bn.max_parents);
+            opts.restarts = 2;
+            opts.seed = config.seed;
+            hill_climb(&discrete, &opts)
+                .map_err(|e| TrainError::Search(e.to_string()))?
+                .parents
+        };
+        let est = Estimator::Bdeu(config.bn.parameter_ess);
+        let network = if soft_used {
+            fit_parameters_em(&discrete, &parents, est, "latentbn", 50, 1e-6)
+                .map_err(|e| TrainError::Parameters(e.to_string()))?
+                .network
+        } else {
+            fit_parameters(&discrete, &parents, est, "latentbn")
+        };
+        let search = format!(
+            "{} search, {}, at most {} parents, {} evidence, CPTs: BDeu posterior mean (ess {})",
+            if exact { "exact" } else { "hill-climbing" },
+            score,
+            config.bn.max_parents,
+            if soft_used { "soft (EM)" } else { "hard" },
+            config.bn.parameter_ess
+        );
+        PipelineModel::new(
+            config.clone(),
+            specs.clone(),
+            models,
+            network,
+            search,
+            self.rows.len(),
+        )
+        .map_err(TrainError::Parameters)
+    }
+}
+
+/// One GP-LVM fit of a stream; `keep_going(progress)` is asked after every optimiser step and
+/// stops the fit when it says no.
 fn fit_stream(
     name: &str,
     columns: &[String],
     y: &Mat<f64>,
     opts: &TrainOptions,
-    keep_going: &dyn Fn(usize, f64) -> bool,
+    keep_going: &dyn Fn(&Progress<'_>) -> bool,
 ) -> Result<GplvmModel, TrainError> {
     GplvmModel::train(columns.to_vec(), y.as_ref(), opts, |p| {
-        if keep_going(p.iter, p.elbo) {
+        if keep_going(p) {
             ControlFlow::Continue(())
         } else {
             ControlFlow::Break(())
@@ -317,7 +410,7 @@ fn choose_m(
             ..opts.clone()
         };
         let train_opts = train_options(&o, opts.prior, seed, config.auto_m.iters);
-        let model = fit_stream(name, columns, y, &train_opts, &|_, _| {
+        let model = fit_stream(name, columns, y, &train_opts, &|_| {
             check(ControlFlow::Continue(()))
         })?;
         let a = model.assign_training();

@@ -1,0 +1,232 @@
+//! The explorer's background jobs: train everything, retrain one stream, load a run — each
+//! ending in a [`Trained`] run with what the views need precomputed (evaluation, training
+//! states, meshes, the affordance cells), so nothing slow happens on the UI thread.
+
+use super::settings::Source;
+use crate::bn::DiscreteData;
+use crate::dataset::Dataset;
+use crate::figures::affordance::{self, AffordanceView};
+use crate::figures::headless::Headless;
+use crate::figures::latent::LatentView;
+use crate::figures::render3d::Renderer3d;
+use crate::grasp::generate;
+use crate::grasp::mesh::Mesh;
+use crate::pipeline::config::EvidenceMode;
+use crate::pipeline::train::discretise;
+use crate::pipeline::worker::Context;
+use crate::pipeline::{
+    Evaluation, Event, PipelineConfig, PipelineModel, RunDir, evaluate, retrain_stream, train,
+};
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+
+/// The job's side of the worker.
+pub type Ctx = Context<Progress, Trained>;
+
+/// How often (in optimiser steps) a training stream's latent space is sent to the UI.
+pub const LIVE_EVERY: usize = 10;
+
+/// What a job reports while it runs.
+#[derive(Clone, Debug)]
+pub enum Progress {
+    Stage(String),
+    Iteration {
+        stream: String,
+        iter: usize,
+        max: usize,
+        elbo: f64,
+    },
+    /// A training stream's latent space after `iter` steps (no background yet).
+    Latent {
+        stream: String,
+        view: Box<LatentView>,
+    },
+}
+
+/// A trained (or loaded) run and what the views draw from it.
+pub struct Trained {
+    pub model: PipelineModel,
+    pub evaluation: Evaluation,
+    pub data: Dataset,
+    pub data_dir: PathBuf,
+    /// The training rows (indices into the dataset) and their states in every stream.
+    pub rows: Vec<usize>,
+    pub states: DiscreteData,
+    /// The first object of each class with its mesh (Fig. 2's rows).
+    pub meshes: Vec<(String, Mesh)>,
+    /// Fig. 2's cells, or why there are none.
+    pub affordance: Result<AffordanceView, String>,
+}
+
+/// Side length of an affordance cell in the app, pixels.
+const CELL: u32 = 192;
+
+impl Trained {
+    /// Evaluates a model on its data and prepares the views.
+    pub fn new(model: PipelineModel, data: Dataset, data_dir: PathBuf) -> Result<Trained, String> {
+        let evaluation = evaluate(&model, &data).map_err(|e| format!("evaluation: {e}"))?;
+        Ok(Self::with_evaluation(model, evaluation, data, data_dir))
+    }
+
+    fn with_evaluation(
+        model: PipelineModel,
+        evaluation: Evaluation,
+        data: Dataset,
+        data_dir: PathBuf,
+    ) -> Trained {
+        let rows = data.train_rows();
+        let states = discretise(&data, &rows, &model.models, EvidenceMode::Hard);
+        let run = crate::figures::Run {
+            model: &model,
+            evaluation: &evaluation,
+            data: Some((&data, &data_dir)),
+        };
+        let meshes = run.meshes().unwrap_or_default();
+        let affordance = render_affordance(&evaluation, &meshes);
+        Trained {
+            model,
+            evaluation,
+            data,
+            data_dir,
+            rows,
+            states,
+            meshes,
+            affordance,
+        }
+    }
+
+    /// The figures' view of this run.
+    pub fn run(&self) -> crate::figures::Run<'_> {
+        crate::figures::Run {
+            model: &self.model,
+            evaluation: &self.evaluation,
+            data: Some((&self.data, &self.data_dir)),
+        }
+    }
+}
+
+/// Fig. 2's cells on an offscreen device.
+fn render_affordance(
+    evaluation: &Evaluation,
+    meshes: &[(String, Mesh)],
+) -> Result<AffordanceView, String> {
+    let a = evaluation
+        .affordance
+        .as_ref()
+        .ok_or("this run has no affordance maps (it needs objects and a 3-D position stream)")?;
+    if meshes.is_empty() {
+        return Err("the dataset lists no object meshes".into());
+    }
+    let h = Headless::new().map_err(|e| e.to_string())?;
+    let r3 = Renderer3d::new(h.device());
+    affordance::render(&r3, h.device(), h.queue(), a, meshes, CELL).map_err(|e| e.to_string())
+}
+
+/// Loads or generates the data of `source`; the built-in world is written to `workdir`.
+fn load_source(ctx: &Ctx, source: &Source, workdir: &Path) -> Result<(Dataset, PathBuf), String> {
+    match source {
+        Source::World(world) => {
+            let _ = ctx.send(Progress::Stage("grasp world".into()));
+            let w = generate(world, &|_, _| {}).map_err(|e| e.to_string())?;
+            w.save(workdir)
+                .map_err(|e| format!("{}: cannot write the grasp world: {e}", workdir.display()))?;
+            Ok((w.dataset, workdir.to_path_buf()))
+        }
+        Source::Directory(dir) => {
+            let _ = ctx.send(Progress::Stage("reading data".into()));
+            Ok((Dataset::load(dir).map_err(|e| e.to_string())?, dir.clone()))
+        }
+    }
+}
+
+/// Training's events as the UI's progress reports (and the UI's cancel as `Break`).
+fn forward<'a>(ctx: &'a Ctx) -> impl Fn(Event<'_>) -> ControlFlow<()> + Sync + 'a {
+    move |e| match e {
+        Event::Stage(s) => ctx.send(Progress::Stage(s.into())),
+        Event::Iteration {
+            stream,
+            iter,
+            max,
+            elbo,
+            params,
+        } => {
+            if iter % LIVE_EVERY == 0 {
+                let view = LatentView::live(params, &format!("{stream}: training, step {iter}"));
+                ctx.send(Progress::Latent {
+                    stream: stream.into(),
+                    view: Box::new(view),
+                })?;
+            }
+            ctx.send(Progress::Iteration {
+                stream: stream.into(),
+                iter,
+                max,
+                elbo,
+            })
+        }
+        Event::StreamDone { .. } => ctx.flow(),
+    }
+}
+
+/// Trains everything on `source`.
+pub fn train_all(
+    ctx: &Ctx,
+    source: &Source,
+    workdir: &Path,
+    config: &PipelineConfig,
+) -> Result<Trained, String> {
+    let (data, dir) = load_source(ctx, source, workdir)?;
+    let model = train(&data, config, &forward(ctx)).map_err(|e| e.to_string())?;
+    let _ = ctx.send(Progress::Stage("evaluation".into()));
+    Trained::new(model, data, dir)
+}
+
+/// Retrains `stream` of `previous` with its options in `config`, then the network.
+pub fn train_one(
+    ctx: &Ctx,
+    previous: &Trained,
+    config: &PipelineConfig,
+    stream: &str,
+) -> Result<Trained, String> {
+    let model = retrain_stream(
+        &previous.data,
+        config,
+        &previous.model,
+        stream,
+        &forward(ctx),
+    )
+    .map_err(|e| e.to_string())?;
+    let _ = ctx.send(Progress::Stage("evaluation".into()));
+    Trained::new(model, previous.data.clone(), previous.data_dir.clone())
+}
+
+/// Loads a run directory; its data is `dir/data` when there is one, else `data`.
+pub fn load_run(ctx: &Ctx, dir: &Path, data: Option<&Path>) -> Result<Trained, String> {
+    let _ = ctx.send(Progress::Stage("loading".into()));
+    let own = dir.join("data").join(crate::dataset::MANIFEST).is_file();
+    let r = RunDir::load(dir, if own { None } else { data }).map_err(|e| e.to_string())?;
+    let (data, data_dir) = r
+        .data
+        .ok_or_else(|| format!("{}: the run has no data directory beside it", dir.display()))?;
+    if data.manifest.streams.len() != r.model.streams.len()
+        || data
+            .manifest
+            .streams
+            .iter()
+            .zip(&r.model.streams)
+            .any(|(a, b)| a.name != b.name)
+    {
+        return Err(format!(
+            "{}: the model's streams are not those of {}",
+            dir.display(),
+            data_dir.display()
+        ));
+    }
+    let _ = ctx.send(Progress::Stage("preparing views".into()));
+    Ok(Trained::with_evaluation(
+        r.model,
+        r.evaluation,
+        data,
+        data_dir,
+    ))
+}

@@ -1,0 +1,211 @@
+//! The network view: the learned graph with every node's posterior as bars; clicking a node
+//! selects it, and the evidence panel sets a state, a soft (likelihood) distribution or
+//! nothing. The posteriors come from one junction-tree propagation per change of evidence.
+
+use super::job::Trained;
+use crate::figures::graph::{self, GraphView};
+use crate::jtree::Evidence;
+use egui::{Sense, Ui, WidgetInfo};
+use std::collections::BTreeMap;
+
+/// Every stream's posterior, or why the evidence has none.
+pub type Marginals = Result<Vec<Vec<f64>>, String>;
+
+/// The panel's state.
+#[derive(Default)]
+pub struct NetworkPanel {
+    /// Evidence by stream.
+    pub evidence: BTreeMap<usize, Evidence>,
+    /// The node whose evidence the side panel edits.
+    pub selected: Option<usize>,
+    view: Option<(u64, GraphView)>,
+    /// Posteriors of the current evidence (or why there are none), for the run generation.
+    posteriors: Option<(u64, Marginals)>,
+}
+
+impl NetworkPanel {
+    /// Forgets evidence and caches (a new run).
+    pub fn reset(&mut self) {
+        *self = NetworkPanel::default();
+    }
+
+    /// The posterior of every stream given the evidence.
+    pub fn posteriors(&mut self, t: &Trained, generation: u64) -> &Marginals {
+        if self
+            .posteriors
+            .as_ref()
+            .is_none_or(|(g, _)| *g != generation)
+        {
+            let ev: Vec<(usize, Evidence)> =
+                self.evidence.iter().map(|(&v, e)| (v, e.clone())).collect();
+            let p = t.model.marginals(&ev).map_err(|e| e.to_string());
+            self.posteriors = Some((generation, p));
+        }
+        &self.posteriors.as_ref().expect("just set").1
+    }
+
+    fn changed(&mut self) {
+        self.posteriors = None;
+    }
+
+    /// The graph with posterior bars; nodes are buttons (named after their stream).
+    pub fn ui(&mut self, ui: &mut Ui, t: &Trained, generation: u64) {
+        if self.view.as_ref().is_none_or(|(g, _)| *g != generation) {
+            let groups: Vec<String> = t.model.streams.iter().map(|s| s.group.clone()).collect();
+            let v = GraphView::new(
+                &t.model.network,
+                &groups,
+                "learned network: click a node to set evidence",
+            );
+            self.view = Some((generation, v));
+        }
+        let posteriors = self.posteriors(t, generation).as_ref().ok().cloned();
+        let (_, view) = self.view.as_mut().expect("just set");
+        view.posteriors = posteriors;
+        let rect = ui.available_rect_before_wrap();
+        let painter = ui.painter_at(rect);
+        graph::paint(&painter, rect, view);
+        let mut clicked = None;
+        for (v, r) in view.node_rects(rect).into_iter().enumerate() {
+            let name = view.names[v].clone();
+            let response = ui.interact(r, ui.scope_id().with(("node", v)), Sense::click());
+            response.widget_info(|| WidgetInfo::labeled(egui::Role::Button, true, &name));
+            if self.selected == Some(v) || self.evidence.contains_key(&v) {
+                let colour = if self.evidence.contains_key(&v) {
+                    egui::Color32::from_rgb(200, 30, 30)
+                } else {
+                    ui.visuals().selection.stroke.color
+                };
+                painter.rect_stroke(
+                    r.expand(3.0),
+                    8.0,
+                    egui::Stroke::new(2.5, colour),
+                    egui::StrokeKind::Outside,
+                );
+            }
+            if response.clicked() {
+                clicked = Some(v);
+            }
+            response.on_hover_text(format!("{name}: click to set evidence"));
+        }
+        if let Some(v) = clicked {
+            self.selected = Some(v);
+        }
+    }
+
+    /// The evidence editor of the selected node, and the posterior of each stream in numbers.
+    pub fn side(&mut self, ui: &mut Ui, t: &Trained, generation: u64) {
+        ui.heading("Evidence");
+        if self.evidence.is_empty() {
+            ui.label("none: the bars are the prior marginals");
+        }
+        let mut clear = None;
+        for (&v, e) in &self.evidence {
+            ui.horizontal(|ui| {
+                let name = &t.model.streams[v].name;
+                let states = &t.model.network.vars[v].states;
+                let text = match e {
+                    Evidence::Hard(k) => format!("{name} = {}", states[*k]),
+                    _ => format!("{name}: soft"),
+                };
+                ui.label(text);
+                if ui
+                    .small_button("×")
+                    .on_hover_text(format!("Clear the evidence on {name}"))
+                    .clicked()
+                {
+                    clear = Some(v);
+                }
+            });
+        }
+        if let Some(v) = clear {
+            self.evidence.remove(&v);
+            self.changed();
+        }
+        if !self.evidence.is_empty()
+            && ui
+                .button("Clear all")
+                .on_hover_text("Remove every piece of evidence")
+                .clicked()
+        {
+            self.evidence.clear();
+            self.changed();
+        }
+        if let Err(e) = self.posteriors(t, generation) {
+            ui.colored_label(ui.visuals().error_fg_color, e.clone());
+        }
+        ui.separator();
+        let Some(v) = self.selected else {
+            ui.label("Click a node to set its evidence.");
+            return;
+        };
+        let name = t.model.streams[v].name.clone();
+        let states = t.model.network.vars[v].states.clone();
+        ui.strong(&name);
+        let mut changed = false;
+        if ui
+            .selectable_label(
+                !self.evidence.contains_key(&v),
+                format!("no evidence on {name}"),
+            )
+            .on_hover_text("Leave this stream unobserved")
+            .clicked()
+        {
+            self.evidence.remove(&v);
+            changed = true;
+        }
+        egui::ScrollArea::vertical()
+            .max_height(260.0)
+            .show(ui, |ui| {
+                for (k, s) in states.iter().enumerate() {
+                    let on = matches!(self.evidence.get(&v), Some(Evidence::Hard(h)) if *h == k);
+                    if ui
+                        .selectable_label(on, format!("{name} = {s}"))
+                        .on_hover_text("Observe this state (hard evidence)")
+                        .clicked()
+                    {
+                        self.evidence.insert(v, Evidence::Hard(k));
+                        changed = true;
+                    }
+                }
+            });
+        let soft = matches!(self.evidence.get(&v), Some(Evidence::Virtual(_)));
+        if ui
+            .selectable_label(soft, format!("{name}: soft evidence"))
+            .on_hover_text(
+                "A likelihood over the states (virtual evidence), e.g. a GP-LVM's soft assignment",
+            )
+            .clicked()
+            && !soft
+        {
+            self.evidence
+                .insert(v, Evidence::Virtual(vec![1.0; states.len()]));
+            changed = true;
+        }
+        if let Some(Evidence::Virtual(w)) = self.evidence.get_mut(&v) {
+            for (k, s) in states.iter().enumerate() {
+                changed |= ui
+                    .add(egui::Slider::new(&mut w[k], 0.0..=1.0).text(format!("λ({s})")))
+                    .on_hover_text("Relative likelihood of this state")
+                    .changed();
+            }
+        }
+        if changed {
+            self.changed();
+        }
+        ui.separator();
+        if let Ok(p) = self.posteriors(t, generation) {
+            ui.label(format!("p({name} | evidence)"));
+            for (s, q) in states.iter().zip(&p[v]) {
+                ui.horizontal(|ui| {
+                    ui.add(
+                        egui::ProgressBar::new(*q as f32)
+                            .desired_width(120.0)
+                            .text(format!("{q:.3}")),
+                    );
+                    ui.label(s);
+                });
+            }
+        }
+    }
+}
