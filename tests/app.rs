@@ -98,7 +98,15 @@ fn trains_in_the_background_while_frames_keep_coming_and_cancel_stops_it() {
         std::thread::sleep(Duration::from_millis(5));
     }
     assert!(matches!(h.state().status, Status::Cancelled));
+    // The worker itself stops at its next optimiser step.
+    let t = Instant::now();
+    assert!(
+        h.state_mut().shutdown(Duration::from_secs(1)),
+        "the worker did not stop"
+    );
+    assert!(t.elapsed() < Duration::from_secs(1));
     // Closing during training: the jobs end within a second.
+    h.run();
     h.get_by_label("Retrain").click();
     h.step();
     assert!(h.state().training());
@@ -226,6 +234,21 @@ fn a_failing_job_is_a_message_and_the_app_goes_on() {
     h.run();
     let shown = h.query_by_label_contains("training failed").is_some();
     assert!(shown, "the failure is not on screen");
+    // A panic inside a job is a message too.
+    h.state_mut()
+        .run_job("injected", |_| panic!("injected failure in training"));
+    let start = Instant::now();
+    while h.state().training() {
+        assert!(start.elapsed() < Duration::from_secs(10));
+        h.step();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let Status::Failed(m) = &h.state().status else {
+        panic!("the panic was not reported");
+    };
+    assert!(m.contains("panicked: injected failure"), "{m}");
+    h.run();
+    assert!(h.query_by_label_contains("injected failure").is_some());
     // The app goes on: train the built-in world instead.
     h.state_mut().settings.source = small(&dir).source;
     h.get_by_label("Retrain").click();
@@ -233,5 +256,84 @@ fn a_failing_job_is_a_message_and_the_app_goes_on() {
     assert!(h.state().training());
     train_to_end(&mut h);
     assert!(h.state().trained.is_some());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Steps until the file job ends; its message.
+fn file_job(h: &mut Harness<'_, Explorer>) -> (String, bool) {
+    let start = Instant::now();
+    while h.state().busy_with_files() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the file job did not end"
+        );
+        h.step();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    h.state().message.clone().expect("a message")
+}
+
+#[test]
+fn save_load_and_export_from_the_file_menu() {
+    use latentbn::app::files::Purpose;
+    let dir = scratch("app-files");
+    let mut h = harness(small(&dir));
+    train_to_end(&mut h);
+    let before = h.state().trained.clone().unwrap();
+    // Ctrl+S opens the dialog; the path is typed and confirmed.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+    h.run();
+    assert!(h.query_by_label("Save the run into a directory").is_some());
+    h.state_mut().chosen(Purpose::SaveRun, dir.join("saved"));
+    let (m, failed) = file_job(&mut h);
+    assert!(!failed, "{m}");
+    assert!(
+        dir.join("saved/model.json").is_file() && dir.join("saved/data/streams.json").is_file()
+    );
+    // The saved run is what `latentbn infer` reads.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_latentbn"))
+        .args(["infer", "--model"])
+        .arg(dir.join("saved"))
+        .args(["--evidence", "obcl=glass", "--target", "task", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Loading it back gives the same model.
+    h.state_mut().chosen(Purpose::LoadRun, dir.join("saved"));
+    h.step();
+    train_to_end(&mut h);
+    let after = h.state().trained.clone().unwrap();
+    assert!(!std::sync::Arc::ptr_eq(&before, &after));
+    let task = after.model.stream("task").unwrap();
+    let obcl = after.model.stream("obcl").unwrap();
+    let glass = after.model.state(obcl, "glass").unwrap();
+    let ev = [(obcl, latentbn::jtree::Evidence::Hard(glass))];
+    assert_eq!(
+        before.model.posterior(&ev, task).unwrap(),
+        after.model.posterior(&ev, task).unwrap()
+    );
+    // A directory without a run is a message, and the loaded run stays.
+    h.state_mut()
+        .chosen(Purpose::LoadRun, dir.join("nothing-here"));
+    h.step();
+    let start = Instant::now();
+    while h.state().training() {
+        assert!(start.elapsed() < Duration::from_secs(10));
+        h.step();
+    }
+    assert!(matches!(&h.state().status, Status::Failed(m) if m.contains("nothing-here")));
+    assert!(h.state().trained.is_some());
+    // Export: every figure.
+    h.state_mut()
+        .chosen(Purpose::ExportAll, dir.join("figures"));
+    let (m, failed) = file_job(&mut h);
+    assert!(!failed, "{m}");
+    let pngs = std::fs::read_dir(dir.join("figures")).unwrap().count();
+    assert!(m.contains(&format!("{pngs} figures")), "{m}");
+    assert!(pngs >= 10, "{pngs} figures");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -164,6 +164,15 @@ fn forward<'a>(ctx: &'a Ctx) -> impl Fn(Event<'_>) -> ControlFlow<()> + Sync + '
                 elbo,
             })
         }
+        Event::Candidate {
+            stream,
+            m,
+            index,
+            of,
+        } => ctx.send(Progress::Stage(format!(
+            "streams · {stream}: automatic M, trying M = {m} ({}/{of})",
+            index + 1
+        ))),
         Event::StreamDone { .. } => ctx.flow(),
     }
 }

@@ -34,7 +34,7 @@ use egui::{Key, KeyboardShortcut, Modifiers};
 use files::{Answer, Dialog, Purpose};
 use std::collections::BTreeMap;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Where training stands.
 pub enum Status {
@@ -48,11 +48,15 @@ pub enum Status {
     Failed(String),
 }
 
+/// How often the UI redraws while a job runs.
+const REFRESH: Duration = Duration::from_millis(250);
+
 const OPEN: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
 const LOAD: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::L);
 const SAVE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
 const EXPORT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::E);
 const RETRAIN: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::R);
+const QUIT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Q);
 const CANCEL: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::Escape);
 
 /// The explorer: data, training, views.
@@ -67,9 +71,15 @@ pub struct Explorer {
     /// Counts trained runs: views made from an older run are remade.
     generation: u64,
     worker: Option<Worker<Progress, Trained>>,
+    /// A cancelled job still finishing its current step (its result is dropped); the next job
+    /// waits for it on its own thread, so the two never write the same files at once.
+    retired: Option<Worker<Progress, Trained>>,
     side_job: Option<Worker<(), String>>,
-    /// The latest latent space of each stream while it trains.
-    live: BTreeMap<String, LatentView>,
+    /// The latest latent space of each stream while it trains, and when it came.
+    live: BTreeMap<String, (Instant, LatentView)>,
+    /// The stream whose moving latent space is shown when the selected one has none: kept
+    /// while it keeps moving (two streams train at once; switching would flicker).
+    live_stream: Option<String>,
     dialog: Option<Dialog>,
     pub latent: latent::LatentPanel,
     pub network: network::NetworkPanel,
@@ -87,8 +97,10 @@ impl Explorer {
             message: None,
             generation: 0,
             worker: None,
+            retired: None,
             side_job: None,
             live: BTreeMap::new(),
+            live_stream: None,
             dialog: None,
             latent: Default::default(),
             network: Default::default(),
@@ -98,21 +110,29 @@ impl Explorer {
         e
     }
 
-    /// Starts a background job (stopping the one running).
-    fn start(
+    /// Starts a background job producing a run (cancelling the one running; the new job
+    /// starts once the old one has ended). Training, retraining and loading go through here;
+    /// so can any other job (tests inject failures with it).
+    pub fn run_job(
         &mut self,
         stage: &str,
         job: impl FnOnce(&job::Ctx) -> Result<Trained, String> + Send + 'static,
     ) {
-        if let Some(mut w) = self.worker.take() {
-            w.stop(Duration::from_secs(1));
+        let previous = self.worker.take().or_else(|| self.retired.take());
+        if let Some(p) = &previous {
+            p.cancel();
         }
         self.live.clear();
         self.status = Status::Training {
             stage: stage.into(),
             last: None,
         };
-        self.worker = Some(Worker::spawn(job));
+        self.worker = Some(Worker::spawn(move |ctx| {
+            if let Some(mut p) = previous {
+                p.stop(Duration::from_secs(600));
+            }
+            job(ctx)
+        }));
     }
 
     /// (Re)trains everything in the background.
@@ -122,7 +142,7 @@ impl Explorer {
             self.settings.workdir.clone(),
             self.settings.config.clone(),
         );
-        self.start("starting", move |ctx| {
+        self.run_job("starting", move |ctx| {
             job::train_all(ctx, &source, &workdir, &config)
         });
     }
@@ -133,7 +153,7 @@ impl Explorer {
             return;
         };
         let (config, stream) = (self.settings.config.clone(), stream.to_string());
-        self.start("starting", move |ctx| {
+        self.run_job("starting", move |ctx| {
             job::train_one(ctx, &t, &config, &stream)
         });
     }
@@ -149,15 +169,20 @@ impl Explorer {
     pub fn load_run(&mut self, dir: std::path::PathBuf) {
         let data = self.trained.as_ref().map(|t| t.data_dir.clone());
         self.settings.run_dir = dir.clone();
-        self.start("loading", move |ctx| {
+        self.run_job("loading", move |ctx| {
             job::load_run(ctx, &dir, data.as_deref())
         });
     }
 
-    /// Asks the worker to stop (it reports `Cancelled` within a second).
+    /// Cancels training: the UI is free at once (status `Cancelled`); the worker stops at its
+    /// next check — the next optimiser step of a fit, or the end of data generation or
+    /// evaluation (about a second at most in a release build).
     pub fn cancel(&mut self) {
-        if let Some(w) = &self.worker {
+        if let Some(w) = self.worker.take() {
             w.cancel();
+            self.retired = Some(w);
+            self.live.clear();
+            self.status = Status::Cancelled;
         }
     }
 
@@ -165,9 +190,9 @@ impl Explorer {
     /// file is left half-written); whether they ended.
     pub fn shutdown(&mut self, timeout: Duration) -> bool {
         self.cancel();
-        let training = self.worker.take().is_none_or(|mut w| w.stop(timeout));
+        let retired = self.retired.take().is_none_or(|mut w| w.stop(timeout));
         let files = self.side_job.take().is_none_or(|mut w| w.stop(timeout));
-        training && files
+        retired && files
     }
 
     /// Whether a training job is running.
@@ -188,7 +213,7 @@ impl Explorer {
 
     /// The latest latent space of a stream still training.
     pub fn live_view(&self, stream: &str) -> Option<&LatentView> {
-        self.live.get(stream)
+        self.live.get(stream).map(|(_, v)| v)
     }
 
     /// Runs `f` on the trained run on the file worker.
@@ -221,11 +246,28 @@ impl Explorer {
                     }
                 }
                 Report::Event(Progress::Latent { stream, view }) => {
-                    self.live.insert(stream, *view);
+                    let stale = self.live_stream.as_ref().is_none_or(|s| {
+                        self.live
+                            .get(s)
+                            .is_none_or(|(at, _)| at.elapsed() > Duration::from_secs(1))
+                    });
+                    if stale {
+                        self.live_stream = Some(stream.clone());
+                    }
+                    self.live.insert(stream, (Instant::now(), *view));
                 }
-                Report::Done(t) => self.finished(t),
-                Report::Failed(m) => self.status = Status::Failed(m),
-                Report::Cancelled => self.status = Status::Cancelled,
+                Report::Done(t) => {
+                    self.worker = None;
+                    self.finished(t);
+                }
+                Report::Failed(m) => {
+                    self.worker = None;
+                    self.status = Status::Failed(m);
+                }
+                Report::Cancelled => {
+                    self.worker = None;
+                    self.status = Status::Cancelled;
+                }
             }
         }
         if let Some(r) = self.side_job.as_ref().and_then(Worker::poll) {
@@ -283,7 +325,9 @@ impl Explorer {
         self.frames += 1;
         self.poll();
         if self.training() || self.side_job.is_some() {
-            ui.ctx().request_repaint_after(Duration::from_millis(50));
+            // Progress a few times a second: without a GPU every frame is drawn in software
+            // (≈0.1 s of CPU here), time taken from training. Input still repaints at once.
+            ui.ctx().request_repaint_after(REFRESH);
         }
         self.shortcuts(ui.ctx());
         egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
@@ -329,6 +373,9 @@ impl Explorer {
             self.ask(Purpose::SaveRun);
         } else if pressed(&EXPORT) {
             self.ask(Purpose::ExportAll);
+        } else if pressed(&QUIT) {
+            // As closing the window: the host's exit path stores settings and stops the jobs.
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         } else if pressed(&RETRAIN) && !self.training() {
             self.retrain();
         } else if pressed(&CANCEL) && self.training() {
@@ -448,6 +495,16 @@ impl Explorer {
                     has_run && files_free,
                 ) {
                     self.ask(Purpose::ExportAll);
+                }
+                ui.separator();
+                if item(
+                    ui,
+                    "Quit",
+                    &QUIT,
+                    "Close the window (training is stopped)",
+                    true,
+                ) {
+                    ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
                 }
             });
             ui.menu_button("Train", |ui| {
@@ -653,29 +710,18 @@ impl Explorer {
     }
 
     fn central(&mut self, ui: &mut egui::Ui) {
-        let live = self
-            .training()
-            .then(|| {
-                let training = match &self.status {
-                    Status::Training {
-                        last: Some((s, ..)),
-                        ..
-                    } => Some(s.clone()),
-                    _ => None,
-                };
-                self.settings
-                    .stream
-                    .as_ref()
-                    .and_then(|s| self.live.get(s))
-                    .or_else(|| training.and_then(|s| self.live.get(&s)))
-                    .cloned()
-            })
-            .flatten();
-        if self.settings.view == View::Latent
-            && let Some(view) = &live
-        {
-            latent::live(ui, view);
-            return;
+        // While training, the shown stream's moving latent space (or the one in training).
+        if self.settings.view == View::Latent && self.training() {
+            let live = self
+                .settings
+                .stream
+                .as_deref()
+                .and_then(|s| self.live_view(s))
+                .or_else(|| self.live_stream.as_deref().and_then(|s| self.live_view(s)));
+            if let Some(view) = live {
+                latent::live(ui, view);
+                return;
+            }
         }
         let Some(t) = self.trained.clone() else {
             ui.centered_and_justified(|ui| {

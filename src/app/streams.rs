@@ -63,6 +63,11 @@ pub fn ui(
     ui.heading(format!("{name}: GP-LVM"));
     let mut opts = config.stream(name);
     let automatic = config.auto_m.enabled && !config.inducing_fixed(name);
+    let trained_m = m.gplvm.params.m();
+    if automatic {
+        // The slider shows what the automatic choice took.
+        opts.inducing = trained_m;
+    }
     let before = (opts.clone(), automatic);
     let mut auto = automatic;
     ui.add(egui::Slider::new(&mut opts.latent, 1..=5).text("Q"))
@@ -113,7 +118,6 @@ pub fn ui(
             compare_without_prior: Some(opts.compare_without_prior),
         };
     }
-    let trained_m = m.gplvm.params.m();
     let pending = opts.latent != m.gplvm.params.q()
         || (!auto && opts.inducing != trained_m)
         || opts.prior != m.gplvm.options.prior.is_some();

@@ -122,7 +122,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             } if iter % 50 == 0 => {
                 bar.set_message(format!("{stream}: iteration {iter}, bound {elbo:.1}"));
             }
-            Event::Iteration { .. } => {}
+            Event::Iteration { .. } | Event::Candidate { .. } => {}
         }
         ControlFlow::Continue(())
     })?;

@@ -254,11 +254,37 @@ pub fn paint_window(
         &format!("latent dimension {}", view.dims[0] + 1),
         &format!("latent dimension {}", view.dims[1] + 1),
     );
-    // Colour bar: the variance scale.
     let bar = Rect::from_min_size(
         pos2(axes.rect.right() + 14.0, axes.rect.top()),
         vec2(12.0, axes.rect.height()),
     );
+    if view.grid > 0 {
+        variance_bar(p, bar);
+    }
+    if let Some((_, names)) = &view.colour_by {
+        let entries: Vec<(String, Color32)> = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (n.clone(), CATEGORY[i % CATEGORY.len()]))
+            .collect();
+        legend(p, pos2(bar.right() + 34.0, axes.rect.top()), &entries);
+    }
+    let note = format!(
+        "{} points · {} inducing points (red crosses)",
+        view.points.len(),
+        view.inducing.len()
+    );
+    p.text(
+        pos2(axes.rect.center().x, axes.rect.bottom() + 42.0),
+        Align2::CENTER_TOP,
+        note,
+        font(10.0),
+        mix(INK, PAPER, 0.35),
+    );
+}
+
+/// The colour bar of the variance background in `bar`.
+fn variance_bar(p: &Painter, bar: Rect) {
     let steps = 40;
     for s in 0..steps {
         let t0 = s as f32 / steps as f32;
@@ -291,26 +317,6 @@ pub fn paint_window(
         "variance",
         font(10.0),
         INK,
-    );
-    if let Some((_, names)) = &view.colour_by {
-        let entries: Vec<(String, Color32)> = names
-            .iter()
-            .enumerate()
-            .map(|(i, n)| (n.clone(), CATEGORY[i % CATEGORY.len()]))
-            .collect();
-        legend(p, pos2(bar.right() + 34.0, axes.rect.top()), &entries);
-    }
-    let note = format!(
-        "{} points · {} inducing points (red crosses)",
-        view.points.len(),
-        view.inducing.len()
-    );
-    p.text(
-        pos2(axes.rect.center().x, axes.rect.bottom() + 42.0),
-        Align2::CENTER_TOP,
-        note,
-        font(10.0),
-        mix(INK, PAPER, 0.35),
     );
 }
 

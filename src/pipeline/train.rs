@@ -31,6 +31,13 @@ pub enum Event<'a> {
         elbo: f64,
         params: &'a Params,
     },
+    /// The automatic choice of M starts fitting candidate `m` (the `index`-th of `of`).
+    Candidate {
+        stream: &'a str,
+        m: usize,
+        index: usize,
+        of: usize,
+    },
     /// A stream's GP-LVM is done.
     StreamDone {
         stream: &'a str,
@@ -221,9 +228,8 @@ impl<'a> Session<'a> {
         let y = rows_of(data, s, &self.rows);
         let seed = config.seed.wrapping_add(s as u64);
         let mut opts = config.stream(name);
-        let check = |flow: ControlFlow<()>| self.check(flow);
         let auto_m = if config.auto_m.enabled && !config.inducing_fixed(name) {
-            let curve = choose_m(config, &opts, name, &spec.columns, &y, seed, &check)?;
+            let curve = self.choose_m(&opts, name, &spec.columns, &y, seed)?;
             opts.inducing = curve.chosen;
             Some(curve)
         } else {
@@ -275,6 +281,67 @@ impl<'a> Session<'a> {
             without_prior_model,
             auto_m,
         })
+    }
+
+    /// Automatic M: fit each candidate M (with the stream's prior setting, `auto_m.iters`
+    /// iterations) and take the largest M whose inducing points are nearly all used as states —
+    /// at least `used_fraction` of them are the hard state of some training row. With the
+    /// separation prior, inducing points beyond the data's clusters are left empty or crowd
+    /// together, so states-used stops growing with M; this is the elbow of that curve. When no
+    /// candidate qualifies, the smallest is taken.
+    fn choose_m(
+        &self,
+        opts: &StreamOptions,
+        name: &str,
+        columns: &[String],
+        y: &Mat<f64>,
+        seed: u64,
+    ) -> Result<AutoMCurve, TrainError> {
+        let config = self.config;
+        let mut candidates: Vec<usize> = config
+            .auto_m
+            .candidates
+            .iter()
+            .copied()
+            .filter(|&m| m <= y.nrows())
+            .collect();
+        candidates.sort_unstable();
+        candidates.dedup();
+        let mut points = Vec::with_capacity(candidates.len());
+        for (index, &m) in candidates.iter().enumerate() {
+            let of = candidates.len();
+            if !self.check((self.events)(Event::Candidate {
+                stream: name,
+                m,
+                index,
+                of,
+            })) {
+                return Err(TrainError::Cancelled);
+            }
+            let o = StreamOptions {
+                inducing: m,
+                ..opts.clone()
+            };
+            let train_opts = train_options(&o, opts.prior, seed, config.auto_m.iters);
+            let model = fit_stream(name, columns, y, &train_opts, &|_| {
+                self.check(ControlFlow::Continue(()))
+            })?;
+            let a = model.assign_training();
+            points.push(AutoMPoint {
+                m,
+                states_used: a.states_used(),
+                elbo_per_point: model.fit.elbo / y.nrows() as f64,
+                min_separation: model.min_separation(),
+            });
+        }
+        let chosen = points
+            .iter()
+            .filter(|p| p.states_used as f64 >= config.auto_m.used_fraction * p.m as f64)
+            .map(|p| p.m)
+            .max()
+            .or(candidates.first().copied())
+            .unwrap_or(opts.inducing);
+        Ok(AutoMCurve { chosen, points })
     }
 
     /// The network's structure and parameters over all streams, and the assembled model.
@@ -377,58 +444,6 @@ fn train_options(opts: &StreamOptions, prior: bool, seed: u64, iters: usize) -> 
         }),
         standardise: true,
     }
-}
-
-/// Automatic M: fit each candidate M (with the stream's prior setting, `auto_m.iters`
-/// iterations) and take the largest M whose inducing points are nearly all used as states —
-/// at least `used_fraction` of them are the hard state of some training row. With the
-/// separation prior, inducing points beyond the data's clusters are left empty or crowd
-/// together, so states-used stops growing with M; this is the elbow of that curve. When no
-/// candidate qualifies, the smallest is taken.
-fn choose_m(
-    config: &PipelineConfig,
-    opts: &StreamOptions,
-    name: &str,
-    columns: &[String],
-    y: &Mat<f64>,
-    seed: u64,
-    check: &(dyn Fn(ControlFlow<()>) -> bool + Sync),
-) -> Result<AutoMCurve, TrainError> {
-    let mut candidates: Vec<usize> = config
-        .auto_m
-        .candidates
-        .iter()
-        .copied()
-        .filter(|&m| m <= y.nrows())
-        .collect();
-    candidates.sort_unstable();
-    candidates.dedup();
-    let mut points = Vec::with_capacity(candidates.len());
-    for &m in &candidates {
-        let o = StreamOptions {
-            inducing: m,
-            ..opts.clone()
-        };
-        let train_opts = train_options(&o, opts.prior, seed, config.auto_m.iters);
-        let model = fit_stream(name, columns, y, &train_opts, &|_| {
-            check(ControlFlow::Continue(()))
-        })?;
-        let a = model.assign_training();
-        points.push(AutoMPoint {
-            m,
-            states_used: a.states_used(),
-            elbo_per_point: model.fit.elbo / y.nrows() as f64,
-            min_separation: model.min_separation(),
-        });
-    }
-    let chosen = points
-        .iter()
-        .filter(|p| p.states_used as f64 >= config.auto_m.used_fraction * p.m as f64)
-        .map(|p| p.m)
-        .max()
-        .or(candidates.first().copied())
-        .unwrap_or(opts.inducing);
-    Ok(AutoMCurve { chosen, points })
 }
 
 /// The discrete data the network learns from: discrete streams as they are, continuous ones
