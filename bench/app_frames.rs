@@ -4,13 +4,23 @@
 //!
 //!     cargo run --release --example app_frames
 //!
-//! "ui" is the frame's CPU work (our panels, egui layout, tessellation: `Harness::step`);
-//! "ui + render" adds drawing the frame with wgpu (`Harness::render`) on whatever adapter wgpu
-//! picks — lavapipe on a machine without a GPU, which makes that number a software-rendering
-//! upper bound.
+//! "cpu" is the frame's CPU work as eframe does it: the egui pass (our panels, egui layout:
+//! `Harness::step`) plus tessellating its shapes into triangles. "cpu + render" adds drawing
+//! the frame with wgpu and reading it back (`Harness::render`) on whatever adapter wgpu picks —
+//! lavapipe on a machine without a GPU, which makes that number a software-rendering bound.
 
 use egui_kittest::Harness;
 use latentbn::app::{Explorer, Settings, View};
+
+/// One CPU frame: the egui pass and the tessellation of its output; milliseconds.
+fn cpu_frame(h: &mut Harness<'_, Explorer>) -> f64 {
+    let t = Instant::now();
+    h.step();
+    let out = h.output().clone();
+    let triangles = h.ctx.tessellate(out.shapes, out.pixels_per_point);
+    assert!(!triangles.is_empty());
+    t.elapsed().as_secs_f64() * 1e3
+}
 use std::time::{Duration, Instant};
 
 fn summary(name: &str, ms: &mut [f64]) {
@@ -38,9 +48,7 @@ fn main() {
     let start = Instant::now();
     let mut k = 0;
     while h.state().training() {
-        let t = Instant::now();
-        h.step();
-        ui_ms.push(t.elapsed().as_secs_f64() * 1e3);
+        ui_ms.push(cpu_frame(&mut h));
         // Every tenth frame also drawn, so training is sampled throughout.
         if k % 10 == 0 {
             let t = Instant::now();
@@ -55,8 +63,8 @@ fn main() {
         "trained in {:.1} s; adapter for drawing: wgpu default (kittest)",
         start.elapsed().as_secs_f64()
     );
-    summary("training: ui", &mut ui_ms);
-    summary("training: ui + render", &mut full_ms);
+    summary("training: cpu", &mut ui_ms);
+    summary("training: cpu + render", &mut full_ms);
     for (view, name) in [
         (View::Latent, "latent"),
         (View::Network, "network"),
@@ -67,9 +75,7 @@ fn main() {
         h.step(); // the first frame of a view builds its caches
         let (mut ui_ms, mut full_ms) = (Vec::new(), Vec::new());
         for _ in 0..60 {
-            let t = Instant::now();
-            h.step();
-            ui_ms.push(t.elapsed().as_secs_f64() * 1e3);
+            ui_ms.push(cpu_frame(&mut h));
         }
         for _ in 0..10 {
             let t = Instant::now();
@@ -77,8 +83,8 @@ fn main() {
             h.render().expect("a frame");
             full_ms.push(t.elapsed().as_secs_f64() * 1e3);
         }
-        summary(&format!("{name}: ui"), &mut ui_ms);
-        summary(&format!("{name}: ui + render"), &mut full_ms);
+        summary(&format!("{name}: cpu"), &mut ui_ms);
+        summary(&format!("{name}: cpu + render"), &mut full_ms);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

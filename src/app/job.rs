@@ -36,6 +36,13 @@ pub enum Progress {
         max: usize,
         elbo: f64,
     },
+    /// The automatic choice of M fits candidate `m` (the `index`-th of `of`) for `stream`.
+    Candidate {
+        stream: String,
+        m: usize,
+        index: usize,
+        of: usize,
+    },
     /// A training stream's latent space after `iter` steps (no background yet).
     Latent {
         stream: String,
@@ -169,10 +176,12 @@ fn forward<'a>(ctx: &'a Ctx) -> impl Fn(Event<'_>) -> ControlFlow<()> + Sync + '
             m,
             index,
             of,
-        } => ctx.send(Progress::Stage(format!(
-            "streams · {stream}: automatic M, trying M = {m} ({}/{of})",
-            index + 1
-        ))),
+        } => ctx.send(Progress::Candidate {
+            stream: stream.into(),
+            m,
+            index,
+            of,
+        }),
         Event::StreamDone { .. } => ctx.flow(),
     }
 }

@@ -40,16 +40,18 @@ use std::time::{Duration, Instant};
 pub enum Status {
     Training {
         stage: String,
-        /// Stream, iteration, iterations, bound of the last optimiser step.
-        last: Option<(String, usize, usize, f64)>,
+        /// The latest step: a stream's iteration and bound, or an automatic-M candidate.
+        detail: Option<String>,
+        /// How far the latest fit is (iterations done / iterations).
+        fraction: f32,
     },
     Ready,
     Cancelled,
     Failed(String),
 }
 
-/// How often the UI redraws while a job runs.
-const REFRESH: Duration = Duration::from_millis(250);
+/// How often the UI redraws while a job runs (on a GPU; see [`Explorer::refresh`]).
+pub const REFRESH: Duration = Duration::from_millis(250);
 
 const OPEN: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
 const LOAD: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::L);
@@ -66,8 +68,15 @@ pub struct Explorer {
     pub trained: Option<Arc<Trained>>,
     /// Frames drawn (a responsiveness counter for tests and the frame-time benchmark).
     pub frames: u64,
+    /// How often to redraw while a job runs. Without a GPU every frame is drawn in software
+    /// (≈0.1 s of CPU on this project's 2-core machines), time taken from training: the host
+    /// sets a slower refresh then. Input always redraws at once.
+    pub refresh: Duration,
     /// The last file job's outcome (text, whether it failed).
     pub message: Option<(String, bool)>,
+    /// When the running job started, and how long the last one took.
+    started: Instant,
+    pub took: Option<Duration>,
     /// Counts trained runs: views made from an older run are remade.
     generation: u64,
     worker: Option<Worker<Progress, Trained>>,
@@ -94,8 +103,11 @@ impl Explorer {
             status: Status::Ready,
             trained: None,
             frames: 0,
+            refresh: REFRESH,
             message: None,
             generation: 0,
+            started: Instant::now(),
+            took: None,
             worker: None,
             retired: None,
             side_job: None,
@@ -125,8 +137,10 @@ impl Explorer {
         self.live.clear();
         self.status = Status::Training {
             stage: stage.into(),
-            last: None,
+            detail: None,
+            fraction: 0.0,
         };
+        self.started = Instant::now();
         self.worker = Some(Worker::spawn(move |ctx| {
             if let Some(mut p) = previous {
                 p.stop(Duration::from_secs(600));
@@ -241,8 +255,30 @@ impl Explorer {
                     max,
                     elbo,
                 }) => {
-                    if let Status::Training { last, .. } = &mut self.status {
-                        *last = Some((stream, iter, max, elbo));
+                    if let Status::Training {
+                        detail, fraction, ..
+                    } = &mut self.status
+                    {
+                        *detail =
+                            Some(format!("{stream} iteration {iter}/{max} · bound {elbo:.1}"));
+                        *fraction = iter as f32 / max.max(1) as f32;
+                    }
+                }
+                Report::Event(Progress::Candidate {
+                    stream,
+                    m,
+                    index,
+                    of,
+                }) => {
+                    if let Status::Training {
+                        detail, fraction, ..
+                    } = &mut self.status
+                    {
+                        *detail = Some(format!(
+                            "{stream}: automatic M, trying M = {m} ({}/{of})",
+                            index + 1
+                        ));
+                        *fraction = index as f32 / of.max(1) as f32;
                     }
                 }
                 Report::Event(Progress::Latent { stream, view }) => {
@@ -258,6 +294,7 @@ impl Explorer {
                 }
                 Report::Done(t) => {
                     self.worker = None;
+                    self.took = Some(self.started.elapsed());
                     self.finished(t);
                 }
                 Report::Failed(m) => {
@@ -325,9 +362,7 @@ impl Explorer {
         self.frames += 1;
         self.poll();
         if self.training() || self.side_job.is_some() {
-            // Progress a few times a second: without a GPU every frame is drawn in software
-            // (≈0.1 s of CPU here), time taken from training. Input still repaints at once.
-            ui.ctx().request_repaint_after(REFRESH);
+            ui.ctx().request_repaint_after(self.refresh);
         }
         self.shortcuts(ui.ctx());
         egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
@@ -564,12 +599,17 @@ impl Explorer {
     fn status_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             match &self.status {
-                Status::Training { stage, last } => {
-                    ui.spinner();
-                    let text = match last {
-                        Some((s, i, m, b)) => {
-                            format!("training: {stage} · {s} iteration {i}/{m} · bound {b:.1}")
-                        }
+                Status::Training {
+                    stage,
+                    detail,
+                    fraction,
+                } => {
+                    // A still bar, not a spinner: a spinner asks for a new frame every frame,
+                    // which in software rendering takes a core away from training.
+                    ui.add(egui::ProgressBar::new(*fraction).desired_width(80.0))
+                        .on_hover_text("How far the latest fit is");
+                    let text = match detail {
+                        Some(d) => format!("training: {stage} · {d}"),
                         None => format!("training: {stage}"),
                     };
                     ui.label(text);
@@ -582,7 +622,10 @@ impl Explorer {
                     }
                 }
                 Status::Ready => {
-                    ui.label("ready");
+                    let ready = ui.label("ready");
+                    if let Some(d) = self.took {
+                        ready.on_hover_text(format!("the last job took {:.1} s", d.as_secs_f64()));
+                    }
                     if ui
                         .button("Retrain")
                         .on_hover_text("Train everything again with the current settings (Ctrl+R)")

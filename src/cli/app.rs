@@ -69,11 +69,18 @@ pub fn run(a: AppArgs) -> anyhow::Result<()> {
     eframe::run_native(
         "latentbn",
         options,
-        Box::new(move |_cc| {
-            Ok(Box::new(Shell {
-                explorer: Explorer::new(settings),
-                path,
-            }))
+        Box::new(move |cc| {
+            let mut explorer = Explorer::new(settings);
+            // A software adapter (lavapipe, llvmpipe) draws each frame on the CPU cores that
+            // train: progress is then redrawn once a second.
+            let software = cc
+                .wgpu_render_state
+                .as_ref()
+                .is_some_and(|r| r.adapter.get_info().device_type == eframe::wgpu::DeviceType::Cpu);
+            if software {
+                explorer.refresh = std::time::Duration::from_secs(1);
+            }
+            Ok(Box::new(Shell { explorer, path }))
         }),
     )
     .map_err(|e| anyhow::anyhow!("the window could not open: {e}"))
