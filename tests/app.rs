@@ -42,24 +42,23 @@ fn harness(settings: Settings) -> Harness<'static, Explorer> {
         .build_ui_state(|ui, e: &mut Explorer| e.ui(ui), Explorer::new(settings))
 }
 
-/// Steps until training ends; the number of frames drawn meanwhile.
-fn train_to_end(h: &mut Harness<'_, Explorer>) -> usize {
+/// Steps until the job ends (at most `limit`).
+fn wait(h: &mut Harness<'_, Explorer>, limit: Duration) {
     let start = Instant::now();
-    let mut frames = 0;
     while h.state().training() {
-        assert!(
-            start.elapsed() < Duration::from_secs(180),
-            "training did not finish"
-        );
+        assert!(start.elapsed() < limit, "the job did not end in {limit:?}");
         h.step();
-        frames += 1;
-        std::thread::sleep(Duration::from_millis(10));
+        std::thread::sleep(Duration::from_millis(5));
     }
+}
+
+/// Steps until training ends, which it must do without failing.
+fn train_to_end(h: &mut Harness<'_, Explorer>) {
+    wait(h, Duration::from_secs(180));
     if let Status::Failed(m) = &h.state().status {
         panic!("training failed: {m}");
     }
     h.run();
-    frames
 }
 
 #[test]
@@ -221,12 +220,7 @@ fn a_failing_job_is_a_message_and_the_app_goes_on() {
     let mut settings = small(&dir);
     settings.source = Source::Directory(dir.join("no-such-data"));
     let mut h = harness(settings);
-    let start = Instant::now();
-    while h.state().training() {
-        assert!(start.elapsed() < Duration::from_secs(10));
-        h.step();
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait(&mut h, Duration::from_secs(10));
     let Status::Failed(m) = &h.state().status else {
         panic!("the missing directory did not fail");
     };
@@ -237,12 +231,7 @@ fn a_failing_job_is_a_message_and_the_app_goes_on() {
     // A panic inside a job is a message too.
     h.state_mut()
         .run_job("injected", |_| panic!("injected failure in training"));
-    let start = Instant::now();
-    while h.state().training() {
-        assert!(start.elapsed() < Duration::from_secs(10));
-        h.step();
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait(&mut h, Duration::from_secs(10));
     let Status::Failed(m) = &h.state().status else {
         panic!("the panic was not reported");
     };
@@ -320,11 +309,7 @@ fn save_load_and_export_from_the_file_menu() {
     h.state_mut()
         .chosen(Purpose::LoadRun, dir.join("nothing-here"));
     h.step();
-    let start = Instant::now();
-    while h.state().training() {
-        assert!(start.elapsed() < Duration::from_secs(10));
-        h.step();
-    }
+    wait(&mut h, Duration::from_secs(10));
     assert!(matches!(&h.state().status, Status::Failed(m) if m.contains("nothing-here")));
     assert!(h.state().trained.is_some());
     // Export: every figure.

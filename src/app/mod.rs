@@ -254,33 +254,19 @@ impl Explorer {
                     iter,
                     max,
                     elbo,
-                }) => {
-                    if let Status::Training {
-                        detail, fraction, ..
-                    } = &mut self.status
-                    {
-                        *detail =
-                            Some(format!("{stream} iteration {iter}/{max} · bound {elbo:.1}"));
-                        *fraction = iter as f32 / max.max(1) as f32;
-                    }
-                }
+                }) => self.step_done(
+                    format!("{stream} iteration {iter}/{max} · bound {elbo:.1}"),
+                    iter as f32 / max.max(1) as f32,
+                ),
                 Report::Event(Progress::Candidate {
                     stream,
                     m,
                     index,
                     of,
-                }) => {
-                    if let Status::Training {
-                        detail, fraction, ..
-                    } = &mut self.status
-                    {
-                        *detail = Some(format!(
-                            "{stream}: automatic M, trying M = {m} ({}/{of})",
-                            index + 1
-                        ));
-                        *fraction = index as f32 / of.max(1) as f32;
-                    }
-                }
+                }) => self.step_done(
+                    format!("{stream}: automatic M, trying M = {m} ({}/{of})", index + 1),
+                    index as f32 / of.max(1) as f32,
+                ),
                 Report::Event(Progress::Latent { stream, view }) => {
                     let stale = self.live_stream.as_ref().is_none_or(|s| {
                         self.live
@@ -315,6 +301,17 @@ impl Explorer {
                 Report::Event(()) => return,
             }
             self.side_job = None;
+        }
+    }
+
+    /// The status bar's latest step while training.
+    fn step_done(&mut self, text: String, done: f32) {
+        if let Status::Training {
+            detail, fraction, ..
+        } = &mut self.status
+        {
+            *detail = Some(text);
+            *fraction = done;
         }
     }
 

@@ -18,27 +18,9 @@ pub fn confusion_ui(ui: &mut Ui, t: &Trained) {
         ui.label("This run has no classification (no test split or no target stream).");
         return;
     };
-    let views = [
-        ConfusionView {
-            title: format!(
-                "network: argmax p({} | {})",
-                c.target,
-                c.evidence.join(", ")
-            ),
-            classes: c.classes.clone(),
-            counts: c.network.counts.clone(),
-        },
-        ConfusionView {
-            title: c.baseline_name.clone(),
-            classes: c.classes.clone(),
-            counts: c.baseline.counts.clone(),
-        },
-    ];
+    let views = ConfusionView::table_one(c, t.model.config.evaluate.neighbours);
     let rect = ui.available_rect_before_wrap();
-    let painter = ui.painter_at(rect);
-    let (l, r) = rect.split_left_right_at_fraction(0.5);
-    confusion::paint(&painter, l, &views[0]);
-    confusion::paint(&painter, r, &views[1]);
+    confusion::paint_pair(&ui.painter_at(rect), rect, &views);
 }
 
 /// The 3D view of one affordance cell.

@@ -2,6 +2,7 @@
 //! row percentage, coloured by the row percentage.
 
 use super::plot::{INK, PAPER, font, mix};
+use crate::pipeline::evaluate::Classification;
 use egui::{Align2, Color32, Painter, Rect, Stroke, StrokeKind, pos2, vec2};
 
 /// One confusion matrix to draw.
@@ -13,6 +14,26 @@ pub struct ConfusionView {
 }
 
 impl ConfusionView {
+    /// Table I of a classification: the network's matrix and the `neighbours`-NN baseline's.
+    pub fn table_one(c: &Classification, neighbours: usize) -> [ConfusionView; 2] {
+        [
+            ConfusionView {
+                title: format!(
+                    "network: argmax p({} | {})",
+                    c.target,
+                    c.evidence.join(", ")
+                ),
+                classes: c.classes.clone(),
+                counts: c.network.counts.clone(),
+            },
+            ConfusionView {
+                title: format!("baseline: {neighbours}-NN on raw features"),
+                classes: c.classes.clone(),
+                counts: c.baseline.counts.clone(),
+            },
+        ]
+    }
+
     /// The text of cell (i, j): the count and the row percentage.
     pub fn cell_text(&self, i: usize, j: usize) -> String {
         let n = self.counts[i].iter().sum::<usize>().max(1);
@@ -55,6 +76,13 @@ pub fn cell_colour(t: f32) -> Color32 {
 
 fn grid_rect(rect: Rect) -> Rect {
     Rect::from_min_max(rect.min + vec2(104.0, 84.0), rect.max - vec2(16.0, 16.0))
+}
+
+/// Paints two matrices side by side (Table I).
+pub fn paint_pair(p: &Painter, rect: Rect, views: &[ConfusionView; 2]) {
+    let (l, r) = rect.split_left_right_at_fraction(0.5);
+    paint(p, l, &views[0]);
+    paint(p, r, &views[1]);
 }
 
 /// Paints the matrix into `rect`.
@@ -111,11 +139,12 @@ pub fn paint(p: &Painter, rect: Rect, view: &ConfusionView) {
         font(12.0),
         INK,
     );
-    p.text(
-        pos2(grid.center().x, rect.top() + 6.0),
-        Align2::CENTER_TOP,
-        &view.title,
-        font(15.0),
-        INK,
+    // The title wraps within the figure (a long evidence list would run into its neighbour).
+    let title = p.layout(view.title.clone(), font(15.0), INK, rect.width() - 16.0);
+    let at = pos2(
+        (grid.center().x - title.size().x / 2.0)
+            .clamp(rect.left() + 8.0, (rect.right() - 8.0 - title.size().x).max(rect.left())),
+        rect.top() + 6.0,
     );
+    p.galley(at, title, INK);
 }

@@ -232,30 +232,9 @@ pub fn render(
                     "the run has no classification (no test split or target)".into(),
                 )
             })?;
-            let views = [
-                confusion::ConfusionView {
-                    title: format!(
-                        "network: argmax p({} | {})",
-                        c.target,
-                        c.evidence.join(", ")
-                    ),
-                    classes: c.classes.clone(),
-                    counts: c.network.counts.clone(),
-                },
-                confusion::ConfusionView {
-                    title: format!(
-                        "baseline: {}-NN on raw features",
-                        run.model.config.evaluate.neighbours
-                    ),
-                    classes: c.classes.clone(),
-                    counts: c.baseline.counts.clone(),
-                },
-            ];
-            Ok(h.render(w, hgt, |_, p, rect| {
-                let (l, r) = rect.split_left_right_at_fraction(0.5);
-                confusion::paint(p, l, &views[0]);
-                confusion::paint(p, r, &views[1]);
-            })?)
+            let views =
+                confusion::ConfusionView::table_one(c, run.model.config.evaluate.neighbours);
+            Ok(h.render(w, hgt, |_, p, rect| confusion::paint_pair(p, rect, &views))?)
         }
         Figure::Affordance => {
             let a = run.evaluation.affordance.as_ref().ok_or_else(|| {
