@@ -269,11 +269,14 @@ fn save_load_and_export_from_the_file_menu() {
     let mut h = harness(small(&dir));
     train_to_end(&mut h);
     let before = h.state().trained.clone().unwrap();
-    // Ctrl+S opens the dialog; the path is typed and confirmed.
+    // Ctrl+S opens the dialog on the folder last used; Save confirms.
+    h.state_mut().settings.run_dir = dir.join("saved");
     h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
     h.run();
     assert!(h.query_by_label("Save the run into a directory").is_some());
-    h.state_mut().chosen(Purpose::SaveRun, dir.join("saved"));
+    h.get_by_label("Save").click();
+    h.run();
+    assert!(h.query_by_label("Save the run into a directory").is_none());
     let (m, failed) = file_job(&mut h);
     assert!(!failed, "{m}");
     assert!(
@@ -312,6 +315,26 @@ fn save_load_and_export_from_the_file_menu() {
     wait(&mut h, Duration::from_secs(10));
     assert!(matches!(&h.state().status, Status::Failed(m) if m.contains("nothing-here")));
     assert!(h.state().trained.is_some());
+    // Rerun: log the run into an .rrd file from the menu bar.
+    #[cfg(feature = "rerun")]
+    {
+        let rrd = dir.join("run.rrd");
+        h.state_mut().settings.rerun = true;
+        h.state_mut().settings.rerun_sink = format!("save {}", rrd.display());
+        h.run();
+        h.get_by_label("Log now").click();
+        h.run();
+        let (m, failed) = file_job(&mut h);
+        assert!(!failed && m == "logged to rerun", "{m}");
+        assert!(std::fs::metadata(&rrd).unwrap().len() > 1000);
+        h.state_mut().settings.rerun_sink = "upload x".into();
+        h.run();
+        h.get_by_label("Log now").click();
+        h.run();
+        let (m, failed) = file_job(&mut h);
+        assert!(failed && m.contains("upload"), "{m}");
+        h.state_mut().settings.rerun = false;
+    }
     // Export: every figure.
     h.state_mut()
         .chosen(Purpose::ExportAll, dir.join("figures"));

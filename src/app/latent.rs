@@ -17,6 +17,8 @@ const GRID: usize = 100;
 pub struct LatentPanel {
     views: HashMap<(usize, bool), LatentView>,
     windows: HashMap<(usize, bool), Window>,
+    /// Where each side was last drawn.
+    rects: HashMap<(usize, bool), Rect>,
     /// What the views were made for: the run's generation and the colouring stream.
     made_for: Option<(u64, Option<String>)>,
 }
@@ -26,12 +28,26 @@ impl LatentPanel {
     pub fn reset(&mut self) {
         self.views.clear();
         self.windows.clear();
+        self.rects.clear();
         self.made_for = None;
     }
 
     /// The window a side shows (for tests: zoom changes it).
     pub fn window(&self, stream: usize, with_prior: bool) -> Option<Window> {
         self.windows.get(&(stream, with_prior)).copied()
+    }
+
+    /// Where training row `i` of a side was last drawn on screen.
+    pub fn point_on_screen(&self, stream: usize, with_prior: bool, i: usize) -> Option<egui::Pos2> {
+        let key = (stream, with_prior);
+        let (view, rect, window) = (
+            self.views.get(&key)?,
+            self.rects.get(&key)?,
+            self.windows.get(&key)?,
+        );
+        let axes = latent::plot_area(*rect, view, *window);
+        let v = view.points.get(i)?;
+        Some(axes.to_screen(v[0], v[1]))
     }
 
     /// The view of a side, once drawn.
@@ -77,6 +93,7 @@ impl LatentPanel {
         rect: Rect,
     ) {
         let key = (s, with_prior);
+        self.rects.insert(key, rect);
         let response = ui.interact(
             rect,
             ui.scope_id().with(("latent", s, with_prior)),

@@ -142,8 +142,10 @@ pub fn paint(p: &Painter, rect: Rect, view: &ConfusionView) {
     // The title wraps within the figure (a long evidence list would run into its neighbour).
     let title = p.layout(view.title.clone(), font(15.0), INK, rect.width() - 16.0);
     let at = pos2(
-        (grid.center().x - title.size().x / 2.0)
-            .clamp(rect.left() + 8.0, (rect.right() - 8.0 - title.size().x).max(rect.left())),
+        (grid.center().x - title.size().x / 2.0).clamp(
+            rect.left() + 8.0,
+            (rect.right() - 8.0 - title.size().x).max(rect.left()),
+        ),
         rect.top() + 6.0,
     );
     p.galley(at, title, INK);
