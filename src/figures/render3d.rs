@@ -89,16 +89,14 @@ pub fn heat_colour(t: f32) -> [f32; 3] {
     std::array::from_fn(|c| stops[i][c] + (stops[i + 1][c] - stops[i][c]) * f)
 }
 
+/// The mesh pass (`fs_mesh`, opaque, writes depth) or the sphere pass (`fs_sphere`, blended).
 fn pipeline(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
-    source: &str,
+    module: &wgpu::ShaderModule,
+    fragment: &str,
     blend: bool,
 ) -> wgpu::RenderPipeline {
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("affordance"),
-        source: wgpu::ShaderSource::Wgsl(source.into()),
-    });
     let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some("affordance"),
         bind_group_layouts: &[Some(layout)],
@@ -109,7 +107,7 @@ fn pipeline(
         label: Some("affordance"),
         layout: Some(&pl),
         vertex: wgpu::VertexState {
-            module: &module,
+            module,
             entry_point: Some("vs_main"),
             compilation_options: Default::default(),
             buffers: &[Some(wgpu::VertexBufferLayout {
@@ -119,8 +117,8 @@ fn pipeline(
             })],
         },
         fragment: Some(wgpu::FragmentState {
-            module: &module,
-            entry_point: Some("fs_main"),
+            module,
+            entry_point: Some(fragment),
             compilation_options: Default::default(),
             targets: &[Some(wgpu::ColorTargetState {
                 format: COLOUR,
@@ -157,19 +155,13 @@ impl Renderer3d {
                 count: None,
             }],
         });
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("affordance"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/cell.wgsl").into()),
+        });
         Renderer3d {
-            mesh: pipeline(
-                device,
-                &layout,
-                include_str!("../../shaders/mesh.wgsl"),
-                false,
-            ),
-            sphere: pipeline(
-                device,
-                &layout,
-                include_str!("../../shaders/sphere.wgsl"),
-                true,
-            ),
+            mesh: pipeline(device, &layout, &module, "fs_mesh", false),
+            sphere: pipeline(device, &layout, &module, "fs_sphere", true),
             layout,
         }
     }
