@@ -174,8 +174,15 @@ impl Explorer {
 
     /// Opens a data directory and trains on it.
     pub fn open_data(&mut self, dir: std::path::PathBuf) {
-        self.settings.source = Source::Directory(dir);
+        self.switch_data(Source::Directory(dir));
+    }
+
+    /// Trains on other data: the per-stream options of the old streams do not carry over
+    /// (training refuses overrides naming streams the data lacks).
+    fn switch_data(&mut self, source: Source) {
+        self.settings.source = source;
         self.settings.stream = None;
+        self.settings.config.streams.clear();
         self.retrain();
     }
 
@@ -490,8 +497,7 @@ impl Explorer {
                     .on_hover_text("Train on the synthetic grasp world again")
                     .clicked()
                 {
-                    self.settings.source = Source::World(Default::default());
-                    self.retrain();
+                    self.switch_data(Source::World(Default::default()));
                 }
                 if item(
                     ui,
