@@ -52,10 +52,11 @@ impl NetworkPanel {
     pub fn ui(&mut self, ui: &mut Ui, t: &Trained, generation: u64) {
         if self.view.as_ref().is_none_or(|(g, _)| *g != generation) {
             let groups: Vec<String> = t.model.streams.iter().map(|s| s.group.clone()).collect();
-            let v = GraphView::new(
+            let v = GraphView::with_node(
                 &t.model.network,
                 &groups,
                 "learned network: click a node to set evidence",
+                (120.0, 76.0),
             );
             self.view = Some((generation, v));
         }

@@ -24,6 +24,8 @@ pub struct GraphView {
     pub extent: (f64, f64),
     /// Posterior per node (drawn as bars), when given.
     pub posteriors: Option<Vec<Vec<f64>>>,
+    /// Node size in layout units.
+    pub node: (f64, f64),
 }
 
 /// Colour of a stream group: O, A, C, T, anything else grey.
@@ -40,9 +42,15 @@ pub fn group_colour(group: &str) -> Color32 {
 impl GraphView {
     /// Lays out `net`; `groups` per variable.
     pub fn new(net: &Network, groups: &[String], title: &str) -> GraphView {
+        Self::with_node(net, groups, title, NODE)
+    }
+
+    /// As [`Self::new`] with nodes of `node` layout units (the explorer's are taller, for
+    /// legible posterior bars).
+    pub fn with_node(net: &Network, groups: &[String], title: &str, node: (f64, f64)) -> GraphView {
         let n = net.vars.len();
         let edges = net.edges();
-        let vertices: Vec<(u32, (f64, f64))> = (0..n as u32).map(|v| (v, NODE)).collect();
+        let vertices: Vec<(u32, (f64, f64))> = (0..n as u32).map(|v| (v, node)).collect();
         let e32: Vec<(u32, u32)> = edges.iter().map(|&(a, b)| (a as u32, b as u32)).collect();
         let config = rust_sugiyama::configure::Config {
             vertex_spacing: 40.0,
@@ -69,7 +77,7 @@ impl GraphView {
                 positions[v] = (x0 + x - min_x, y - min_y);
                 height = height.max(y - min_y);
             }
-            x0 += max_x - min_x + NODE.0 + 40.0;
+            x0 += max_x - min_x + node.0 + 40.0;
         }
         GraphView {
             title: title.into(),
@@ -79,8 +87,9 @@ impl GraphView {
             edges,
             strength: None,
             positions,
-            extent: ((x0 - 40.0).max(NODE.0), height + NODE.1),
+            extent: ((x0 - 40.0).max(node.0), height + node.1),
             posteriors: None,
+            node,
         }
     }
 
@@ -94,15 +103,18 @@ impl GraphView {
             (area.width() - (self.extent.0 * s) as f32) / 2.0,
             (area.height() - (self.extent.1 * s) as f32) / 2.0,
         );
-        let size = vec2((NODE.0 * s * 0.92) as f32, (NODE.1 * s * 0.92) as f32);
+        let size = vec2(
+            (self.node.0 * s * 0.92) as f32,
+            (self.node.1 * s * 0.92) as f32,
+        );
         self.positions
             .iter()
             .map(|&(x, y)| {
                 let c = area.min
                     + offset
                     + vec2(
-                        ((x + NODE.0 / 2.0) * s) as f32,
-                        ((y + NODE.1 / 2.0) * s) as f32,
+                        ((x + self.node.0 / 2.0) * s) as f32,
+                        ((y + self.node.1 / 2.0) * s) as f32,
                     );
                 Rect::from_center_size(c, size)
             })
