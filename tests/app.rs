@@ -183,6 +183,20 @@ fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_
     let tool = t.model.state(task, "tool-use").unwrap();
     assert!(p1[tool] < 0.01, "p(tool-use | glass) = {}", p1[tool]);
     h.snapshot("app_network");
+    // Soft evidence with every likelihood 0 has probability 0: a message, no crash.
+    let states = t.model.network.vars[task].card();
+    h.state_mut()
+        .network
+        .evidence
+        .insert(task, latentbn::jtree::Evidence::Virtual(vec![0.0; states]));
+    h.state_mut().network.selected = Some(task);
+    let e = h.state_mut().posteriors().unwrap();
+    let message = e.expect_err("impossible evidence has no posterior");
+    h.run();
+    assert!(
+        h.query_by_label_contains(&message).is_some(),
+        "'{message}' is not shown"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

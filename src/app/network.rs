@@ -19,8 +19,9 @@ pub struct NetworkPanel {
     /// The node whose evidence the side panel edits.
     pub selected: Option<usize>,
     view: Option<(u64, GraphView)>,
-    /// Posteriors of the current evidence (or why there are none), for the run generation.
-    posteriors: Option<(u64, Marginals)>,
+    /// Posteriors (or why there are none) for the run generation and the evidence they
+    /// were computed with: any change of either recomputes them.
+    posteriors: Option<(u64, BTreeMap<usize, Evidence>, Marginals)>,
 }
 
 impl NetworkPanel {
@@ -34,18 +35,14 @@ impl NetworkPanel {
         if self
             .posteriors
             .as_ref()
-            .is_none_or(|(g, _)| *g != generation)
+            .is_none_or(|(g, e, _)| *g != generation || *e != self.evidence)
         {
             let ev: Vec<(usize, Evidence)> =
                 self.evidence.iter().map(|(&v, e)| (v, e.clone())).collect();
             let p = t.model.marginals(&ev).map_err(|e| e.to_string());
-            self.posteriors = Some((generation, p));
+            self.posteriors = Some((generation, self.evidence.clone(), p));
         }
-        &self.posteriors.as_ref().expect("just set").1
-    }
-
-    fn changed(&mut self) {
-        self.posteriors = None;
+        &self.posteriors.as_ref().expect("just set").2
     }
 
     /// The graph with posterior bars; nodes are buttons (named after their stream).
@@ -121,7 +118,6 @@ impl NetworkPanel {
         }
         if let Some(v) = clear {
             self.evidence.remove(&v);
-            self.changed();
         }
         if !self.evidence.is_empty()
             && ui
@@ -130,7 +126,6 @@ impl NetworkPanel {
                 .clicked()
         {
             self.evidence.clear();
-            self.changed();
         }
         if let Err(e) = self.posteriors(t, generation) {
             ui.colored_label(ui.visuals().error_fg_color, e.clone());
@@ -143,7 +138,6 @@ impl NetworkPanel {
         let name = t.model.streams[v].name.clone();
         let states = t.model.network.vars[v].states.clone();
         ui.strong(&name);
-        let mut changed = false;
         if ui
             .selectable_label(
                 !self.evidence.contains_key(&v),
@@ -153,7 +147,6 @@ impl NetworkPanel {
             .clicked()
         {
             self.evidence.remove(&v);
-            changed = true;
         }
         egui::ScrollArea::vertical()
             .max_height(260.0)
@@ -166,7 +159,6 @@ impl NetworkPanel {
                         .clicked()
                     {
                         self.evidence.insert(v, Evidence::Hard(k));
-                        changed = true;
                     }
                 }
             });
@@ -181,18 +173,12 @@ impl NetworkPanel {
         {
             self.evidence
                 .insert(v, Evidence::Virtual(vec![1.0; states.len()]));
-            changed = true;
         }
         if let Some(Evidence::Virtual(w)) = self.evidence.get_mut(&v) {
             for (k, s) in states.iter().enumerate() {
-                changed |= ui
-                    .add(egui::Slider::new(&mut w[k], 0.0..=1.0).text(format!("λ({s})")))
-                    .on_hover_text("Relative likelihood of this state")
-                    .changed();
+                ui.add(egui::Slider::new(&mut w[k], 0.0..=1.0).text(format!("λ({s})")))
+                    .on_hover_text("Relative likelihood of this state");
             }
-        }
-        if changed {
-            self.changed();
         }
         ui.separator();
         if let Ok(p) = self.posteriors(t, generation) {
