@@ -357,5 +357,22 @@ fn save_load_and_export_from_the_file_menu() {
     let pngs = std::fs::read_dir(dir.join("figures")).unwrap().count();
     assert!(m.contains(&format!("{pngs} figures")), "{m}");
     assert!(pngs >= 10, "{pngs} figures");
+    // Export: the figure in view (Table I).
+    h.state_mut().settings.view = View::Confusion;
+    h.state_mut().chosen(Purpose::ExportFigure, dir.join("one"));
+    let (m, failed) = file_job(&mut h);
+    assert!(!failed && m.ends_with("confusion.png"), "{m}");
+    assert!(dir.join("one/confusion.png").is_file());
+    // Open data: the world the app wrote, as a dataset directory; it trains on it.
+    h.state_mut().chosen(Purpose::OpenData, dir.join("world"));
+    h.step();
+    assert!(h.state().training());
+    train_to_end(&mut h);
+    let t = h.state().trained.clone().unwrap();
+    assert_eq!(t.data_dir, dir.join("world"));
+    assert_eq!(
+        h.state().settings.source,
+        Source::Directory(dir.join("world"))
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
