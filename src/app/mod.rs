@@ -66,8 +66,6 @@ pub struct Explorer {
     pub settings: Settings,
     pub status: Status,
     pub trained: Option<Arc<Trained>>,
-    /// Frames drawn (a responsiveness counter for tests and the frame-time benchmark).
-    pub frames: u64,
     /// How often to redraw while a job runs. Without a GPU every frame is drawn in software
     /// (≈0.1 s of CPU on this project's 2-core machines), time taken from training: the host
     /// sets a slower refresh then. Input always redraws at once.
@@ -102,7 +100,6 @@ impl Explorer {
             settings,
             status: Status::Ready,
             trained: None,
-            frames: 0,
             refresh: REFRESH,
             message: None,
             generation: 0,
@@ -363,7 +360,6 @@ impl Explorer {
 
     /// Draws one frame into `ui`.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
-        self.frames += 1;
         self.poll();
         if self.training() || self.side_job.is_some() {
             ui.ctx().request_repaint_after(self.refresh);
