@@ -262,6 +262,19 @@ fn a_failing_job_is_a_message_and_the_app_goes_on() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Copies a dataset directory (files and meshes/).
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &to.join(e.file_name()));
+        } else {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
 /// Steps until the file job ends; its message.
 fn file_job(h: &mut Harness<'_, Explorer>) -> (String, bool) {
     let start = Instant::now();
@@ -374,5 +387,25 @@ fn save_load_and_export_from_the_file_menu() {
         h.state().settings.source,
         Source::Directory(dir.join("world"))
     );
+    // A run saved without its data, loaded while other data is open (a stream renamed): refused.
+    let bare = dir.join("bare");
+    latentbn::app::files::save_run(&t, &bare, false).unwrap();
+    assert!(!bare.join("data").exists());
+    let renamed = dir.join("renamed");
+    copy_dir(&dir.join("world"), &renamed);
+    let manifest = renamed.join("streams.json");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    std::fs::write(&manifest, text.replace("\"size\"", "\"extent\"")).unwrap();
+    h.state_mut().open_data(renamed.clone());
+    h.step();
+    train_to_end(&mut h);
+    h.state_mut().chosen(Purpose::LoadRun, bare.clone());
+    h.step();
+    wait(&mut h, Duration::from_secs(10));
+    assert!(
+        matches!(&h.state().status, Status::Failed(m) if m.contains("the model's streams are not those of")),
+        "a mismatched run was loaded"
+    );
+    assert_eq!(h.state().trained.as_ref().unwrap().data_dir, renamed);
     let _ = std::fs::remove_dir_all(&dir);
 }
