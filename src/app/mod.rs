@@ -50,6 +50,9 @@ pub enum Status {
     Failed(String),
 }
 
+/// Failures in the status bar.
+const ERROR: egui::Color32 = egui::Color32::from_rgb(200, 30, 30);
+
 /// How often the UI redraws while a job runs (on a GPU; see [`Explorer::refresh`]).
 pub const REFRESH: Duration = Duration::from_millis(250);
 
@@ -320,19 +323,15 @@ impl Explorer {
     }
 
     fn finished(&mut self, t: Trained) {
-        let continuous: Vec<String> = t
-            .run()
-            .continuous_streams()
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let run = t.run();
+        let continuous = run.continuous_streams();
         if self
             .settings
             .stream
-            .as_ref()
-            .is_none_or(|s| !continuous.contains(s))
+            .as_deref()
+            .is_none_or(|s| !continuous.contains(&s))
         {
-            self.settings.stream = continuous.first().cloned();
+            self.settings.stream = continuous.first().map(|s| s.to_string());
         }
         let same_streams = self.trained.as_ref().is_some_and(|old| {
             old.model
@@ -625,42 +624,26 @@ impl Explorer {
                     if let Some(d) = self.took {
                         ready.on_hover_text(format!("the last job took {:.1} s", d.as_secs_f64()));
                     }
-                    if ui
-                        .button("Retrain")
-                        .on_hover_text("Train everything again with the current settings (Ctrl+R)")
-                        .clicked()
-                    {
-                        self.retrain();
-                    }
                 }
                 Status::Cancelled => {
                     ui.label("cancelled");
-                    if ui
-                        .button("Retrain")
-                        .on_hover_text("Start training again (Ctrl+R)")
-                        .clicked()
-                    {
-                        self.retrain();
-                    }
                 }
                 Status::Failed(m) => {
-                    ui.colored_label(
-                        egui::Color32::from_rgb(200, 30, 30),
-                        format!("training failed: {m}"),
-                    );
-                    if ui
-                        .button("Retrain")
-                        .on_hover_text("Try again (Ctrl+R)")
-                        .clicked()
-                    {
-                        self.retrain();
-                    }
+                    ui.colored_label(ERROR, format!("training failed: {m}"));
                 }
+            }
+            if !self.training()
+                && ui
+                    .button("Retrain")
+                    .on_hover_text("Train everything again with the current settings (Ctrl+R)")
+                    .clicked()
+            {
+                self.retrain();
             }
             if let Some((m, failed)) = &self.message {
                 ui.separator();
                 if *failed {
-                    ui.colored_label(egui::Color32::from_rgb(200, 30, 30), m);
+                    ui.colored_label(ERROR, m);
                 } else {
                     ui.label(m);
                 }

@@ -32,13 +32,8 @@ pub fn ui(
         ui.label("The streams appear when the first training finishes.");
         return action;
     };
-    let names: Vec<String> = t
-        .run()
-        .continuous_streams()
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    for n in &names {
+    let names = t.run().continuous_streams();
+    for &n in &names {
         let s = t.model.stream(n).expect("a stream");
         let m = t.model.models[s].as_ref().expect("continuous");
         let text = format!(
@@ -47,14 +42,14 @@ pub fn ui(
             m.gplvm.params.m()
         );
         if ui
-            .selectable_label(selected == Some(n.as_str()), text)
+            .selectable_label(selected == Some(n), text)
             .on_hover_text(&t.model.streams[s].description)
             .clicked()
         {
-            action = Action::Select(n.clone());
+            action = Action::Select(n.to_string());
         }
     }
-    let Some(name) = selected.filter(|n| names.iter().any(|x| x == n)) else {
+    let Some(name) = selected.filter(|n| names.contains(n)) else {
         return action;
     };
     ui.separator();

@@ -102,9 +102,9 @@ impl<'a> From<&'a crate::pipeline::RunDir> for Run<'a> {
     }
 }
 
-impl Run<'_> {
+impl<'a> Run<'a> {
     /// The continuous streams, in order.
-    pub fn continuous_streams(&self) -> Vec<&str> {
+    pub fn continuous_streams(&self) -> Vec<&'a str> {
         self.model
             .streams
             .iter()
