@@ -9,7 +9,7 @@ use crate::figures::affordance::{self, AffordanceView};
 use crate::figures::headless::Headless;
 use crate::figures::latent::LatentView;
 use crate::figures::render3d::Renderer3d;
-use crate::grasp::generate;
+use crate::grasp::generate_cancellable;
 use crate::grasp::mesh::Mesh;
 use crate::pipeline::config::EvidenceMode;
 use crate::pipeline::train::discretise;
@@ -69,12 +69,20 @@ pub struct Trained {
 const CELL: u32 = 192;
 
 impl Trained {
-    /// Evaluates a model on its data and prepares the views.
-    pub fn new(model: PipelineModel, data: Dataset, data_dir: PathBuf) -> Result<Trained, String> {
+    /// Evaluates a freshly trained model on its data and prepares the views.
+    fn new(
+        ctx: &Ctx,
+        model: PipelineModel,
+        data: Dataset,
+        data_dir: PathBuf,
+    ) -> Result<Trained, String> {
+        stage(ctx, "evaluation")?;
         let evaluation = evaluate(&model, &data).map_err(|e| format!("evaluation: {e}"))?;
+        stage(ctx, "preparing views")?;
         Ok(Self::with_evaluation(model, evaluation, data, data_dir))
     }
 
+    /// The views of an evaluated run: training states, meshes, the affordance cells.
     fn with_evaluation(
         model: PipelineModel,
         evaluation: Evaluation,
@@ -129,18 +137,28 @@ fn render_affordance(
     affordance::render(&r3, h.device(), h.queue(), a, meshes, CELL).map_err(|e| e.to_string())
 }
 
+/// Reports a stage; a job cancelled meanwhile stops here (the stages between fits — data,
+/// evaluation, views — check nothing inside).
+fn stage(ctx: &Ctx, name: &str) -> Result<(), String> {
+    match ctx.send(Progress::Stage(name.into())) {
+        ControlFlow::Continue(()) => Ok(()),
+        ControlFlow::Break(()) => Err("cancelled".into()),
+    }
+}
+
 /// Loads or generates the data of `source`; the built-in world is written to `workdir`.
 fn load_source(ctx: &Ctx, source: &Source, workdir: &Path) -> Result<(Dataset, PathBuf), String> {
     match source {
         Source::World(world) => {
-            let _ = ctx.send(Progress::Stage("grasp world".into()));
-            let w = generate(world, &|_, _| {}).map_err(|e| e.to_string())?;
+            stage(ctx, "grasp world")?;
+            let w = generate_cancellable(world, &|_, _| {}, &|| ctx.cancelled())
+                .map_err(|e| e.to_string())?;
             w.save(workdir)
                 .map_err(|e| format!("{}: cannot write the grasp world: {e}", workdir.display()))?;
             Ok((w.dataset, workdir.to_path_buf()))
         }
         Source::Directory(dir) => {
-            let _ = ctx.send(Progress::Stage("reading data".into()));
+            stage(ctx, "reading data")?;
             Ok((Dataset::load(dir).map_err(|e| e.to_string())?, dir.clone()))
         }
     }
@@ -195,8 +213,7 @@ pub fn train_all(
 ) -> Result<Trained, String> {
     let (data, dir) = load_source(ctx, source, workdir)?;
     let model = train(&data, config, &forward(ctx)).map_err(|e| e.to_string())?;
-    let _ = ctx.send(Progress::Stage("evaluation".into()));
-    Trained::new(model, data, dir)
+    Trained::new(ctx, model, data, dir)
 }
 
 /// Retrains `stream` of `previous` with its options in `config`, then the network.
@@ -214,13 +231,12 @@ pub fn train_one(
         &forward(ctx),
     )
     .map_err(|e| e.to_string())?;
-    let _ = ctx.send(Progress::Stage("evaluation".into()));
-    Trained::new(model, previous.data.clone(), previous.data_dir.clone())
+    Trained::new(ctx, model, previous.data.clone(), previous.data_dir.clone())
 }
 
 /// Loads a run directory; its data is `dir/data` when there is one, else `data`.
 pub fn load_run(ctx: &Ctx, dir: &Path, data: Option<&Path>) -> Result<Trained, String> {
-    let _ = ctx.send(Progress::Stage("loading".into()));
+    stage(ctx, "loading")?;
     let own = dir.join("data").join(crate::dataset::MANIFEST).is_file();
     let r = RunDir::load(dir, if own { None } else { data }).map_err(|e| e.to_string())?;
     let (data, data_dir) = r
@@ -240,7 +256,7 @@ pub fn load_run(ctx: &Ctx, dir: &Path, data: Option<&Path>) -> Result<Trained, S
             data_dir.display()
         ));
     }
-    let _ = ctx.send(Progress::Stage("preparing views".into()));
+    stage(ctx, "preparing views")?;
     Ok(Trained::with_evaluation(
         r.model,
         r.evaluation,

@@ -9,4 +9,4 @@ pub mod planner;
 pub mod tutor;
 pub mod world;
 
-pub use world::{World, WorldConfig, generate};
+pub use world::{World, WorldConfig, generate, generate_cancellable};

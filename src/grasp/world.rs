@@ -74,12 +74,24 @@ pub enum WorldError {
     TestFraction(f64),
     #[error("{0}: no grasp found in {1} attempts")]
     Ungraspable(String, usize),
+    #[error("cancelled")]
+    Cancelled,
 }
 
 /// Generates the world; `progress(done, total)` is called as objects finish.
 pub fn generate(
     config: &WorldConfig,
     progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<World, WorldError> {
+    generate_cancellable(config, progress, &|| false)
+}
+
+/// As [`generate`], stopping with [`WorldError::Cancelled`] once `cancelled()` says so (it is
+/// asked before every planning attempt, so a cancel lands within one attempt).
+pub fn generate_cancellable(
+    config: &WorldConfig,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<World, WorldError> {
     if config.models_per_class == 0 {
         return Err(WorldError::NoModels);
@@ -103,6 +115,9 @@ pub fn generate(
             let budget = ATTEMPTS_PER_GRASP * config.grasps_per_object;
             let mut tries = 0;
             while kept.len() < config.grasps_per_object && tries < budget {
+                if cancelled() {
+                    return None;
+                }
                 tries += 1;
                 if let Some(g) = attempt(&hand, object, &mut rng) {
                     let task = label(object, &g, &mut rng);
@@ -110,9 +125,10 @@ pub fn generate(
                 }
             }
             progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-            (kept, tries)
+            Some((kept, tries))
         })
-        .collect();
+        .collect::<Option<_>>()
+        .ok_or(WorldError::Cancelled)?;
     let mut grasps = Vec::new();
     let mut attempts = 0;
     for (i, (kept, tries)) in per_object.into_iter().enumerate() {
