@@ -192,20 +192,10 @@ fn make_view(
     colour_by: Option<&str>,
     window: Option<Window>,
 ) -> Result<LatentView, String> {
-    let m = t.model.models[s]
-        .as_ref()
-        .ok_or("a discrete stream has no latent space")?;
-    let name = &t.model.streams[s].name;
-    let (gplvm, title) = if with_prior {
-        (&m.gplvm, format!("{name}: with the separation prior"))
-    } else {
-        (
-            m.without_prior_model
-                .as_ref()
-                .ok_or("trained without the comparison fit")?,
-            format!("{name}: without the prior"),
-        )
-    };
+    let (gplvm, title) = t
+        .run()
+        .latent_model(s, with_prior)
+        .map_err(|e| e.to_string())?;
     let post = gplvm.posterior().map_err(|e| e.to_string())?;
     let view = LatentView::in_window(gplvm, &post, &title, GRID, window);
     Ok(

@@ -134,6 +134,28 @@ impl<'a> Run<'a> {
         Ok(s)
     }
 
+    /// The GP-LVM of a continuous stream fitted with (or without) the prior, and the title of
+    /// its latent figure.
+    pub fn latent_model(
+        &self,
+        stream: usize,
+        with_prior: bool,
+    ) -> Result<(&'a crate::gplvm::GplvmModel, String), FigureError> {
+        let m = self.model.models[stream]
+            .as_ref()
+            .ok_or_else(|| FigureError::Missing("a discrete stream has no latent space".into()))?;
+        let name = &self.model.streams[stream].name;
+        if with_prior {
+            return Ok((&m.gplvm, format!("{name}: with the separation prior")));
+        }
+        let g = m.without_prior_model.as_ref().ok_or_else(|| {
+            FigureError::Missing(format!(
+                "stream '{name}' was trained without the comparison fit"
+            ))
+        })?;
+        Ok((g, format!("{name}: without the prior")))
+    }
+
     /// The latent view of a stream (with or without the prior), coloured by the evaluation
     /// target when the data is at hand.
     pub fn latent_view(
@@ -141,18 +163,7 @@ impl<'a> Run<'a> {
         stream: usize,
         with_prior: bool,
     ) -> Result<latent::LatentView, FigureError> {
-        let m = self.model.models[stream].as_ref().expect("continuous");
-        let name = &self.model.streams[stream].name;
-        let (gplvm, title) = if with_prior {
-            (&m.gplvm, format!("{name}: with the separation prior"))
-        } else {
-            let g = m.without_prior_model.as_ref().ok_or_else(|| {
-                FigureError::Missing(format!(
-                    "stream '{name}' was trained without the comparison fit"
-                ))
-            })?;
-            (g, format!("{name}: without the prior"))
-        };
+        let (gplvm, title) = self.latent_model(stream, with_prior)?;
         let view = latent::LatentView::new(gplvm, &title, 100).map_err(FigureError::Missing)?;
         let target = self.model.stream(&self.model.config.evaluate.target).ok();
         Ok(match (self.data, target) {
