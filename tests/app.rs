@@ -44,8 +44,13 @@ fn harness(settings: Settings) -> Harness<'static, Explorer> {
 
 /// Steps until the job ends (at most `limit`).
 fn wait(h: &mut Harness<'_, Explorer>, limit: Duration) {
+    step_while(h, limit, Explorer::training);
+}
+
+/// Steps while `busy` holds, at most `limit`.
+fn step_while(h: &mut Harness<'_, Explorer>, limit: Duration, busy: fn(&Explorer) -> bool) {
     let start = Instant::now();
-    while h.state().training() {
+    while busy(h.state()) {
         assert!(start.elapsed() < limit, "the job did not end in {limit:?}");
         h.step();
         std::thread::sleep(Duration::from_millis(5));
@@ -87,15 +92,7 @@ fn trains_in_the_background_while_frames_keep_coming_and_cancel_stops_it() {
     assert!(h.state().training());
     h.step();
     h.get_by_label("Cancel").click();
-    let t = Instant::now();
-    while h.state().training() {
-        assert!(
-            t.elapsed() < Duration::from_secs(1),
-            "cancel took more than a second"
-        );
-        h.step();
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait(&mut h, Duration::from_secs(1));
     assert!(matches!(h.state().status, Status::Cancelled));
     // The worker itself stops at its next optimiser step.
     let t = Instant::now();
@@ -262,30 +259,9 @@ fn a_failing_job_is_a_message_and_the_app_goes_on() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Copies a dataset directory (files and meshes/).
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &to.join(e.file_name()));
-        } else {
-            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
-        }
-    }
-}
-
 /// Steps until the file job ends; its message.
 fn file_job(h: &mut Harness<'_, Explorer>) -> (String, bool) {
-    let start = Instant::now();
-    while h.state().busy_with_files() {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "the file job did not end"
-        );
-        h.step();
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    step_while(h, Duration::from_secs(60), Explorer::busy_with_files);
     h.state().message.clone().expect("a message")
 }
 
@@ -392,7 +368,7 @@ fn save_load_and_export_from_the_file_menu() {
     latentbn::app::files::save_run(&t, &bare, false).unwrap();
     assert!(!bare.join("data").exists());
     let renamed = dir.join("renamed");
-    copy_dir(&dir.join("world"), &renamed);
+    latentbn::fsutil::copy_dir(&dir.join("world"), &renamed).unwrap();
     let manifest = renamed.join("streams.json");
     let text = std::fs::read_to_string(&manifest).unwrap();
     std::fs::write(&manifest, text.replace("\"size\"", "\"extent\"")).unwrap();

@@ -98,26 +98,10 @@ pub fn save_run(t: &Trained, dir: &Path, copy_data: bool) -> Result<String, Stri
         .map_err(|e| format!("{}: cannot write: {e}", dir.display()))?;
     let data = dir.join("data");
     if copy_data && data != t.data_dir {
-        copy_dir(&t.data_dir, &data)
+        crate::fsutil::copy_dir(&t.data_dir, &data)
             .map_err(|e| format!("{}: cannot write: {e}", data.display()))?;
     }
     Ok(format!("run saved to {}", dir.display()))
-}
-
-/// Copies a flat directory tree (the dataset: manifest, CSV, meshes/).
-fn copy_dir(from: &Path, to: &Path) -> std::io::Result<()> {
-    std::fs::create_dir_all(to)?;
-    for entry in std::fs::read_dir(from)? {
-        let entry = entry?;
-        let target = to.join(entry.file_name());
-        if entry.file_type()?.is_dir() {
-            copy_dir(&entry.path(), &target)?;
-        } else {
-            let bytes = std::fs::read(entry.path())?;
-            crate::fsutil::write_atomic(&target, &bytes)?;
-        }
-    }
-    Ok(())
 }
 
 /// Exports `figure` (for `stream`), or every figure when `figure` is `None`, into `dir`.
