@@ -81,8 +81,22 @@ pub struct Manifest {
     /// True structure, as (parent, child) stream names, when known.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub structure: Vec<(String, String)>,
+    /// The best accuracy any classifier of a discrete stream can reach against the labeller's
+    /// own noise, when the generator knows it (the grasp world's tutor ceiling).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ceiling: Option<Ceiling>,
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub notes: String,
+}
+
+/// A labeller's ceiling: per state of the `target` stream, the share of its rows the
+/// Bayes-optimal guess from the generator's hidden causes gets right (recall), and overall.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ceiling {
+    pub target: String,
+    pub accuracy_per_state: Vec<f64>,
+    pub accuracy: f64,
 }
 
 /// The values of one stream, one row per data row.
@@ -458,6 +472,34 @@ fn validate_manifest(m: &Manifest, file: &str) -> Result<(), DatasetError> {
     if let Some(cycle) = find_cycle(m) {
         return Err(bad(format!("structure: cycle through '{cycle}'")));
     }
+    if let Some(c) = &m.ceiling {
+        let Some(t) = m
+            .streams
+            .iter()
+            .find(|s| s.name == c.target && s.kind == StreamKind::Discrete)
+        else {
+            return Err(bad(format!(
+                "ceiling: '{}' is not a discrete stream",
+                c.target
+            )));
+        };
+        if c.accuracy_per_state.len() != t.states.len() {
+            return Err(bad(format!(
+                "ceiling: {} accuracies for the {} states of '{}'",
+                c.accuracy_per_state.len(),
+                t.states.len(),
+                c.target
+            )));
+        }
+        if let Some(a) = c
+            .accuracy_per_state
+            .iter()
+            .chain([&c.accuracy])
+            .find(|a| !(0.0..=1.0).contains(*a))
+        {
+            return Err(bad(format!("ceiling: accuracy {a} is not in [0, 1]")));
+        }
+    }
     Ok(())
 }
 
@@ -530,6 +572,7 @@ mod tests {
                 test: vec![1],
             },
             structure: vec![("pos".into(), "task".into())],
+            ceiling: None,
             notes: String::new(),
         };
         Dataset {

@@ -98,6 +98,23 @@ fn the_default_world_is_sound_deterministic_and_round_trips() {
         assert!(seen.iter().any(|s| s.1 == t.name()), "no {t:?} at all");
     }
 
+    // The tutor is as consistent as the paper's (Table I): knowing each grasp's region, ≥ 85 %
+    // of pouring, tool-use and dish-washing are the region's most probable task, and hand-over
+    // is the confusable one. The ceiling travels with the data.
+    let (ceiling, _) = world.tutor_ceiling();
+    for t in [Task::Pouring, Task::ToolUse, Task::DishWashing] {
+        assert!(ceiling[t as usize] >= 0.85, "{t:?}: {ceiling:?}");
+    }
+    assert!(
+        ceiling[1..].iter().all(|&c| c > ceiling[0]),
+        "hand-over is the most confused: {ceiling:?}"
+    );
+    let written = d.manifest.ceiling.as_ref().expect("the ceiling");
+    assert_eq!(
+        (written.target.as_str(), &written.accuracy_per_state[..]),
+        ("task", &ceiling[..])
+    );
+
     // Streams of the documented dimensions, all finite.
     let dims: Vec<(&str, usize)> = d
         .manifest

@@ -5,29 +5,30 @@
 //! first names the grasp's *region* from its contacts and approach, then draws the task from
 //! that region's distribution (rows sum to 1; a task an object does not afford has 0):
 //!
-//! | class            | region                                  | hand-over | pouring | tool-use | dish-washing |
-//! |------------------|-----------------------------------------|-----------|---------|----------|--------------|
-//! | hammer, screwdr. | handle (≥ ½ of contacts on the handle)  | 0.30      | 0       | 0.70     | 0            |
-//! | hammer, screwdr. | working part (head, shaft)              | 0.85      | 0       | 0.15     | 0            |
-//! | knife            | handle                                  | 0.25      | 0       | 0.65     | 0.10         |
-//! | knife            | blade                                   | 0.85      | 0       | 0.10     | 0.05         |
-//! | bottle           | top (neck, or approached from above)    | 0.85      | 0.15    | 0        | 0            |
-//! | bottle           | bottom (approached from below)          | 0.80      | 0.20    | 0        | 0            |
-//! | bottle           | body                                    | 0.25      | 0.75    | 0        | 0            |
-//! | glass            | top (rim, or approached from above)     | 0.20      | 0       | 0        | 0.80         |
-//! | glass            | bottom                                  | 0.75      | 0.15    | 0        | 0.10         |
-//! | glass            | body                                    | 0.25      | 0.65    | 0        | 0.10         |
-//! | mug              | handle                                  | 0.30      | 0.70    | 0        | 0            |
-//! | mug              | top                                     | 0.35      | 0       | 0        | 0.65         |
-//! | mug              | bottom                                  | 0.75      | 0.15    | 0        | 0.10         |
-//! | mug              | body                                    | 0.35      | 0.55    | 0        | 0.10         |
+//! | class                  | region                                  | hand-over | pouring | tool-use | dish-washing |
+//! |------------------------|-----------------------------------------|-----------|---------|----------|--------------|
+//! | hammer, screwdr., knife| handle (≥ ½ of contacts on the handle)  | 0.25      | 0       | 0.75     | 0            |
+//! | hammer, screwdr., knife| working part (head, shaft, blade)       | 0.92      | 0       | 0.08     | 0            |
+//! | bottle                 | top (neck, or approached from above)    | 0.90      | 0.10    | 0        | 0            |
+//! | bottle, glass, mug     | bottom (approached from below)          | 0.90      | 0.10    | 0        | 0            |
+//! | bottle, glass, mug     | body (and a mug's handle)               | 0.25      | 0.75    | 0        | 0            |
+//! | glass, mug             | top (rim, or approached from above)     | 0.10      | 0       | 0        | 0.90         |
 //!
-//! So tools are used by the handle; pouring needs a container held on its body (or a mug by
-//! its handle) with the opening free; dish-washing is glasses and mugs held at the rim or from
-//! above (and rarely a knife); hand-over leaves free the part the receiver needs and is
-//! plausible for almost any grasp, which makes it the confusable class, as in the paper's
-//! Table I. "Approached from above/below": the approach direction within 53° of −z / +z
-//! (|a_z| > 0.6). "Rim": the centre of contacts in the top 15 % of the object's height.
+//! The table is read off the paper's description (Section V, Table I and Fig. 2), not fitted
+//! to any result. A tool is used by its handle, and handed over held by its working part so the
+//! receiver gets the handle. A container is poured from held on its body (a mug also by its
+//! handle) with the opening free; held at the top or from below, its opening or its base is
+//! covered and the grasp is one to hand it over with. Dish-washing is putting a glass or a mug
+//! into the machine, held at the rim or from above; no other object is (Fig. 2: dish-washing
+//! "has a very low likelihood to be associated with the other objects"). Hand-over is
+//! plausible for almost any grasp — "grasps that are good for hand-over are in many cases also
+//! likely to work well for the other two" — so a quarter of the grasps fit for pouring or
+//! tool-use are labelled hand-over, which makes it the confusable class of the paper's Table I
+//! (hand-over mistaken for pouring and tool-use). A tutor who knew each grasp's region would
+//! reach about 90 % on pouring, tool-use and dish-washing and less on hand-over (the ceiling
+//! `grasp generate` prints). "Approached from above/below": the approach direction within 53°
+//! of −z / +z (|a_z| > 0.6). "Rim": the centre of contacts in the top 15 % of the object's
+//! height.
 
 use super::objects::{Object, ObjectClass, Role};
 use super::planner::Grasp;
@@ -112,20 +113,11 @@ pub fn task_distribution(class: ObjectClass, region: Region) -> [f64; 4] {
     use ObjectClass::*;
     use Region::*;
     match (class, region) {
-        (Hammer | Screwdriver, Handle) => [0.30, 0.0, 0.70, 0.0],
-        (Hammer | Screwdriver, _) => [0.85, 0.0, 0.15, 0.0],
-        (Knife, Handle) => [0.25, 0.0, 0.65, 0.10],
-        (Knife, _) => [0.85, 0.0, 0.10, 0.05],
-        (Bottle, Top) => [0.85, 0.15, 0.0, 0.0],
-        (Bottle, Bottom) => [0.80, 0.20, 0.0, 0.0],
-        (Bottle, _) => [0.25, 0.75, 0.0, 0.0],
-        (Glass, Top) => [0.20, 0.0, 0.0, 0.80],
-        (Glass, Bottom) => [0.75, 0.15, 0.0, 0.10],
-        (Glass, _) => [0.25, 0.65, 0.0, 0.10],
-        (Mug, Handle) => [0.30, 0.70, 0.0, 0.0],
-        (Mug, Top) => [0.35, 0.0, 0.0, 0.65],
-        (Mug, Bottom) => [0.75, 0.15, 0.0, 0.10],
-        (Mug, _) => [0.35, 0.55, 0.0, 0.10],
+        (Hammer | Screwdriver | Knife, Handle) => [0.25, 0.0, 0.75, 0.0],
+        (Hammer | Screwdriver | Knife, _) => [0.92, 0.0, 0.08, 0.0],
+        (Glass | Mug, Top) => [0.10, 0.0, 0.0, 0.90],
+        (Bottle, Top) | (_, Bottom) => [0.90, 0.10, 0.0, 0.0],
+        (Bottle | Glass | Mug, _) => [0.25, 0.75, 0.0, 0.0],
     }
 }
 

@@ -11,7 +11,7 @@ use super::objects::{Object, ObjectClass, catalogue};
 use super::planner::{Grasp, attempt};
 use super::tutor::{Task, label, region, task_distribution};
 use crate::dataset::{
-    Dataset, DatasetError, FORMAT, Manifest, ObjectEntry, Split, StreamValues, VERSION,
+    Ceiling, Dataset, DatasetError, FORMAT, Manifest, ObjectEntry, Split, StreamValues, VERSION,
 };
 use crate::fsutil::write_atomic;
 use rand::SeedableRng;
@@ -220,6 +220,14 @@ fn assemble(config: &WorldConfig, objects: &[Object], grasps: &[LabelledGrasp]) 
             .iter()
             .map(|(p, c)| (p.to_string(), c.to_string()))
             .collect(),
+        ceiling: Some({
+            let (per_task, overall) = tutor_ceiling(objects, grasps);
+            Ceiling {
+                target: "task".into(),
+                accuracy_per_state: per_task.to_vec(),
+                accuracy: overall,
+            }
+        }),
         notes: format!(
             "latentbn synthetic grasp world: seed {}, {} models per class, {} grasps per object",
             config.seed, config.models_per_class, config.grasps_per_object
@@ -255,25 +263,29 @@ impl World {
 }
 
 impl World {
-    /// The best any classifier can do against the tutor's noise: predict each grasp's most
-    /// probable task given its class and region (which the streams only partly reveal). Per
-    /// task, the share of its grasps this gets right (recall), and overall; on all grasps.
+    /// The tutor's ceiling on this world's grasps ([`tutor_ceiling`]).
     pub fn tutor_ceiling(&self) -> ([f64; 4], f64) {
-        let mut right = [0usize; 4];
-        let mut total = [0usize; 4];
-        for g in &self.grasps {
-            let object = &self.objects[g.object];
-            let p = task_distribution(object.class, region(object, &g.grasp));
-            let best = (0..4).fold(0, |b, k| if p[k] > p[b] { k } else { b });
-            let t = Task::ALL.iter().position(|&x| x == g.task).expect("a task");
-            total[t] += 1;
-            right[t] += usize::from(best == t);
-        }
-        let recall = std::array::from_fn(|t| right[t] as f64 / total[t].max(1) as f64);
-        let overall =
-            right.iter().sum::<usize>() as f64 / total.iter().sum::<usize>().max(1) as f64;
-        (recall, overall)
+        tutor_ceiling(&self.objects, &self.grasps)
     }
+}
+
+/// The best any classifier can do against the tutor's noise: predict each grasp's most
+/// probable task given its class and region (which the streams only partly reveal). Per
+/// task, the share of its grasps this gets right (recall), and overall; on all grasps.
+pub fn tutor_ceiling(objects: &[Object], grasps: &[LabelledGrasp]) -> ([f64; 4], f64) {
+    let mut right = [0usize; 4];
+    let mut total = [0usize; 4];
+    for g in grasps {
+        let object = &objects[g.object];
+        let p = task_distribution(object.class, region(object, &g.grasp));
+        let best = (0..4).fold(0, |b, k| if p[k] > p[b] { k } else { b });
+        let t = Task::ALL.iter().position(|&x| x == g.task).expect("a task");
+        total[t] += 1;
+        right[t] += usize::from(best == t);
+    }
+    let recall = std::array::from_fn(|t| right[t] as f64 / total[t].max(1) as f64);
+    let overall = right.iter().sum::<usize>() as f64 / total.iter().sum::<usize>().max(1) as f64;
+    (recall, overall)
 }
 
 /// SplitMix64 of a seed and a stream index: independent generators per object.
