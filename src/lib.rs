@@ -19,4 +19,5 @@ pub mod query;
 pub mod rerun_log;
 pub mod sealed;
 pub mod serde_mat;
+pub mod states;
 pub mod table;

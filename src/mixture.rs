@@ -206,6 +206,32 @@ impl Mixture {
         out
     }
 
+    /// p(component k | q(x_n)) for latent points given as Gaussians q(x_n) = N(μ_n, diag S_n)
+    /// (rows of `mean` and `var`, N×Q): r_nk ∝ λ_k ∫ N(x | μ_n, S_n) N(x | u_k, Σ_k) dx
+    /// = λ_k N(μ_n | u_k, Σ_k + S_n). With S = 0 this is the mixture's own E-step; the
+    /// variance of a point the GP-LVM is unsure of widens every component alike, so its
+    /// assignment is as uncertain as its latent position. Rows sum to 1 (log space).
+    pub fn responsibilities(&self, mean: MatRef<'_, f64>, var: MatRef<'_, f64>) -> Mat<f64> {
+        let (n, q, m) = (mean.nrows(), self.dim(), self.len());
+        assert_eq!((mean.ncols(), var.nrows(), var.ncols()), (q, n, q));
+        let mut resp = Mat::<f64>::zeros(n, m);
+        let mut logs = vec![0.0; m];
+        let mut cov = vec![0.0; q * q];
+        for i in 0..n {
+            for (k, l) in logs.iter_mut().enumerate() {
+                cov.copy_from_slice(&self.covariances[k]);
+                (0..q).for_each(|a| cov[a * q + a] += var[(i, a)]);
+                let d: Vec<f64> = (0..q).map(|a| mean[(i, a)] - self.means[(k, a)]).collect();
+                *l = self.weights[k].ln() + log_gauss(&d, &mut cov);
+            }
+            let norm = log_sum_exp(&logs);
+            for k in 0..m {
+                resp[(i, k)] = (logs[k] - norm).exp();
+            }
+        }
+        resp
+    }
+
     /// Mean log-likelihood and responsibilities under the current parameters.
     fn e_step(&self, x: MatRef<'_, f64>) -> (f64, Mat<f64>) {
         let (n, m) = (x.nrows(), self.len());
@@ -275,6 +301,39 @@ fn sq(a: MatRef<'_, f64>, i: usize, b: MatRef<'_, f64>, j: usize) -> f64 {
         .sum()
 }
 
+/// log N(d | 0, C) for a small dense covariance `cov` (Q×Q row-major, overwritten by its
+/// Cholesky factor); a covariance that is not positive definite gives −∞.
+fn log_gauss(d: &[f64], cov: &mut [f64]) -> f64 {
+    let q = d.len();
+    for j in 0..q {
+        let mut s = cov[j * q + j];
+        for k in 0..j {
+            s -= cov[j * q + k] * cov[j * q + k];
+        }
+        if s <= 0.0 || !s.is_finite() {
+            return f64::NEG_INFINITY;
+        }
+        let l = s.sqrt();
+        cov[j * q + j] = l;
+        for i in (j + 1)..q {
+            let mut t = cov[i * q + j];
+            for k in 0..j {
+                t -= cov[i * q + k] * cov[j * q + k];
+            }
+            cov[i * q + j] = t / l;
+        }
+    }
+    let (mut maha, mut half_log_det) = (0.0, 0.0);
+    let mut z = vec![0.0; q];
+    for i in 0..q {
+        let t: f64 = (0..i).map(|k| cov[i * q + k] * z[k]).sum();
+        z[i] = (d[i] - t) / cov[i * q + i];
+        maha += z[i] * z[i];
+        half_log_det += cov[i * q + i].ln();
+    }
+    -0.5 * (q as f64 * (2.0 * std::f64::consts::PI).ln() + maha) - half_log_det
+}
+
 /// log Σ exp(v), stable; −∞ for an empty slice.
 pub fn log_sum_exp(v: &[f64]) -> f64 {
     let top = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -334,5 +393,37 @@ mod tests {
             }
         }
         assert!((total - 1.0).abs() < 2e-3, "{total}");
+
+        // With no latent variance, the responsibilities are the E-step's; a point's variance
+        // blurs them (a point half-way between the two means, unsure along x).
+        let (_, resp) = mix.e_step(x.as_ref());
+        let zero = Mat::<f64>::zeros(n, 2);
+        let r = mix.responsibilities(x.as_ref(), zero.as_ref());
+        for i in 0..n {
+            for k in 0..2 {
+                assert!((r[(i, k)] - resp[(i, k)]).abs() < 1e-12);
+            }
+        }
+        let near = Mat::from_fn(1, 2, |_, j| [1.0, 0.0][j]);
+        let sharp = mix.responsibilities(near.as_ref(), Mat::<f64>::zeros(1, 2).as_ref());
+        let wide = mix.responsibilities(near.as_ref(), Mat::from_fn(1, 2, |_, _| 25.0).as_ref());
+        assert!(
+            sharp[(0, 0)] > 0.99 && wide[(0, 0)] < sharp[(0, 0)],
+            "{sharp:?} {wide:?}"
+        );
+        // The closed form: λ_k N(μ | u_k, Σ_k + S), normalised.
+        let s2 = 25.0;
+        let manual: Vec<f64> = (0..2)
+            .map(|k| {
+                let c = &mix.covariances[k];
+                let (a, b, d) = (c[0] + s2, c[1], c[3] + s2);
+                let det = a * d - b * b;
+                let (dx, dy) = (1.0 - mix.means[(k, 0)], -mix.means[(k, 1)]);
+                let maha = (d * dx * dx - 2.0 * b * dx * dy + a * dy * dy) / det;
+                mix.weights[k] * (-0.5 * maha).exp() / (2.0 * std::f64::consts::PI * det.sqrt())
+            })
+            .collect();
+        let p0 = manual[0] / (manual[0] + manual[1]);
+        assert!((wide[(0, 0)] - p0).abs() < 1e-12, "{} {p0}", wide[(0, 0)]);
     }
 }

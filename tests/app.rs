@@ -1,6 +1,6 @@
 //! The explorer driven headless by egui_kittest: it starts training at once and keeps drawing
 //! frames (the latent space moving) while the worker trains; cancel stops it within a second;
-//! the M slider and "Retrain" change the number of inducing points; clicking a node and a
+//! the M and K sliders and "Retrain" change the inducing points and the network's states; clicking a node and a
 //! state changes the posteriors; a failure is a message while the app goes on; snapshots of
 //! the main views.
 
@@ -146,6 +146,12 @@ fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_
     h.get_by_role_and_label(egui::accesskit::Role::Slider, "M")
         .set_value_accesskit(8.0);
     h.run();
+    // K: switch off its choice with the network, fix it at 6.
+    h.get_by_label("choose K with the network").click();
+    h.run();
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "K")
+        .set_value_accesskit(6.0);
+    h.run();
     h.get_by_label(&format!("Retrain {stream}")).click();
     h.step();
     assert!(h.state().training());
@@ -160,7 +166,11 @@ fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_
     assert_ne!(before, 8);
     assert_eq!(after, 8, "the latent view shows {after} red crosses");
     let t = h.state().trained.clone().unwrap();
-    assert_eq!(t.model.network.vars[s].card(), 8);
+    assert_eq!(
+        t.model.network.vars[s].card(),
+        6,
+        "the network has the K set"
+    );
 
     // Evidence: open the network, click the object-class node, pick a class.
     h.get_by_label("Network").click();

@@ -50,8 +50,78 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
         assert!([3, 5].contains(&auto.chosen) && s.with_prior.m == auto.chosen);
         assert_eq!(s.without_prior.as_ref().unwrap().m, auto.chosen);
         assert!(s.with_prior.states_used <= s.with_prior.m);
+        // The network's states: merged components, K chosen among the candidates up to M by
+        // the largest criterion, and that K is the network's number of states.
+        let curve = s.states_curve.as_ref().unwrap();
+        let ks: Vec<usize> = curve.points.iter().map(|p| p.k).collect();
+        let want: Vec<usize> = [2, 3, 4]
+            .into_iter()
+            .filter(|&k| k <= auto.chosen)
+            .collect();
+        assert_eq!(ks, want, "{}", s.name);
+        // The largest J, ties (within rounding) to fewer states.
+        let top = curve
+            .points
+            .iter()
+            .map(|p| p.criterion)
+            .fold(f64::MIN, f64::max);
+        let best = curve
+            .points
+            .iter()
+            .find(|p| p.criterion >= top - 1e-9 * top.abs().max(1.0))
+            .unwrap();
+        assert_eq!((curve.chosen, s.states), (best.k, best.k), "{}", s.name);
+        assert_eq!(s.state_rule, "merged");
+        let v = model.stream(&s.name).unwrap();
+        assert_eq!(model.network.vars[v].card(), s.states);
+        assert!((0.0..=1.0).contains(&s.states_mean_max_weight));
+        let (info, cost) = (s.target_information.unwrap(), s.target_edge_cost.unwrap());
+        assert!(info >= -1e-9 && cost > 0.0, "{}: {info} {cost}", s.name);
     }
     assert!(e.structure.shd.is_some());
+    // Table I beside what bounds it: soft evidence, the true structure over the same states,
+    // the tutor's ceiling, and three networks by other scores, all on the same test rows.
+    for c in [
+        c.network_soft.as_ref().unwrap(),
+        c.true_structure.as_ref().unwrap(),
+    ] {
+        assert_eq!(c.counts.iter().flatten().sum::<usize>(), total);
+        assert!(c.mean_log_likelihood.unwrap() < 0.0);
+    }
+    let ceiling = c.ceiling.as_ref().unwrap();
+    assert_eq!(
+        ceiling,
+        &data.manifest.ceiling.as_ref().unwrap().accuracy_per_state
+    );
+    let rules: Vec<&str> = c.variants.iter().map(|v| v.name.as_str()).collect();
+    assert_eq!(
+        rules,
+        [
+            "BIC",
+            "BDeu, ess by marginal likelihood",
+            "score by held-out log-likelihood"
+        ]
+    );
+    // The model's score is chosen by held-out log-likelihood (`score = "auto"`): the third
+    // variant is the model's own network, with the same answers.
+    assert_eq!(c.variants[2].confusion, c.network);
+    assert!(
+        model.search.contains(&c.variants[2].score),
+        "{} / {}",
+        model.search,
+        c.variants[2].score
+    );
+    // Fig. 2's shapes: total variation is symmetric, 0 on the diagonal, within [0, 1].
+    for o in &a.objects {
+        for i in 0..4 {
+            assert!(o.shape_tv[i][i].abs() < 1e-12);
+            for j in 0..4 {
+                assert!((o.shape_tv[i][j] - o.shape_tv[j][i]).abs() < 1e-12);
+                assert!((-1e-12..=1.0 + 1e-12).contains(&o.shape_tv[i][j]));
+            }
+            assert!(o.mean_direction_z[i].abs() <= 1.0);
+        }
+    }
 
     let report = report_json(&e, &[("total".into(), 1.0)]);
     for key in [
@@ -64,6 +134,11 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
         "edges",
         "shd",
         "seconds",
+        "ceiling_accuracy_per_task",
+        "soft_evidence",
+        "true_structure",
+        "variants",
+        "affordance_shape_tv",
     ] {
         assert!(!report[key].is_null(), "report lacks {key}");
     }
@@ -340,13 +415,29 @@ fn retraining_one_stream_keeps_the_others_and_relearns_the_network() {
     let (data, model, _) = small_run(&dir);
     let mut config = PipelineConfig::load(&small_config(&dir)).unwrap();
     config.stream_overrides_mut("fcfg").inducing = Some(7);
+    config.stream_overrides_mut("fcfg").states = Some(6);
     let go = |_: latentbn::pipeline::Event<'_>| ControlFlow::Continue(());
     let new = retrain_stream(&data, &config, &model, "fcfg", &go).unwrap();
     let s = new.stream("fcfg").unwrap();
     let m = new.models[s].as_ref().unwrap();
     assert_eq!(m.gplvm.params.m(), 7);
     assert!(m.auto_m.is_none(), "M was fixed: no automatic choice");
-    assert_eq!(new.network.vars[s].card(), 7);
+    assert_eq!(
+        (m.k(), new.network.vars[s].card()),
+        (6, 6),
+        "K was fixed at 6"
+    );
+    assert_eq!(
+        m.states
+            .as_ref()
+            .unwrap()
+            .curve
+            .as_ref()
+            .unwrap()
+            .points
+            .len(),
+        1
+    );
     for (k, (a, b)) in model.models.iter().zip(&new.models).enumerate() {
         if k == s {
             continue;
@@ -361,12 +452,12 @@ fn retraining_one_stream_keeps_the_others_and_relearns_the_network() {
             _ => panic!("stream {k} changed kind"),
         }
     }
-    // The network is learned again over the new states: fcfg's CPT has 7 entries per row.
+    // The network is learned again over the new states: fcfg's CPT has 6 entries per row.
     let rows: usize = new.network.parents[s]
         .iter()
         .map(|&p| new.network.vars[p].card())
         .product();
-    assert_eq!(new.network.cpts[s].len(), 7 * rows);
+    assert_eq!(new.network.cpts[s].len(), 6 * rows);
     assert!(matches!(
         retrain_stream(&data, &config, &model, "task", &go),
         Err(TrainError::UnknownStream(_))

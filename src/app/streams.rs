@@ -1,6 +1,7 @@
 //! The streams panel: the continuous streams to pick from, and the selected stream's GP-LVM
-//! options — Q, M, the separation prior (on/off, β_U, θ_U), iterations — as overrides of the
-//! run configuration, with the automatic-M suggestion and its curve beside the M slider.
+//! options — Q, M, the separation prior (on/off, β_U, θ_U), iterations — and its number of
+//! network states K, as overrides of the run configuration, with the criterion that chose K
+//! (and the automatic-M suggestion, when on) drawn under the sliders.
 
 use super::job::Trained;
 use crate::figures::plot::{CROSS, INK};
@@ -37,9 +38,10 @@ pub fn ui(
         let s = t.model.stream(n).expect("a stream");
         let m = t.model.models[s].as_ref().expect("continuous");
         let text = format!(
-            "{n}  ({}, M = {})",
+            "{n}  ({}, M = {}, K = {})",
             t.model.streams[s].group,
-            m.gplvm.params.m()
+            m.gplvm.params.m(),
+            m.k()
         );
         if ui
             .selectable_label(selected == Some(n), text)
@@ -63,14 +65,30 @@ pub fn ui(
         // The slider shows what the automatic choice took.
         opts.inducing = trained_m;
     }
-    let before = (opts.clone(), automatic);
+    let states_auto = config.states.automatic && config.states_fixed(name).is_none();
+    let mut k = config.states_fixed(name).unwrap_or(m.k());
+    let before = (opts.clone(), automatic, k, states_auto);
     let mut auto = automatic;
+    let mut k_auto = states_auto;
     ui.add(egui::Slider::new(&mut opts.latent, 1..=5).text("Q"))
         .on_hover_text("Latent dimensions of this stream's GP-LVM");
     ui.add_enabled_ui(!auto, |ui| {
         ui.add(egui::Slider::new(&mut opts.inducing, 2..=MAX_M).text("M"))
-            .on_hover_text("Inducing points: the stream's number of states");
+            .on_hover_text(
+                "Inducing points: the GP's resolution and the latent mixture's components",
+            );
     });
+    let merged = m.states.is_some();
+    ui.add_enabled_ui(merged && !k_auto, |ui| {
+        ui.add(egui::Slider::new(&mut k, 1..=opts.inducing.max(1)).text("K"))
+            .on_hover_text("The stream's states in the network: groups of mixture components");
+    });
+    if merged && config.states.automatic {
+        ui.checkbox(&mut k_auto, "choose K with the network")
+            .on_hover_text(
+                "Take the K of largest joint criterion: network score plus the states' emission",
+            );
+    }
     if config.auto_m.enabled {
         ui.checkbox(&mut auto, "choose M automatically").on_hover_text(
             "Fit each candidate M and take the largest whose inducing points are nearly all used",
@@ -101,7 +119,7 @@ pub fn ui(
             .prefix("iterations "),
     )
     .on_hover_text("Optimiser steps of the fit");
-    if (opts.clone(), auto) != before {
+    if (opts.clone(), auto, k, k_auto) != before {
         let o = config.stream_overrides_mut(name);
         *o = StreamOverrides {
             latent: Some(opts.latent),
@@ -111,11 +129,13 @@ pub fn ui(
             prior_beta: Some(opts.prior_beta),
             prior_width: Some(opts.prior_width),
             compare_without_prior: Some(opts.compare_without_prior),
+            states: (merged && !k_auto).then_some(k),
         };
     }
     let pending = opts.latent != m.gplvm.params.q()
         || (!auto && opts.inducing != trained_m)
-        || opts.prior != m.gplvm.options.prior.is_some();
+        || opts.prior != m.gplvm.options.prior.is_some()
+        || (merged && !k_auto && k != m.k());
     if pending {
         ui.colored_label(
             egui::Color32::from_rgb(200, 120, 0),
@@ -129,13 +149,30 @@ pub fn ui(
     {
         action = Action::Retrain(name.to_string());
     }
+    if let Some(curve) = m
+        .states
+        .as_ref()
+        .and_then(|st| st.curve.as_ref())
+        .filter(|c| c.points.len() > 1)
+    {
+        let points = curve.points.iter().map(|p| (p.k, p.criterion));
+        curve_plot(
+            ui,
+            &format!("states K: {} (criterion J against K)", curve.chosen),
+            points,
+            (curve.chosen, m.k()),
+            false,
+        );
+    }
     if let Some(curve) = &m.auto_m {
-        ui.separator();
-        ui.label(format!(
-            "automatic M: {} (states used against M)",
-            curve.chosen
-        ));
-        curve_plot(ui, curve, trained_m);
+        let points = curve.points.iter().map(|q| (q.m, q.states_used as f64));
+        curve_plot(
+            ui,
+            &format!("automatic M: {} (states used against M)", curve.chosen),
+            points,
+            (curve.chosen, trained_m),
+            true,
+        );
         if !auto
             && ui
                 .button(format!("use M = {}", curve.chosen))
@@ -148,42 +185,66 @@ pub fn ui(
     action
 }
 
-/// States used against M: the automatic choice's curve, the diagonal (every point used), the
-/// chosen M and the trained M.
-fn curve_plot(ui: &mut Ui, curve: &crate::pipeline::model::AutoMCurve, trained_m: usize) {
+/// A choice's curve under its title (x: the candidate, y: its value), the chosen x in red and
+/// the trained x as a blue line; with `diagonal`, the line y = x (states used: every point
+/// used).
+fn curve_plot(
+    ui: &mut Ui,
+    title: &str,
+    points: impl Iterator<Item = (usize, f64)>,
+    (chosen, trained): (usize, usize),
+    diagonal: bool,
+) {
+    ui.separator();
+    ui.label(title);
+    let points: Vec<(f32, f32)> = points.map(|(x, y)| (x as f32, y as f32)).collect();
+    let (chosen, trained) = (chosen as f32, trained as f32);
     let (rect, _) =
         ui.allocate_exact_size(vec2(ui.available_width().min(220.0), 120.0), Sense::hover());
     let p = ui.painter_at(rect);
     p.rect_filled(rect, 2.0, egui::Color32::WHITE);
-    let max = curve
-        .points
+    let x_max = points.iter().map(|q| q.0).fold(trained, f32::max).max(1.0);
+    let (mut y_lo, mut y_hi) = points
         .iter()
-        .map(|q| q.m)
-        .max()
-        .unwrap_or(1)
-        .max(trained_m) as f32;
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), q| {
+            (a.min(q.1), b.max(q.1))
+        });
+    if diagonal {
+        (y_lo, y_hi) = (0.0, y_hi.max(x_max));
+    }
+    if !(y_hi.is_finite() && y_lo.is_finite()) || y_hi <= y_lo {
+        (y_lo, y_hi) = (y_lo - 1.0, y_lo + 1.0);
+    }
+    let x_lo = if diagonal {
+        0.0
+    } else {
+        points.iter().map(|q| q.0).fold(trained, f32::min)
+    };
+    let x_span = (x_max - x_lo).max(1.0);
     let inner = rect.shrink(10.0);
-    let at = |m: f32, used: f32| {
+    let at = |x: f32, y: f32| {
         egui::pos2(
-            inner.left() + m / max * inner.width(),
-            inner.bottom() - used / max * inner.height(),
+            inner.left() + (x - x_lo) / x_span * inner.width(),
+            inner.bottom() - (y - y_lo) / (y_hi - y_lo) * inner.height(),
         )
     };
-    p.line_segment(
-        [at(0.0, 0.0), at(max, max)],
-        Stroke::new(1.0, egui::Color32::LIGHT_GRAY),
-    );
-    let line: Vec<egui::Pos2> = curve
-        .points
-        .iter()
-        .map(|q| at(q.m as f32, q.states_used as f32))
-        .collect();
-    p.add(egui::Shape::line(line.clone(), Stroke::new(1.5, INK)));
-    for (q, s) in curve.points.iter().zip(&line) {
-        let colour = if q.m == curve.chosen { CROSS } else { INK };
-        p.circle_filled(*s, if q.m == curve.chosen { 4.0 } else { 2.5 }, colour);
+    if diagonal {
+        p.line_segment(
+            [at(0.0, 0.0), at(x_max, x_max)],
+            Stroke::new(1.0, egui::Color32::LIGHT_GRAY),
+        );
     }
-    let x = at(trained_m as f32, 0.0).x;
+    let line: Vec<egui::Pos2> = points.iter().map(|q| at(q.0, q.1)).collect();
+    p.add(egui::Shape::line(line.clone(), Stroke::new(1.5, INK)));
+    for (q, s) in points.iter().zip(&line) {
+        let mine = q.0 == chosen;
+        p.circle_filled(
+            *s,
+            if mine { 4.0 } else { 2.5 },
+            if mine { CROSS } else { INK },
+        );
+    }
+    let x = at(trained, y_lo).x;
     p.line_segment(
         [egui::pos2(x, inner.top()), egui::pos2(x, inner.bottom())],
         Stroke::new(1.0, egui::Color32::from_rgb(31, 119, 180)),

@@ -30,6 +30,20 @@ pub fn fit_parameters(
     from_counts(data, parents, counts, est, name)
 }
 
+/// Σ over `rows` of ln p(row) in `net`, from the hard columns of `data` (the network's
+/// variables, in its order).
+pub fn log_likelihood(net: &Network, data: &DiscreteData, rows: &[usize]) -> f64 {
+    (0..net.vars.len())
+        .map(|v| {
+            let (configs, _) = data.configs(&net.parents[v]);
+            let r = net.vars[v].card();
+            rows.iter()
+                .map(|&i| net.cpts[v][configs[i] * r + data.columns[v][i] as usize].ln())
+                .sum::<f64>()
+        })
+        .sum()
+}
+
 /// CPTs from (expected) counts, one q×r table per variable.
 fn from_counts(
     data: &DiscreteData,

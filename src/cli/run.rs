@@ -29,8 +29,12 @@ pub struct RunArgs {
     #[arg(long, value_name = "RUNDIR")]
     out: PathBuf,
     /// Run configuration (TOML); every key is optional (see `latentbn::pipeline::config`).
-    #[arg(long, value_name = "FILE.toml")]
+    #[arg(long, value_name = "FILE.toml", conflicts_with = "preset")]
     config: Option<PathBuf>,
+    /// A named configuration: `paper` is the paper's method (one state per inducing point by
+    /// ψ1, M = 10 for every stream, hard evidence, BIC); `default` the built-in defaults.
+    #[arg(long, value_enum)]
+    preset: Option<Preset>,
     /// Do not write the figures (RUNDIR/figures/*.png).
     #[arg(long)]
     no_figures: bool,
@@ -39,6 +43,13 @@ pub struct RunArgs {
     /// Print the report as one JSON object on stdout instead of a summary.
     #[arg(long)]
     json: bool,
+}
+
+/// The named configurations of `--preset`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum Preset {
+    Default,
+    Paper,
 }
 
 #[derive(Args, Debug)]
@@ -72,9 +83,10 @@ pub struct InferArgs {
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<()> {
-    let config = match &a.config {
-        Some(p) => PipelineConfig::load(p)?,
-        None => PipelineConfig::default(),
+    let config = match (&a.config, a.preset) {
+        (Some(p), _) => PipelineConfig::load(p)?,
+        (None, Some(Preset::Paper)) => PipelineConfig::paper(),
+        (None, _) => PipelineConfig::default(),
     };
     let mut seconds = Vec::new();
     let mut clock = Instant::now();

@@ -18,6 +18,31 @@ pub struct Assignment {
 }
 
 impl Assignment {
+    /// Hard states as each row's heaviest state (ties: the first) of soft weights (N×K, rows
+    /// summing to 1).
+    pub fn from_weights(soft: Mat<f64>) -> Self {
+        let hard = (0..soft.nrows())
+            .map(|i| {
+                (0..soft.ncols()).fold(0, |b, k| if soft[(i, k)] > soft[(i, b)] { k } else { b })
+            })
+            .collect();
+        Assignment { soft, hard }
+    }
+
+    /// Mean over rows of the largest weight (1: crisp states).
+    pub fn mean_max_weight(&self) -> f64 {
+        let n = self.hard.len();
+        if n == 0 {
+            return f64::NAN;
+        }
+        self.hard
+            .iter()
+            .enumerate()
+            .map(|(i, &k)| self.soft[(i, k)])
+            .sum::<f64>()
+            / n as f64
+    }
+
     /// Number of distinct hard states, i.e. inducing points that own at least one point.
     pub fn states_used(&self) -> usize {
         let m = self.soft.ncols();

@@ -192,17 +192,23 @@ impl GplvmModel {
     /// States of new raw observations (N*×D): q(x*) is fitted with the model fixed, then
     /// assigned as the training rows are.
     pub fn assign_new(&self, raw: MatRef<'_, f64>) -> Result<Assignment, CholeskyError> {
-        let y = match &self.standardisation {
-            Some(s) => s.apply(raw),
-            None => raw.to_owned(),
-        };
-        let post = self.posterior()?;
-        let (mean, var) = post.infer(y.as_ref(), self.y.as_ref(), &self.params, 200);
+        let (mean, var) = self.infer_new(raw)?;
         Ok(assign(&Params {
             x_mean: mean,
             x_var: var,
             ..self.params.clone()
         }))
+    }
+
+    /// q(x*) = N(mean, diag var) of new raw rows (in the data's units), fitted with the model
+    /// fixed as GPy's `infer_newX`: the latent means and variances (each N×Q).
+    pub fn infer_new(&self, raw: MatRef<'_, f64>) -> Result<(Mat<f64>, Mat<f64>), CholeskyError> {
+        let y = match &self.standardisation {
+            Some(s) => s.apply(raw),
+            None => raw.to_owned(),
+        };
+        let post = self.posterior()?;
+        Ok(post.infer(y.as_ref(), self.y.as_ref(), &self.params, 200))
     }
 
     /// Smallest distance between two inducing points in lengthscale units.

@@ -5,23 +5,30 @@
 //! seed = 0
 //! [gplvm]              # every continuous stream
 //! latent = 2
-//! inducing = 10
+//! inducing = 16        # the GP's resolution: inducing points = latent mixture components
 //! iters = 1000
 //! prior = true
 //! prior_beta = 10.0
 //! prior_width = 0.5
 //! compare_without_prior = true
-//! [streams.fcfg]       # one stream's overrides (any key of [gplvm])
+//! [streams.fcfg]       # one stream's overrides (any key of [gplvm], and `states`)
 //! inducing = 12
+//! states = 6           # fixes this stream's number of states
+//! [states]             # the network's states of the continuous streams
+//! rule = "merged"      # "merged": groups of mixture components | "inducing": one per inducing point (the paper)
+//! automatic = true     # choose each stream's number of states K with the network
+//! candidates = [2, 3, 4, 5, 6, 8, 10, 12, 16]
+//! count = 8            # K of every stream when not automatic
+//! sweeps = 2           # rounds of the choice over all streams
 //! [bn]
-//! score = "bic"        # "bic" | "bdeu"
+//! score = "auto"       # "auto" (BIC or BDeu by held-out log-likelihood) | "bic" | "bdeu"
 //! ess = 10.0           # BDeu's equivalent sample size (score)
 //! search = "auto"      # "auto" (exact up to 20 streams) | "exact" | "hill-climb"
 //! max_parents = 3
 //! evidence = "hard"    # "hard" | "soft" (EM over the GP-LVM's soft assignments)
 //! parameter_ess = 1.0  # BDeu smoothing of the CPTs
-//! [auto_m]
-//! enabled = true
+//! [auto_m]             # choosing M by inducing points used (off: M is the GP's resolution)
+//! enabled = false
 //! candidates = [4, 6, 8, 10, 12, 16]
 //! iters = 300
 //! used_fraction = 0.9
@@ -58,7 +65,7 @@ impl Default for StreamOptions {
         let p = SeparationPrior::default();
         StreamOptions {
             latent: 2,
-            inducing: 10,
+            inducing: 16,
             iters: 1000,
             prior: true,
             prior_beta: p.beta,
@@ -79,11 +86,16 @@ pub struct StreamOverrides {
     pub prior_beta: Option<f64>,
     pub prior_width: Option<f64>,
     pub compare_without_prior: Option<bool>,
+    /// The stream's number of states in the network (fixes it; only with the merged rule).
+    pub states: Option<usize>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ScoreName {
+    /// BIC or BDeu at an ess of `pipeline::train::ESS_GRID`, whichever structure learned on
+    /// four fifths of the training rows gives the other fifth the highest log-likelihood.
+    Auto,
     Bic,
     Bdeu,
 }
@@ -103,6 +115,44 @@ pub enum EvidenceMode {
     Soft,
 }
 
+/// How a continuous stream's rows become the network's states.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StateRule {
+    /// Groups of the latent mixture's components, weights from their responsibilities
+    /// ([`crate::states`]).
+    Merged,
+    /// One state per inducing point, weights from ψ1 (the paper's discretisation).
+    Inducing,
+}
+
+/// The network's states of the continuous streams.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StatesOptions {
+    pub rule: StateRule,
+    /// Choose each stream's K by the joint criterion of `pipeline::states`.
+    pub automatic: bool,
+    /// The K tried (those above a stream's M are left out).
+    pub candidates: Vec<usize>,
+    /// K of every stream when not automatic (capped at its M).
+    pub count: usize,
+    /// Rounds of the choice over all streams.
+    pub sweeps: usize,
+}
+
+impl Default for StatesOptions {
+    fn default() -> Self {
+        StatesOptions {
+            rule: StateRule::Merged,
+            automatic: true,
+            candidates: vec![2, 3, 4, 5, 6, 8, 10, 12, 16],
+            count: 8,
+            sweeps: 2,
+        }
+    }
+}
+
 /// How the network is learned.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -118,7 +168,7 @@ pub struct BnOptions {
 impl Default for BnOptions {
     fn default() -> Self {
         BnOptions {
-            score: ScoreName::Bic,
+            score: ScoreName::Auto,
             ess: 10.0,
             search: SearchName::Auto,
             max_parents: 3,
@@ -141,7 +191,7 @@ pub struct AutoMOptions {
 impl Default for AutoMOptions {
     fn default() -> Self {
         AutoMOptions {
-            enabled: true,
+            enabled: false,
             candidates: vec![4, 6, 8, 10, 12, 16],
             iters: 300,
             used_fraction: 0.9,
@@ -189,6 +239,7 @@ pub struct PipelineConfig {
     pub streams: BTreeMap<String, StreamOverrides>,
     pub bn: BnOptions,
     pub auto_m: AutoMOptions,
+    pub states: StatesOptions,
     pub evaluate: EvaluateOptions,
 }
 
@@ -252,6 +303,24 @@ impl PipelineConfig {
         self.streams.entry(name.to_string()).or_default()
     }
 
+    /// The paper's configuration (`--preset paper`): one state per inducing point assigned by
+    /// ψ1, a fixed M = 10 for every stream, hard evidence, BIC.
+    pub fn paper() -> Self {
+        let mut c = PipelineConfig::default();
+        c.gplvm.inducing = 10;
+        c.states.rule = StateRule::Inducing;
+        c.states.automatic = false;
+        c.auto_m.enabled = false;
+        c.bn.evidence = EvidenceMode::Hard;
+        c.bn.score = ScoreName::Bic;
+        c
+    }
+
+    /// Stream `name`'s fixed number of states, if its overrides set one.
+    pub fn states_fixed(&self, name: &str) -> Option<usize> {
+        self.streams.get(name).and_then(|o| o.states)
+    }
+
     /// Whether M was set for this stream explicitly (then automatic M leaves it alone).
     pub fn inducing_fixed(&self, name: &str) -> bool {
         self.streams.get(name).is_some_and(|o| o.inducing.is_some())
@@ -291,6 +360,20 @@ impl PipelineConfig {
         }
         if self.auto_m.enabled && self.auto_m.candidates.is_empty() {
             return bad("auto_m.candidates is empty".into());
+        }
+        let st = &self.states;
+        if st.count < 1 || st.candidates.iter().any(|&k| k < 1) {
+            return bad("states.count and states.candidates must be at least 1".into());
+        }
+        if st.automatic && st.rule == StateRule::Merged && st.candidates.is_empty() {
+            return bad("states.candidates is empty".into());
+        }
+        if let Some((name, _)) = self
+            .streams
+            .iter()
+            .find(|(_, o)| o.states.is_some_and(|k| k < 1))
+        {
+            return bad(format!("streams.{name}.states must be at least 1"));
         }
         if !(0.0..=1.0).contains(&self.auto_m.used_fraction) {
             return bad("auto_m.used_fraction must be in [0, 1]".into());

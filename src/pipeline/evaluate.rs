@@ -2,11 +2,18 @@
 //! classifier beside it, grasp-position likelihoods on a sphere per object and task (Fig. 2),
 //! inducing-point separation with and without the prior (Fig. 1), and the learned structure.
 
+use super::config::EvidenceMode;
 use super::model::{PipelineModel, QueryError, SeparationStats};
-use super::train::rows_of;
+use super::train::{
+    argmax, discretise, held_out_log_likelihoods, learn_structure, rows_of, score_candidates,
+};
 use crate::bn::cpdag::shd;
+use crate::bn::estimate::{Estimator, fit_parameters};
+use crate::bn::score::Score;
+use crate::bn::{DiscreteData, Network};
 use crate::dataset::{Dataset, StreamKind, StreamValues};
 use crate::jtree::Evidence;
+use crate::jtree::JunctionTree;
 use faer::Mat;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -24,9 +31,27 @@ pub struct Confusion {
     pub counts: Vec<Vec<usize>>,
     pub accuracy_per_class: Vec<f64>,
     pub accuracy: f64,
+    /// Mean over the rows of ln p(true class | evidence), for a probabilistic classifier.
+    #[serde(default)]
+    pub mean_log_likelihood: Option<f64>,
 }
 
 impl Confusion {
+    /// Argmax classification of posteriors (`posteriors[i]` over the classes of row i).
+    fn of_posteriors(truth: &[usize], posteriors: &[Vec<f64>], classes: usize) -> Self {
+        let predicted: Vec<usize> = posteriors.iter().map(|p| argmax(p)).collect();
+        let ll = truth
+            .iter()
+            .zip(posteriors)
+            .map(|(&t, p)| p[t].max(1e-300).ln())
+            .sum::<f64>()
+            / truth.len().max(1) as f64;
+        Confusion {
+            mean_log_likelihood: Some(ll),
+            ..Confusion::of(truth, &predicted, classes)
+        }
+    }
+
     fn of(truth: &[usize], predicted: &[usize], classes: usize) -> Self {
         let mut counts = vec![vec![0; classes]; classes];
         for (&t, &p) in truth.iter().zip(predicted) {
@@ -42,6 +67,7 @@ impl Confusion {
             counts,
             accuracy_per_class,
             accuracy: right as f64 / truth.len().max(1) as f64,
+            mean_log_likelihood: None,
         }
     }
 }
@@ -53,9 +79,36 @@ pub struct Classification {
     pub classes: Vec<String>,
     pub evidence: Vec<String>,
     pub test_rows: usize,
+    /// The learned network, each test row's continuous streams as their hard state.
     pub network: Confusion,
+    /// The same network, continuous streams as virtual evidence: the state weights of q(x*).
+    #[serde(default)]
+    pub network_soft: Option<Confusion>,
+    /// The generator's true structure over the same states (CPTs fitted as the network's).
+    #[serde(default)]
+    pub true_structure: Option<Confusion>,
     pub baseline: Confusion,
     pub baseline_name: String,
+    /// The labeller's ceiling per class, when the data knows it.
+    #[serde(default)]
+    pub ceiling: Option<Vec<f64>>,
+    /// Networks over the same states learned with other scores (see [`variants`]).
+    #[serde(default)]
+    pub variants: Vec<Variant>,
+}
+
+/// A network over the model's training states learned with another score, judged on the
+/// same test rows (hard evidence).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Variant {
+    /// What chose it, e.g. "BDeu, ess by marginal likelihood".
+    pub name: String,
+    pub score: String,
+    /// The target's parents and children.
+    pub target_neighbours: Vec<String>,
+    pub edges: usize,
+    pub shd: Option<usize>,
+    pub confusion: Confusion,
 }
 
 /// Fig. 2 for one object: p(task | O) and, per task, the likelihood of grasp directions.
@@ -70,6 +123,14 @@ pub struct ObjectAffordance {
     /// Per task, per sphere direction: p(task | O) × the smoothed density of the decoded
     /// grasp positions' directions; summed over tasks and directions it is 1.
     pub heat: Vec<Vec<f64>>,
+    /// Per pair of tasks, the total-variation distance between their direction densities
+    /// (each normalised to 1): how much the maps differ in shape, whatever their mass.
+    #[serde(default)]
+    pub shape_tv: Vec<Vec<f64>>,
+    /// Per task, the mean z of the directions under its density (tools stand on their
+    /// handle: negative is towards the handle, positive towards the working part).
+    #[serde(default)]
+    pub mean_direction_z: Vec<f64>,
 }
 
 impl ObjectAffordance {
@@ -105,6 +166,23 @@ pub struct StreamSummary {
     pub with_prior: SeparationStats,
     pub without_prior: Option<SeparationStats>,
     pub auto_m: Option<super::model::AutoMCurve>,
+    /// The network's number of states of the stream, and the rule ("merged" or "inducing").
+    #[serde(default)]
+    pub states: usize,
+    #[serde(default)]
+    pub state_rule: String,
+    /// Mean over training rows of the largest weight on the network's states.
+    #[serde(default)]
+    pub states_mean_max_weight: f64,
+    /// How the number of states was chosen, when it was chosen from data.
+    #[serde(default)]
+    pub states_curve: Option<super::model::StatesCurve>,
+    /// N·I(target; this stream's states | the target's other parents), nats
+    /// ([`target_information`]), and BIC's charge for the edge.
+    #[serde(default)]
+    pub target_information: Option<f64>,
+    #[serde(default)]
+    pub target_edge_cost: Option<f64>,
 }
 
 /// The learned structure, and its distance to the true one when the data has it.
@@ -128,36 +206,71 @@ pub struct Evaluation {
 
 /// Evaluates a trained model on its dataset.
 pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, QueryError> {
+    let train = discretise(data, &data.train_rows(), &model.models, EvidenceMode::Hard);
     Ok(Evaluation {
-        classification: classify(model, data)?,
+        classification: classify(model, data, &train)?,
         affordance: affordance(model, data)?,
-        streams: streams(model),
+        streams: streams(model, &train),
         structure: structure(model, data),
     })
 }
 
-/// Hard evidence of the given streams for the given rows (continuous streams through their
-/// GP-LVM's q(x*)).
+/// Evidence of the given streams for the given rows: discrete streams as their state,
+/// continuous ones through their GP-LVM's q(x*) as the hard state or, with `soft`, as virtual
+/// evidence (the state weights).
 pub fn row_evidence(
     model: &PipelineModel,
     data: &Dataset,
     rows: &[usize],
     streams: &[usize],
+    soft: bool,
 ) -> Result<Vec<Vec<(usize, Evidence)>>, QueryError> {
     let mut per_row: Vec<Vec<(usize, Evidence)>> = vec![Vec::new(); rows.len()];
     for &s in streams {
-        let states: Vec<usize> = match &data.values[s] {
-            StreamValues::Discrete(v) => rows.iter().map(|&r| v[r] as usize).collect(),
-            StreamValues::Continuous(_) => model.assign(s, rows_of(data, s, rows).as_ref())?.hard,
-        };
-        for (e, k) in per_row.iter_mut().zip(states) {
-            e.push((s, Evidence::Hard(k)));
+        match &data.values[s] {
+            StreamValues::Discrete(v) => {
+                for (e, &r) in per_row.iter_mut().zip(rows) {
+                    e.push((s, Evidence::Hard(v[r] as usize)));
+                }
+            }
+            StreamValues::Continuous(_) => {
+                let a = model.assign(s, rows_of(data, s, rows).as_ref())?;
+                for (i, e) in per_row.iter_mut().enumerate() {
+                    e.push((
+                        s,
+                        if soft {
+                            Evidence::Virtual(a.soft.row(i).iter().copied().collect())
+                        } else {
+                            Evidence::Hard(a.hard[i])
+                        },
+                    ));
+                }
+            }
         }
     }
     Ok(per_row)
 }
 
-fn classify(model: &PipelineModel, data: &Dataset) -> Result<Option<Classification>, QueryError> {
+/// The posteriors of `target` given each row's evidence, in the network of `tree`.
+fn posteriors(
+    tree: &JunctionTree,
+    evidence: &[Vec<(usize, Evidence)>],
+    target: usize,
+) -> Result<Vec<Vec<f64>>, QueryError> {
+    evidence
+        .par_iter()
+        .map(|e| {
+            let b = tree.query_targets(e, &[target])?;
+            Ok(b.marginal(tree, target))
+        })
+        .collect()
+}
+
+fn classify(
+    model: &PipelineModel,
+    data: &Dataset,
+    train: &DiscreteData,
+) -> Result<Option<Classification>, QueryError> {
     let opts = &model.config.evaluate;
     let Ok(target) = model.stream(&opts.target) else {
         return Ok(None);
@@ -174,35 +287,116 @@ fn classify(model: &PipelineModel, data: &Dataset) -> Result<Option<Classificati
         unreachable!()
     };
     let truth: Vec<usize> = test.iter().map(|&r| labels[r] as usize).collect();
-    let rows_evidence = row_evidence(model, data, test, &evidence)?;
-    let predicted: Vec<usize> = rows_evidence
-        .par_iter()
-        .map(|e| model.posterior(e, target).map(|p| argmax(&p)))
-        .collect::<Result<_, _>>()?;
     let classes = specs[target].states.clone();
+    let hard = row_evidence(model, data, test, &evidence, false)?;
+    let soft = row_evidence(model, data, test, &evidence, true)?;
+    let judge = |net: &Network, e: &[Vec<(usize, Evidence)>]| -> Result<Confusion, QueryError> {
+        let p = posteriors(&JunctionTree::new(net), e, target)?;
+        Ok(Confusion::of_posteriors(&truth, &p, classes.len()))
+    };
+    let network = judge(&model.network, &hard)?;
+    let network_soft = judge(&model.network, &soft)?;
+    let estimator = Estimator::Bdeu(model.config.bn.parameter_ess);
+    let truth_parents = true_parents(model, data);
+    let true_structure = truth_parents
+        .as_ref()
+        .map(|ps| judge(&fit_parameters(train, ps, estimator, "truth"), &hard))
+        .transpose()?;
+    let variants = variants(model, train)?
+        .into_iter()
+        .map(|(name, score, net)| {
+            let names = |vs: Vec<usize>| -> Vec<String> {
+                vs.into_iter().map(|v| specs[v].name.clone()).collect()
+            };
+            let mut neighbours = net.parents[target].clone();
+            neighbours.extend((0..specs.len()).filter(|&v| net.parents[v].contains(&target)));
+            Ok(Variant {
+                name,
+                score,
+                target_neighbours: names(neighbours),
+                edges: net.parents.iter().map(Vec::len).sum(),
+                shd: truth_parents.as_ref().map(|t| shd(&net.parents, t)),
+                confusion: judge(&net, &hard)?,
+            })
+        })
+        .collect::<Result<_, QueryError>>()?;
     let baseline = nearest_neighbours(data, &evidence, target, opts.neighbours);
+    let ceiling = data
+        .manifest
+        .ceiling
+        .as_ref()
+        .filter(|c| c.target == opts.target)
+        .map(|c| c.accuracy_per_state.clone());
     Ok(Some(Classification {
         target: opts.target.clone(),
         evidence: evidence.iter().map(|&s| specs[s].name.clone()).collect(),
         test_rows: test.len(),
-        network: Confusion::of(&truth, &predicted, classes.len()),
+        network,
+        network_soft: Some(network_soft),
+        true_structure,
         baseline: Confusion::of(&truth, &baseline, classes.len()),
         baseline_name: format!(
             "{}-nearest-neighbour vote on the raw evidence streams (continuous columns standardised on the training split, discrete streams one-hot)",
             opts.neighbours
         ),
         classes,
+        ceiling,
+        variants,
     }))
 }
 
-fn argmax(p: &[f64]) -> usize {
-    p.iter()
-        .enumerate()
-        .fold(
-            (0, f64::NEG_INFINITY),
-            |b, (i, &v)| if v > b.1 { (i, v) } else { b },
-        )
-        .0
+/// Networks over the training states `train` by three rules, each with its CPTs fitted as the
+/// model's: BIC; BDeu with the ess of largest marginal likelihood (the BDeu score of its best
+/// structure) over [`ESS_GRID`](super::train::ESS_GRID); and the score among BIC and those BDeu whose structure, learned
+/// on four fifths of the training rows, gives the other fifth the highest log-likelihood
+/// ([`held_out_log_likelihoods`], the rule of `score = "auto"`), relearned on all of them.
+fn variants(
+    model: &PipelineModel,
+    train: &DiscreteData,
+) -> Result<Vec<(String, String, Network)>, QueryError> {
+    let config = &model.config;
+    let estimator = Estimator::Bdeu(config.bn.parameter_ess);
+    let search = |e: super::train::TrainError| QueryError::Search(e.to_string());
+    let scores = score_candidates();
+    let full: Vec<(Vec<Vec<usize>>, f64)> = scores
+        .par_iter()
+        .map(|&sc| learn_structure(config, train, sc))
+        .collect::<Result<_, _>>()
+        .map_err(search)?;
+    let held_out = held_out_log_likelihoods(config, train, &scores).map_err(search)?;
+    let ml = 1 + argmax(&full[1..].iter().map(|f| f.1).collect::<Vec<_>>());
+    let ho = argmax(&held_out);
+    let net = |i: usize| fit_parameters(train, &full[i].0, estimator, "variant");
+    Ok(vec![
+        ("BIC".into(), scores[0].to_string(), net(0)),
+        (
+            "BDeu, ess by marginal likelihood".into(),
+            scores[ml].to_string(),
+            net(ml),
+        ),
+        (
+            "score by held-out log-likelihood".into(),
+            scores[ho].to_string(),
+            net(ho),
+        ),
+    ])
+}
+
+/// The generator's true structure as parent lists over the model's streams, when the data
+/// has one.
+fn true_parents(model: &PipelineModel, data: &Dataset) -> Option<Vec<Vec<usize>>> {
+    let edges = &data.manifest.structure;
+    if edges.is_empty() {
+        return None;
+    }
+    let mut truth = vec![Vec::new(); model.streams.len()];
+    for (p, c) in edges {
+        if let (Ok(p), Ok(c)) = (model.stream(p), model.stream(c)) {
+            truth[c].push(p);
+        }
+    }
+    truth.iter_mut().for_each(|ps| ps.sort_unstable());
+    Some(truth)
 }
 
 /// The baseline: k-NN on the raw features of the evidence streams.
@@ -318,7 +512,7 @@ fn affordance(model: &PipelineModel, data: &Dataset) -> Result<Option<Affordance
         .iter()
         .map(|&o| first[o].expect("present"))
         .collect();
-    let evidence = row_evidence(model, data, &reps, &object_streams)?;
+    let evidence = row_evidence(model, data, &reps, &object_streams, false)?;
     let positions = rows_of(data, position, &(0..data.rows).collect::<Vec<_>>());
     let directions = sphere_directions(opts.sphere_points);
     let tasks = m.streams[target].states.clone();
@@ -332,6 +526,7 @@ fn affordance(model: &PipelineModel, data: &Dataset) -> Result<Option<Affordance
                 .collect();
             let mass = model.posterior(e, target)?;
             let mut heat = Vec::with_capacity(tasks.len());
+            let mut shapes = Vec::with_capacity(tasks.len());
             for (k, &pk) in mass.iter().enumerate() {
                 let mut ek = e.clone();
                 ek.push((target, Evidence::Hard(k)));
@@ -339,19 +534,31 @@ fn affordance(model: &PipelineModel, data: &Dataset) -> Result<Option<Affordance
                 let mut rng =
                     StdRng::seed_from_u64(model.config.seed ^ ((o as u64) << 8) ^ k as u64);
                 let decoded = model.decode(position, &mu, opts.samples, &mut rng)?;
-                heat.push(
-                    direction_density(&decoded.mean, &centre, &directions)
-                        .into_iter()
-                        .map(|h| h * pk)
-                        .collect(),
-                );
+                let shape = direction_density(&decoded.mean, &centre, &directions);
+                heat.push(shape.iter().map(|h| h * pk).collect());
+                shapes.push(shape);
             }
+            let shape_tv = shapes
+                .iter()
+                .map(|a| {
+                    shapes
+                        .iter()
+                        .map(|b| 0.5 * a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum::<f64>())
+                        .collect()
+                })
+                .collect();
+            let mean_direction_z = shapes
+                .iter()
+                .map(|h| h.iter().zip(&directions).map(|(w, d)| w * d[2]).sum())
+                .collect();
             Ok(ObjectAffordance {
                 object: m.objects[o].name.clone(),
                 class: m.objects[o].class.clone(),
                 centre,
                 mass,
                 heat,
+                shape_tv,
+                mean_direction_z,
             })
         })
         .collect::<Result<_, QueryError>>()?;
@@ -411,21 +618,62 @@ fn direction_density(points: &Mat<f64>, centre: &[f64], directions: &[[f64; 3]])
     h
 }
 
-fn streams(model: &PipelineModel) -> Vec<StreamSummary> {
+fn streams(model: &PipelineModel, train: &DiscreteData) -> Vec<StreamSummary> {
+    let target = model.stream(&model.config.evaluate.target).ok();
     model
         .streams
         .iter()
         .zip(&model.models)
-        .filter_map(|(s, m)| {
+        .enumerate()
+        .filter_map(|(v, (s, m))| {
+            let info = target.map(|t| target_information(model, train, t, v));
             m.as_ref().map(|m| StreamSummary {
                 name: s.name.clone(),
                 group: s.group.clone(),
                 with_prior: m.with_prior.clone(),
                 without_prior: m.without_prior.clone(),
                 auto_m: m.auto_m.clone(),
+                states: m.k(),
+                state_rule: if m.states.is_some() {
+                    "merged"
+                } else {
+                    "inducing"
+                }
+                .into(),
+                states_mean_max_weight: m.assign_training().mean_max_weight(),
+                states_curve: m.states.as_ref().and_then(|st| st.curve.clone()),
+                target_information: info.map(|i| i.0),
+                target_edge_cost: info.map(|i| i.1),
             })
         })
         .collect()
+}
+
+/// What a stream's states tell the target beyond the target's other parents in the learned
+/// network (Z): N·I(target; states | Z) in nats, from the training states, and what BIC charges
+/// for adding the stream to the target's family, ½ ln N · q_Z (K − 1)(r − 1). A stream whose
+/// information is below its cost is one BIC leaves out.
+fn target_information(
+    model: &PipelineModel,
+    train: &DiscreteData,
+    target: usize,
+    stream: usize,
+) -> (f64, f64) {
+    let z: Vec<usize> = model.network.parents[target]
+        .iter()
+        .copied()
+        .filter(|&p| p != stream)
+        .collect();
+    let ll = |parents: &[usize]| Score::LogLikelihood.family(train, target, parents);
+    let mut with = z.clone();
+    with.push(stream);
+    let n = train.total_weight();
+    let q: usize = z.iter().map(|&p| train.vars[p].card()).product();
+    let (k, r) = (train.vars[stream].card(), train.vars[target].card());
+    (
+        ll(&with) - ll(&z),
+        0.5 * n.ln() * (q * (k - 1) * (r - 1)) as f64,
+    )
 }
 
 fn structure(model: &PipelineModel, data: &Dataset) -> Structure {
@@ -437,20 +685,7 @@ fn structure(model: &PipelineModel, data: &Dataset) -> Structure {
         .map(|(p, c)| (names[p].to_string(), names[c].to_string()))
         .collect();
     let true_edges = data.manifest.structure.clone();
-    let shd = (!true_edges.is_empty()).then(|| {
-        let mut truth = vec![Vec::new(); names.len()];
-        for (p, c) in &true_edges {
-            let (p, c) = (
-                names.iter().position(|n| n == p),
-                names.iter().position(|n| n == c),
-            );
-            if let (Some(p), Some(c)) = (p, c) {
-                truth[c].push(p);
-            }
-        }
-        truth.iter_mut().for_each(|ps| ps.sort_unstable());
-        shd(&model.network.parents, &truth)
-    });
+    let shd = true_parents(model, data).map(|truth| shd(&model.network.parents, &truth));
     Structure {
         edges,
         true_edges,

@@ -7,6 +7,7 @@ pub mod evaluate;
 pub mod model;
 pub mod report;
 pub mod rundir;
+pub mod states;
 pub mod train;
 pub mod worker;
 

@@ -6,7 +6,9 @@ use crate::bn::Network;
 use crate::dataset::{StreamKind, StreamSpec};
 use crate::gplvm::{Assignment, GplvmModel, Posterior};
 use crate::jtree::{Evidence, InferenceError, JunctionTree};
+use crate::linalg::CholeskyError;
 use crate::mixture::Mixture;
+use crate::states::{Grouping, Hierarchy};
 use faer::{Mat, MatRef};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -70,6 +72,38 @@ pub struct AutoMCurve {
     pub points: Vec<AutoMPoint>,
 }
 
+/// One candidate number of states K of a stream, with the other streams at their choice.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StatesPoint {
+    pub k: usize,
+    /// The joint criterion (`pipeline::states`): the network's score plus the streams'
+    /// emission terms; larger is better.
+    pub criterion: f64,
+    /// The network's part: the score of the best structure over the states.
+    pub network: f64,
+    /// This stream's emission part: Σ_n log w_n(s_n) + N Ĥ(s) − ½ ln N (M − K).
+    pub emission: f64,
+    /// Mean over training rows of the largest state weight.
+    pub mean_max_weight: f64,
+}
+
+/// The choice of a stream's number of states and the curve it was read from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StatesCurve {
+    pub chosen: usize,
+    pub points: Vec<StatesPoint>,
+}
+
+/// The network's states of a stream as merged mixture components (see [`crate::states`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MergedStates {
+    pub hierarchy: Hierarchy,
+    /// The number of states in use, a level of the hierarchy.
+    pub k: usize,
+    /// How K was chosen, when it was chosen from data.
+    pub curve: Option<StatesCurve>,
+}
+
 /// A continuous stream's discretisation and its way back to the continuous domain.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StreamModel {
@@ -81,6 +115,60 @@ pub struct StreamModel {
     /// side-by-side view.
     pub without_prior_model: Option<GplvmModel>,
     pub auto_m: Option<AutoMCurve>,
+    /// The network's states as groups of the latent mixture's components; `None` is the
+    /// paper's discretisation (one state per inducing point, by ψ1).
+    #[serde(default)]
+    pub states: Option<MergedStates>,
+}
+
+impl StreamModel {
+    /// The number of the stream's states in the network.
+    pub fn k(&self) -> usize {
+        self.states.as_ref().map_or(self.gplvm.params.m(), |s| s.k)
+    }
+
+    /// The grouping of mixture components into the network's states.
+    pub fn grouping(&self) -> Grouping {
+        self.states.as_ref().map_or_else(
+            || Grouping::identity(self.gplvm.params.m()),
+            |s| s.hierarchy.level(s.k).clone(),
+        )
+    }
+
+    /// States of latent points q(x) = N(mean, diag var) (N×Q each): the summed
+    /// responsibilities of each state's mixture components, or with the paper's rule ψ1.
+    /// Training rows, test rows and the explorer's hover all go through here.
+    pub fn assign_latent(&self, mean: MatRef<'_, f64>, var: MatRef<'_, f64>) -> Assignment {
+        match &self.states {
+            None => crate::gplvm::assign(&crate::gplvm::Params {
+                x_mean: mean.to_owned(),
+                x_var: var.to_owned(),
+                ..self.gplvm.params.clone()
+            }),
+            Some(s) => {
+                let resp = self.mixture.responsibilities(mean, var);
+                Assignment::from_weights(s.hierarchy.level(s.k).weights(resp.as_ref()))
+            }
+        }
+    }
+
+    /// States of the training rows.
+    pub fn assign_training(&self) -> Assignment {
+        let p = &self.gplvm.params;
+        self.assign_latent(p.x_mean.as_ref(), p.x_var.as_ref())
+    }
+
+    /// States of new raw rows (the stream's units), through q(x*).
+    pub fn assign_raw(&self, raw: MatRef<'_, f64>) -> Result<Assignment, CholeskyError> {
+        let (mean, var) = self.gplvm.infer_new(raw)?;
+        Ok(self.assign_latent(mean.as_ref(), var.as_ref()))
+    }
+
+    /// The latent mixture's component weights for a distribution `mu` over the states
+    /// (eq. 9, through the grouping).
+    pub fn component_weights(&self, mu: &[f64]) -> Vec<f64> {
+        self.grouping().component_weights(mu, &self.mixture.weights)
+    }
 }
 
 /// Samples of a continuous stream decoded through the GP.
@@ -125,6 +213,8 @@ pub enum QueryError {
     Inference(#[from] InferenceError),
     #[error("the GP posterior of stream '{0}' is not positive definite")]
     Posterior(String),
+    #[error("structure search: {0}")]
+    Search(String),
 }
 
 /// A trained pipeline.
@@ -261,8 +351,7 @@ impl PipelineModel {
                 found: raw.ncols(),
             });
         }
-        m.gplvm
-            .assign_new(raw)
+        m.assign_raw(raw)
             .map_err(|_| QueryError::Posterior(self.streams[stream].name.clone()))
     }
 
@@ -296,7 +385,7 @@ impl PipelineModel {
         rng: &mut R,
     ) -> Result<Decoded, QueryError> {
         let m = self.continuous(stream)?;
-        let latent = m.mixture.sample(mu, count, rng);
+        let latent = m.mixture.sample(&m.component_weights(mu), count, rng);
         let post = self.runtime().posteriors[stream]
             .as_ref()
             .expect("continuous streams have posteriors");

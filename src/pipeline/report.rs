@@ -26,18 +26,56 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
         "baseline": c.map(|c| c.baseline_name.clone()),
         "evidence": c.map(|c| c.evidence.clone()),
         "test_rows": c.map(|c| c.test_rows),
+        "mean_log_likelihood": c.and_then(|c| c.network.mean_log_likelihood),
+        "soft_evidence": c.and_then(|c| c.network_soft.as_ref()).map(confusion_json),
+        "true_structure": c.and_then(|c| c.true_structure.as_ref()).map(confusion_json),
+        "ceiling_accuracy_per_task": c.and_then(|c| c.ceiling.clone()),
+        "variants": c.map(|c| c.variants.iter().map(|v| json!({
+            "name": v.name, "score": v.score, "target_neighbours": v.target_neighbours,
+            "edges": v.edges, "shd": v.shd,
+            "accuracy_per_task": v.confusion.accuracy_per_class,
+            "accuracy": v.confusion.accuracy,
+            "mean_log_likelihood": v.confusion.mean_log_likelihood,
+        })).collect::<Vec<_>>()),
         "affordance": e.affordance.as_ref().map(|a| json!(a.by_class)),
+        "affordance_shape_tv": e.affordance.as_ref().map(|a| a.objects.iter().map(|o| {
+            let mut pairs = serde_json::Map::new();
+            for i in 0..a.tasks.len() {
+                for j in (i + 1)..a.tasks.len() {
+                    pairs.insert(format!("{}|{}", a.tasks[i], a.tasks[j]), json!(o.shape_tv[i][j]));
+                }
+            }
+            (o.object.clone(), Value::Object(pairs))
+        }).collect::<serde_json::Map<_, _>>()),
+        "affordance_mean_direction_z": e.affordance.as_ref().map(|a| a.objects.iter().map(|o| {
+            (o.object.clone(), json!(a.tasks.iter().cloned().zip(o.mean_direction_z.iter().map(|z| json!(z))).collect::<serde_json::Map<_, _>>()))
+        }).collect::<serde_json::Map<_, _>>()),
         "streams": e.streams.iter().map(|s| (s.name.clone(), json!({
             "group": s.group,
             "with_prior": stats(&s.with_prior),
             "without_prior": s.without_prior.as_ref().map(stats),
             "auto_m": s.auto_m,
+            "states": s.states,
+            "state_rule": s.state_rule,
+            "states_mean_max_weight": s.states_mean_max_weight,
+            "states_curve": s.states_curve,
+            "target_information": s.target_information,
+            "target_edge_cost": s.target_edge_cost,
         }))).collect::<serde_json::Map<_, _>>(),
         "edges": e.structure.edges,
         "true_edges": e.structure.true_edges,
         "shd": e.structure.shd,
         "search": e.structure.search,
         "seconds": seconds.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
+    })
+}
+
+fn confusion_json(c: &Confusion) -> Value {
+    json!({
+        "confusion": c.counts,
+        "accuracy_per_task": c.accuracy_per_class,
+        "accuracy": c.accuracy,
+        "mean_log_likelihood": c.mean_log_likelihood,
     })
 }
 
@@ -65,6 +103,68 @@ fn confusion_table(out: &mut String, classes: &[String], c: &Confusion) {
     let _ = writeln!(out, "\nOverall accuracy {:.1} %.\n", 100.0 * c.accuracy);
 }
 
+/// Table I side by side with what bounds it, and the networks other scores learn.
+fn where_lost(out: &mut String, c: &super::evaluate::Classification) {
+    let pct = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{:.0} %", 100.0 * v));
+    let col = |c: Option<&Confusion>, i: Option<usize>| {
+        pct(c.map(|c| i.map_or(c.accuracy, |i| c.accuracy_per_class[i])))
+    };
+    let _ = writeln!(
+        out,
+        "### Where the information goes\n\n| {} | network, hard evidence | network, soft evidence | true structure, same states | 5-NN | ceiling |\n|---|---|---|---|---|---|",
+        c.target
+    );
+    for (i, name) in c.classes.iter().enumerate() {
+        let _ = writeln!(
+            out,
+            "| {name} | {} | {} | {} | {} | {} |",
+            col(Some(&c.network), Some(i)),
+            col(c.network_soft.as_ref(), Some(i)),
+            col(c.true_structure.as_ref(), Some(i)),
+            col(Some(&c.baseline), Some(i)),
+            pct(c.ceiling.as_ref().map(|v| v[i])),
+        );
+    }
+    let ll = |c: Option<&Confusion>| {
+        c.and_then(|c| c.mean_log_likelihood)
+            .map_or("–".to_string(), |v| format!("{v:.3}"))
+    };
+    let _ = writeln!(
+        out,
+        "| overall | {} | {} | {} | {} | |\n| mean ln p(true {}) | {} | {} | {} | | |\n",
+        col(Some(&c.network), None),
+        col(c.network_soft.as_ref(), None),
+        col(c.true_structure.as_ref(), None),
+        col(Some(&c.baseline), None),
+        c.target,
+        ll(Some(&c.network)),
+        ll(c.network_soft.as_ref()),
+        ll(c.true_structure.as_ref()),
+    );
+    if c.variants.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "### Networks over the same states by other scores\n\n| rule | score | neighbours of {} | edges | SHD | accuracy | mean ln p(true {}) |\n|---|---|---|---|---|---|---|",
+        c.target, c.target
+    );
+    for v in &c.variants {
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {} | {:.1} % | {:.3} |",
+            v.name,
+            v.score,
+            v.target_neighbours.join(", "),
+            v.edges,
+            v.shd.map_or("–".to_string(), |d| d.to_string()),
+            100.0 * v.confusion.accuracy,
+            v.confusion.mean_log_likelihood.unwrap_or(f64::NAN)
+        );
+    }
+    out.push('\n');
+}
+
 /// `report.md`.
 pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
     let mut out = String::from("# latentbn run report\n\n");
@@ -80,6 +180,7 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
         confusion_table(&mut out, &c.classes, &c.network);
         let _ = writeln!(out, "Baseline: {}.\n", c.baseline_name);
         confusion_table(&mut out, &c.classes, &c.baseline);
+        where_lost(&mut out, c);
     }
     if let Some(a) = &e.affordance {
         let _ = writeln!(out, "## Fig. 2: p(task | object streams), mean per class\n");
@@ -92,6 +193,33 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
         for (class, m) in &a.by_class {
             let cells: Vec<String> = a.tasks.iter().map(|t| format!("{:.3}", m[t])).collect();
             let _ = writeln!(out, "| {class} | {} |", cells.join(" | "));
+        }
+        let _ = writeln!(
+            out,
+            "\nShapes: per object, the total-variation distance between the direction maps of each pair of the tasks it affords (p > 0.01), each map normalised to 1, and each map's mean direction z (tools stand on their handle: negative is towards it).\n\n| object | TV by task pair | mean z by task |\n|---|---|---|"
+        );
+        for o in &a.objects {
+            let afforded: Vec<usize> = (0..a.tasks.len()).filter(|&t| o.mass[t] > 0.01).collect();
+            let mut tv = Vec::new();
+            for (x, &i) in afforded.iter().enumerate() {
+                for &j in &afforded[x + 1..] {
+                    tv.push(format!(
+                        "{}/{}: {:.2}",
+                        a.tasks[i], a.tasks[j], o.shape_tv[i][j]
+                    ));
+                }
+            }
+            let z: Vec<String> = afforded
+                .iter()
+                .map(|&t| format!("{}: {:+.2}", a.tasks[t], o.mean_direction_z[t]))
+                .collect();
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} |",
+                o.object,
+                tv.join(", "),
+                z.join(", ")
+            );
         }
         out.push('\n');
     }
@@ -128,6 +256,35 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
             w.min_separation,
             w.mean_separation,
             w.mean_max_responsibility
+        );
+    }
+    let _ = writeln!(
+        out,
+        "\n## The network's states\n\nInformation: N·I(target; states | the target's other parents) in nats, beside what BIC charges for the edge.\n\n| stream | rule | M | states K | mean max weight | information / edge cost | criterion J by K (chosen in bold) |\n|---|---|---|---|---|---|---|"
+    );
+    for s in &e.streams {
+        let curve = s.states_curve.as_ref().map_or("–".to_string(), |c| {
+            let pts: Vec<String> = c
+                .points
+                .iter()
+                .map(|p| {
+                    if p.k == c.chosen {
+                        format!("**{}: {:.0}**", p.k, p.criterion)
+                    } else {
+                        format!("{}: {:.0}", p.k, p.criterion)
+                    }
+                })
+                .collect();
+            pts.join(", ")
+        });
+        let info = match (s.target_information, s.target_edge_cost) {
+            (Some(i), Some(c)) => format!("{i:.0} / {c:.0}"),
+            _ => "–".into(),
+        };
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {:.3} | {info} | {curve} |",
+            s.name, s.state_rule, s.with_prior.m, s.states, s.states_mean_max_weight
         );
     }
     let st = &e.structure;

@@ -1,9 +1,14 @@
 //! Training: each continuous stream's GP-LVM (with automatic M when asked), the latent
 //! mixtures, then the network's structure and parameters over all streams.
 
-use super::config::{EvidenceMode, PipelineConfig, ScoreName, SearchName, StreamOptions};
-use super::model::{AutoMCurve, AutoMPoint, PipelineModel, SeparationStats, StreamModel};
-use crate::bn::estimate::{Estimator, fit_parameters, fit_parameters_em};
+use super::config::{
+    EvidenceMode, PipelineConfig, ScoreName, SearchName, StateRule, StreamOptions,
+};
+use super::model::{
+    AutoMCurve, AutoMPoint, MergedStates, PipelineModel, SeparationStats, StreamModel,
+};
+use super::states::{ChooseError, Level, StreamLevels, choose, merged_state_names};
+use crate::bn::estimate::{Estimator, fit_parameters, fit_parameters_em, log_likelihood};
 use crate::bn::exact::{ExactOptions, MAX_VARS, exact_search};
 use crate::bn::score::Score;
 use crate::bn::search::{SearchOptions, hill_climb};
@@ -12,7 +17,11 @@ use crate::dataset::{Dataset, StreamKind, StreamValues};
 use crate::gplvm::model::TrainOptions;
 use crate::gplvm::{GplvmModel, Params, Progress, SeparationPrior};
 use crate::mixture::{Mixture, MixtureOptions};
+use crate::states::Hierarchy;
 use faer::Mat;
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand::seq::SliceRandom;
 use rayon::prelude::*;
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -75,7 +84,7 @@ pub enum TrainError {
     Mismatch,
 }
 
-/// The state names of a continuous stream with M inducing points.
+/// The state names of a continuous stream with one state per inducing point (M of them).
 pub fn state_names(m: usize) -> Vec<String> {
     (0..m).map(|k| format!("u{k}")).collect()
 }
@@ -272,6 +281,18 @@ impl<'a> Session<'a> {
             stream: name.into(),
             source,
         })?;
+        let states = (config.states.rule == StateRule::Merged).then(|| MergedStates {
+            hierarchy: Hierarchy::build(
+                &mixture.weights,
+                mixture.means.as_ref(),
+                &mixture.covariances,
+            ),
+            k: config
+                .states_fixed(name)
+                .unwrap_or(config.states.count)
+                .clamp(1, gplvm.params.m()),
+            curve: None,
+        });
         self.cancelled()?;
         Ok(StreamModel {
             gplvm,
@@ -280,6 +301,7 @@ impl<'a> Session<'a> {
             without_prior,
             without_prior_model,
             auto_m,
+            states,
         })
     }
 
@@ -344,9 +366,16 @@ impl<'a> Session<'a> {
         Ok(AutoMCurve { chosen, points })
     }
 
-    /// The network's structure and parameters over all streams, and the assembled model.
-    fn network(&self, models: Vec<Option<StreamModel>>) -> Result<PipelineModel, TrainError> {
+    /// The network's structure and parameters over all streams (after choosing the streams'
+    /// numbers of states with it, when asked), and the assembled model.
+    fn network(&self, mut models: Vec<Option<StreamModel>>) -> Result<PipelineModel, TrainError> {
         let (data, config) = (self.data, self.config);
+        if config.states.rule == StateRule::Merged && config.states.automatic {
+            if !self.check((self.events)(Event::Stage("states"))) {
+                return Err(TrainError::Cancelled);
+            }
+            self.choose_states(&mut models)?;
+        }
         if !self.check((self.events)(Event::Stage("network"))) {
             return Err(TrainError::Cancelled);
         }
@@ -354,34 +383,15 @@ impl<'a> Session<'a> {
         let discrete = discretise(data, &self.rows, &models, config.bn.evidence);
         let soft_used = discrete.soft.iter().any(Option::is_some);
         let score = match config.bn.score {
+            ScoreName::Auto => {
+                let candidates = score_candidates();
+                let ll = held_out_log_likelihoods(config, &discrete, &candidates)?;
+                candidates[argmax(&ll)]
+            }
             ScoreName::Bic => Score::Bic,
             ScoreName::Bdeu => Score::Bdeu(config.bn.ess),
         };
-        let n = specs.len();
-        let exact = match config.bn.search {
-            SearchName::Auto => n <= MAX_VARS,
-            SearchName::Exact => true,
-            SearchName::HillClimb => false,
-        };
-        let parents = if exact {
-            let opts = ExactOptions {
-                score,
-                max_parents: config.bn.max_parents,
-                blacklist: Vec::new(),
-                whitelist: Vec::new(),
-            };
-            exact_search(&discrete, &opts)
-                .map_err(|e| TrainError::Search(e.to_string()))?
-                .0
-        } else {
-            let mut opts = SearchOptions::new(score);
-            opts.max_parents = Some(config.bn.max_parents);
-            opts.restarts = 2;
-            opts.seed = config.seed;
-            hill_climb(&discrete, &opts)
-                .map_err(|e| TrainError::Search(e.to_string()))?
-                .parents
-        };
+        let (parents, _) = learn_structure(config, &discrete, score)?;
         let est = Estimator::Bdeu(config.bn.parameter_ess);
         let network = if soft_used {
             fit_parameters_em(&discrete, &parents, est, "latentbn", 50, 1e-6)
@@ -391,9 +401,18 @@ impl<'a> Session<'a> {
             fit_parameters(&discrete, &parents, est, "latentbn")
         };
         let search = format!(
-            "{} search, {}, at most {} parents, {} evidence, CPTs: BDeu posterior mean (ess {})",
-            if exact { "exact" } else { "hill-climbing" },
+            "{} search, {}{}, at most {} parents, {} evidence, CPTs: BDeu posterior mean (ess {})",
+            if self.exact() {
+                "exact"
+            } else {
+                "hill-climbing"
+            },
             score,
+            if config.bn.score == ScoreName::Auto {
+                " (by held-out log-likelihood)"
+            } else {
+                ""
+            },
             config.bn.max_parents,
             if soft_used { "soft (EM)" } else { "hard" },
             config.bn.parameter_ess
@@ -407,6 +426,161 @@ impl<'a> Session<'a> {
             self.rows.len(),
         )
         .map_err(TrainError::Parameters)
+    }
+
+    /// Sets each merged stream's number of states by the joint criterion of
+    /// [`super::states`] over `states.candidates` (a stream whose K is fixed keeps it).
+    fn choose_states(&self, models: &mut [Option<StreamModel>]) -> Result<(), TrainError> {
+        let config = self.config;
+        let base = discretise(self.data, &self.rows, models, EvidenceMode::Hard);
+        let streams: Vec<StreamLevels> = models
+            .iter()
+            .enumerate()
+            .filter_map(|(s, m)| {
+                let m = m.as_ref()?;
+                let merged = m.states.as_ref()?;
+                let p = &m.gplvm.params;
+                let resp = m
+                    .mixture
+                    .responsibilities(p.x_mean.as_ref(), p.x_var.as_ref());
+                let name = &self.data.manifest.streams[s].name;
+                let mut ks: Vec<usize> = match config.states_fixed(name) {
+                    Some(k) => vec![k.clamp(1, p.m())],
+                    None => config
+                        .states
+                        .candidates
+                        .iter()
+                        .copied()
+                        .filter(|&k| k <= p.m())
+                        .collect(),
+                };
+                ks.push(merged.k);
+                ks.sort_unstable();
+                ks.dedup();
+                let levels: Vec<Level> = ks
+                    .iter()
+                    .map(|&k| Level::of(merged.hierarchy.level(k), resp.as_ref()))
+                    .collect();
+                let start = ks.iter().position(|&k| k == merged.k).expect("the start");
+                Some(StreamLevels {
+                    var: s,
+                    levels,
+                    start,
+                })
+            })
+            .collect();
+        let search = |d: &DiscreteData| {
+            learn_structure(config, d, self.states_score())
+                .map(|r| r.1)
+                .map_err(|e| e.to_string())
+        };
+        let cancelled = || self.cancelled.load(Ordering::Relaxed);
+        let chosen = choose(&base, &streams, config.states.sweeps, &search, &cancelled).map_err(
+            |e| match e {
+                ChooseError::Cancelled => TrainError::Cancelled,
+                ChooseError::Search(e) => TrainError::Search(e),
+            },
+        )?;
+        for (st, (i, curve)) in streams.iter().zip(chosen) {
+            let merged = models[st.var]
+                .as_mut()
+                .and_then(|m| m.states.as_mut())
+                .expect("a merged stream");
+            merged.k = st.levels[i].k;
+            merged.curve = Some(curve);
+        }
+        Ok(())
+    }
+
+    /// The score of the states' criterion J: the configured one, BIC when it is "auto" (J is
+    /// a description length).
+    fn states_score(&self) -> Score {
+        match self.config.bn.score {
+            ScoreName::Auto | ScoreName::Bic => Score::Bic,
+            ScoreName::Bdeu => Score::Bdeu(self.config.bn.ess),
+        }
+    }
+
+    fn exact(&self) -> bool {
+        exact_search_for(self.config, self.data.manifest.streams.len())
+    }
+}
+
+/// The best structure for `discrete` with `score` and the configured search (exact up to
+/// [`MAX_VARS`] variables unless told otherwise), and its score.
+pub fn learn_structure(
+    config: &PipelineConfig,
+    discrete: &DiscreteData,
+    score: Score,
+) -> Result<(Vec<Vec<usize>>, f64), TrainError> {
+    if exact_search_for(config, discrete.vars.len()) {
+        let opts = ExactOptions {
+            score,
+            max_parents: config.bn.max_parents,
+            blacklist: Vec::new(),
+            whitelist: Vec::new(),
+        };
+        exact_search(discrete, &opts).map_err(|e| TrainError::Search(e.to_string()))
+    } else {
+        let mut opts = SearchOptions::new(score);
+        opts.max_parents = Some(config.bn.max_parents);
+        opts.restarts = 2;
+        opts.seed = config.seed;
+        let r = hill_climb(discrete, &opts).map_err(|e| TrainError::Search(e.to_string()))?;
+        Ok((r.parents, r.score))
+    }
+}
+
+/// Equivalent sample sizes BDeu is tried with.
+pub const ESS_GRID: [f64; 8] = [0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0];
+
+/// The scores `score = "auto"` chooses from: BIC, and BDeu at each ess of [`ESS_GRID`].
+pub fn score_candidates() -> Vec<Score> {
+    std::iter::once(Score::Bic)
+        .chain(ESS_GRID.iter().map(|&e| Score::Bdeu(e)))
+        .collect()
+}
+
+/// Per candidate score, the log-likelihood of a validation fold — every fifth training row in
+/// an order drawn from the run's seed — under the structure that score learns from the other
+/// rows, with CPTs estimated as the model's.
+pub fn held_out_log_likelihoods(
+    config: &PipelineConfig,
+    data: &DiscreteData,
+    candidates: &[Score],
+) -> Result<Vec<f64>, TrainError> {
+    let n = data.n_rows();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.shuffle(&mut StdRng::seed_from_u64(config.seed ^ 0x4845_4c44));
+    let validation: Vec<usize> = order.iter().copied().step_by(5).collect();
+    let mut weight = data.weights.clone().unwrap_or_else(|| vec![1.0; n]);
+    validation.iter().for_each(|&r| weight[r] = 0.0);
+    let fold = DiscreteData {
+        weights: Some(weight),
+        ..data.clone()
+    };
+    let est = Estimator::Bdeu(config.bn.parameter_ess);
+    candidates
+        .par_iter()
+        .map(|&score| {
+            let (parents, _) = learn_structure(config, &fold, score)?;
+            let net = fit_parameters(&fold, &parents, est, "fold");
+            Ok(log_likelihood(&net, data, &validation))
+        })
+        .collect()
+}
+
+/// Index of the largest value (the first of ties).
+pub fn argmax(v: &[f64]) -> usize {
+    (0..v.len()).fold(0, |b, i| if v[i] > v[b] { i } else { b })
+}
+
+/// Whether the configured search is exact for `n` variables.
+fn exact_search_for(config: &PipelineConfig, n: usize) -> bool {
+    match config.bn.search {
+        SearchName::Auto => n <= MAX_VARS,
+        SearchName::Exact => true,
+        SearchName::HillClimb => false,
     }
 }
 
@@ -460,10 +634,14 @@ pub fn discretise(
     for (s, spec) in data.manifest.streams.iter().enumerate() {
         match (&models[s], &data.values[s]) {
             (Some(m), _) => {
-                let a = m.gplvm.assign_training();
+                let a = m.assign_training();
                 vars.push(Variable {
                     name: spec.name.clone(),
-                    states: state_names(a.soft.ncols()),
+                    states: if m.states.is_some() {
+                        merged_state_names(a.soft.ncols())
+                    } else {
+                        state_names(a.soft.ncols())
+                    },
                 });
                 columns.push(a.hard.iter().map(|&k| k as u32).collect());
                 soft.push((mode == EvidenceMode::Soft).then(|| {

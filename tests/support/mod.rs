@@ -1,5 +1,5 @@
 //! A small trained run shared by the pipeline and figure tests: a 12-object grasp world, short
-//! GP-LVM fits, two automatic-M candidates (seconds in all).
+//! GP-LVM fits, two automatic-M candidates, three candidate numbers of states (seconds in all).
 
 use latentbn::dataset::Dataset;
 use latentbn::grasp::{WorldConfig, generate};
@@ -7,7 +7,7 @@ use latentbn::pipeline::{Evaluation, PipelineConfig, PipelineModel, evaluate, tr
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
-pub const SMALL: &str = "seed = 1\n[gplvm]\ninducing = 5\niters = 300\n[auto_m]\ncandidates = [3, 5]\niters = 60\n[evaluate]\nsamples = 60\nsphere_points = 64\n";
+pub const SMALL: &str = "seed = 1\n[gplvm]\ninducing = 5\niters = 300\n[auto_m]\nenabled = true\ncandidates = [3, 5]\niters = 60\n[states]\ncandidates = [2, 3, 4]\ncount = 3\n[evaluate]\nsamples = 60\nsphere_points = 64\n";
 
 /// A fresh scratch directory named for the test.
 #[allow(dead_code)]

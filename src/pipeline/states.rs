@@ -1,0 +1,254 @@
+//! Choosing each continuous stream's number of states K together with the network — the
+//! paper's future work ("learning the number of states from data").
+//!
+//! The model is the network over the discrete states times, per continuous stream, an
+//! emission of its latent points given the state: the sub-mixture of the state's components
+//! (`crate::states`). Its complete-data log-likelihood with hard states s_n is
+//!
+//!   Σ_n log p_net(s_n) + Σ_streams Σ_n log p(x_n | s_n),
+//!   log p(x_n | s) = log p(x_n) + log w_n(s) − log Λ_s,
+//!
+//! with w_n(s) the row's weight on state s and Λ_s the state's share. log p(x_n) does not
+//! depend on K; Λ_s is the state's frequency, which the network's own likelihood also holds.
+//! With the network scored by BIC (or BDeu) and the emission's M − K free within-state weights
+//! penalised as BIC does, the criterion maximised over the K of all streams is
+//!
+//!   J = score(best network | states) + Σ_streams [Σ_n log w_n(s_n) + N Ĥ(s) − ½ ln N (M − K)].
+//!
+//! Its terms pull against each other: for a stream the network leaves alone, N Ĥ(s) cancels
+//! the network's −N Ĥ(s) and J only sees Σ_n log w_n(s_n), the blur of the states, which falls
+//! as states merge — fewer states. A stream that tells the network about others gains N times
+//! the information its states carry, and pays for every extra parameter — as many states as
+//! the rows can afford. This is the minimum-description-length discretisation of Friedman &
+//! Goldszmidt (1996, *Discretizing continuous attributes while learning Bayesian networks*),
+//! with the latent mixture as the continuous part. J is maximised one stream at a time (every
+//! candidate K of a stream with the others fixed, a full structure search for each), starting
+//! from `states.count` everywhere, for `states.sweeps` rounds or until no stream changes.
+
+use super::model::{StatesCurve, StatesPoint};
+use crate::bn::{DiscreteData, Variable};
+use crate::states::Grouping;
+use faer::MatRef;
+use rayon::prelude::*;
+
+/// One candidate discretisation of a stream: its hard states and its emission term.
+#[derive(Clone, Debug)]
+pub struct Level {
+    pub k: usize,
+    pub hard: Vec<u32>,
+    /// Σ_n log w_n(s_n) + N Ĥ(s) − ½ ln N (M − K).
+    pub emission: f64,
+    pub mean_max_weight: f64,
+}
+
+impl Level {
+    /// The level of `grouping` for rows with component responsibilities `resp` (N×M).
+    pub fn of(grouping: &Grouping, resp: MatRef<'_, f64>) -> Self {
+        let a = crate::gplvm::Assignment::from_weights(grouping.weights(resp));
+        let n = a.hard.len();
+        let mut counts = vec![0usize; grouping.k];
+        a.hard.iter().for_each(|&s| counts[s] += 1);
+        let entropy: f64 = counts
+            .iter()
+            .filter(|&&c| c > 0)
+            .map(|&c| {
+                let p = c as f64 / n as f64;
+                -p * p.ln()
+            })
+            .sum();
+        let blur: f64 = a
+            .hard
+            .iter()
+            .enumerate()
+            .map(|(i, &s)| a.soft[(i, s)].max(f64::MIN_POSITIVE).ln())
+            .sum();
+        let m = resp.ncols();
+        Level {
+            k: grouping.k,
+            emission: blur + n as f64 * entropy - 0.5 * (n as f64).ln() * (m - grouping.k) as f64,
+            mean_max_weight: a.mean_max_weight(),
+            hard: a.hard.iter().map(|&s| s as u32).collect(),
+        }
+    }
+}
+
+/// A continuous stream's candidates.
+#[derive(Clone, Debug)]
+pub struct StreamLevels {
+    /// The stream's variable in the network's data.
+    pub var: usize,
+    /// The candidates, by increasing K; a stream whose K is fixed has one.
+    pub levels: Vec<Level>,
+    /// Where the choice starts (an index into `levels`).
+    pub start: usize,
+}
+
+/// Why no choice was made.
+#[derive(Debug, thiserror::Error)]
+pub enum ChooseError {
+    #[error("cancelled")]
+    Cancelled,
+    #[error("{0}")]
+    Search(String),
+}
+
+/// Maximises J over the streams' levels. `base` is the network's data with the discrete
+/// streams filled in; `search` returns the score of the best network for some data. Returns,
+/// per stream, the index of the chosen level and the curve of its last round.
+pub fn choose(
+    base: &DiscreteData,
+    streams: &[StreamLevels],
+    sweeps: usize,
+    search: &(dyn Fn(&DiscreteData) -> Result<f64, String> + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<(usize, StatesCurve)>, ChooseError> {
+    let mut at: Vec<usize> = streams.iter().map(|s| s.start).collect();
+    let mut curves: Vec<Option<StatesCurve>> = vec![None; streams.len()];
+    for _ in 0..sweeps.max(1) {
+        let mut changed = false;
+        for s in 0..streams.len() {
+            if streams[s].levels.len() < 2 && curves[s].is_some() {
+                continue;
+            }
+            let points: Vec<StatesPoint> = (0..streams[s].levels.len())
+                .into_par_iter()
+                .map(|c| {
+                    if cancelled() {
+                        return Err(ChooseError::Cancelled);
+                    }
+                    let mut choice = at.clone();
+                    choice[s] = c;
+                    let data = with_levels(base, streams, &choice);
+                    let network = search(&data).map_err(ChooseError::Search)?;
+                    let emission: f64 = streams
+                        .iter()
+                        .zip(&choice)
+                        .map(|(st, &i)| st.levels[i].emission)
+                        .sum();
+                    let level = &streams[s].levels[c];
+                    Ok(StatesPoint {
+                        k: level.k,
+                        criterion: network + emission,
+                        network,
+                        emission: level.emission,
+                        mean_max_weight: level.mean_max_weight,
+                    })
+                })
+                .collect::<Result<_, _>>()?;
+            // The largest J; ties (within rounding) go to fewer states.
+            let top = points
+                .iter()
+                .map(|p| p.criterion)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let best = points
+                .iter()
+                .position(|p| p.criterion >= top - 1e-9 * top.abs().max(1.0))
+                .expect("a candidate");
+            changed |= best != at[s];
+            at[s] = best;
+            curves[s] = Some(StatesCurve {
+                chosen: streams[s].levels[best].k,
+                points,
+            });
+        }
+        if !changed {
+            break;
+        }
+    }
+    Ok(at
+        .into_iter()
+        .zip(curves)
+        .map(|(i, c)| (i, c.expect("every stream has a curve")))
+        .collect())
+}
+
+/// The network's data with each stream at its chosen level.
+pub fn with_levels(
+    base: &DiscreteData,
+    streams: &[StreamLevels],
+    choice: &[usize],
+) -> DiscreteData {
+    let mut data = base.clone();
+    for (st, &i) in streams.iter().zip(choice) {
+        let level = &st.levels[i];
+        data.vars[st.var] = Variable {
+            name: data.vars[st.var].name.clone(),
+            states: merged_state_names(level.k),
+        };
+        data.columns[st.var] = level.hard.clone();
+    }
+    data
+}
+
+/// The names of K merged states: `s0`, `s1`, ….
+pub fn merged_state_names(k: usize) -> Vec<String> {
+    (0..k).map(|i| format!("s{i}")).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bn::score::Score;
+    use faer::Mat;
+
+    /// A stream whose four components are two clusters of two, beside a discrete variable
+    /// that is the cluster: J keeps two states (the cluster), neither one (loses what the
+    /// variable tells) nor four (blurred states the network has to pay for).
+    #[test]
+    fn the_criterion_keeps_the_states_the_network_can_use() {
+        let n = 400;
+        let resp = Mat::from_fn(n, 4, |i, j| {
+            let cluster = i % 2;
+            if j / 2 == cluster { 0.5 } else { 0.0 }
+        });
+        let means = Mat::from_fn(4, 1, |j, _| [0.0, 0.1, 10.0, 10.1][j]);
+        let h = crate::states::Hierarchy::build(&[0.25; 4], means.as_ref(), &vec![vec![1.0]; 4]);
+        assert_eq!(h.level(2).of_component, vec![0, 0, 1, 1]);
+        let levels: Vec<Level> = (1..=4)
+            .map(|k| Level::of(h.level(k), resp.as_ref()))
+            .collect();
+        assert_eq!(levels[1].mean_max_weight, 1.0);
+        assert!((levels[3].mean_max_weight - 0.5).abs() < 1e-12);
+        let base = DiscreteData {
+            vars: vec![
+                Variable {
+                    name: "x".into(),
+                    states: vec!["s0".into()],
+                },
+                Variable {
+                    name: "c".into(),
+                    states: vec!["a".into(), "b".into()],
+                },
+            ],
+            columns: vec![vec![0; n], (0..n).map(|i| (i % 2) as u32).collect()],
+            weights: None,
+            soft: vec![None, None],
+        };
+        let streams = [StreamLevels {
+            var: 0,
+            levels,
+            start: 3,
+        }];
+        let search = |d: &DiscreteData| -> Result<f64, String> {
+            let opts = crate::bn::exact::ExactOptions {
+                score: Score::Bic,
+                max_parents: 1,
+                blacklist: vec![],
+                whitelist: vec![],
+            };
+            crate::bn::exact::exact_search(d, &opts)
+                .map(|r| r.1)
+                .map_err(|e| e.to_string())
+        };
+        let chosen = choose(&base, &streams, 2, &search, &|| false).unwrap();
+        let (i, curve) = &chosen[0];
+        assert_eq!((*i, curve.chosen), (1, 2), "{curve:?}");
+        let j: Vec<f64> = curve.points.iter().map(|p| p.criterion).collect();
+        assert!(j[1] > j[0] && j[1] > j[2] && j[1] > j[3], "{j:?}");
+        // Two states that are the cluster: J = the network's BIC + the emission, by hand.
+        let ln_n = (n as f64).ln();
+        let emission = n as f64 * 2f64.ln() - 0.5 * ln_n * 2.0;
+        let network = -(n as f64) * 2f64.ln() - 0.5 * ln_n * 3.0;
+        assert!((j[1] - (network + emission)).abs() < 1e-9, "{}", j[1]);
+    }
+}
