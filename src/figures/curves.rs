@@ -1,5 +1,7 @@
 //! Training curves: each stream's bound per data point over the optimiser's iterations, and
-//! the automatic-M sweep's states used against M (the diagonal: every inducing point used).
+//! the curve each stream's number of states was chosen from — the criterion J against K,
+//! shown as J − max J so every stream's curve peaks at 0 — or, for runs with automatic M, the
+//! states used against M (the diagonal: every inducing point used).
 
 use super::plot::{Axes, CATEGORY, INK, PAPER, legend};
 use egui::{Color32, Painter, Rect, Stroke, pos2};
@@ -10,8 +12,18 @@ pub struct StreamCurves {
     pub name: String,
     /// Bound per point after each iteration.
     pub trace: Vec<f64>,
-    /// (M, states used) of the automatic-M sweep.
-    pub sweep: Vec<(usize, usize)>,
+    /// The choice's curve: (candidate, value), and the candidate chosen.
+    pub choice: Vec<(usize, f64)>,
+    pub chosen: Option<usize>,
+}
+
+/// What the right panel shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Choice {
+    /// J − max J against K.
+    States,
+    /// States used against M, with the diagonal.
+    AutoM,
 }
 
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -26,7 +38,7 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Paints both panels into `rect`.
-pub fn paint(p: &Painter, rect: Rect, streams: &[StreamCurves]) {
+pub fn paint(p: &Painter, rect: Rect, streams: &[StreamCurves], choice: Choice) {
     p.rect_filled(rect, 0.0, PAPER);
     let (left, right) = rect.split_left_right_at_fraction(0.5);
     let colour = |i: usize| CATEGORY[i % CATEGORY.len()];
@@ -57,36 +69,54 @@ pub fn paint(p: &Painter, rect: Rect, streams: &[StreamCurves]) {
         "bound / N",
     );
 
-    let m_max = streams
+    let x_max = streams
         .iter()
-        .flat_map(|s| s.sweep.iter().map(|q| q.0))
+        .flat_map(|s| s.choice.iter().map(|q| q.0))
         .max()
         .unwrap_or(2) as f64;
-    let axes = Axes::inside(right, 110.0, (0.0, m_max + 1.0), (0.0, m_max + 1.0));
-    p.line_segment(
-        [
-            axes.to_screen(0.0, 0.0),
-            axes.to_screen(m_max + 1.0, m_max + 1.0),
-        ],
-        Stroke::new(1.0, Color32::from_gray(190)),
-    );
+    let axes = match choice {
+        Choice::AutoM => {
+            let axes = Axes::inside(right, 110.0, (0.0, x_max + 1.0), (0.0, x_max + 1.0));
+            p.line_segment(
+                [
+                    axes.to_screen(0.0, 0.0),
+                    axes.to_screen(x_max + 1.0, x_max + 1.0),
+                ],
+                Stroke::new(1.0, Color32::from_gray(190)),
+            );
+            axes
+        }
+        Choice::States => {
+            let y = range(streams.iter().flat_map(|s| s.choice.iter().map(|q| q.1)));
+            Axes::inside(right, 110.0, (0.0, x_max + 1.0), (y.0, y.1.max(0.0)))
+        }
+    };
     for (i, s) in streams.iter().enumerate() {
         let pts: Vec<_> = s
-            .sweep
+            .choice
             .iter()
-            .map(|&(m, u)| axes.to_screen(m as f64, u as f64))
+            .map(|&(x, v)| axes.to_screen(x as f64, v))
             .collect();
-        for q in &pts {
-            p.circle_filled(*q, 3.0, colour(i));
+        for (q, &(x, _)) in pts.iter().zip(&s.choice) {
+            let r = if s.chosen == Some(x) { 5.0 } else { 2.5 };
+            p.circle_filled(*q, r, colour(i));
         }
         p.add(egui::Shape::line(pts, Stroke::new(1.2, colour(i))));
     }
-    axes.draw(
-        p,
-        "automatic M: states used",
-        "M (inducing points)",
-        "states used",
-    );
+    match choice {
+        Choice::AutoM => axes.draw(
+            p,
+            "automatic M: states used",
+            "M (inducing points)",
+            "states used",
+        ),
+        Choice::States => axes.draw(
+            p,
+            "number of states: criterion J (chosen: large dot)",
+            "K (states)",
+            "J − max J (nats)",
+        ),
+    }
     let entries: Vec<(String, Color32)> = streams
         .iter()
         .enumerate()

@@ -262,6 +262,13 @@ pub fn render(
             })?)
         }
         Figure::Curves => {
+            let continuous = || run.model.models.iter().flatten();
+            let choice =
+                if continuous().any(|m| m.states.as_ref().is_some_and(|s| s.curve.is_some())) {
+                    curves::Choice::States
+                } else {
+                    curves::Choice::AutoM
+                };
             let streams: Vec<curves::StreamCurves> = run
                 .model
                 .streams
@@ -270,17 +277,46 @@ pub fn render(
                 .filter_map(|(s, m)| {
                     m.as_ref().map(|m| {
                         let n = m.gplvm.params.n() as f64;
+                        let (curve, chosen) = match choice {
+                            curves::Choice::States => m
+                                .states
+                                .as_ref()
+                                .and_then(|st| st.curve.as_ref())
+                                .map_or((Vec::new(), None), |c| {
+                                    let top = c
+                                        .points
+                                        .iter()
+                                        .map(|p| p.criterion)
+                                        .fold(f64::MIN, f64::max);
+                                    (
+                                        c.points.iter().map(|p| (p.k, p.criterion - top)).collect(),
+                                        Some(c.chosen),
+                                    )
+                                }),
+                            curves::Choice::AutoM => {
+                                m.auto_m.as_ref().map_or((Vec::new(), None), |a| {
+                                    (
+                                        a.points
+                                            .iter()
+                                            .map(|p| (p.m, p.states_used as f64))
+                                            .collect(),
+                                        Some(a.chosen),
+                                    )
+                                })
+                            }
+                        };
                         curves::StreamCurves {
                             name: s.name.clone(),
                             trace: m.gplvm.fit.trace.iter().map(|v| v / n).collect(),
-                            sweep: m.auto_m.as_ref().map_or_else(Vec::new, |a| {
-                                a.points.iter().map(|p| (p.m, p.states_used)).collect()
-                            }),
+                            choice: curve,
+                            chosen,
                         }
                     })
                 })
                 .collect();
-            Ok(h.render(w, hgt, |_, p, rect| curves::paint(p, rect, &streams))?)
+            Ok(h.render(w, hgt, |_, p, rect| {
+                curves::paint(p, rect, &streams, choice)
+            })?)
         }
     }
 }
