@@ -424,5 +424,27 @@ mod tests {
             "{e}"
         );
         assert!(!e.contains('\n'));
+
+        // The network's states: per-stream K, the rule, and their errors.
+        let c = parse("[streams.upos]\nstates = 5\n[states]\nrule = \"inducing\"\n").unwrap();
+        assert_eq!(
+            (c.states_fixed("upos"), c.states_fixed("dir")),
+            (Some(5), None)
+        );
+        assert_eq!(c.states.rule, StateRule::Inducing);
+        let e = parse("[states]\ncount = 0\n").unwrap_err();
+        assert!(
+            e.contains("states.count and states.candidates must be at least 1"),
+            "{e}"
+        );
+        let e = parse("[streams.dir]\nstates = 0\n").unwrap_err();
+        assert!(e.contains("streams.dir.states must be at least 1"), "{e}");
+        let e = parse("[states]\nrule = \"voronoi\"\n").unwrap_err();
+        assert!(e.contains("line 2") && e.contains("unknown variant"), "{e}");
+        let p = PipelineConfig::paper();
+        assert_eq!(
+            (p.states.rule, p.gplvm.inducing, p.bn.score),
+            (StateRule::Inducing, 10, ScoreName::Bic)
+        );
     }
 }
