@@ -219,6 +219,33 @@ pub fn sum(xs: &[f64]) -> f64 {
     ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])) + rest
 }
 
+/// Cholesky factor of a small dense symmetric matrix in place (`a` is Q×Q row-major; its lower
+/// triangle becomes L, the upper is left as it was), for the Q×Q covariances of the latent
+/// mixture that are factored per row and per component, where a faer matrix per call would
+/// cost more than the factorisation. `false` when `a` is not positive definite (no jitter:
+/// callers decide what that means).
+pub fn cholesky_small_in_place(a: &mut [f64], q: usize) -> bool {
+    for j in 0..q {
+        let mut s = a[j * q + j];
+        for k in 0..j {
+            s -= a[j * q + k] * a[j * q + k];
+        }
+        if s <= 0.0 || !s.is_finite() {
+            return false;
+        }
+        let d = s.sqrt();
+        a[j * q + j] = d;
+        for i in (j + 1)..q {
+            let mut t = a[i * q + j];
+            for k in 0..j {
+                t -= a[i * q + k] * a[j * q + k];
+            }
+            a[i * q + j] = t / d;
+        }
+    }
+    true
+}
+
 /// Inverse of a lower-triangular matrix, `L⁻¹` (itself lower triangular).
 pub fn lower_inverse(l: MatRef<'_, f64>) -> Mat<f64> {
     let mut inv = Mat::<f64>::identity(l.nrows(), l.nrows());
@@ -279,6 +306,22 @@ mod tests {
         let back = &l * l.transpose();
         assert!((back[(0, 1)] - 1.0).abs() < 1e-12);
         assert!((back[(0, 0)] - 1.0 - jitter).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_small_in_place_factor_is_jitchols() {
+        let a = Mat::from_fn(3, 3, |i, j| if i == j { 2.0 } else { 0.5 });
+        let (l, jitter) = jitchol(a.as_ref(), "test").unwrap();
+        assert_eq!(jitter, 0.0);
+        let mut flat: Vec<f64> = (0..9).map(|t| a[(t / 3, t % 3)]).collect();
+        assert!(cholesky_small_in_place(&mut flat, 3));
+        for i in 0..3 {
+            for j in 0..=i {
+                assert!((flat[i * 3 + j] - l[(i, j)]).abs() < 1e-14, "{i} {j}");
+            }
+        }
+        let mut indefinite = vec![1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky_small_in_place(&mut indefinite, 2));
     }
 
     #[test]

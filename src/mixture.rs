@@ -305,23 +305,8 @@ fn sq(a: MatRef<'_, f64>, i: usize, b: MatRef<'_, f64>, j: usize) -> f64 {
 /// Cholesky factor); a covariance that is not positive definite gives −∞.
 fn log_gauss(d: &[f64], cov: &mut [f64]) -> f64 {
     let q = d.len();
-    for j in 0..q {
-        let mut s = cov[j * q + j];
-        for k in 0..j {
-            s -= cov[j * q + k] * cov[j * q + k];
-        }
-        if s <= 0.0 || !s.is_finite() {
-            return f64::NEG_INFINITY;
-        }
-        let l = s.sqrt();
-        cov[j * q + j] = l;
-        for i in (j + 1)..q {
-            let mut t = cov[i * q + j];
-            for k in 0..j {
-                t -= cov[i * q + k] * cov[j * q + k];
-            }
-            cov[i * q + j] = t / l;
-        }
+    if !crate::linalg::cholesky_small_in_place(cov, q) {
+        return f64::NEG_INFINITY;
     }
     let (mut maha, mut half_log_det) = (0.0, 0.0);
     let mut z = vec![0.0; q];

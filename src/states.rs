@@ -187,27 +187,10 @@ impl Moment {
 fn log_det(a: &[f64]) -> f64 {
     let q = (a.len() as f64).sqrt() as usize;
     let mut l = a.to_vec();
-    let mut total = 0.0;
-    for j in 0..q {
-        let mut s = l[j * q + j];
-        for k in 0..j {
-            s -= l[j * q + k] * l[j * q + k];
-        }
-        if s <= 0.0 || !s.is_finite() {
-            return -690.0;
-        }
-        let d = s.sqrt();
-        l[j * q + j] = d;
-        total += 2.0 * d.ln();
-        for i in (j + 1)..q {
-            let mut t = l[i * q + j];
-            for k in 0..j {
-                t -= l[i * q + k] * l[j * q + k];
-            }
-            l[i * q + j] = t / d;
-        }
+    if !crate::linalg::cholesky_small_in_place(&mut l, q) {
+        return -690.0;
     }
-    total
+    (0..q).map(|i| 2.0 * l[i * q + i].ln()).sum()
 }
 
 #[cfg(test)]
