@@ -416,6 +416,14 @@ fn retraining_one_stream_keeps_the_others_and_relearns_the_network() {
     let mut config = PipelineConfig::load(&small_config(&dir)).unwrap();
     config.stream_overrides_mut("fcfg").inducing = Some(7);
     config.stream_overrides_mut("fcfg").states = Some(6);
+    // A K fixed for a stream that is not retrained holds too: its only candidate.
+    let u = model.stream("upos").unwrap();
+    let upos_k = if model.models[u].as_ref().unwrap().k() == 2 {
+        3
+    } else {
+        2
+    };
+    config.stream_overrides_mut("upos").states = Some(upos_k);
     let go = |_: latentbn::pipeline::Event<'_>| ControlFlow::Continue(());
     let new = retrain_stream(&data, &config, &model, "fcfg", &go).unwrap();
     let s = new.stream("fcfg").unwrap();
@@ -438,6 +446,9 @@ fn retraining_one_stream_keeps_the_others_and_relearns_the_network() {
             .len(),
         1
     );
+    let mu = new.models[u].as_ref().unwrap();
+    let curve = mu.states.as_ref().unwrap().curve.as_ref().unwrap();
+    assert_eq!((mu.k(), curve.points.len()), (upos_k, 1), "{curve:?}");
     for (k, (a, b)) in model.models.iter().zip(&new.models).enumerate() {
         if k == s {
             continue;

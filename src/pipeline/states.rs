@@ -23,9 +23,11 @@
 //! Goldszmidt (1996, *Discretizing continuous attributes while learning Bayesian networks*),
 //! with the latent mixture as the continuous part. J is maximised one stream at a time (every
 //! candidate K of a stream with the others fixed, a full structure search for each), starting
-//! from `states.count` everywhere, for `states.sweeps` rounds or until no stream changes.
+//! from each stream's current K (`states.count` in a new training; a retrain starts from the
+//! previous choice), for `states.sweeps` rounds or until no stream changes.
 
 use super::model::{StatesCurve, StatesPoint};
+use super::train::TrainError;
 use crate::bn::{DiscreteData, Variable};
 use crate::states::Grouping;
 use faer::MatRef;
@@ -83,15 +85,6 @@ pub struct StreamLevels {
     pub start: usize,
 }
 
-/// Why no choice was made.
-#[derive(Debug, thiserror::Error)]
-pub enum ChooseError {
-    #[error("cancelled")]
-    Cancelled,
-    #[error("{0}")]
-    Search(String),
-}
-
 /// Maximises J over the streams' levels. `base` is the network's data with the discrete
 /// streams filled in; `search` returns the score of the best network for some data. Returns,
 /// per stream, the index of the chosen level and the curve of its last round.
@@ -99,9 +92,9 @@ pub fn choose(
     base: &DiscreteData,
     streams: &[StreamLevels],
     sweeps: usize,
-    search: &(dyn Fn(&DiscreteData) -> Result<f64, String> + Sync),
+    search: &(dyn Fn(&DiscreteData) -> Result<f64, TrainError> + Sync),
     cancelled: &(dyn Fn() -> bool + Sync),
-) -> Result<Vec<(usize, StatesCurve)>, ChooseError> {
+) -> Result<Vec<(usize, StatesCurve)>, TrainError> {
     let mut at: Vec<usize> = streams.iter().map(|s| s.start).collect();
     let mut curves: Vec<Option<StatesCurve>> = vec![None; streams.len()];
     for _ in 0..sweeps.max(1) {
@@ -114,12 +107,12 @@ pub fn choose(
                 .into_par_iter()
                 .map(|c| {
                     if cancelled() {
-                        return Err(ChooseError::Cancelled);
+                        return Err(TrainError::Cancelled);
                     }
                     let mut choice = at.clone();
                     choice[s] = c;
                     let data = with_levels(base, streams, &choice);
-                    let network = search(&data).map_err(ChooseError::Search)?;
+                    let network = search(&data)?;
                     let emission: f64 = streams
                         .iter()
                         .zip(&choice)
@@ -229,7 +222,7 @@ mod tests {
             levels,
             start: 3,
         }];
-        let search = |d: &DiscreteData| -> Result<f64, String> {
+        let search = |d: &DiscreteData| -> Result<f64, TrainError> {
             let opts = crate::bn::exact::ExactOptions {
                 score: Score::Bic,
                 max_parents: 1,
@@ -238,7 +231,7 @@ mod tests {
             };
             crate::bn::exact::exact_search(d, &opts)
                 .map(|r| r.1)
-                .map_err(|e| e.to_string())
+                .map_err(|e| TrainError::Search(e.to_string()))
         };
         let chosen = choose(&base, &streams, 2, &search, &|| false).unwrap();
         let (i, curve) = &chosen[0];

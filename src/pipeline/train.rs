@@ -7,7 +7,7 @@ use super::config::{
 use super::model::{
     AutoMCurve, AutoMPoint, MergedStates, PipelineModel, SeparationStats, StreamModel,
 };
-use super::states::{ChooseError, Level, StreamLevels, choose, merged_state_names};
+use super::states::{Level, StreamLevels, choose, merged_state_names};
 use crate::bn::estimate::{Estimator, fit_parameters, fit_parameters_em, log_likelihood};
 use crate::bn::exact::{ExactOptions, MAX_VARS, exact_search};
 use crate::bn::score::Score;
@@ -444,24 +444,29 @@ impl<'a> Session<'a> {
                     .mixture
                     .responsibilities(p.x_mean.as_ref(), p.x_var.as_ref());
                 let name = &self.data.manifest.streams[s].name;
-                let mut ks: Vec<usize> = match config.states_fixed(name) {
-                    Some(k) => vec![k.clamp(1, p.m())],
-                    None => config
-                        .states
-                        .candidates
-                        .iter()
-                        .copied()
-                        .filter(|&k| k <= p.m())
-                        .collect(),
+                // A fixed K is the stream's only candidate; otherwise the candidates and the
+                // stream's current K, where the choice starts.
+                let (mut ks, from) = match config.states_fixed(name) {
+                    Some(k) => (vec![], k.clamp(1, p.m())),
+                    None => (
+                        config
+                            .states
+                            .candidates
+                            .iter()
+                            .copied()
+                            .filter(|&k| k <= p.m())
+                            .collect(),
+                        merged.k,
+                    ),
                 };
-                ks.push(merged.k);
+                ks.push(from);
                 ks.sort_unstable();
                 ks.dedup();
                 let levels: Vec<Level> = ks
                     .iter()
                     .map(|&k| Level::of(merged.hierarchy.level(k), resp.as_ref()))
                     .collect();
-                let start = ks.iter().position(|&k| k == merged.k).expect("the start");
+                let start = ks.iter().position(|&k| k == from).expect("the start");
                 Some(StreamLevels {
                     var: s,
                     levels,
@@ -469,18 +474,10 @@ impl<'a> Session<'a> {
                 })
             })
             .collect();
-        let search = |d: &DiscreteData| {
-            learn_structure(config, d, self.states_score())
-                .map(|r| r.1)
-                .map_err(|e| e.to_string())
-        };
+        let search =
+            |d: &DiscreteData| learn_structure(config, d, self.states_score()).map(|r| r.1);
         let cancelled = || self.cancelled.load(Ordering::Relaxed);
-        let chosen = choose(&base, &streams, config.states.sweeps, &search, &cancelled).map_err(
-            |e| match e {
-                ChooseError::Cancelled => TrainError::Cancelled,
-                ChooseError::Search(e) => TrainError::Search(e),
-            },
-        )?;
+        let chosen = choose(&base, &streams, config.states.sweeps, &search, &cancelled)?;
         for (st, (i, curve)) in streams.iter().zip(chosen) {
             let merged = models[st.var]
                 .as_mut()
