@@ -215,40 +215,44 @@ pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, Que
     })
 }
 
-/// Evidence of the given streams for the given rows: discrete streams as their state,
-/// continuous ones through their GP-LVM's q(x*) as the hard state or, with `soft`, as virtual
-/// evidence (the state weights).
+/// The given rows' evidence on the given streams, both ways from one mapping of each
+/// continuous stream through its GP-LVM's q(x*): discrete streams as their state everywhere;
+/// continuous ones as their hard state in `hard` and as virtual evidence (the state weights)
+/// in `soft`.
+pub struct RowEvidence {
+    pub hard: Vec<Vec<(usize, Evidence)>>,
+    pub soft: Vec<Vec<(usize, Evidence)>>,
+}
+
 pub fn row_evidence(
     model: &PipelineModel,
     data: &Dataset,
     rows: &[usize],
     streams: &[usize],
-    soft: bool,
-) -> Result<Vec<Vec<(usize, Evidence)>>, QueryError> {
-    let mut per_row: Vec<Vec<(usize, Evidence)>> = vec![Vec::new(); rows.len()];
+) -> Result<RowEvidence, QueryError> {
+    let mut hard: Vec<Vec<(usize, Evidence)>> = vec![Vec::new(); rows.len()];
+    let mut soft = hard.clone();
     for &s in streams {
         match &data.values[s] {
             StreamValues::Discrete(v) => {
-                for (e, &r) in per_row.iter_mut().zip(rows) {
-                    e.push((s, Evidence::Hard(v[r] as usize)));
+                for ((h, w), &r) in hard.iter_mut().zip(&mut soft).zip(rows) {
+                    h.push((s, Evidence::Hard(v[r] as usize)));
+                    w.push((s, Evidence::Hard(v[r] as usize)));
                 }
             }
             StreamValues::Continuous(_) => {
                 let a = model.assign(s, rows_of(data, s, rows).as_ref())?;
-                for (i, e) in per_row.iter_mut().enumerate() {
-                    e.push((
+                for (i, (h, w)) in hard.iter_mut().zip(&mut soft).enumerate() {
+                    h.push((s, Evidence::Hard(a.hard[i])));
+                    w.push((
                         s,
-                        if soft {
-                            Evidence::Virtual(a.soft.row(i).iter().copied().collect())
-                        } else {
-                            Evidence::Hard(a.hard[i])
-                        },
+                        Evidence::Virtual(a.soft.row(i).iter().copied().collect()),
                     ));
                 }
             }
         }
     }
-    Ok(per_row)
+    Ok(RowEvidence { hard, soft })
 }
 
 /// The posteriors of `target` given each row's evidence, in the network of `tree`.
@@ -288,8 +292,7 @@ fn classify(
     };
     let truth: Vec<usize> = test.iter().map(|&r| labels[r] as usize).collect();
     let classes = specs[target].states.clone();
-    let hard = row_evidence(model, data, test, &evidence, false)?;
-    let soft = row_evidence(model, data, test, &evidence, true)?;
+    let RowEvidence { hard, soft } = row_evidence(model, data, test, &evidence)?;
     let judge = |net: &Network, e: &[Vec<(usize, Evidence)>]| -> Result<Confusion, QueryError> {
         let p = posteriors(&JunctionTree::new(net), e, target)?;
         Ok(Confusion::of_posteriors(&truth, &p, classes.len()))
@@ -512,7 +515,7 @@ fn affordance(model: &PipelineModel, data: &Dataset) -> Result<Option<Affordance
         .iter()
         .map(|&o| first[o].expect("present"))
         .collect();
-    let evidence = row_evidence(model, data, &reps, &object_streams, false)?;
+    let evidence = row_evidence(model, data, &reps, &object_streams)?.hard;
     let positions = rows_of(data, position, &(0..data.rows).collect::<Vec<_>>());
     let directions = sphere_directions(opts.sphere_points);
     let tasks = m.streams[target].states.clone();
