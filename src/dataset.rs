@@ -6,9 +6,13 @@
 //! `discrete`), CSV columns and, for a discrete stream, its states; optionally the objects (name,
 //! class, mesh file) and the CSV column naming each row's object; the train/test split (test
 //! row indices, with the seed that drew them); and the true structure when it is known (edges
-//! parent → child between stream names). Loading validates everything and reports the first
+//! parent → child between stream names). A generated world whose every level is known (see
+//! [`crate::synthetic`]) also names its truth files: each row's true state of every stream, and
+//! the true network over those states. Loading validates everything and reports the first
 //! problem as one line naming the file (and line or column).
 
+use crate::bn::Network;
+use crate::bn::bif::{parse_bif, to_bif};
 use crate::fsutil::write_atomic;
 use crate::grid::{self, Header};
 use serde::{Deserialize, Serialize};
@@ -85,8 +89,38 @@ pub struct Manifest {
     /// own noise, when the generator knows it (the grasp world's tutor ceiling).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ceiling: Option<Ceiling>,
+    /// The generator's hidden truth, when it is known at every level.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub truth: Option<TruthFiles>,
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub notes: String,
+}
+
+/// Where a dataset's truth is, relative to its directory.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TruthFiles {
+    /// CSV with one column per stream (named as the stream): each row's true state.
+    pub states: String,
+    /// BIF: the true network over the streams' true states (variables named as the streams).
+    pub network: String,
+}
+
+impl Default for TruthFiles {
+    fn default() -> Self {
+        TruthFiles {
+            states: "truth.csv".into(),
+            network: "truth.bif".into(),
+        }
+    }
+}
+
+/// The truth itself: every stream's true state per row (state indices of `network`'s
+/// variable of the same position) and the network that generated them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Truth {
+    pub states: Vec<Vec<u32>>,
+    pub network: Network,
 }
 
 /// A labeller's ceiling: per state of the `target` stream, the share of its rows the
@@ -117,6 +151,8 @@ pub struct Dataset {
     /// Index into `manifest.objects` per row, when there is an object column.
     pub row_objects: Option<Vec<usize>>,
     pub rows: usize,
+    /// Loaded from [`Manifest::truth`] when the manifest names it.
+    pub truth: Option<Truth>,
 }
 
 /// Why a dataset cannot be loaded or saved; one line naming the place.
@@ -295,11 +331,16 @@ impl Dataset {
                 message: format!("split: test row {bad} is beyond the {rows} data rows"),
             });
         }
+        let truth = match &manifest.truth {
+            None => None,
+            Some(files) => Some(load_truth(dir, files, &manifest, rows)?),
+        };
         Ok(Dataset {
             manifest,
             values,
             row_objects,
             rows,
+            truth,
         })
     }
 
@@ -317,6 +358,10 @@ impl Dataset {
             })
         };
         write(dir.join(&self.manifest.csv), self.to_csv().as_bytes())?;
+        if let (Some(files), Some(truth)) = (&self.manifest.truth, &self.truth) {
+            write(dir.join(&files.network), to_bif(&truth.network).as_bytes())?;
+            write(dir.join(&files.states), truth_csv(truth).as_bytes())?;
+        }
         let mut json = serde_json::to_string_pretty(&self.manifest).expect("a manifest serialises");
         json.push('\n');
         write(dir.join(MANIFEST), json.as_bytes())
@@ -365,6 +410,96 @@ impl Dataset {
         }
         out
     }
+}
+
+/// The truth's states as CSV: a header of variable names, then each row's state names.
+fn truth_csv(truth: &Truth) -> String {
+    let vars = &truth.network.vars;
+    let mut out = vars
+        .iter()
+        .map(|v| v.name.as_str())
+        .collect::<Vec<_>>()
+        .join(",");
+    out.push('\n');
+    let rows = truth.states.first().map_or(0, Vec::len);
+    for r in 0..rows {
+        let cells: Vec<&str> = vars
+            .iter()
+            .zip(&truth.states)
+            .map(|(v, s)| v.states[s[r] as usize].as_str())
+            .collect();
+        out.push_str(&cells.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// Reads and checks the truth files: the network's variables are the streams, in order, and
+/// the states file has one valid state per stream for each of the dataset's rows.
+fn load_truth(
+    dir: &Path,
+    files: &TruthFiles,
+    manifest: &Manifest,
+    rows: usize,
+) -> Result<Truth, DatasetError> {
+    let bif_path = dir.join(&files.network);
+    let bif_file = bif_path.display().to_string();
+    let text = grid::read_text(&bif_path)?;
+    let network = parse_bif(&text, &bif_file).map_err(|e| DatasetError::Invalid {
+        file: bif_file.clone(),
+        message: e.to_string(),
+    })?;
+    let names: Vec<&str> = network.vars.iter().map(|v| v.name.as_str()).collect();
+    let streams: Vec<&str> = manifest.streams.iter().map(|s| s.name.as_str()).collect();
+    if names != streams {
+        return Err(DatasetError::Invalid {
+            file: bif_file,
+            message: format!(
+                "the true network's variables ({}) are not the streams ({})",
+                names.join(", "),
+                streams.join(", ")
+            ),
+        });
+    }
+    let csv_path = dir.join(&files.states);
+    let csv_file = csv_path.display().to_string();
+    let grid = grid::parse_grid(&grid::read_text(&csv_path)?, &csv_file, Header::Required)?;
+    if grid.rows.len() != rows {
+        return Err(DatasetError::Invalid {
+            file: csv_file,
+            message: format!("{} rows, but the data has {rows}", grid.rows.len()),
+        });
+    }
+    let mut states = Vec::with_capacity(network.vars.len());
+    for v in &network.vars {
+        let col = grid
+            .header
+            .iter()
+            .position(|h| *h == v.name)
+            .ok_or_else(|| DatasetError::Invalid {
+                file: csv_file.clone(),
+                message: format!("no column for stream '{}'", v.name),
+            })?;
+        let index: HashMap<&str, u32> = v
+            .states
+            .iter()
+            .enumerate()
+            .map(|(k, s)| (s.as_str(), k as u32))
+            .collect();
+        let mut column = Vec::with_capacity(rows);
+        for (line, cells) in &grid.rows {
+            let Some(&k) = index.get(cells[col].as_str()) else {
+                return Err(DatasetError::Row {
+                    file: csv_file.clone(),
+                    line: *line,
+                    message: format!("'{}' is not a state of '{}'", cells[col], v.name),
+                });
+            };
+            column.push(k);
+        }
+        states.push(column);
+    }
+    Ok(Truth { states, network })
 }
 
 /// Checks the manifest on its own: names, kinds, states, split, structure.
@@ -573,6 +708,7 @@ mod tests {
             },
             structure: vec![("pos".into(), "task".into())],
             ceiling: None,
+            truth: None,
             notes: String::new(),
         };
         Dataset {
@@ -583,6 +719,7 @@ mod tests {
             ],
             row_objects: Some(vec![0, 0, 0]),
             rows: 3,
+            truth: None,
         }
     }
 

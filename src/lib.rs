@@ -20,4 +20,5 @@ pub mod rerun_log;
 pub mod sealed;
 pub mod serde_mat;
 pub mod states;
+pub mod synthetic;
 pub mod table;

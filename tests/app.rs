@@ -4,8 +4,7 @@
 //! state changes the posteriors; a failure is a message while the app goes on; snapshots of
 //! the main views.
 
-mod support;
-
+use crate::common::{bin, refused};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use latentbn::app::{Explorer, Settings, Source, Status, View};
@@ -15,7 +14,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 fn small(dir: &Path) -> Settings {
-    let config: PipelineConfig = toml::from_str(support::SMALL).unwrap();
+    let config: PipelineConfig = toml::from_str(crate::common::SMALL).unwrap();
     Settings {
         source: Source::World(WorldConfig {
             models_per_class: 2,
@@ -296,7 +295,7 @@ fn save_load_and_export_from_the_file_menu() {
         dir.join("saved/model.json").is_file() && dir.join("saved/data/streams.json").is_file()
     );
     // The saved run is what `latentbn infer` reads.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_latentbn"))
+    let out = bin()
         .args(["infer", "--model"])
         .arg(dir.join("saved"))
         .args(["--evidence", "obcl=glass", "--target", "task", "--json"])
@@ -394,4 +393,22 @@ fn save_load_and_export_from_the_file_menu() {
     );
     assert_eq!(h.state().trained.as_ref().unwrap().data_dir, renamed);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Without a display (Linux, BSD) the explorer says so and how to work headless, in one line
+/// and exit 2, instead of a winit error (`latentbn` alone opens the explorer).
+#[cfg(all(unix, not(target_os = "macos")))]
+#[test]
+fn without_a_display_the_explorer_points_to_the_headless_commands() {
+    for args in [&[][..], &["app", "--fresh"][..]] {
+        let out = bin()
+            .args(args)
+            .env_remove("DISPLAY")
+            .env_remove("WAYLAND_DISPLAY")
+            .env_remove("WAYLAND_SOCKET")
+            .output()
+            .unwrap();
+        let err = refused(&out, "no display: the explorer needs a window");
+        assert!(err.contains("latentbn run --out run"), "{err}");
+    }
 }

@@ -1,14 +1,10 @@
 //! Scores and BIF reading agree with pgmpy 1.1.2 (fixtures by tests/fixtures/bn/make_fixtures.py).
 
+use crate::common::fixture;
 use latentbn::bn::bif::{parse_bif, read_bif, to_bif};
 use latentbn::bn::score::Score;
 use latentbn::bn::{DiscreteData, Network};
 use serde_json::Value;
-use std::path::PathBuf;
-
-fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures")).join(name)
-}
 
 fn net(name: &str) -> Network {
     read_bif(&fixture(&format!("bif/{name}.bif.gz"))).unwrap()

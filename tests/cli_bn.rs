@@ -1,48 +1,12 @@
 //! End-to-end tests of `latentbn bn …`: scores, learning, queries (single and batch), SHD, and
 //! bad input that must end in one line on stderr, exit code 2 and no output file.
 
+use crate::common::{bin, fixture, ok_json, refused, scratch_dir};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_latentbn"))
-}
-
-fn fixture(rel: &str) -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures")).join(rel)
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("latentbn-clibn-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn ok_json(out: &Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
-}
-
-fn fails(out: &Output, needle: &str) {
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "exit {:?}: {err}",
-        out.status.code()
-    );
-    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
-    assert!(err.contains(needle), "'{err}' lacks '{needle}'");
-}
 
 #[test]
 fn score_matches_pgmpy_and_learn_query_shd_work() {
-    let dir = scratch("flow");
+    let dir = scratch_dir("bn-flow");
     let fx: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(fixture("bn/asia_scores.json")).unwrap())
             .unwrap();
@@ -181,7 +145,7 @@ fn most_probable_state_evidence_probability_and_soft_learning() {
         .unwrap();
     assert!((ok_json(&out)["p_evidence"].as_f64().unwrap() - 0.5).abs() < 1e-12);
 
-    let dir = scratch("soft");
+    let dir = scratch_dir("bn-soft");
     let csv = dir.join("soft.csv");
     std::fs::write(
         &csv,
@@ -238,7 +202,7 @@ fn bootstrap_reports_strength_and_direction_per_pair() {
 
 #[test]
 fn bad_input_is_one_line_exit_2() {
-    let dir = scratch("bad");
+    let dir = scratch_dir("bn-bad");
     let asia = fixture("bif/asia.bif.gz");
     let q = |args: &[&str]| {
         bin()
@@ -248,19 +212,19 @@ fn bad_input_is_one_line_exit_2() {
             .output()
             .unwrap()
     };
-    fails(
+    refused(
         &q(&["--target", "lung", "--evidence", "smoke=maybe"]),
         "'maybe' is not a state of 'smoke' (states: yes, no)",
     );
-    fails(
+    refused(
         &q(&["--target", "lung", "--evidence", "smok=yes"]),
         "unknown variable 'smok'",
     );
-    fails(
+    refused(
         &q(&["--target", "lung", "--soft", "smoke=0.2"]),
         "'smoke': 1 values for 2 states",
     );
-    fails(
+    refused(
         &q(&["--target", "tub", "--evidence", "either=no,lung=yes"]),
         "the evidence has probability 0",
     );
@@ -279,7 +243,7 @@ fn bad_input_is_one_line_exit_2() {
         .arg(&bad_bif)
         .output()
         .unwrap();
-    fails(&out, "bad.bif:2: expected ';', found '0.5'");
+    refused(&out, "bad.bif:2: expected ';', found '0.5'");
     let sum = write(
         "sum.bif",
         "variable a { type discrete [ 2 ] { x, y }; }\nprobability ( a ) { table 0.5, 0.6; }\n",
@@ -289,7 +253,7 @@ fn bad_input_is_one_line_exit_2() {
         .arg(&sum)
         .output()
         .unwrap();
-    fails(&out, "a row summing to 1.1");
+    refused(&out, "a row summing to 1.1");
     let cyc = write(
         "cyc.bif",
         "variable a { type discrete [ 2 ] { x, y }; }\nvariable b { type discrete [ 2 ] { x, y }; }\n\
@@ -300,7 +264,7 @@ fn bad_input_is_one_line_exit_2() {
         .arg(&cyc)
         .output()
         .unwrap();
-    fails(&out, "the graph has a cycle");
+    refused(&out, "the graph has a cycle");
 
     let learn = |csv: &Path, out: &Path| {
         bin()
@@ -312,11 +276,11 @@ fn bad_input_is_one_line_exit_2() {
             .unwrap()
     };
     let out_bif = dir.join("never.bif");
-    fails(
+    refused(
         &learn(&write("ragged.csv", "a,b\nx,y\nx\n"), &out_bif),
         "ragged.csv:3: 1 values where the header has 2",
     );
-    fails(
+    refused(
         &learn(&write("empty.csv", ""), &out_bif),
         "empty.csv: no data rows",
     );
@@ -332,5 +296,5 @@ fn bad_input_is_one_line_exit_2() {
         .arg(&asia)
         .output()
         .unwrap();
-    fails(&out, "bad.jsonl:2: unknown variable 'nope'");
+    refused(&out, "bad.jsonl:2: unknown variable 'nope'");
 }

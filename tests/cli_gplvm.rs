@@ -1,20 +1,8 @@
 //! End-to-end tests of `latentbn gplvm …` as a user runs it: outputs, and bad input that must end
 //! in one clear line on stderr, exit code 2 and no output file.
 
+use crate::common::{bin, fixture, ok_json, refused, scratch_dir};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_latentbn"))
-}
-
-/// A fresh scratch directory per test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("latentbn-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// 40 rows of a noisy circle in 3-D, with a header.
 fn circle_csv(dir: &Path) -> PathBuf {
@@ -34,18 +22,9 @@ fn circle_csv(dir: &Path) -> PathBuf {
     path
 }
 
-fn stdout_json(out: &Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
-}
-
 #[test]
 fn fit_then_assign_then_bound_round_trip() {
-    let dir = scratch("fit");
+    let dir = scratch_dir("fit");
     let csv = circle_csv(&dir);
     let model = dir.join("model.json");
     let fit = |out: &Path| {
@@ -68,7 +47,7 @@ fn fit_then_assign_then_bound_round_trip() {
             .output()
             .unwrap()
     };
-    let v = stdout_json(&fit(&model));
+    let v = ok_json(&fit(&model));
     for key in [
         "elbo",
         "log_prior",
@@ -88,17 +67,14 @@ fn fit_then_assign_then_bound_round_trip() {
     assert!(v["log_prior"].as_f64().unwrap() <= 0.0);
 
     // The same seed gives the same fit, to the last bit.
-    assert_eq!(
-        stdout_json(&fit(&dir.join("again.json")))["elbo"],
-        v["elbo"]
-    );
+    assert_eq!(ok_json(&fit(&dir.join("again.json")))["elbo"], v["elbo"]);
 
     let out = bin()
         .args(["gplvm", "assign", "--json", "--model"])
         .arg(&model)
         .output()
         .unwrap();
-    let a = stdout_json(&out);
+    let a = ok_json(&out);
     let hard = a["hard"].as_array().unwrap();
     assert_eq!(hard.len(), 40);
     assert_eq!(a["states_used"].as_u64(), Some(states_used));
@@ -120,7 +96,7 @@ fn fit_then_assign_then_bound_round_trip() {
         .arg(&csv)
         .output()
         .unwrap();
-    let b = stdout_json(&out);
+    let b = ok_json(&out);
     let same = b["hard"]
         .as_array()
         .unwrap()
@@ -145,12 +121,7 @@ fn fit_then_assign_then_bound_round_trip() {
         .arg(&corrupt)
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&out.stderr).contains("checksum mismatch"),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    refused(&out, "checksum mismatch");
 
     // The model file is a parameter file: `bound` on the standardised data gives the fit's ELBO.
     let text = std::fs::read_to_string(&model).unwrap();
@@ -174,22 +145,17 @@ fn fit_then_assign_then_bound_round_trip() {
         .arg(&model)
         .output()
         .unwrap();
-    let e = stdout_json(&out)["elbo"].as_f64().unwrap();
+    let e = ok_json(&out)["elbo"].as_f64().unwrap();
     let f = v["elbo"].as_f64().unwrap();
     assert!((e - f).abs() < 1e-9 * f.abs(), "bound {e} vs fit {f}");
 }
 
 #[test]
 fn bound_equals_gpy_on_a_fixture() {
-    let dir = scratch("bound");
-    let case: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/fixtures/gplvm/case_wide.json"
-        ))
-        .unwrap(),
-    )
-    .unwrap();
+    let dir = scratch_dir("bound");
+    let case: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fixture("gplvm/case_wide.json")).unwrap())
+            .unwrap();
     let mut csv = String::new();
     for row in case["y"].as_array().unwrap() {
         let cells: Vec<String> = row
@@ -211,7 +177,7 @@ fn bound_equals_gpy_on_a_fixture() {
         .arg(&params)
         .output()
         .unwrap();
-    let ours = stdout_json(&out)["elbo"].as_f64().unwrap();
+    let ours = ok_json(&out)["elbo"].as_f64().unwrap();
     let gpy = case["elbo"].as_f64().unwrap();
     assert!(
         (ours - gpy).abs() < 1e-6 * gpy.abs(),
@@ -222,7 +188,7 @@ fn bound_equals_gpy_on_a_fixture() {
 /// Runs `fit` on `csv_text` with extra flags and expects failure: exit 2, one stderr line that
 /// contains `needle`, and no model file.
 fn fit_fails(name: &str, csv_text: &str, flags: &[&str], needle: &str) {
-    let dir = scratch(name);
+    let dir = scratch_dir(name);
     let csv = dir.join("data.csv");
     std::fs::write(&csv, csv_text).unwrap();
     let model = dir.join("model.json");
@@ -234,19 +200,7 @@ fn fit_fails(name: &str, csv_text: &str, flags: &[&str], needle: &str) {
         .arg(&model)
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "{name}: exit {:?}, stderr {err}",
-        out.status.code()
-    );
-    assert_eq!(
-        err.trim_end().lines().count(),
-        1,
-        "{name}: not one line: {err}"
-    );
-    assert!(err.contains(needle), "{name}: '{err}' lacks '{needle}'");
+    refused(&out, needle);
     assert!(!model.exists(), "{name}: a model file was left behind");
     let left: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
@@ -330,22 +284,22 @@ fn bad_input_is_one_line_exit_2_and_no_output() {
 
 #[test]
 fn missing_files_and_bad_model_files_are_clear_errors() {
-    let dir = scratch("files");
-    let run = |args: &[&str]| {
-        let out = bin().args(args).output().unwrap();
-        assert_eq!(out.status.code(), Some(2));
-        String::from_utf8_lossy(&out.stderr).into_owned()
+    let dir = scratch_dir("files");
+    let run = |args: &[&str], needle: &str| {
+        refused(&bin().args(args).output().unwrap(), needle);
     };
     let missing = dir.join("nope.csv");
-    let err = run(&[
-        "gplvm",
-        "fit",
-        "--csv",
-        missing.to_str().unwrap(),
-        "--out",
-        "x.json",
-    ]);
-    assert!(err.contains("nope.csv: cannot read"), "{err}");
+    run(
+        &[
+            "gplvm",
+            "fit",
+            "--csv",
+            missing.to_str().unwrap(),
+            "--out",
+            "x.json",
+        ],
+        "nope.csv: cannot read",
+    );
 
     let truncated = dir.join("truncated.json");
     std::fs::write(
@@ -353,24 +307,24 @@ fn missing_files_and_bad_model_files_are_clear_errors() {
         r#"{"format": "latentbn-gplvm", "version": 1, "columns": ["#,
     )
     .unwrap();
-    let err = run(&["gplvm", "assign", "--model", truncated.to_str().unwrap()]);
-    assert!(
-        err.contains("truncated.json: not a latentbn GP-LVM model file"),
-        "{err}"
+    run(
+        &["gplvm", "assign", "--model", truncated.to_str().unwrap()],
+        "truncated.json: not a latentbn GP-LVM model file",
     );
 
     let future = dir.join("future.json");
     std::fs::write(&future, r#"{"format": "latentbn-gplvm", "version": 99}"#).unwrap();
-    let err = run(&["gplvm", "assign", "--model", future.to_str().unwrap()]);
-    assert!(
-        err.contains("model file version 99, but this build reads version 1"),
-        "{err}"
+    run(
+        &["gplvm", "assign", "--model", future.to_str().unwrap()],
+        "model file version 99, but this build reads version 1",
     );
 
     let foreign = dir.join("foreign.json");
     std::fs::write(&foreign, r#"{"hello": 1}"#).unwrap();
-    let err = run(&["gplvm", "assign", "--model", foreign.to_str().unwrap()]);
-    assert!(err.contains("format '(missing)'"), "{err}");
+    run(
+        &["gplvm", "assign", "--model", foreign.to_str().unwrap()],
+        "format '(missing)'",
+    );
 
     let params = dir.join("p.json");
     std::fs::write(
@@ -380,16 +334,15 @@ fn missing_files_and_bad_model_files_are_clear_errors() {
     .unwrap();
     let data = dir.join("y.csv");
     std::fs::write(&data, "a\n1\n").unwrap();
-    let err = run(&[
-        "gplvm",
-        "bound",
-        "--csv",
-        data.to_str().unwrap(),
-        "--params",
-        params.to_str().unwrap(),
-    ]);
-    assert!(
-        err.contains("x_var[0][0] is -1; variances must be > 0"),
-        "{err}"
+    run(
+        &[
+            "gplvm",
+            "bound",
+            "--csv",
+            data.to_str().unwrap(),
+            "--params",
+            params.to_str().unwrap(),
+        ],
+        "x_var[0][0] is -1; variances must be > 0",
     );
 }

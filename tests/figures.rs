@@ -3,8 +3,7 @@
 //! cells coloured by their row share, nodes in their group colour, spheres with heat colours;
 //! `latentbn render` as a user calls it; `run` exporting every figure.
 
-mod support;
-
+use crate::common::{bin, refused, scratch, small_config, small_run, small_world};
 use egui::{Rect, pos2, vec2};
 use image::RgbaImage;
 use latentbn::figures::confusion::{ConfusionView, cell_colour};
@@ -12,8 +11,6 @@ use latentbn::figures::graph::{GraphView, group_colour};
 use latentbn::figures::headless::Headless;
 use latentbn::figures::latent::inducing_on_screen;
 use latentbn::figures::{Figure, Run, export_all, render};
-use std::process::Command;
-use support::{scratch, small_run};
 
 fn near(image: &RgbaImage, at: egui::Pos2, radius: i32, f: impl Fn([u8; 4]) -> bool) -> bool {
     (-radius..=radius).any(|dx| {
@@ -153,12 +150,11 @@ fn every_figure_renders_and_shows_what_it_should() {
 
 #[test]
 fn render_from_the_command_line_and_its_errors() {
-    let bin = env!("CARGO_BIN_EXE_latentbn");
     let dir = scratch("render-cli");
-    support::small_world(&dir.join("data"));
-    let config = support::small_config(&dir);
+    small_world(&dir.join("data"));
+    let config = small_config(&dir);
     let out = dir.join("run");
-    let r = Command::new(bin)
+    let r = bin()
         .args(["run", "--no-figures", "--data"])
         .arg(dir.join("data"))
         .arg("--out")
@@ -169,7 +165,7 @@ fn render_from_the_command_line_and_its_errors() {
         .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let png = dir.join("bn.png");
-    let r = Command::new(bin)
+    let r = bin()
         .args(["render", "--model"])
         .arg(&out)
         .args(["--figure", "bn", "--size", "640x400", "--data"])
@@ -198,7 +194,7 @@ fn render_from_the_command_line_and_its_errors() {
     ];
     for (args, needle) in bad {
         let target = dir.join("bad.png");
-        let r = Command::new(bin)
+        let r = bin()
             .args(["render", "--model"])
             .arg(&out)
             .args(&args)
@@ -206,10 +202,7 @@ fn render_from_the_command_line_and_its_errors() {
             .arg(&target)
             .output()
             .unwrap();
-        let err = String::from_utf8_lossy(&r.stderr);
-        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
-        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-        assert!(err.contains(needle), "'{err}' lacks '{needle}'");
+        refused(&r, needle);
         assert!(!target.exists());
     }
     std::fs::remove_dir_all(&dir).unwrap();

@@ -2,19 +2,13 @@
 //! labels within the affordances, streams of the documented dimensions, a directory that
 //! loads back to the same dataset — and the `grasp generate` command.
 
+use crate::common::{bin, refused, scratch};
 use latentbn::dataset::{Dataset, StreamValues};
 use latentbn::grasp::hand::Hand;
 use latentbn::grasp::planner::{CONTACT_DISTANCE, clearance};
 use latentbn::grasp::tutor::{Task, affords};
 use latentbn::grasp::{WorldConfig, generate};
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("latentbn-world-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
+use std::path::Path;
 
 fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut out = Vec::new();
@@ -156,7 +150,7 @@ fn the_default_world_is_sound_deterministic_and_round_trips() {
     assert!((held_out - config.test_fraction).abs() < 1e-3);
 
     // Saved and loaded back: the same dataset; generated again: the same bytes.
-    let (a, b) = (scratch("a"), scratch("b"));
+    let (a, b) = (scratch("world-a"), scratch("world-b"));
     world.save(&a).unwrap();
     assert_eq!(&Dataset::load(&a).unwrap(), d);
     generate(&config, &|_, _| {}).unwrap().save(&b).unwrap();
@@ -175,9 +169,8 @@ fn the_default_world_is_sound_deterministic_and_round_trips() {
 
 #[test]
 fn grasp_generate_writes_a_loadable_directory_and_rejects_bad_flags() {
-    let bin = env!("CARGO_BIN_EXE_latentbn");
-    let out = scratch("cli");
-    let run = Command::new(bin)
+    let out = scratch("world-cli");
+    let run = bin()
         .args(["grasp", "generate", "--out"])
         .arg(&out)
         .args([
@@ -226,17 +219,14 @@ fn grasp_generate_writes_a_loadable_directory_and_rejects_bad_flags() {
         ),
         (&["--seed", "x"][..], "invalid value 'x'"),
     ] {
-        let dir = scratch("bad");
-        let r = Command::new(bin)
+        let dir = scratch("world-bad");
+        let r = bin()
             .args(["grasp", "generate", "--out"])
             .arg(&dir)
             .args(flags)
             .output()
             .unwrap();
-        let err = String::from_utf8_lossy(&r.stderr);
-        assert_eq!(r.status.code(), Some(2), "{flags:?}: {err}");
-        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-        assert!(err.contains(needle), "'{err}' lacks '{needle}'");
+        refused(&r, needle);
         assert!(!dir.exists(), "{flags:?} left {dir:?} behind");
     }
 }

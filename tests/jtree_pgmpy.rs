@@ -5,8 +5,6 @@ use latentbn::bn::bif::read_bif;
 use latentbn::jtree::{Evidence, JunctionTree};
 use serde_json::Value;
 
-mod common;
-
 #[test]
 fn marginals_match_pgmpy_on_five_networks() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures");
@@ -84,7 +82,7 @@ fn evidence_probability_equals_enumeration_on_sachs() {
     let jt = JunctionTree::new(&net);
     let evidence = [(0usize, 2usize), (3, 2), (5, 0)];
     let (mut z, mut ze) = (0.0, 0.0);
-    common::enumerate(&net, |x, p| {
+    crate::common::enumerate(&net, |x, p| {
         z += p;
         if evidence.iter().all(|&(v, k)| x[v] == k) {
             ze += p;

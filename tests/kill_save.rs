@@ -1,7 +1,8 @@
 //! A save killed at any moment leaves either no model file or a complete, valid one (issue 8):
 //! files are written to a temporary file and renamed.
 
-use std::process::{Command, Stdio};
+use crate::common::bin;
+use std::process::Stdio;
 use std::time::Instant;
 
 #[test]
@@ -25,7 +26,7 @@ fn killing_a_fit_mid_save_never_leaves_a_broken_model() {
     std::fs::write(&csv, text).unwrap();
     let model = dir.join("model.json");
     let run = || {
-        Command::new(env!("CARGO_BIN_EXE_latentbn"))
+        bin()
             .args([
                 "gplvm",
                 "fit",

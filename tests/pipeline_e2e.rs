@@ -2,19 +2,16 @@
 //! saved and loaded answers to the last bit; `latentbn run` and `latentbn infer` as a user
 //! calls them, and their one-line errors.
 
-mod support;
-
+use crate::common::{bin, refused, scratch, small_config, small_run, small_world};
 use latentbn::jtree::Evidence;
 use latentbn::pipeline::report::report_json;
 use latentbn::pipeline::{PipelineModel, evaluate};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
-use std::process::Command;
-use support::{scratch, small_config, small_run, small_world};
 
 #[test]
 fn train_evaluate_report_and_reload_to_the_last_bit() {
-    let dir = scratch("lib");
+    let dir = scratch("pipeline-lib");
     let (data, model, e) = small_run(&dir);
     assert_eq!(model.train_rows, data.train_rows().len());
 
@@ -189,12 +186,11 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
 
 #[test]
 fn run_and_infer_from_the_command_line() {
-    let bin = env!("CARGO_BIN_EXE_latentbn");
-    let dir = scratch("cli");
+    let dir = scratch("pipeline-cli");
     small_world(&dir.join("data"));
     let config = small_config(&dir);
     let out = dir.join("run");
-    let r = Command::new(bin)
+    let r = bin()
         .args(["run", "--json", "--no-figures", "--data"])
         .arg(dir.join("data"))
         .arg("--out")
@@ -218,7 +214,7 @@ fn run_and_infer_from_the_command_line() {
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("## Table I") && md.contains("## Fig. 1"));
 
-    let r = Command::new(bin)
+    let r = bin()
         .args(["infer", "--json", "--model"])
         .arg(&out)
         .args([
@@ -243,7 +239,7 @@ fn run_and_infer_from_the_command_line() {
     assert_eq!(v["samples"].as_array().unwrap().len(), 5);
     assert_eq!(v["samples"][0].as_array().unwrap().len(), 3);
     assert!(v["variance"][0][0].as_f64().unwrap() > 0.0);
-    let r = Command::new(bin)
+    let r = bin()
         .args(["infer", "--json", "--model"])
         .arg(&out)
         .args([
@@ -261,7 +257,7 @@ fn run_and_infer_from_the_command_line() {
     let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
     assert!(v["log_density"].as_f64().unwrap().is_finite(), "{v}");
     // An observed vector is evidence too.
-    let r = Command::new(bin)
+    let r = bin()
         .args(["infer", "--json", "--model"])
         .arg(&out)
         .args([
@@ -340,18 +336,15 @@ fn run_and_infer_from_the_command_line() {
         ),
     ];
     for (args, needle) in bad {
-        let r = Command::new(bin).args(&args).output().unwrap();
-        let err = String::from_utf8_lossy(&r.stderr);
-        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
-        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-        assert!(err.contains(needle), "'{err}' lacks '{needle}'");
+        let r = bin().args(&args).output().unwrap();
+        refused(&r, needle);
     }
     assert!(
         !r2.exists(),
         "a run on missing data left its output directory"
     );
     std::fs::write(&config, "[gplvm]\ninducing = 1\n").unwrap();
-    let r = Command::new(bin)
+    let r = bin()
         .args(["run", "--data"])
         .arg(dir.join("data"))
         .arg("--out")
@@ -360,12 +353,7 @@ fn run_and_infer_from_the_command_line() {
         .arg(&config)
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(2));
-    assert!(
-        err.contains("small.toml: gplvm.inducing must be at least 2"),
-        "{err}"
-    );
+    refused(&r, "small.toml: gplvm.inducing must be at least 2");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -374,7 +362,7 @@ fn training_in_the_background_cancels_within_a_second() {
     use latentbn::pipeline::worker::{Report, Worker};
     use latentbn::pipeline::{Event, PipelineConfig, train};
     use std::time::{Duration, Instant};
-    let dir = scratch("worker");
+    let dir = scratch("pipeline-worker");
     let data = small_world(&dir.join("data"));
     // The default configuration: long enough that the cancel lands mid-fit.
     let config = PipelineConfig::default();
@@ -411,7 +399,7 @@ fn training_in_the_background_cancels_within_a_second() {
 fn retraining_one_stream_keeps_the_others_and_relearns_the_network() {
     use latentbn::pipeline::{PipelineConfig, TrainError, retrain_stream};
     use std::ops::ControlFlow;
-    let dir = scratch("retrain");
+    let dir = scratch("pipeline-retrain");
     let (data, model, _) = small_run(&dir);
     let mut config = PipelineConfig::load(&small_config(&dir)).unwrap();
     config.stream_overrides_mut("fcfg").inducing = Some(7);

@@ -13,8 +13,6 @@ use proptest::prelude::*;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-mod common;
-
 /// A random DAG over n variables (2–3 states each, edges along a random order, at most 3
 /// parents) with random positive CPTs; some rows get exact zeros.
 fn random_network(n: usize, seed: u64) -> Network {
@@ -141,7 +139,7 @@ proptest! {
         let (a, b) = (0, n - 1);
         let mut pair = vec![0.0; net.vars[a].card() * net.vars[b].card()];
         let mut z = 0.0;
-        common::enumerate(&net, |x, p| {
+        crate::common::enumerate(&net, |x, p| {
             let w = p * likelihood(&ev, x);
             z += w;
             for v in 0..n {

@@ -1,15 +1,11 @@
 //! The rerun log of a small run: an `.rrd` written by `latentbn run --rerun save` decodes to
 //! chunks on the expected entity paths; the in-memory log of the library holds the same.
-#![cfg(feature = "rerun")]
 
-mod support;
-
+use crate::common::{bin, refused, scratch, small_config, small_run, small_world};
 use latentbn::rerun_log::{Logger, Sink};
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 use std::collections::BTreeSet;
-use std::process::Command;
-use support::{scratch, small_config, small_run, small_world};
 
 fn entity_paths(msgs: impl IntoIterator<Item = LogMsg>) -> BTreeSet<String> {
     msgs.into_iter()
@@ -60,12 +56,11 @@ fn a_run_logs_every_part_to_its_entity_path() {
 
 #[test]
 fn run_saves_an_rrd_and_bad_sinks_are_refused() {
-    let bin = env!("CARGO_BIN_EXE_latentbn");
     let dir = scratch("rerun-cli");
     small_world(&dir.join("data"));
     let config = small_config(&dir);
     let rrd = dir.join("run.rrd");
-    let r = Command::new(bin)
+    let r = bin()
         .args(["run", "--no-figures", "--data"])
         .arg(dir.join("data"))
         .arg("--out")
@@ -86,17 +81,15 @@ fn run_saves_an_rrd_and_bad_sinks_are_refused() {
     expect_paths(&entity_paths(msgs));
 
     assert_eq!(Sink::parse(&["spawn".into()]), Ok(Sink::Spawn));
-    let r = Command::new(bin)
+    let r = bin()
         .args(["run", "--out"])
         .arg(dir.join("run2"))
         .args(["--rerun", "upload", "x"])
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&r.stderr);
-    assert_eq!(r.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("--rerun upload x: expected 'save FILE.rrd', 'spawn' or 'connect [ADDR]'"),
-        "{err}"
+    refused(
+        &r,
+        "--rerun upload x: expected 'save FILE.rrd', 'spawn' or 'connect [ADDR]'",
     );
     assert!(
         !dir.join("run2").exists(),

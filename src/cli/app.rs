@@ -48,7 +48,25 @@ impl eframe::App for Shell {
     }
 }
 
+/// What to do instead of the explorer on a machine without a display.
+const HEADLESS: &str = "headless, `latentbn run --out run` writes the same figures as PNG \
+                        (run/figures/) and `latentbn render` draws one";
+
+/// On Linux and the BSDs a window needs an X11 or Wayland server; without one winit fails with
+/// an error about its own platform code. Say what is missing and what works without it.
+fn check_display() -> anyhow::Result<()> {
+    let unix_desktop = cfg!(unix) && !cfg!(target_os = "macos");
+    let set = |v: &str| std::env::var_os(v).is_some_and(|x| !x.is_empty());
+    if unix_desktop && !set("DISPLAY") && !set("WAYLAND_DISPLAY") && !set("WAYLAND_SOCKET") {
+        anyhow::bail!(
+            "no display: the explorer needs a window (neither DISPLAY nor WAYLAND_DISPLAY is set); {HEADLESS}"
+        );
+    }
+    Ok(())
+}
+
 pub fn run(a: AppArgs) -> anyhow::Result<()> {
+    check_display()?;
     let path = a.settings.unwrap_or_else(Settings::default_path);
     let settings = if a.fresh {
         Settings::default()
@@ -83,5 +101,5 @@ pub fn run(a: AppArgs) -> anyhow::Result<()> {
             Ok(Box::new(Shell { explorer, path }))
         }),
     )
-    .map_err(|e| anyhow::anyhow!("the window could not open: {e}"))
+    .map_err(|e| anyhow::anyhow!("the window could not open: {e}; {HEADLESS}"))
 }

@@ -28,8 +28,7 @@ pub enum BnCommand {
     Query(QueryArgs),
     /// Structural Hamming distance between the CPDAGs of two networks.
     Shd(ShdArgs),
-    /// Bootstrap arc strength: how often each arc appears, and in which direction, over
-    /// resamples of the rows.
+    /// Bootstrap arc strength: how often each arc appears over resampled rows, in which direction.
     Bootstrap(BootstrapArgs),
 }
 
@@ -39,7 +38,6 @@ pub enum ScoreName {
     Aic,
     K2,
     Bdeu,
-    /// Log-likelihood.
     Ll,
 }
 
@@ -58,13 +56,13 @@ fn score_of(name: ScoreName, ess: f64) -> anyhow::Result<Score> {
 
 #[derive(Args, Debug)]
 pub struct ScoreArgs {
-    /// Data: CSV with a header of variable names, one row per sample, cells are state names.
+    /// Data: CSV, a header of variable names, cells are state names.
     #[arg(long, value_name = "DATA.csv")]
     csv: PathBuf,
-    /// The network whose structure is scored; its declared states are used for the data.
+    /// The network whose structure is scored (its states are the data's).
     #[arg(long, value_name = "NET.bif")]
     bif: PathBuf,
-    /// The score: BIC, AIC, K2, BDeu or the log-likelihood.
+    /// The score (ll: the log-likelihood).
     #[arg(long, value_enum, default_value = "bic")]
     score: ScoreName,
     /// Equivalent sample size of BDeu.
@@ -77,26 +75,20 @@ pub struct ScoreArgs {
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
 pub enum Method {
-    /// Greedy hill climbing with a tabu list.
     Hc,
-    /// Exact search by dynamic programming over subsets (at most 20 variables; parent limit
-    /// 3 unless --max-parents is given).
     Exact,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
 pub enum ParamsName {
-    /// Maximum likelihood (uniform rows for unseen parent configurations).
     Mle,
-    /// BDeu posterior mean with equivalent sample size 5 (pgmpy's BayesianEstimator default).
     Bayes,
 }
 
 /// Data and search settings shared by `learn` and `bootstrap`.
 #[derive(Args, Debug)]
 pub struct SearchArgs {
-    /// Data: CSV with a header of variable names, cells are state names or soft evidence
-    /// `~state=weight|state=weight…`.
+    /// Data: CSV, a header of names, cells state names or soft `~s1=w1|s2=w2…`.
     #[arg(long, value_name = "DATA.csv")]
     csv: PathBuf,
     /// The score the search maximises.
@@ -111,13 +103,13 @@ pub struct SearchArgs {
     /// Length of the tabu list.
     #[arg(long, value_name = "L", default_value_t = 100)]
     tabu: usize,
-    /// Random restarts after the first climb (each perturbs the best DAG and climbs again).
+    /// Restarts from the best DAG, perturbed.
     #[arg(long, value_name = "R", default_value_t = 2)]
     restarts: usize,
-    /// Seed of tie-breaking between equally good moves, of restarts and of resampling.
+    /// Seed of tie-breaks, restarts and resampling.
     #[arg(long, value_name = "S", default_value_t = 0)]
     seed: u64,
-    /// Forbidden edges: a CSV of FROM,TO variable names, one edge a line.
+    /// Forbidden edges: CSV of FROM,TO names, one edge a line.
     #[arg(long, value_name = "FILE")]
     blacklist: Option<PathBuf>,
     /// Required edges (bnlearn's whitelist), same format.
@@ -149,20 +141,19 @@ impl SearchArgs {
 pub struct LearnArgs {
     #[command(flatten)]
     search: SearchArgs,
-    /// Search method.
+    /// hc: tabu hill climbing; exact: DP over subsets (≤ 20 variables).
     #[arg(long, value_enum, default_value = "hc")]
     method: Method,
-    /// How the CPTs of the learned structure are estimated.
+    /// CPTs: maximum likelihood or BDeu posterior mean (ess 5).
     #[arg(long, value_enum, default_value = "bayes")]
     params: ParamsName,
-    /// With soft-evidence cells in the data: the most EM iterations for the parameters.
+    /// Most EM iterations for the CPTs when the data hold soft evidence.
     #[arg(long, value_name = "N", default_value_t = 100)]
     em_iters: usize,
     /// Where to write the learned network (BIF).
     #[arg(long, value_name = "NET.bif")]
     out: PathBuf,
-    /// Print `{"score": …, "edges": [["FROM","TO"], …], "seconds": …}` (seconds of the structure
-    /// search; `em_iterations` too when the data hold soft evidence).
+    /// Print `{"score", "edges", "seconds"[, "em_iterations"]}`.
     #[arg(long)]
     json: bool,
 }
@@ -190,25 +181,22 @@ pub struct QueryArgs {
     /// Hard evidence: "A=a,B=b".
     #[arg(long, value_name = "A=a,…", default_value = "")]
     evidence: String,
-    /// Virtual (likelihood) evidence: "C=0.2:0.8" — one likelihood per state.
+    /// Virtual evidence, one likelihood per state: "C=0.2:0.8".
     #[arg(long, value_name = "C=l1:l2…", default_value = "")]
     soft: String,
-    /// Fixed-marginal (Jeffrey) evidence: "C=0.3:0.7" — the posterior of C is set to this.
+    /// Jeffrey evidence, the posterior of C fixed: "C=0.3:0.7".
     #[arg(long, value_name = "C=p1:p2…", default_value = "")]
     marginal: String,
-    /// Answer the joint distribution of the targets instead of their marginals.
+    /// The joint distribution of the targets, not their marginals.
     #[arg(long, conflicts_with_all = ["most_probable", "evidence_probability"])]
     joint: bool,
-    /// Answer the most probable joint state of the targets:
-    /// `{"most_probable": {"X": "x", …}, "probability": p}`.
+    /// The most probable joint state of the targets, and its probability.
     #[arg(long, conflicts_with = "evidence_probability")]
     most_probable: bool,
-    /// Answer the probability of the hard and virtual evidence: `{"p_evidence": p}`.
+    /// The probability of the hard and virtual evidence.
     #[arg(long)]
     evidence_probability: bool,
-    /// Batch: a JSON-lines file, each line {"evidence": {"A": "a"}, "targets": ["X"]} (also
-    /// "soft", "marginal", "joint", "most_probable", "p_evidence"); one answer line per query,
-    /// in order.
+    /// Batch: JSON lines {"evidence": {"A": "a"}, "targets": ["X"], …}, one answer a line.
     #[arg(long, value_name = "FILE.jsonl", conflicts_with = "target")]
     queries: Option<PathBuf>,
     /// Print JSON (always on for --queries).
@@ -218,7 +206,7 @@ pub struct QueryArgs {
 
 #[derive(Args, Debug)]
 pub struct ShdArgs {
-    /// The two networks (give --bif twice); variables are matched by name.
+    /// The two networks (--bif twice), variables matched by name.
     #[arg(long, value_name = "NET.bif", num_args = 1, required = true)]
     bif: Vec<PathBuf>,
     /// Print `{"shd": n}`.

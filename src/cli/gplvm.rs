@@ -23,21 +23,19 @@ pub enum GplvmCommand {
 
 #[derive(Args, Debug)]
 pub struct FitArgs {
-    /// Data: CSV with a header row of column names, or whitespace-separated columns without a
-    /// header; every cell a finite number, one row per sample.
+    /// Data: CSV with a header, or whitespace-separated columns; finite numbers.
     #[arg(long, value_name = "DATA.csv")]
     csv: PathBuf,
     /// Latent dimension Q.
     #[arg(long, value_name = "Q", default_value_t = 2)]
     latent: usize,
-    /// Number of inducing points M: the stream's discrete states.
+    /// Number of inducing points M (the stream's discrete states).
     #[arg(long, value_name = "M", default_value_t = 20)]
     inducing: usize,
     /// Maximum number of L-BFGS iterations.
     #[arg(long, value_name = "N", default_value_t = 1000)]
     iters: usize,
-    /// Seed of the random parts of the initialisation (S and the choice of Z); the same seed
-    /// gives the same fit.
+    /// Seed of the initialisation (S and Z): the same seed, the same fit.
     #[arg(long, value_name = "S", default_value_t = 0)]
     seed: u64,
     /// Strength β_U of the inducing-point separation prior (paper eq. 6).
@@ -49,13 +47,13 @@ pub struct FitArgs {
     /// Fit without the separation prior (the standard Bayesian GP-LVM).
     #[arg(long)]
     no_prior: bool,
-    /// Fit the values as given instead of standardising each column to mean 0, sd 1.
+    /// Fit the values as given (no standardising to mean 0, sd 1).
     #[arg(long)]
     no_standardise: bool,
     /// Where to write the model (JSON).
     #[arg(long, value_name = "MODEL.json")]
     out: PathBuf,
-    /// Print one JSON object with the results on stdout instead of a summary.
+    /// Print one JSON object instead of a summary.
     #[arg(long)]
     json: bool,
     #[command(flatten)]
@@ -64,14 +62,14 @@ pub struct FitArgs {
 
 #[derive(Args, Debug)]
 pub struct BoundArgs {
-    /// Data in the same formats as `fit`, used exactly as given (no standardising).
+    /// Data as for `fit`, used as given (no standardising).
     #[arg(long, value_name = "DATA.csv")]
     csv: PathBuf,
-    /// Parameters as JSON with keys x_mean (N×Q), x_var (N×Q), z (M×Q), kernel_variance,
-    /// lengthscales (Q) and noise_variance; a model file written by `fit` also works.
+    /// JSON: x_mean, x_var (N×Q), z (M×Q), kernel_variance, lengthscales,
+    /// noise_variance; or a model file.
     #[arg(long, value_name = "PARAMS.json")]
     params: PathBuf,
-    /// Print `{"elbo": …, "likelihood": …, "kl": …}` on stdout.
+    /// Print `{"elbo", "likelihood", "kl"}`.
     #[arg(long)]
     json: bool,
 }
@@ -81,11 +79,10 @@ pub struct AssignArgs {
     /// A model file written by `fit`.
     #[arg(long, value_name = "MODEL.json")]
     model: PathBuf,
-    /// New rows (raw values, same columns as the training data) to map into the latent space
-    /// and discretise; without it the training rows are assigned.
+    /// New rows (raw, the training columns) to discretise; default: the training rows.
     #[arg(long, value_name = "NEW.csv")]
     csv: Option<PathBuf>,
-    /// Print one JSON object with hard and soft states on stdout.
+    /// Print one JSON object with hard and soft states.
     #[arg(long)]
     json: bool,
 }

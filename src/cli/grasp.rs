@@ -17,10 +17,10 @@ pub enum GraspCommand {
 
 #[derive(Args, Debug)]
 pub struct GenerateArgs {
-    /// Directory to write `streams.json`, `grasps.csv` and `meshes/*.obj` into (created).
+    /// Directory for streams.json, grasps.csv and meshes/*.obj (created).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
-    /// Seed of the grasps, labels and split (the object models do not depend on it).
+    /// Seed of the grasps, labels and split (not of the object models).
     #[arg(long, value_name = "S", default_value_t = WorldConfig::default().seed)]
     seed: u64,
     /// Models per object class (6 classes).
@@ -32,7 +32,7 @@ pub struct GenerateArgs {
     /// Fraction of the grasps held out as the test split.
     #[arg(long, value_name = "F", default_value_t = WorldConfig::default().test_fraction)]
     test_fraction: f64,
-    /// Print one JSON object with the summary on stdout.
+    /// Print the summary as one JSON object.
     #[arg(long)]
     json: bool,
 }

@@ -7,6 +7,7 @@ mod gplvm;
 mod grasp;
 mod render;
 mod run;
+mod streams;
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -24,27 +25,30 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Bayesian GP-LVM with the inducing-point separation prior: fit, evaluate, discretise.
+    /// Bayesian GP-LVM with the separation prior: fit, bound, discretise.
     Gplvm {
         #[command(subcommand)]
         command: gplvm::GplvmCommand,
     },
-    /// The interactive explorer (a window): trains the built-in grasp world in the background
-    /// (the default when no command is given).
+    /// The interactive explorer, a window (the default command).
     App(app::AppArgs),
-    /// The whole method on a dataset (the built-in grasp world by default): GP-LVM states,
-    /// network, evaluation; writes the model and the report.
+    /// The whole method on a dataset: states, network, evaluation, report, figures.
     Run(run::RunArgs),
-    /// Ask a trained run: the posterior of a stream given evidence, decoded samples.
+    /// Ask a trained run: a stream's posterior given evidence, decoded samples.
     Infer(run::InferArgs),
-    /// One figure of a trained run as PNG (headless; a software adapter suffices).
+    /// One figure of a trained run as PNG (headless).
     Render(render::RenderArgs),
     /// The synthetic grasp world: the built-in stream data.
     Grasp {
         #[command(subcommand)]
         command: grasp::GraspCommand,
     },
-    /// Discrete Bayesian networks: score, learn (structure and parameters), query, compare.
+    /// Worlds with known states and structure, for measuring recovery.
+    Streams {
+        #[command(subcommand)]
+        command: streams::StreamsCommand,
+    },
+    /// Discrete Bayesian networks: score, learn, query, compare.
     Bn {
         #[command(subcommand)]
         command: bn::BnCommand,
@@ -60,6 +64,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Gplvm { command } => gplvm::run(command),
         Command::Bn { command } => bn::run(command),
         Command::Grasp { command } => grasp::run(command),
+        Command::Streams { command } => streams::run(command),
         Command::App(a) => app::run(a),
         Command::Run(a) => run::run(a),
         Command::Render(a) => render::run(a),
@@ -120,4 +125,43 @@ pub fn progress_bar(len: u64, json: bool) -> ProgressBar {
 /// Prints a JSON value on one line of stdout.
 pub fn print_json(v: &serde_json::Value) {
     println!("{v}");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Cli;
+    use clap::CommandFactory;
+
+    /// Every command's `--help` fits one screen: at most 24 rows of a 100-column terminal.
+    #[test]
+    fn every_help_fits_one_screen() {
+        fn paths(cmd: &clap::Command, prefix: &[String], out: &mut Vec<Vec<String>>) {
+            out.push(prefix.to_vec());
+            for sub in cmd.get_subcommands().filter(|s| s.get_name() != "help") {
+                let mut p = prefix.to_vec();
+                p.push(sub.get_name().to_string());
+                paths(sub, &p, out);
+            }
+        }
+        let mut all = Vec::new();
+        paths(&Cli::command(), &["latentbn".to_string()], &mut all);
+        assert!(all.len() >= 15, "{all:?}");
+        for path in all {
+            // What the binary prints for `… --help`.
+            let err = Cli::command()
+                .try_get_matches_from(path.iter().map(String::as_str).chain(["--help"]))
+                .unwrap_err();
+            assert_eq!(err.kind(), clap::error::ErrorKind::DisplayHelp);
+            let text = err.render().to_string();
+            let rows: usize = text
+                .lines()
+                .map(|l| l.chars().count().div_ceil(100).max(1))
+                .sum();
+            assert!(
+                rows <= 24,
+                "`{} --help` takes {rows} rows:\n{text}",
+                path.join(" ")
+            );
+        }
+    }
 }

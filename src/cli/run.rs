@@ -20,19 +20,16 @@ use std::time::Instant;
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// A dataset directory (streams.json + CSV); without it the built-in grasp world is
-    /// generated into RUNDIR/data first.
+    /// A dataset (streams.json + CSV); default: the grasp world, into RUNDIR/data.
     #[arg(long, value_name = "DIR")]
     data: Option<PathBuf>,
-    /// Directory for model.json, evaluation.json, report.json, report.md and states.csv (the
-    /// training rows' states, for `latentbn bn …`); created.
+    /// Output: model.json, report.md/.json, evaluation.json, states.csv, figures/.
     #[arg(long, value_name = "RUNDIR")]
     out: PathBuf,
-    /// Run configuration (TOML); every key is optional (see `latentbn::pipeline::config`).
+    /// Run configuration (TOML, every key optional; see the README).
     #[arg(long, value_name = "FILE.toml", conflicts_with = "preset")]
     config: Option<PathBuf>,
-    /// A named configuration: `paper` is the paper's method (one state per inducing point by
-    /// ψ1, M = 10 for every stream, hard evidence, BIC); `default` the built-in defaults.
+    /// paper: the paper's method (ψ1 states, M = 10, hard evidence, BIC).
     #[arg(long, value_enum)]
     preset: Option<Preset>,
     /// Do not write the figures (RUNDIR/figures/*.png).
@@ -40,7 +37,7 @@ pub struct RunArgs {
     no_figures: bool,
     #[command(flatten)]
     rerun: super::RerunArgs,
-    /// Print the report as one JSON object on stdout instead of a summary.
+    /// Print the report as one JSON object instead of a summary.
     #[arg(long)]
     json: bool,
 }
@@ -57,18 +54,16 @@ pub struct InferArgs {
     /// A run directory written by `latentbn run` (or its model.json).
     #[arg(long, value_name = "RUNDIR")]
     model: PathBuf,
-    /// Evidence as STREAM=STATE pairs separated by commas; a continuous stream may instead be
-    /// given an observed vector, its values separated by ':' (e.g. upos=0.01:0.0:0.12).
+    /// STREAM=STATE,… ; a continuous stream also as a vector: upos=0.01:0.0:0.12.
     #[arg(long, value_name = "SPEC", default_value = "")]
     evidence: String,
     /// The stream asked about.
     #[arg(long, value_name = "STREAM")]
     target: String,
-    /// Decoded samples of a continuous target (latent points from eq. 9, through the GP).
+    /// Decoded samples of a continuous target (eq. 9, through the GP).
     #[arg(long, value_name = "K", default_value_t = 10)]
     samples: usize,
-    /// An observation of a continuous target (values separated by ':'): print log p(y | evidence)
-    /// under the conditional mixture taken through the GP (Monte Carlo over --density-samples).
+    /// Print log p(y | evidence) at this observation of the target (Monte Carlo).
     #[arg(long, value_name = "V1:V2:…")]
     at: Option<String>,
     /// Latent samples of the density estimate.
@@ -77,7 +72,7 @@ pub struct InferArgs {
     /// Seed of the samples.
     #[arg(long, value_name = "S", default_value_t = 0)]
     seed: u64,
-    /// Print one JSON object on stdout.
+    /// Print one JSON object.
     #[arg(long)]
     json: bool,
 }

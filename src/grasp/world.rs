@@ -228,6 +228,7 @@ fn assemble(config: &WorldConfig, objects: &[Object], grasps: &[LabelledGrasp]) 
                 accuracy: overall,
             }
         }),
+        truth: None,
         notes: format!(
             "latentbn synthetic grasp world: seed {}, {} models per class, {} grasps per object",
             config.seed, config.models_per_class, config.grasps_per_object
@@ -238,6 +239,7 @@ fn assemble(config: &WorldConfig, objects: &[Object], grasps: &[LabelledGrasp]) 
         values,
         row_objects: Some(grasps.iter().map(|g| g.object).collect()),
         rows: n,
+        truth: None,
     }
 }
 

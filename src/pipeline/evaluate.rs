@@ -4,6 +4,7 @@
 
 use super::config::EvidenceMode;
 use super::model::{PipelineModel, QueryError, SeparationStats};
+use super::recovery::{Recovery, recovery};
 use super::train::{
     argmax, discretise, held_out_log_likelihoods, learn_structure, rows_of, score_candidates,
 };
@@ -202,6 +203,9 @@ pub struct Evaluation {
     pub affordance: Option<Affordance>,
     pub streams: Vec<StreamSummary>,
     pub structure: Structure,
+    /// Against the data's truth, when it has one (a generated world).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recovery: Option<Recovery>,
 }
 
 /// Evaluates a trained model on its dataset.
@@ -212,6 +216,7 @@ pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, Que
         affordance: affordance(model, data)?,
         streams: streams(model, &train),
         structure: structure(model, data),
+        recovery: recovery(model, data, &train)?,
     })
 }
 

@@ -5,6 +5,7 @@
 pub mod config;
 pub mod evaluate;
 pub mod model;
+pub mod recovery;
 pub mod report;
 pub mod rundir;
 pub mod states;

@@ -2,6 +2,7 @@
 //! for a reader), from an [`Evaluation`].
 
 use super::evaluate::{Confusion, Evaluation};
+use super::recovery::Recovery;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 
@@ -66,8 +67,30 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
         "true_edges": e.structure.true_edges,
         "shd": e.structure.shd,
         "search": e.structure.search,
+        "recovery": e.recovery,
         "seconds": seconds.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
     })
+}
+
+/// Recovery of a known world: the structure's numbers, the queries, then the states per stream.
+fn recovery_section(out: &mut String, r: &Recovery) {
+    let _ = writeln!(
+        out,
+        "## Recovery of the true world
+
+SHD {}; skeleton precision {:.2}, recall {:.2}. \
+         Mean KL of {} random queries' answers from the true network's: {:.4} nats \
+         (answers ignoring the evidence: {:.4}).\n\n| stream | ARI | states (true) | states (chosen) |\n|---|---|---|---|",
+        r.shd, r.skeleton_precision, r.skeleton_recall, r.queries, r.query_kl, r.query_kl_baseline
+    );
+    for (name, s) in &r.streams {
+        let _ = writeln!(
+            out,
+            "| {name} | {:.3} | {} | {} |",
+            s.ari, s.states_true, s.states_chosen
+        );
+    }
+    out.push('\n');
 }
 
 fn confusion_json(c: &Confusion) -> Value {
@@ -302,6 +325,9 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
             "SHD between the CPDAGs of the learned and the generator's true structure ({} edges): {shd}.\n",
             st.true_edges.len()
         );
+    }
+    if let Some(r) = &e.recovery {
+        recovery_section(&mut out, r);
     }
     let times: Vec<String> = seconds
         .iter()

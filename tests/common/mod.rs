@@ -1,6 +1,66 @@
-//! Helpers shared by the integration tests.
+//! Helpers shared by the integration tests: running the binary and judging its exit, scratch
+//! directories and fixtures, a small trained run, and brute-force enumeration of small networks.
+
+mod small_run;
+
+pub use small_run::{SMALL, small_config, small_run, small_world};
 
 use latentbn::bn::Network;
+use std::path::PathBuf;
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The `latentbn` binary this test build made.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_latentbn"))
+}
+
+/// A path under the temporary directory, unique to this call (every test of the crate runs in
+/// one process), that does not exist yet.
+pub fn scratch(name: &str) -> PathBuf {
+    static NEXT: AtomicUsize = AtomicUsize::new(0);
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("latentbn-{name}-{}-{n}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// [`scratch`], created.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = scratch(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A file under `tests/fixtures/`.
+pub fn fixture(rel: &str) -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures")).join(rel)
+}
+
+/// The JSON object a successful command printed on stdout.
+pub fn ok_json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
+}
+
+/// The contract for bad input: exit code 2 and one line on stderr that contains `needle`.
+/// Returns that line.
+pub fn refused(out: &Output, needle: &str) -> String {
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "expected '{needle}': exit {:?}, stderr {err}",
+        out.status.code()
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    assert!(err.contains(needle), "'{err}' lacks '{needle}'");
+    err
+}
 
 /// Unnormalised joint mass of every full assignment of `net` that is consistent with `weight`
 /// (a per-assignment factor, e.g. evidence likelihoods), handed to `visit` with the assignment.

@@ -9,16 +9,7 @@ use std::path::{Path, PathBuf};
 
 pub const SMALL: &str = "seed = 1\n[gplvm]\ninducing = 5\niters = 300\n[auto_m]\nenabled = true\ncandidates = [3, 5]\niters = 60\n[states]\ncandidates = [2, 3, 4]\ncount = 3\n[evaluate]\nsamples = 60\nsphere_points = 64\n";
 
-/// A fresh scratch directory named for the test.
-#[allow(dead_code)]
-pub fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("latentbn-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
 /// The small world, saved in `dir` and loaded back.
-#[allow(dead_code)]
 pub fn small_world(dir: &Path) -> Dataset {
     let config = WorldConfig {
         models_per_class: 2,
@@ -30,7 +21,6 @@ pub fn small_world(dir: &Path) -> Dataset {
 }
 
 /// The small configuration written to `dir/small.toml`.
-#[allow(dead_code)]
 pub fn small_config(dir: &Path) -> PathBuf {
     std::fs::create_dir_all(dir).unwrap();
     let path = dir.join("small.toml");
@@ -39,7 +29,6 @@ pub fn small_config(dir: &Path) -> PathBuf {
 }
 
 /// A trained and evaluated small run; its data in `dir/data`.
-#[allow(dead_code)]
 pub fn small_run(dir: &Path) -> (Dataset, PipelineModel, Evaluation) {
     let data = small_world(&dir.join("data"));
     let config = PipelineConfig::load(&small_config(dir)).unwrap();
