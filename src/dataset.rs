@@ -414,24 +414,13 @@ impl Dataset {
 
 /// The truth's states as CSV: a header of variable names, then each row's state names.
 fn truth_csv(truth: &Truth) -> String {
-    let vars = &truth.network.vars;
-    let mut out = vars
-        .iter()
-        .map(|v| v.name.as_str())
-        .collect::<Vec<_>>()
-        .join(",");
-    out.push('\n');
-    let rows = truth.states.first().map_or(0, Vec::len);
-    for r in 0..rows {
-        let cells: Vec<&str> = vars
-            .iter()
-            .zip(&truth.states)
-            .map(|(v, s)| v.states[s[r] as usize].as_str())
-            .collect();
-        out.push_str(&cells.join(","));
-        out.push('\n');
+    crate::bn::DiscreteData {
+        vars: truth.network.vars.clone(),
+        columns: truth.states.clone(),
+        weights: None,
+        soft: vec![None; truth.states.len()],
     }
-    out
+    .to_csv()
 }
 
 /// Reads and checks the truth files: the network's variables are the streams, in order, and

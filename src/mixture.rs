@@ -1,14 +1,17 @@
 //! The latent-space mixture that takes the network's answers back to the continuous domain
 //! (paper Section III, eqs. 8–9).
 //!
-//! One full-covariance Gaussian per inducing point, its mean fixed at the inducing point u_k;
+//! One full-covariance Gaussian per inducing point, its mean at the inducing point u_k;
 //! weights λ_k and covariances Σ_k are fitted by EM to the latent points of the training rows
-//! (eq. 8). Given a multinomial μ over the stream's states from the junction tree, the
+//! (eq. 8). With `fit_means` the means start at the inducing points and EM moves them too, so
+//! that a cluster of latent points no inducing point sits on still gets a component of its own
+//! (the separation prior pushes inducing points apart, sometimes off the clusters). Given a multinomial μ over the stream's states from the junction tree, the
 //! conditional mixture is Σ_k μ_k N(x | u_k, Σ_k) (eq. 9; the paper's ∏ is a sum), which is
 //! sampled for latent locations and decoded through the GP.
 //!
-//! EM follows scikit-learn's `GaussianMixture(covariance_type="full")` step for step with the
-//! means held fixed: responsibilities initialised from the nearest mean, N_k = Σ_n r_nk + 10ε,
+//! EM follows scikit-learn's `GaussianMixture(covariance_type="full")` step for step, with the
+//! means held fixed or not: responsibilities initialised from the nearest inducing point,
+//! N_k = Σ_n r_nk + 10ε, (with `fit_means`) u_k = Σ_n r_nk x_n / N_k,
 //! Σ_k = Σ_n r_nk (x_n − u_k)(x_n − u_k)ᵀ / N_k + reg·I (reg = 1e-6), λ_k = N_k / Σ N_k; stop
 //! when the mean log-likelihood changes by less than `tol` (1e-3) between iterations, then a
 //! final E-step. `tests/fixtures/mixture` checks it against scikit-learn's own M-step code.
@@ -19,12 +22,14 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-/// EM settings (scikit-learn's defaults).
+/// EM settings (scikit-learn's defaults; the means fixed, as eq. 8).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MixtureOptions {
     pub max_iters: usize,
     pub tol: f64,
     pub reg_covar: f64,
+    /// Fit the means too, starting from the given ones.
+    pub fit_means: bool,
 }
 
 impl Default for MixtureOptions {
@@ -33,14 +38,15 @@ impl Default for MixtureOptions {
             max_iters: 100,
             tol: 1e-3,
             reg_covar: 1e-6,
+            fit_means: false,
         }
     }
 }
 
-/// A Gaussian mixture with fixed means.
+/// A full-covariance Gaussian mixture over a stream's latent space.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Mixture {
-    /// Component means (M×Q): the inducing points.
+    /// Component means (M×Q): the inducing points, or where EM moved them.
     #[serde(with = "crate::serde_mat")]
     pub means: Mat<f64>,
     pub weights: Vec<f64>,
@@ -74,7 +80,8 @@ pub enum MixtureError {
 }
 
 impl Mixture {
-    /// Fits weights and covariances to the points `x` (N×Q) with the means fixed (M×Q).
+    /// Fits weights and covariances (and with `fit_means` the means) to the points `x` (N×Q),
+    /// the means starting at `means` (M×Q).
     pub fn fit(
         x: MatRef<'_, f64>,
         means: MatRef<'_, f64>,
@@ -104,12 +111,12 @@ impl Mixture {
             converged: false,
             factors: Vec::new(),
         };
-        mix.m_step(x, resp.as_ref(), opts.reg_covar)?;
+        mix.m_step(x, resp.as_ref(), opts)?;
         for iter in 1..=opts.max_iters {
             let previous = mix.lower_bound;
             let (bound, r) = mix.e_step(x);
             resp = r;
-            mix.m_step(x, resp.as_ref(), opts.reg_covar)?;
+            mix.m_step(x, resp.as_ref(), opts)?;
             mix.lower_bound = bound;
             mix.iters = iter;
             if (bound - previous).abs() < opts.tol {
@@ -253,14 +260,15 @@ impl Mixture {
         (total / n as f64, resp)
     }
 
-    /// Weights and covariances from responsibilities, the means fixed.
+    /// Weights, covariances and (with `fit_means`) means from responsibilities.
     fn m_step(
         &mut self,
         x: MatRef<'_, f64>,
         resp: MatRef<'_, f64>,
-        reg: f64,
+        opts: &MixtureOptions,
     ) -> Result<(), MixtureError> {
         let (n, q, m) = (x.nrows(), x.ncols(), self.len());
+        let reg = opts.reg_covar;
         let mut nk = vec![10.0 * f64::EPSILON; m];
         for k in 0..m {
             for i in 0..n {
@@ -270,6 +278,12 @@ impl Mixture {
         let sum: f64 = nk.iter().sum();
         for k in 0..m {
             self.weights[k] = nk[k] / sum;
+            if opts.fit_means {
+                for a in 0..q {
+                    self.means[(k, a)] =
+                        (0..n).map(|i| resp[(i, k)] * x[(i, a)]).sum::<f64>() / nk[k];
+                }
+            }
             let cov = &mut self.covariances[k];
             cov.iter_mut().for_each(|c| *c = 0.0);
             for i in 0..n {

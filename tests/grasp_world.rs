@@ -2,7 +2,7 @@
 //! labels within the affordances, streams of the documented dimensions, a directory that
 //! loads back to the same dataset — and the `grasp generate` command.
 
-use crate::common::{bin, refused, scratch};
+use crate::common::{bin, generate_refused, scratch};
 use latentbn::dataset::{Dataset, StreamValues};
 use latentbn::grasp::hand::Hand;
 use latentbn::grasp::planner::{CONTACT_DISTANCE, clearance};
@@ -219,14 +219,6 @@ fn grasp_generate_writes_a_loadable_directory_and_rejects_bad_flags() {
         ),
         (&["--seed", "x"][..], "invalid value 'x'"),
     ] {
-        let dir = scratch("world-bad");
-        let r = bin()
-            .args(["grasp", "generate", "--out"])
-            .arg(&dir)
-            .args(flags)
-            .output()
-            .unwrap();
-        refused(&r, needle);
-        assert!(!dir.exists(), "{flags:?} left {dir:?} behind");
+        generate_refused(&["grasp", "generate"], flags, needle);
     }
 }

@@ -21,3 +21,4 @@ mod prop_gplvm;
 #[cfg(feature = "rerun")]
 mod rerun_log;
 mod stress;
+mod synthetic;

@@ -1,5 +1,5 @@
-//! The fixed-mean mixture's EM against scikit-learn's GaussianMixture (its E-step, convergence
-//! test and covariance estimator, means held fixed): tests/fixtures/mixture/make_fixtures.py.
+//! The latent mixture's EM against scikit-learn's GaussianMixture (its E-step, convergence test
+//! and covariance estimator; means held fixed, and fitted): tests/fixtures/mixture/make_fixtures.py.
 
 use faer::Mat;
 use latentbn::mixture::{Mixture, MixtureOptions};
@@ -19,13 +19,29 @@ fn close(a: f64, b: f64, tol: f64, what: &str) {
 }
 
 #[test]
-fn em_with_fixed_means_matches_scikit_learn() {
+fn em_with_fixed_and_fitted_means_matches_scikit_learn() {
     let text = include_str!("fixtures/mixture/cases.json");
     let fixtures: Value = serde_json::from_str(text).unwrap();
     for case in fixtures["cases"].as_array().unwrap() {
         let name = case["name"].as_str().unwrap();
         let (x, means) = (matrix(&case["x"]), matrix(&case["means"]));
-        let mix = Mixture::fit(x.as_ref(), means.as_ref(), &MixtureOptions::default()).unwrap();
+        let opts = MixtureOptions {
+            fit_means: case["fit_means"].as_bool().unwrap(),
+            ..MixtureOptions::default()
+        };
+        let mix = Mixture::fit(x.as_ref(), means.as_ref(), &opts).unwrap();
+        let fitted = matrix(&case["fitted_means"]);
+        for k in 0..fitted.nrows() {
+            for a in 0..fitted.ncols() {
+                assert!(
+                    (mix.means[(k, a)] - fitted[(k, a)]).abs()
+                        <= 1e-9 * fitted[(k, a)].abs().max(1.0),
+                    "{name}: mean {k}[{a}]: {} vs {}",
+                    mix.means[(k, a)],
+                    fitted[(k, a)]
+                );
+            }
+        }
         assert_eq!(
             mix.iters as u64,
             case["iters"].as_u64().unwrap(),

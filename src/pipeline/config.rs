@@ -20,6 +20,7 @@
 //! candidates = [2, 3, 4, 5, 6, 8, 10, 12, 16]
 //! count = 8            # K of every stream when not automatic
 //! sweeps = 2           # rounds of the choice over all streams
+//! fit_means = true     # EM moves the mixture's means off the inducing points (false: eq. 8)
 //! [bn]
 //! score = "auto"       # "auto" (BIC or BDeu by held-out log-likelihood) | "bic" | "bdeu"
 //! ess = 10.0           # BDeu's equivalent sample size (score)
@@ -139,6 +140,8 @@ pub struct StatesOptions {
     pub count: usize,
     /// Rounds of the choice over all streams.
     pub sweeps: usize,
+    /// Let EM move the latent mixture's means off the inducing points (eq. 8 holds them there).
+    pub fit_means: bool,
 }
 
 impl Default for StatesOptions {
@@ -149,6 +152,7 @@ impl Default for StatesOptions {
             candidates: vec![2, 3, 4, 5, 6, 8, 10, 12, 16],
             count: 8,
             sweeps: 2,
+            fit_means: true,
         }
     }
 }
@@ -310,6 +314,7 @@ impl PipelineConfig {
         c.gplvm.inducing = 10;
         c.states.rule = StateRule::Inducing;
         c.states.automatic = false;
+        c.states.fit_means = false;
         c.auto_m.enabled = false;
         c.bn.evidence = EvidenceMode::Hard;
         c.bn.score = ScoreName::Bic;

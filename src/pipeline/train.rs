@@ -275,7 +275,10 @@ impl<'a> Session<'a> {
         let mixture = Mixture::fit(
             gplvm.params.x_mean.as_ref(),
             gplvm.params.z.as_ref(),
-            &MixtureOptions::default(),
+            &MixtureOptions {
+                fit_means: config.states.fit_means,
+                ..MixtureOptions::default()
+            },
         )
         .map_err(|source| TrainError::Mixture {
             stream: name.into(),

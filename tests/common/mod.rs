@@ -47,6 +47,21 @@ pub fn ok_json(out: &Output) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
 }
 
+/// A generator (`args`, e.g. `["grasp", "generate"]`) given bad `flags`: refused (see
+/// [`refused`]) without leaving its output directory behind.
+pub fn generate_refused(args: &[&str], flags: &[&str], needle: &str) {
+    let dir = scratch("generate-refused");
+    let r = bin()
+        .args(args)
+        .arg("--out")
+        .arg(&dir)
+        .args(flags)
+        .output()
+        .unwrap();
+    refused(&r, needle);
+    assert!(!dir.exists(), "{flags:?} left {dir:?} behind");
+}
+
 /// The contract for bad input: exit code 2 and one line on stderr that contains `needle`.
 /// Returns that line.
 pub fn refused(out: &Output, needle: &str) -> String {
