@@ -6,8 +6,8 @@
 //! marginal against pgmpy's to 1e-9 and prints one JSON line.
 
 use latentbn::bn::bif::read_bif;
-use latentbn::jtree::JunctionTree;
-use latentbn::query::Query;
+use latentbn::bn::jtree::JunctionTree;
+use latentbn::bn::query::Query;
 use std::time::Instant;
 
 #[global_allocator]

@@ -9,12 +9,10 @@ pub mod fsutil;
 pub mod gplvm;
 pub mod grasp;
 pub mod grid;
-pub mod jtree;
 pub mod linalg;
 pub mod mixture;
 pub mod optim;
 pub mod pipeline;
-pub mod query;
 #[cfg(feature = "rerun")]
 pub mod rerun_log;
 pub mod sealed;

@@ -2,7 +2,7 @@
 //! with and without hard evidence, and P(evidence) with them, (fixtures by tests/fixtures/bn/make_fixtures.py).
 
 use latentbn::bn::bif::read_bif;
-use latentbn::jtree::{Evidence, JunctionTree};
+use latentbn::bn::jtree::{Evidence, JunctionTree};
 use serde_json::Value;
 
 #[test]

@@ -3,7 +3,7 @@
 //! calls them, and their one-line errors.
 
 use crate::common::{bin, refused, scratch, small_config, small_run, small_world};
-use latentbn::jtree::Evidence;
+use latentbn::bn::jtree::Evidence;
 use latentbn::pipeline::report::report_json;
 use latentbn::pipeline::{PipelineModel, evaluate};
 use rand::SeedableRng;

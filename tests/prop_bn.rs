@@ -4,11 +4,11 @@
 
 use latentbn::bn::bif::{parse_bif, to_bif};
 use latentbn::bn::exact::{ExactOptions, exact_search};
+use latentbn::bn::jtree::{Evidence, JunctionTree};
 use latentbn::bn::network::topological_order;
 use latentbn::bn::score::Score;
 use latentbn::bn::search::{SearchOptions, hill_climb};
 use latentbn::bn::{DiscreteData, Network, Variable};
-use latentbn::jtree::{Evidence, JunctionTree};
 use proptest::prelude::*;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};

@@ -4,11 +4,11 @@
 use faer::Mat;
 use latentbn::bn::DiscreteData;
 use latentbn::bn::estimate::{Estimator, fit_parameters};
+use latentbn::bn::jtree::{Evidence, JunctionTree};
 use latentbn::bn::score::Score;
 use latentbn::bn::search::{SearchOptions, hill_climb};
 use latentbn::gplvm::model::TrainOptions;
 use latentbn::gplvm::{GplvmModel, Observations, Params, bound_and_gradient};
-use latentbn::jtree::{Evidence, JunctionTree};
 use std::ops::ControlFlow;
 
 fn params(n: usize, q: usize, m: usize) -> Params {

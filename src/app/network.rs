@@ -3,8 +3,8 @@
 //! nothing. The posteriors come from one junction-tree propagation per change of evidence.
 
 use super::job::Trained;
+use crate::bn::jtree::Evidence;
 use crate::figures::graph::{self, GraphView};
-use crate::jtree::Evidence;
 use egui::{Sense, Ui, WidgetInfo};
 use std::collections::BTreeMap;
 

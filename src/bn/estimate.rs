@@ -3,7 +3,7 @@
 
 use super::data::DiscreteData;
 use super::network::Network;
-use crate::jtree::{Evidence, InferenceError, JunctionTree};
+use crate::bn::jtree::{Evidence, InferenceError, JunctionTree};
 
 /// How CPTs are estimated from counts.
 #[derive(Clone, Copy, Debug, PartialEq)]

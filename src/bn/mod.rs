@@ -1,5 +1,6 @@
 //! Discrete Bayesian networks: data, the BIF format, decomposable scores, structure and
-//! parameter learning. Exact inference lives in [`crate::jtree`].
+//! parameter learning, exact inference by the junction tree ([`jtree`]) and questions by name
+//! ([`query`]).
 
 pub mod bif;
 pub mod bootstrap;
@@ -7,7 +8,9 @@ pub mod cpdag;
 pub mod data;
 pub mod estimate;
 pub mod exact;
+pub mod jtree;
 pub mod network;
+pub mod query;
 pub mod score;
 pub mod search;
 

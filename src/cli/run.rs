@@ -4,13 +4,13 @@
 use super::{print_json, progress_bar};
 use anyhow::Context;
 use clap::Args;
+use latentbn::bn::query::parse_hard;
 use latentbn::dataset::Dataset;
 use latentbn::grasp::{WorldConfig, generate};
 use latentbn::pipeline::config::EvidenceMode;
 use latentbn::pipeline::report::{report_json, report_markdown};
 use latentbn::pipeline::train::discretise;
 use latentbn::pipeline::{Event, PipelineConfig, PipelineModel, evaluate, train};
-use latentbn::query::parse_hard;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use serde_json::json;

@@ -10,11 +10,11 @@ use super::train::{
 };
 use crate::bn::cpdag::shd;
 use crate::bn::estimate::{Estimator, fit_parameters};
+use crate::bn::jtree::Evidence;
+use crate::bn::jtree::JunctionTree;
 use crate::bn::score::Score;
 use crate::bn::{DiscreteData, Network};
 use crate::dataset::{Dataset, StreamKind, StreamValues};
-use crate::jtree::Evidence;
-use crate::jtree::JunctionTree;
 use faer::Mat;
 use rand::SeedableRng;
 use rand::rngs::StdRng;

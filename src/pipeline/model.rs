@@ -3,9 +3,9 @@
 
 use super::config::PipelineConfig;
 use crate::bn::Network;
+use crate::bn::jtree::{Evidence, InferenceError, JunctionTree};
 use crate::dataset::{StreamKind, StreamSpec};
 use crate::gplvm::{Assignment, GplvmModel, Posterior};
-use crate::jtree::{Evidence, InferenceError, JunctionTree};
 use crate::linalg::CholeskyError;
 use crate::mixture::Mixture;
 use crate::states::{Grouping, Hierarchy};

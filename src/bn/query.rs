@@ -3,7 +3,7 @@
 //! tree as JSON objects `{"X": {"state": p, …}, …}`.
 
 use crate::bn::Network;
-use crate::jtree::{Evidence, InferenceError, JunctionTree};
+use crate::bn::jtree::{Evidence, InferenceError, JunctionTree};
 use serde::Deserialize;
 use serde_json::{Map, Value, json};
 use std::collections::BTreeMap;
