@@ -140,14 +140,16 @@ pub fn recovery(
                 .expect("the truth covers every stream")
         })
         .collect();
-    let true_train =
-        |s: usize| -> Vec<u32> { train_rows.iter().map(|&r| truth.states[of[s]][r]).collect() };
+    // Each stream's true states of the training rows, aligned with `train`'s columns.
+    let true_train: Vec<Vec<u32>> = (0..n)
+        .map(|s| train_rows.iter().map(|&r| truth.states[of[s]][r]).collect())
+        .collect();
     let mut streams = BTreeMap::new();
     for (s, spec) in model.streams.iter().enumerate() {
         streams.insert(
             spec.name.clone(),
             StreamRecovery {
-                ari: adjusted_rand_index(&train.columns[s], &true_train(s)),
+                ari: adjusted_rand_index(&train.columns[s], &true_train[s]),
                 states_true: truth.network.vars[of[s]].card(),
                 states_chosen: train.vars[s].card(),
             },
@@ -164,7 +166,8 @@ pub fn recovery(
         })
         .collect();
     let (precision, recall) = skeleton_precision_recall(&model.network.parents, &true_parents);
-    let (query_kl, query_kl_baseline, queries) = query_divergence(model, data, truth, train, &of)?;
+    let (query_kl, query_kl_baseline, queries) =
+        query_divergence(model, data, truth, train, &true_train, &of)?;
     Ok(Some(Recovery {
         streams,
         shd: shd(&model.network.parents, &true_parents),
@@ -180,12 +183,14 @@ pub fn recovery(
 /// streams as hard evidence from that row: the true network answers from the row's true
 /// states, the model from its own states of the row (mapped through its GP-LVMs as any new
 /// row); the model's answer over its states is mapped to the true states through the training
-/// rows' correspondence. Returns the mean KL of the model's answers and of the true marginals.
+/// rows' correspondence (`true_train`: their true states, aligned with `train`). Returns the
+/// mean KL of the model's answers and of the true marginals.
 fn query_divergence(
     model: &PipelineModel,
     data: &Dataset,
     truth: &Truth,
     train: &DiscreteData,
+    true_train: &[Vec<u32>],
     of: &[usize],
 ) -> Result<(f64, f64, usize), QueryError> {
     let n = model.streams.len();
@@ -212,13 +217,11 @@ fn query_divergence(
     let ours = row_evidence(model, data, &rows, &all)?.hard;
     let tree = JunctionTree::new(&truth.network);
     let prior = tree.query(&[])?;
-    let train_rows = data.train_rows();
     let maps: Vec<Vec<Vec<f64>>> = (0..n)
         .map(|s| {
-            let t: Vec<u32> = train_rows.iter().map(|&r| truth.states[of[s]][r]).collect();
             correspondence(
                 &train.columns[s],
-                &t,
+                &true_train[s],
                 train.vars[s].card(),
                 truth.network.vars[of[s]].card(),
             )
