@@ -2,8 +2,9 @@
 //!
 //!     cargo run --release --example jtree_throughput -- NET.bif.gz QUERIES.jsonl ANSWERS.jsonl REPS
 //!
-//! Compiles the tree once (timed separately), answers every query REPS times, checks each
-//! marginal against pgmpy's to 1e-9 and prints one JSON line.
+//! Compiles the tree once (timed separately), answers every query REPS times with `posterior`
+//! and again with the tree's subtree pass alone, checks each marginal against pgmpy's to 1e-9
+//! and prints one JSON line.
 
 use latentbn::bn::bif::read_bif;
 use latentbn::bn::jtree::JunctionTree;
@@ -44,21 +45,34 @@ fn main() {
             }
         }
     }
-    let t = Instant::now();
+    // Each query by `posterior` (the cheaper of the tree and pruned elimination), then by the
+    // tree's subtree pass alone, for the comparison.
+    let evidence: Vec<_> = queries.iter().map(|q| q.evidence(&net).unwrap()).collect();
+    let targets: Vec<usize> = queries
+        .iter()
+        .map(|q| net.index_of(&q.targets[0]).unwrap())
+        .collect();
     let mut sink = 0.0;
-    for _ in 0..reps {
-        for q in &queries {
-            let ev = q.evidence(&net).unwrap();
-            let t = net.index_of(&q.targets[0]).unwrap();
-            let b = jt.query_targets(&ev, &[t]).unwrap();
-            sink += b.marginal(&jt, t)[0];
+    let mut time = |by_tree: bool| {
+        let t = Instant::now();
+        for _ in 0..reps {
+            for (ev, &v) in evidence.iter().zip(&targets) {
+                sink += if by_tree {
+                    jt.query_targets(ev, &[v]).unwrap().marginal(&jt, v)[0]
+                } else {
+                    jt.posterior(ev, v).unwrap()[0]
+                };
+            }
         }
-    }
-    let seconds = t.elapsed().as_secs_f64() / reps as f64;
+        t.elapsed().as_secs_f64() / reps as f64
+    };
+    let seconds = time(false);
+    let tree_seconds = time(true);
     println!(
-        "{{\"queries\": {}, \"seconds\": {seconds}, \"per_query_s\": {}, \"compile_s\": {compile}, \"max_clique\": {}, \"max_abs_diff_vs_pgmpy\": {worst:e}, \"sink\": {sink}}}",
+        "{{\"queries\": {}, \"seconds\": {seconds}, \"per_query_s\": {}, \"tree_only_per_query_s\": {}, \"compile_s\": {compile}, \"max_clique\": {}, \"max_abs_diff_vs_pgmpy\": {worst:e}, \"sink\": {sink}}}",
         queries.len(),
         seconds / queries.len() as f64,
+        tree_seconds / queries.len() as f64,
         jt.max_clique_size()
     );
 }

@@ -21,7 +21,7 @@ for r in 0 10; do
   done
 done
 echo "# junction tree vs VariableElimination, 100 random queries with 3 observed variables"
-for n in alarm hepar2 win95pts andes; do
+for n in alarm hepar2 win95pts andes pathfinder munin; do
   "$py" bench/pgmpy_ve.py $n 100 "$out"
   "$ex/jtree_throughput" tests/fixtures/bif/$n.bif.gz "$out/${n}_queries.jsonl" "$out/${n}_answers.jsonl" 20
 done

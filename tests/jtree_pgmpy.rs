@@ -100,3 +100,47 @@ fn evidence_probability_equals_enumeration_on_sachs() {
     let mass = jt.query(&[]).unwrap().log_evidence().exp();
     assert!((mass - z).abs() < 1e-12, "total mass {mass} vs {z}");
 }
+
+/// On andes and pathfinder, where a large clique lies on most queries' way through the tree,
+/// `posterior` answers by variable elimination on each query's relevant part (barren variables
+/// and separated evidence left out): equal to pgmpy's VariableElimination to 1e-9, and to the
+/// tree's own subtree pass to 1e-12. Fixtures: `python bench/pgmpy_ve.py NET 30
+/// tests/fixtures/bn/large` (pgmpy 1.1.2).
+#[test]
+fn pruned_elimination_matches_pgmpy_on_andes_and_pathfinder() {
+    use latentbn::bn::query::Query;
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures");
+    for name in ["andes", "pathfinder"] {
+        let net = read_bif(std::path::Path::new(&format!("{dir}/bif/{name}.bif.gz"))).unwrap();
+        let jt = JunctionTree::new(&net);
+        let lines = |kind: &str| -> Vec<String> {
+            std::fs::read_to_string(format!("{dir}/bn/large/{name}_{kind}.jsonl"))
+                .unwrap()
+                .lines()
+                .map(str::to_string)
+                .collect()
+        };
+        let (queries, answers) = (lines("queries"), lines("answers"));
+        assert_eq!(queries.len(), 30);
+        for (q, a) in queries.iter().zip(&answers) {
+            let q: Query = serde_json::from_str(q).unwrap();
+            let a: Value = serde_json::from_str(a).unwrap();
+            let ev = q.evidence(&net).unwrap();
+            let t = net.index_of(&q.targets[0]).unwrap();
+            let ours = jt.posterior(&ev, t).unwrap();
+            let tree = jt.query_targets(&ev, &[t]).unwrap().marginal(&jt, t);
+            for (k, state) in net.vars[t].states.iter().enumerate() {
+                let p = a[&q.targets[0]][state].as_f64().unwrap();
+                assert!(
+                    (ours[k] - p).abs() < 1e-9,
+                    "{name} {q:?}: {} vs pgmpy {p}",
+                    ours[k]
+                );
+                assert!(
+                    (ours[k] - tree[k]).abs() < 1e-12,
+                    "{name} {q:?}: vs the tree"
+                );
+            }
+        }
+    }
+}

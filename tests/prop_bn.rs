@@ -158,8 +158,10 @@ proptest! {
                         prop_assert!((got[k] - expect[k] / z).abs() < 1e-12, "v{v}: {got:?}");
                     }
                     let t = jt.query_targets(&ev, &[v]).unwrap().marginal(&jt, v);
+                    let e = jt.posterior(&ev, v).unwrap();
                     for k in 0..t.len() {
                         prop_assert!((t[k] - got[k]).abs() < 1e-12);
+                        prop_assert!((e[k] - got[k]).abs() < 1e-12, "posterior v{v}: {e:?}");
                     }
                 }
                 let ev_ab: Vec<_> = ev.iter().filter(|(v, _)| *v != a && *v != b).cloned().collect();

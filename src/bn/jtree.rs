@@ -17,6 +17,7 @@
 //! proportional fitting of likelihoods when there are several).
 
 use crate::bn::Network;
+use crate::bn::elimination::{Plan, ancestral_set};
 
 /// One piece of evidence on a variable.
 #[derive(Clone, Debug, PartialEq)]
@@ -89,7 +90,14 @@ pub struct JunctionTree {
     prior_tables: Tables,
     /// … and separator marginals, per edge.
     prior_seps: Vec<Vec<f64>>,
+    /// The network itself, for variable elimination on a query's relevant part.
+    net: Network,
 }
+
+/// What setting up one table costs variable elimination, in clique-table entries of the tree's
+/// passes: measured by least squares over 100 random queries each on alarm and andes (a pass
+/// costs 5–9 ns per clique entry, elimination 0.3–0.8 µs per table besides its entries).
+const TABLE_SETUP: f64 = 64.0;
 
 /// Clique tables of one propagation in one buffer (a query allocates once); a clique that the
 /// propagation did not touch has an empty table.
@@ -431,6 +439,7 @@ impl JunctionTree {
             families,
             prior_tables: Tables::default(),
             prior_seps: Vec::new(),
+            net: net.clone(),
         };
         // Calibrate once without evidence; targeted queries start from here. A network whose
         // tables have no mass (all-zero CPT rows everywhere) keeps empty priors and is answered
@@ -605,11 +614,30 @@ impl JunctionTree {
         if targets.is_empty() || self.prior_tables.is_empty() {
             return self.query(evidence);
         }
+        let (top, inside) = self.subtree(evidence, targets);
+        self.subtree_pass(&lik, top, &inside)
+    }
+
+    /// Hugin ratio messages from the calibrated prior inside one subtree.
+    fn subtree_pass(
+        &self,
+        lik: &[(usize, Vec<f64>)],
+        top: usize,
+        inside: &[bool],
+    ) -> Result<Beliefs, InferenceError> {
+        let tables = Tables::gather(
+            (0..self.cliques.len()).map(|c| inside[c].then(|| &self.prior_tables[c])),
+        );
+        self.hugin(tables, lik, top, |c| inside[c], Some(&self.prior_seps))
+    }
+
+    /// The smallest subtree joining the home cliques of the evidence and the targets, in the
+    /// tree's own orientation: count how many of their root paths pass each clique; the lowest
+    /// clique all paths pass is the subtree's top, and the subtree is every counted clique below
+    /// it. Returns the top and, per clique, whether it is inside.
+    fn subtree(&self, evidence: &[(usize, Evidence)], targets: &[usize]) -> (usize, Vec<bool>) {
         let m = self.cliques.len();
-        // The subtree joining the cliques that matter, in the tree's own orientation: count how
-        // many of their root paths pass each clique; the lowest clique all paths pass is the
-        // subtree's top, and the subtree is every counted clique below it.
-        let mut homes: Vec<usize> = lik
+        let mut homes: Vec<usize> = evidence
             .iter()
             .map(|(v, _)| self.home[*v])
             .chain(targets.iter().map(|&t| self.home[t]))
@@ -631,9 +659,57 @@ impl JunctionTree {
         while count[top] < homes.len() {
             top = self.edges[self.up[top]].parent;
         }
-        let inside = |c: usize| count[c] > 0 && (count[c] < homes.len() || c == top);
-        let tables = Tables::gather((0..m).map(|c| inside(c).then(|| &self.prior_tables[c])));
-        self.hugin(tables, &lik, top, inside, Some(&self.prior_seps))
+        let inside = (0..m)
+            .map(|c| count[c] > 0 && (count[c] < homes.len() || c == top))
+            .collect();
+        (top, inside)
+    }
+
+    /// The posterior marginal of `target`, by whichever is cheaper for this query: the subtree
+    /// pass of [`Self::query_targets`], or variable elimination on the part of the network the
+    /// query depends on (barren variables and evidence the target is separated from left out;
+    /// `bn::elimination`). Costs are counted in table entries: the subtree's clique tables
+    /// against the CPT entries elimination copies, the tables it multiplies and
+    /// [`TABLE_SETUP`] per table. On networks with a large clique that most queries cross
+    /// (andes) elimination wins; on small trees (alarm) the subtree pass mostly does. Evidence the target is separated from is not propagated,
+    /// so an impossible combination of it goes unnoticed on the elimination path.
+    pub fn posterior(
+        &self,
+        evidence: &[(usize, Evidence)],
+        target: usize,
+    ) -> Result<Vec<f64>, InferenceError> {
+        let lik = match self.likelihoods(evidence)? {
+            Some(lik) if !self.prior_tables.is_empty() => lik,
+            _ => return Ok(self.query(evidence)?.marginal(self, target)),
+        };
+        let (top, inside) = self.subtree(evidence, &[target]);
+        let by_tree = || {
+            Ok(self
+                .subtree_pass(&lik, top, &inside)?
+                .marginal(self, target))
+        };
+        let tree_cost: f64 = (0..self.cliques.len())
+            .filter(|&c| inside[c])
+            .map(|c| self.cliques[c].potential.len() as f64)
+            .sum();
+        // Planning copies the relevant CPTs into tables of their own: where the subtree's
+        // tables cost no more than that, the tree is cheaper before any plan is made.
+        let keep = ancestral_set(&self.net, evidence.iter().map(|(v, _)| *v).chain([target]));
+        let (mut copied, mut tables) = (0.0, 0.0);
+        for v in (0..keep.len()).filter(|&v| keep[v]) {
+            copied += self.net.cpts[v].len() as f64;
+            tables += 1.0;
+        }
+        if copied + TABLE_SETUP * (tables - evidence.len() as f64) >= tree_cost {
+            return by_tree();
+        }
+        let plan = Plan::new(&self.net, &keep, evidence, target);
+        let setup = TABLE_SETUP * plan.n_factors() as f64;
+        if plan.cost() + copied + setup < tree_cost {
+            plan.run(&self.cards)
+        } else {
+            by_tree()
+        }
     }
 
     /// Propagates `evidence` (at most one entry per variable).

@@ -1,11 +1,12 @@
 //! Discrete Bayesian networks: data, the BIF format, decomposable scores, structure and
-//! parameter learning, exact inference by the junction tree ([`jtree`]) and questions by name
-//! ([`query`]).
+//! parameter learning, exact inference by the junction tree ([`jtree`]) or, per query, by
+//! variable elimination on its relevant part ([`elimination`]), and questions by name ([`query`]).
 
 pub mod bif;
 pub mod bootstrap;
 pub mod cpdag;
 pub mod data;
+pub mod elimination;
 pub mod estimate;
 pub mod exact;
 pub mod jtree;

@@ -221,9 +221,15 @@ impl Query {
             }
             out.insert(self.targets.join(","), Value::Object(cells));
         } else {
-            let beliefs = jt.query_targets(&evidence, &targets)?;
-            for (&t, name) in targets.iter().zip(&self.targets) {
-                let m = beliefs.marginal(jt, t);
+            // One target: the cheaper of the tree and pruned elimination; several: one pass.
+            let marginals: Vec<Vec<f64>> = match targets[..] {
+                [t] => vec![jt.posterior(&evidence, t)?],
+                _ => {
+                    let beliefs = jt.query_targets(&evidence, &targets)?;
+                    targets.iter().map(|&t| beliefs.marginal(jt, t)).collect()
+                }
+            };
+            for ((&t, name), m) in targets.iter().zip(&self.targets).zip(marginals) {
                 let cells: Map<String, Value> = net.vars[t]
                     .states
                     .iter()

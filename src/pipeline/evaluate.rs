@@ -268,10 +268,7 @@ fn posteriors(
 ) -> Result<Vec<Vec<f64>>, QueryError> {
     evidence
         .par_iter()
-        .map(|e| {
-            let b = tree.query_targets(e, &[target])?;
-            Ok(b.marginal(tree, target))
-        })
+        .map(|e| Ok(tree.posterior(e, target)?))
         .collect()
 }
 

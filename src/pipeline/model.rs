@@ -362,8 +362,7 @@ impl PipelineModel {
         target: usize,
     ) -> Result<Vec<f64>, QueryError> {
         let rt = self.runtime();
-        let beliefs = rt.tree.query_targets(evidence, &[target])?;
-        Ok(beliefs.marginal(&rt.tree, target))
+        Ok(rt.tree.posterior(evidence, target)?)
     }
 
     /// The posterior of every stream given the evidence, from one junction-tree propagation

@@ -233,9 +233,7 @@ fn query_divergence(
             .iter()
             .map(|&s| (of[s], Evidence::Hard(truth.states[of[s]][*row] as usize)))
             .collect();
-        let p = tree
-            .query_targets(&true_evidence, &[of[*target]])?
-            .marginal(&tree, of[*target]);
+        let p = tree.posterior(&true_evidence, of[*target])?;
         let evidence: Vec<(usize, Evidence)> = ours[q]
             .iter()
             .filter(|(s, _)| given.contains(s))
