@@ -13,11 +13,14 @@ for h in 0 1 2 3 4; do
   PYTHONHASHSEED=$h "$py" bench/pgmpy_hc.py "$out" 5000 0
   echo "  pgmpy SHD to truth: $("$bin" bn shd --bif "$out/alarm_true.bif" --bif "$out/pgmpy_hc.bif")"
 done
-for r in 0 10; do
+for cr in "1 0" "1 2" "2 2"; do
+  set -- $cr
   for s in 0 1 2 3 4 5 6 7 8 9; do
-    "$bin" bn learn --csv "$out/alarm_5000.csv" --restarts $r --seed $s --json --out "$out/ours.bif" \
-      | python3 -c "import json,sys; d=json.load(sys.stdin); print('latentbn restarts=$r seed=$s', d['score'], d['seconds'], end=' ')"
-    echo "SHD $("$bin" bn shd --bif "$out/alarm_true.bif" --bif "$out/ours.bif")"
+    # wall: the whole process (read the CSV, learn, write the BIF)
+    /usr/bin/time -f %e -o "$out/wall" "$bin" bn learn --csv "$out/alarm_5000.csv" --chains $1 \
+      --restarts $2 --seed $s --json --out "$out/ours.bif" > "$out/learn.json"
+    python3 -c "import json; d=json.load(open('$out/learn.json')); print('latentbn chains=$1 restarts=$2 seed=$s', d['score'], d['seconds'], end=' ')"
+    echo "wall $(cat "$out/wall") SHD $("$bin" bn shd --bif "$out/alarm_true.bif" --bif "$out/ours.bif")"
   done
 done
 echo "# junction tree vs VariableElimination, 100 random queries with 3 observed variables"

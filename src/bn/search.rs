@@ -1,6 +1,7 @@
 //! Score-based structure search: greedy hill climbing with a tabu list (as pgmpy's
-//! `HillClimbSearch`), random restarts, and the constraints users need (maximum number of
-//! parents, forbidden edges, required edges, a starting DAG).
+//! `HillClimbSearch`), random restarts, independent chains run in parallel (the best kept), and
+//! the constraints users need (maximum number of parents, forbidden edges, required edges, a
+//! starting DAG).
 //!
 //! Each step evaluates every legal single-edge addition, removal and reversal and takes the best
 //! if it improves the score by more than `epsilon`. Scores are decomposable, so a move changes
@@ -38,12 +39,16 @@ pub struct SearchOptions {
     /// Random restarts after the first climb: each perturbs the best DAG found by random moves
     /// and climbs again.
     pub restarts: usize,
+    /// Independent searches run in parallel, each with its own tie-break order and restarts
+    /// (chain c is seeded from `seed` and c; chain 0 is the search `chains = 1` runs); the best
+    /// DAG found by any is kept.
+    pub chains: usize,
     /// Seed of tie-breaking between equally good moves and of the restarts.
     pub seed: u64,
 }
 
 impl SearchOptions {
-    /// Defaults for `score`: no parent limit, tabu 100, epsilon 1e-4, no restarts.
+    /// Defaults for `score`: no parent limit, tabu 100, epsilon 1e-4, no restarts, one chain.
     pub fn new(score: Score) -> Self {
         Self {
             score,
@@ -55,6 +60,7 @@ impl SearchOptions {
             whitelist: Vec::new(),
             start: None,
             restarts: 0,
+            chains: 1,
             seed: 0,
         }
     }
@@ -451,25 +457,53 @@ pub fn hill_climb(data: &DiscreteData, opts: &SearchOptions) -> Result<SearchRes
     if let Some(v) = (0..n).find(|&v| start[v].len() > c.max_parents) {
         return Err(SearchError::TooManyRequired(name(v)));
     }
+    let results: Vec<SearchResult> = (0..opts.chains.max(1) as u64)
+        .into_par_iter()
+        .map(|k| {
+            let seed = opts
+                .seed
+                .wrapping_add(k.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            climb_with_restarts(data, start.clone(), &c, opts, seed)
+        })
+        .collect();
+    let scored: usize = results.iter().map(|r| r.families_scored).sum();
+    let mut best = results
+        .into_iter()
+        .reduce(|a, b| if b.score > a.score { b } else { a })
+        .expect("at least one chain");
+    best.families_scored = scored;
+    Ok(best)
+}
+
+/// One chain: a climb from `start`, then `opts.restarts` climbs from perturbations of the best
+/// DAG so far, ties broken and perturbations drawn from `seed`.
+fn climb_with_restarts(
+    data: &DiscreteData,
+    start: Vec<Vec<usize>>,
+    c: &Constraints,
+    opts: &SearchOptions,
+    seed: u64,
+) -> SearchResult {
+    let n = data.vars.len();
     let mut cache = Cache {
         data,
         score: opts.score,
         map: HashMap::new(),
     };
-    let mut rng = StdRng::seed_from_u64(opts.seed);
+    let mut rng = StdRng::seed_from_u64(seed);
     let priority = Priority::new(n, &mut rng);
-    let (mut best, mut best_score, mut best_steps) = climb(&mut cache, start, &c, opts, &priority);
+    let (mut best, mut best_score, mut best_steps) = climb(&mut cache, start, c, opts, &priority);
     for _ in 0..opts.restarts {
         // Perturb: a handful of random legal moves from the best DAG.
         let mut p = best.clone();
         for _ in 0..(n / 2).max(3) {
-            let moves = legal_moves(&p, &c);
+            let moves = legal_moves(&p, c);
             if moves.is_empty() {
                 break;
             }
             apply(&mut p, moves[rng.random_range(0..moves.len())]);
         }
-        let (q, s, steps) = climb(&mut cache, p, &c, opts, &priority);
+        let (q, s, steps) = climb(&mut cache, p, c, opts, &priority);
         if s > best_score {
             (best, best_score, best_steps) = (q, s, steps);
         }
@@ -477,12 +511,12 @@ pub fn hill_climb(data: &DiscreteData, opts: &SearchOptions) -> Result<SearchRes
     for p in &mut best {
         p.sort_unstable();
     }
-    Ok(SearchResult {
+    SearchResult {
         parents: best,
         score: best_score,
         steps: best_steps,
         families_scored: cache.map.len(),
-    })
+    }
 }
 
 #[cfg(test)]
@@ -533,5 +567,23 @@ mod tests {
 
         o.whitelist = vec![(0, 1)];
         assert!(matches!(hill_climb(&d, &o), Err(SearchError::Conflict(..))));
+    }
+
+    /// Chain 0 is the one-chain search; more chains can only find a better DAG, and the result
+    /// does not depend on how the chains were scheduled.
+    #[test]
+    fn parallel_chains_keep_the_best_and_are_deterministic() {
+        let d = chain();
+        let mut o = SearchOptions::new(Score::Bic);
+        o.restarts = 1;
+        o.seed = 7;
+        let one = hill_climb(&d, &o).unwrap();
+        o.chains = 4;
+        let four = hill_climb(&d, &o).unwrap();
+        assert!(four.score >= one.score);
+        let again = hill_climb(&d, &o).unwrap();
+        assert_eq!(four.parents, again.parents);
+        assert_eq!(four.score, again.score);
+        assert!((four.score - Score::Bic.dag(&d, &four.parents)).abs() < 1e-9);
     }
 }

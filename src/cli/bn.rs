@@ -106,6 +106,9 @@ pub struct SearchArgs {
     /// Restarts from the best DAG, perturbed.
     #[arg(long, value_name = "R", default_value_t = 2)]
     restarts: usize,
+    /// Parallel searches, each with own tie-breaks; best kept.
+    #[arg(long, value_name = "C", default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=64))]
+    chains: u64,
     /// Seed of tie-breaks, restarts and resampling.
     #[arg(long, value_name = "S", default_value_t = 0)]
     seed: u64,
@@ -126,6 +129,7 @@ impl SearchArgs {
         opts.max_parents = self.max_parents;
         opts.tabu = self.tabu;
         opts.restarts = self.restarts;
+        opts.chains = self.chains as usize;
         opts.seed = self.seed;
         if let Some(p) = &self.blacklist {
             opts.blacklist = read_edges(p, &data)?;
@@ -147,7 +151,7 @@ pub struct LearnArgs {
     /// CPTs: maximum likelihood or BDeu posterior mean (ess 5).
     #[arg(long, value_enum, default_value = "bayes")]
     params: ParamsName,
-    /// Most EM iterations for the CPTs when the data hold soft evidence.
+    /// Most EM iterations for CPTs of soft-evidence data.
     #[arg(long, value_name = "N", default_value_t = 100)]
     em_iters: usize,
     /// Where to write the learned network (BIF).
