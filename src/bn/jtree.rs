@@ -669,7 +669,7 @@ impl JunctionTree {
     /// pass of [`Self::query_targets`], or variable elimination on the part of the network the
     /// query depends on (barren variables and evidence the target is separated from left out;
     /// `bn::elimination`). Costs are counted in table entries: the subtree's clique tables
-    /// against the CPT entries elimination copies, the tables it multiplies and
+    /// against the CPT entries elimination reads, the tables it multiplies and
     /// [`TABLE_SETUP`] per table. On networks with a large clique that most queries cross
     /// (andes) elimination wins; on small trees (alarm) the subtree pass mostly does. Evidence the target is separated from is not propagated,
     /// so an impossible combination of it goes unnoticed on the elimination path.
@@ -692,20 +692,20 @@ impl JunctionTree {
             .filter(|&c| inside[c])
             .map(|c| self.cliques[c].potential.len() as f64)
             .sum();
-        // Planning copies the relevant CPTs into tables of their own: where the subtree's
+        // Elimination reads the relevant CPTs and sets up a table for each: where the subtree's
         // tables cost no more than that, the tree is cheaper before any plan is made.
         let keep = ancestral_set(&self.net, evidence.iter().map(|(v, _)| *v).chain([target]));
-        let (mut copied, mut tables) = (0.0, 0.0);
+        let (mut cpt_entries, mut tables) = (0.0, 0.0);
         for v in (0..keep.len()).filter(|&v| keep[v]) {
-            copied += self.net.cpts[v].len() as f64;
+            cpt_entries += self.net.cpts[v].len() as f64;
             tables += 1.0;
         }
-        if copied + TABLE_SETUP * (tables - evidence.len() as f64) >= tree_cost {
+        if cpt_entries + TABLE_SETUP * (tables - evidence.len() as f64) >= tree_cost {
             return by_tree();
         }
         let plan = Plan::new(&self.net, &keep, evidence, target);
         let setup = TABLE_SETUP * plan.n_factors() as f64;
-        if plan.cost() + copied + setup < tree_cost {
+        if plan.cost() + cpt_entries + setup < tree_cost {
             plan.run(&self.cards)
         } else {
             by_tree()
