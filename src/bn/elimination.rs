@@ -19,6 +19,7 @@
 
 use crate::bn::Network;
 use crate::bn::jtree::{Evidence, InferenceError};
+use crate::bn::layout::{Offsets, strides};
 use std::borrow::Cow;
 
 /// A table over `vars` (in this order, the last fastest); a CPT no evidence restricts is
@@ -33,10 +34,7 @@ struct Factor<'a> {
 impl<'a> Factor<'a> {
     /// Stride of each variable of `scope` in this table, 0 for one it does not hold.
     fn strides_over(&self, scope: &[usize]) -> Vec<usize> {
-        let mut own = vec![1usize; self.vars.len()];
-        for i in (0..self.vars.len().saturating_sub(1)).rev() {
-            own[i] = own[i + 1] * self.cards[i + 1];
-        }
+        let own = strides(&self.cards);
         scope
             .iter()
             .map(|v| self.vars.iter().position(|x| x == v).map_or(0, |i| own[i]))
@@ -56,10 +54,7 @@ impl<'a> Factor<'a> {
                 values: Cow::Borrowed(table),
             };
         }
-        let mut stride = vec![1usize; fam.len()];
-        for i in (0..fam.len() - 1).rev() {
-            stride[i] = stride[i + 1] * all_cards[i + 1];
-        }
+        let stride = strides(&all_cards);
         let mut base = 0;
         let (mut vars, mut cards, mut steps) = (Vec::new(), Vec::new(), Vec::new());
         for (i, &x) in fam.iter().enumerate() {
@@ -72,22 +67,9 @@ impl<'a> Factor<'a> {
                 }
             }
         }
-        let size: usize = cards.iter().product();
-        let mut values = Vec::with_capacity(size);
-        let mut idx = vec![0usize; vars.len()];
-        let mut off = base;
-        for _ in 0..size {
-            values.push(table[off]);
-            for d in (0..vars.len()).rev() {
-                idx[d] += 1;
-                off += steps[d];
-                if idx[d] < cards[d] {
-                    break;
-                }
-                off -= steps[d] * cards[d];
-                idx[d] = 0;
-            }
-        }
+        let values = Offsets::new(&cards, steps, base)
+            .map(|o| table[o])
+            .collect();
         Factor {
             vars,
             cards,
@@ -114,7 +96,6 @@ fn combine(
 ) -> Factor<'static> {
     let keep_cards: Vec<usize> = keep.iter().map(|&v| cards[v]).collect();
     let size: usize = keep_cards.iter().product();
-    let steps: Vec<Vec<usize>> = factors.iter().map(|f| f.strides_over(keep)).collect();
     let (r, elim_steps): (usize, Vec<usize>) = match elim {
         Some(e) => (
             cards[e],
@@ -123,10 +104,16 @@ fn combine(
         None => (1, vec![0; factors.len()]),
     };
     let tables: Vec<&[f64]> = factors.iter().map(|f| &*f.values).collect();
-    let mut values = vec![0.0; size];
-    let mut idx = vec![0usize; keep.len()];
+    let mut walks: Vec<Offsets> = factors
+        .iter()
+        .map(|f| Offsets::new(&keep_cards, f.strides_over(keep), 0))
+        .collect();
     let mut off = vec![0usize; factors.len()];
+    let mut values = vec![0.0; size];
     for out in values.iter_mut() {
+        for (o, w) in off.iter_mut().zip(&mut walks) {
+            *o = w.next().expect("one offset per entry");
+        }
         let mut acc = 0.0;
         for s in 0..r {
             let mut p = 1.0;
@@ -136,19 +123,6 @@ fn combine(
             acc += p;
         }
         *out = acc;
-        for d in (0..keep.len()).rev() {
-            idx[d] += 1;
-            for (o, st) in off.iter_mut().zip(&steps) {
-                *o += st[d];
-            }
-            if idx[d] < keep_cards[d] {
-                break;
-            }
-            for (o, st) in off.iter_mut().zip(&steps) {
-                *o -= st[d] * keep_cards[d];
-            }
-            idx[d] = 0;
-        }
     }
     Factor {
         vars: keep.to_vec(),
@@ -172,6 +146,8 @@ pub(crate) fn ancestral_set(net: &Network, vars: impl IntoIterator<Item = usize>
 
 /// The relevant tables of one query and the order that eliminates them.
 pub(crate) struct Plan<'a> {
+    /// Number of states of every variable of the network.
+    cards: &'a [usize],
     target: usize,
     factors: Vec<Factor<'a>>,
     /// Variables to sum out, in elimination order.
@@ -181,17 +157,17 @@ pub(crate) struct Plan<'a> {
 }
 
 impl<'a> Plan<'a> {
-    /// Plans p(target | evidence) in `net` over `keep`, the [`ancestral_set`] of the target and
-    /// the evidence. Evidence is hard or virtual (no fixed-marginal), checked by the caller, at
-    /// most one entry per variable.
+    /// Plans p(target | evidence) in `net`, whose variables have `cards` states, over `keep`,
+    /// the [`ancestral_set`] of the target and the evidence. Evidence is hard or virtual (no
+    /// fixed-marginal), checked by the caller, at most one entry per variable.
     pub(crate) fn new(
         net: &'a Network,
+        cards: &'a [usize],
         keep: &[bool],
         evidence: &[(usize, Evidence)],
         target: usize,
     ) -> Self {
         let n = net.vars.len();
-        let cards: Vec<usize> = net.vars.iter().map(|v| v.card()).collect();
         // Hard evidence off the target is sliced away; virtual evidence (and evidence on the
         // target itself) becomes a table of its own.
         let mut hard = vec![None; n];
@@ -243,8 +219,9 @@ impl<'a> Plan<'a> {
             .zip(used)
             .filter_map(|(f, u)| u.then_some(f))
             .collect();
-        let (order, cost) = greedy_order(&factors, &reached, &cards, target);
+        let (order, cost) = greedy_order(&factors, &reached, cards, target);
         Self {
+            cards,
             target,
             factors,
             order,
@@ -263,7 +240,8 @@ impl<'a> Plan<'a> {
     }
 
     /// Eliminates and returns the normalised posterior of the target.
-    pub(crate) fn run(self, cards: &[usize]) -> Result<Vec<f64>, InferenceError> {
+    pub(crate) fn run(self) -> Result<Vec<f64>, InferenceError> {
+        let cards = self.cards;
         let n = cards.len();
         let mut rank = vec![usize::MAX; n];
         for (i, &v) in self.order.iter().enumerate() {
@@ -409,9 +387,14 @@ mod tests {
     use crate::bn::bif::parse_bif;
     use crate::bn::jtree::JunctionTree;
 
-    fn plan<'a>(net: &'a Network, ev: &[(usize, Evidence)], t: usize) -> Plan<'a> {
+    fn plan<'a>(
+        net: &'a Network,
+        cards: &'a [usize],
+        ev: &[(usize, Evidence)],
+        t: usize,
+    ) -> Plan<'a> {
         let keep = ancestral_set(net, ev.iter().map(|(v, _)| *v).chain([t]));
-        Plan::new(net, &keep, ev, t)
+        Plan::new(net, cards, &keep, ev, t)
     }
 
     /// a → b → c, a → d, with evidence below, above and beside the target.
@@ -445,7 +428,7 @@ mod tests {
                     continue;
                 }
                 let want = jt.query(ev).unwrap().marginal(&jt, t);
-                let got = plan(&net, ev, t).run(&cards).unwrap();
+                let got = plan(&net, &cards, ev, t).run().unwrap();
                 for k in 0..want.len() {
                     assert!(
                         (got[k] - want[k]).abs() < 1e-14,
@@ -489,7 +472,7 @@ mod tests {
                 let t = vars[hard + 1];
                 let Ok(beliefs) = jt.query(&ev) else { continue };
                 let want = beliefs.marginal(&jt, t);
-                let got = plan(&net, &ev, t).run(&cards).unwrap();
+                let got = plan(&net, &cards, &ev, t).run().unwrap();
                 for k in 0..want.len() {
                     assert!((got[k] - want[k]).abs() < 1e-12, "{name} {ev:?} t{t}");
                 }
@@ -502,12 +485,13 @@ mod tests {
     #[test]
     fn barren_and_separated_variables_are_left_out() {
         let net = parse_bif(NET, "t.bif").unwrap();
+        let cards: Vec<usize> = net.vars.iter().map(|v| v.card()).collect();
         // p(d): b and c are barren, only a is summed out, over one 2 × 2 table.
-        let p = plan(&net, &[], 3);
+        let p = plan(&net, &cards, &[], 3);
         assert_eq!(p.order, vec![0]);
         assert_eq!(p.cost, 4.0);
         // p(c | b = x): a and d are separated by b.
-        let p = plan(&net, &[(1, Evidence::Hard(0))], 2);
+        let p = plan(&net, &cards, &[(1, Evidence::Hard(0))], 2);
         assert!(p.order.is_empty());
         assert_eq!(p.factors.len(), 1);
     }
@@ -521,9 +505,9 @@ mod tests {
         let cards: Vec<usize> = net.vars.iter().map(|v| v.card()).collect();
         // p(c | b = x) reads only c's table: the impossibility of b = x lies in the part that
         // b separates from c, which is not propagated.
-        let r = plan(&net, &[(1, Evidence::Hard(0))], 2).run(&cards);
+        let r = plan(&net, &cards, &[(1, Evidence::Hard(0))], 2).run();
         assert_eq!(r, Ok(vec![0.9, 0.1]));
-        let r = plan(&net, &[(1, Evidence::Hard(0))], 3).run(&cards);
+        let r = plan(&net, &cards, &[(1, Evidence::Hard(0))], 3).run();
         assert_eq!(r, Err(InferenceError::Impossible));
     }
 }

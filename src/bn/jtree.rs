@@ -18,6 +18,7 @@
 
 use crate::bn::Network;
 use crate::bn::elimination::{Plan, ancestral_set};
+use crate::bn::layout::{Offsets, strides};
 
 /// One piece of evidence on a variable.
 #[derive(Clone, Debug, PartialEq)]
@@ -226,19 +227,9 @@ fn eliminate(adj: &[Vec<bool>], cards: &[usize], by_weight: bool) -> Vec<Vec<usi
     cliques
 }
 
-/// Strides of a table over `cards`, the last variable fastest.
-fn strides(cards: &[usize]) -> Vec<usize> {
-    let mut s = vec![1; cards.len()];
-    for i in (0..cards.len().saturating_sub(1)).rev() {
-        s[i] = s[i + 1] * cards[i + 1];
-    }
-    s
-}
-
 /// For each entry of a table over (vars, cards), the index of the entry of a table over the
 /// sub-list `sub` (in its own order) that it projects to.
 fn projection(vars: &[usize], cards: &[usize], sub: &[usize]) -> Vec<u32> {
-    let size: usize = cards.iter().product();
     let sub_cards: Vec<usize> = sub
         .iter()
         .map(|v| cards[vars.iter().position(|x| x == v).expect("sub-list")])
@@ -253,23 +244,7 @@ fn projection(vars: &[usize], cards: &[usize], sub: &[usize]) -> Vec<u32> {
                 .map_or(0, |i| sub_strides[i])
         })
         .collect();
-    let mut map = Vec::with_capacity(size);
-    let mut idx = vec![0usize; vars.len()];
-    let mut pos = 0usize;
-    for _ in 0..size {
-        map.push(pos as u32);
-        // Odometer increment, last variable fastest.
-        for d in (0..vars.len()).rev() {
-            idx[d] += 1;
-            pos += step[d];
-            if idx[d] < cards[d] {
-                break;
-            }
-            pos -= step[d] * cards[d];
-            idx[d] = 0;
-        }
-    }
-    map
+    Offsets::new(cards, step, 0).map(|k| k as u32).collect()
 }
 
 impl JunctionTree {
@@ -703,10 +678,10 @@ impl JunctionTree {
         if cpt_entries + TABLE_SETUP * (tables - evidence.len() as f64) >= tree_cost {
             return by_tree();
         }
-        let plan = Plan::new(&self.net, &keep, evidence, target);
+        let plan = Plan::new(&self.net, &self.cards, &keep, evidence, target);
         let setup = TABLE_SETUP * plan.n_factors() as f64;
         if plan.cost() + cpt_entries + setup < tree_cost {
-            plan.run(&self.cards)
+            plan.run()
         } else {
             by_tree()
         }

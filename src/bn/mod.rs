@@ -10,6 +10,7 @@ pub mod elimination;
 pub mod estimate;
 pub mod exact;
 pub mod jtree;
+mod layout;
 pub mod network;
 pub mod query;
 pub mod score;
