@@ -13,6 +13,7 @@
 
 use crate::bn::Network;
 use crate::bn::bif::{parse_bif, to_bif};
+use crate::bn::network::state_lookup;
 use crate::fsutil::write_atomic;
 use crate::grid::{self, Header};
 use serde::{Deserialize, Serialize};
@@ -266,12 +267,7 @@ impl Dataset {
                     StreamValues::Continuous(data)
                 }
                 StreamKind::Discrete => {
-                    let states: HashMap<&str, u32> = s
-                        .states
-                        .iter()
-                        .enumerate()
-                        .map(|(k, v)| (v.as_str(), k as u32))
-                        .collect();
+                    let states = state_lookup(&s.states);
                     let mut data = Vec::with_capacity(rows);
                     for (line, cells) in &grid.rows {
                         let cell = &cells[idx[0]];
@@ -469,12 +465,7 @@ fn load_truth(
                 file: csv_file.clone(),
                 message: format!("no column for stream '{}'", v.name),
             })?;
-        let index: HashMap<&str, u32> = v
-            .states
-            .iter()
-            .enumerate()
-            .map(|(k, s)| (s.as_str(), k as u32))
-            .collect();
+        let index = state_lookup(&v.states);
         let mut column = Vec::with_capacity(rows);
         for (line, cells) in &grid.rows {
             let Some(&k) = index.get(cells[col].as_str()) else {

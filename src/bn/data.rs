@@ -11,9 +11,8 @@
 //! marks it (published networks have state names such as `>=7.5`); a state name may not start
 //! with `~`, and inside a soft cell may not contain `=` or `|`.
 
-use super::network::Variable;
+use super::network::{Variable, state_lookup};
 use crate::grid::{Grid, GridError, Header, parse_grid, read_text};
-use std::collections::HashMap;
 use std::path::Path;
 
 /// Samples of discrete variables, stored column by column as state indices, with optional row
@@ -223,12 +222,7 @@ impl DiscreteData {
         let mut soft = Vec::with_capacity(vars.len());
         for (v, &j) in vars.iter().zip(cols) {
             let r = v.card();
-            let index: HashMap<&str, u32> = v
-                .states
-                .iter()
-                .enumerate()
-                .map(|(k, s)| (s.as_str(), k as u32))
-                .collect();
+            let index = state_lookup(&v.states);
             let unknown = |line: usize, state: &str| DataError::UnknownState {
                 file: file.into(),
                 line,

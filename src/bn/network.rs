@@ -15,6 +15,15 @@ impl Variable {
     }
 }
 
+/// Each state name's index in `states`, for reading cells.
+pub fn state_lookup(states: &[String]) -> std::collections::HashMap<&str, u32> {
+    states
+        .iter()
+        .enumerate()
+        .map(|(k, s)| (s.as_str(), k as u32))
+        .collect()
+}
+
 /// A DAG over `vars` with one CPT per variable.
 ///
 /// `cpts[v]` is a flat table of q_v × r_v probabilities: row j is the parent configuration with
