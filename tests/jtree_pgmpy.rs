@@ -82,7 +82,7 @@ fn evidence_probability_equals_enumeration_on_sachs() {
     let jt = JunctionTree::new(&net);
     let evidence = [(0usize, 2usize), (3, 2), (5, 0)];
     let (mut z, mut ze) = (0.0, 0.0);
-    crate::common::enumerate(&net, |x, p| {
+    net.for_each_joint(|x, p| {
         z += p;
         if evidence.iter().all(|&(v, k)| x[v] == k) {
             ze += p;

@@ -139,7 +139,7 @@ proptest! {
         let (a, b) = (0, n - 1);
         let mut pair = vec![0.0; net.vars[a].card() * net.vars[b].card()];
         let mut z = 0.0;
-        crate::common::enumerate(&net, |x, p| {
+        net.for_each_joint(|x, p| {
             let w = p * likelihood(&ev, x);
             z += w;
             for v in 0..n {

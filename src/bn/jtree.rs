@@ -842,26 +842,9 @@ mod tests {
         evidence: &[(usize, Evidence)],
         target: usize,
     ) -> (Vec<f64>, f64) {
-        let n = net.vars.len();
-        let cards: Vec<usize> = net.vars.iter().map(|v| v.card()).collect();
-        let total: usize = cards.iter().product();
-        let mut out = vec![0.0; cards[target]];
+        let mut out = vec![0.0; net.vars[target].card()];
         let mut z = 0.0;
-        let mut x = vec![0usize; n];
-        for idx in 0..total {
-            let mut rem = idx;
-            for v in (0..n).rev() {
-                x[v] = rem % cards[v];
-                rem /= cards[v];
-            }
-            let mut p = 1.0;
-            for v in 0..n {
-                let mut j = 0;
-                for &q in &net.parents[v] {
-                    j = j * cards[q] + x[q];
-                }
-                p *= net.cpts[v][j * cards[v] + x[v]];
-            }
+        net.for_each_joint(|x, mut p| {
             for (v, ev) in evidence {
                 p *= match ev {
                     Evidence::Hard(k) => (x[*v] == *k) as u8 as f64,
@@ -871,7 +854,7 @@ mod tests {
             }
             out[x[target]] += p;
             z += p;
-        }
+        });
         out.iter_mut().for_each(|v| *v /= z);
         (out, z)
     }

@@ -41,6 +41,29 @@ pub struct Network {
 pub const ROW_SUM_TOLERANCE: f64 = 1e-3;
 
 impl Network {
+    /// Every full assignment of the variables (the last variable fastest), handed to `visit`
+    /// with its joint probability: Π cards assignments, for checking small networks by brute
+    /// force.
+    pub fn for_each_joint(&self, mut visit: impl FnMut(&[usize], f64)) {
+        let n = self.vars.len();
+        let cards: Vec<usize> = self.vars.iter().map(|v| v.card()).collect();
+        let total: usize = cards.iter().product();
+        let mut x = vec![0usize; n];
+        for idx in 0..total {
+            let mut rem = idx;
+            for v in (0..n).rev() {
+                x[v] = rem % cards[v];
+                rem /= cards[v];
+            }
+            let mut p = 1.0;
+            for v in 0..n {
+                let j = self.parents[v].iter().fold(0, |j, &q| j * cards[q] + x[q]);
+                p *= self.cpts[v][j * cards[v] + x[v]];
+            }
+            visit(&x, p);
+        }
+    }
+
     /// Index of the variable called `name`.
     pub fn index_of(&self, name: &str) -> Option<usize> {
         self.vars.iter().position(|v| v.name == name)

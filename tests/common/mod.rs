@@ -5,7 +5,6 @@ mod small_run;
 
 pub use small_run::{SMALL, small_config, small_run, small_world};
 
-use latentbn::bn::Network;
 use std::path::PathBuf;
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -75,27 +74,4 @@ pub fn refused(out: &Output, needle: &str) -> String {
     assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
     assert!(err.contains(needle), "'{err}' lacks '{needle}'");
     err
-}
-
-/// Unnormalised joint mass of every full assignment of `net` that is consistent with `weight`
-/// (a per-assignment factor, e.g. evidence likelihoods), handed to `visit` with the assignment.
-/// Enumerates Π cards states: for small networks only.
-pub fn enumerate(net: &Network, mut visit: impl FnMut(&[usize], f64)) {
-    let n = net.vars.len();
-    let cards: Vec<usize> = net.vars.iter().map(|v| v.card()).collect();
-    let total: usize = cards.iter().product();
-    let mut x = vec![0usize; n];
-    for idx in 0..total {
-        let mut rem = idx;
-        for v in (0..n).rev() {
-            x[v] = rem % cards[v];
-            rem /= cards[v];
-        }
-        let mut p = 1.0;
-        for v in 0..n {
-            let j = net.parents[v].iter().fold(0, |j, &q| j * cards[q] + x[q]);
-            p *= net.cpts[v][j * cards[v] + x[v]];
-        }
-        visit(&x, p);
-    }
 }
