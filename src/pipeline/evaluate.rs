@@ -295,17 +295,21 @@ fn classify(
     let truth: Vec<usize> = test.iter().map(|&r| labels[r] as usize).collect();
     let classes = specs[target].states.clone();
     let RowEvidence { hard, soft } = row_evidence(model, data, test, &evidence)?;
-    let judge = |net: &Network, e: &[Vec<(usize, Evidence)>]| -> Result<Confusion, QueryError> {
-        let p = posteriors(&JunctionTree::new(net), e, target)?;
-        Ok(Confusion::of_posteriors(&truth, &p, classes.len()))
-    };
-    let network = judge(&model.network, &hard)?;
-    let network_soft = judge(&model.network, &soft)?;
+    let judge =
+        |tree: &JunctionTree, e: &[Vec<(usize, Evidence)>]| -> Result<Confusion, QueryError> {
+            let p = posteriors(tree, e, target)?;
+            Ok(Confusion::of_posteriors(&truth, &p, classes.len()))
+        };
+    let network = judge(model.junction_tree(), &hard)?;
+    let network_soft = judge(model.junction_tree(), &soft)?;
     let estimator = Estimator::Bdeu(model.config.bn.parameter_ess);
     let truth_parents = true_parents(model, data);
     let true_structure = truth_parents
         .as_ref()
-        .map(|ps| judge(&fit_parameters(train, ps, estimator, "truth"), &hard))
+        .map(|ps| {
+            let net = fit_parameters(train, ps, estimator, "truth");
+            judge(&JunctionTree::new(&net), &hard)
+        })
         .transpose()?;
     let variants = variants(model, train)?
         .into_iter()
@@ -321,7 +325,7 @@ fn classify(
                 target_neighbours: names(neighbours),
                 edges: net.parents.iter().map(Vec::len).sum(),
                 shd: truth_parents.as_ref().map(|t| shd(&net.parents, t)),
-                confusion: judge(&net, &hard)?,
+                confusion: judge(&JunctionTree::new(&net), &hard)?,
             })
         })
         .collect::<Result<_, QueryError>>()?;

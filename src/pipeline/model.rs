@@ -288,6 +288,11 @@ impl PipelineModel {
         Ok(())
     }
 
+    /// The network's compiled junction tree.
+    pub(crate) fn junction_tree(&self) -> &JunctionTree {
+        &self.runtime().tree
+    }
+
     fn runtime(&self) -> &Runtime {
         self.runtime
             .as_ref()
