@@ -70,7 +70,6 @@ struct Edge {
 /// A compiled junction tree of a network.
 #[derive(Clone, Debug)]
 pub struct JunctionTree {
-    names: Vec<String>,
     cards: Vec<usize>,
     cliques: Vec<Clique>,
     /// Edges in collect order (children before parents).
@@ -91,7 +90,8 @@ pub struct JunctionTree {
     prior_tables: Tables,
     /// … and separator marginals, per edge.
     prior_seps: Vec<Vec<f64>>,
-    /// The network itself, for variable elimination on a query's relevant part.
+    /// The network itself: its names for messages, its CPTs for variable elimination on a
+    /// query's relevant part.
     net: Network,
 }
 
@@ -403,7 +403,6 @@ impl JunctionTree {
             })
             .collect();
         let mut jt = Self {
-            names: net.vars.iter().map(|v| v.name.clone()).collect(),
             cards,
             cliques,
             edges,
@@ -446,7 +445,7 @@ impl JunctionTree {
 
     fn check(&self, var: usize, ev: &Evidence) -> Result<(), InferenceError> {
         let bad = |message: String| InferenceError::BadEvidence {
-            var: self.names[var].clone(),
+            var: self.net.vars[var].name.clone(),
             message,
         };
         let r = self.cards[var];
@@ -646,8 +645,9 @@ impl JunctionTree {
     /// `bn::elimination`). Costs are counted in table entries: the subtree's clique tables
     /// against the CPT entries elimination reads, the tables it multiplies and
     /// [`TABLE_SETUP`] per table. On networks with a large clique that most queries cross
-    /// (andes) elimination wins; on small trees (alarm) the subtree pass mostly does. Evidence the target is separated from is not propagated,
-    /// so an impossible combination of it goes unnoticed on the elimination path.
+    /// (andes) elimination wins; on small trees (alarm) the subtree pass mostly does. Evidence
+    /// the target is separated from is not propagated, so an impossible combination of it goes
+    /// unnoticed on the elimination path.
     pub fn posterior(
         &self,
         evidence: &[(usize, Evidence)],
@@ -721,7 +721,9 @@ impl JunctionTree {
                 let l = &mut lik[base + i].1;
                 for k in 0..q.len() {
                     if q[k] > 0.0 && p[k] <= 0.0 {
-                        return Err(InferenceError::MarginalUnreachable(self.names[*v].clone()));
+                        return Err(InferenceError::MarginalUnreachable(
+                            self.net.vars[*v].name.clone(),
+                        ));
                     }
                     worst = worst.max((p[k] - q[k]).abs());
                     l[k] = if q[k] > 0.0 { l[k] * q[k] / p[k] } else { 0.0 };
