@@ -219,6 +219,26 @@ pub fn sum(xs: &[f64]) -> f64 {
     ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])) + rest
 }
 
+/// Σ a_i b_i with eight independent partial sums, as [`sum`]: the optimiser's vectors hold
+/// every latent coordinate, and one chain of additions made their dot products a tenth of a
+/// GP-LVM iteration on 14 000 rows.
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let rest: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for i in 0..8 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7])) + rest
+}
+
 /// Cholesky factor of a small dense symmetric matrix in place (`a` is Q×Q row-major; its lower
 /// triangle becomes L, the upper is left as it was), for the Q×Q covariances of the latent
 /// mixture that are factored per row and per component, where a faer matrix per call would
@@ -381,12 +401,16 @@ mod tests {
     }
 
     #[test]
-    fn partial_sums_add_up() {
+    fn partial_sums_and_dot_products_add_up() {
         let xs: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.37).sin()).collect();
         let plain: f64 = xs.iter().sum();
         assert!((sum(&xs) - plain).abs() < 1e-12);
         assert_eq!(sum(&[]), 0.0);
         assert_eq!(sum(&[2.5]), 2.5);
+        let ys: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.11).cos()).collect();
+        let plain: f64 = xs.iter().zip(&ys).map(|(x, y)| x * y).sum();
+        assert!((dot(&xs, &ys) - plain).abs() < 1e-12);
+        assert_eq!(dot(&[3.0], &[0.5]), 1.5);
     }
 
     #[test]

@@ -8,10 +8,32 @@ mod cli;
 #[global_allocator]
 static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+/// mimalloc's `mi_option_purge_delay` (the same index in the v2 and v3 `mimalloc.h`;
+/// libmimalloc-sys names no constant for it).
+const MI_OPTION_PURGE_DELAY: std::ffi::c_int = 15;
+
+unsafe extern "C" {
+    /// mimalloc's `mi_option_set`, exported by the allocator linked above.
+    fn mi_option_set(option: std::ffi::c_int, value: std::ffi::c_long);
+}
+
+/// Keeps freed memory for 10 s before returning it to the kernel. mimalloc's default (10 ms,
+/// times 10 for arenas) hands the ψ blocks of one bound evaluation back before the next one
+/// allocates them again, so each evaluation faulted fresh zeroed pages in: 10 400 page faults
+/// in 60 iterations of a 14 000-row stream against 580 with the delay (BENCHMARKS.md).
+/// A `MIMALLOC_PURGE_DELAY` in the environment is left to rule.
+fn keep_freed_memory() {
+    if std::env::var_os("MIMALLOC_PURGE_DELAY").is_none() {
+        // SAFETY: an option setter of the linked allocator, called with a valid option index.
+        unsafe { mi_option_set(MI_OPTION_PURGE_DELAY, 10_000) };
+    }
+}
+
 use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    keep_freed_memory();
     // latentbn chooses its own graphics adapter (figures prefer the software one); Mesa's
     // implicit device-select Vulkan layer would only connect to Wayland to rank devices and, on
     // a headless machine, print a libwayland warning on stderr. Set before any thread starts.

@@ -7,6 +7,7 @@
 //! trial points where the objective cannot be evaluated (a Cholesky failure is treated as +∞ and
 //! the step shortened). Accepted iterates never increase the objective.
 
+use crate::linalg::dot;
 use std::ops::ControlFlow;
 
 /// Stopping rules, with scipy's L-BFGS-B defaults as GPy uses them.
@@ -68,10 +69,6 @@ pub struct Minimum {
     pub iters: usize,
     pub evaluations: usize,
     pub stop: Stop,
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 fn max_abs(a: &[f64]) -> f64 {

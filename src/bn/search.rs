@@ -10,6 +10,10 @@
 //! search does not undo its recent steps; like pgmpy (and unlike bnlearn's `tabu`), no move that
 //! lowers the score is ever taken.
 //!
+//! Searches on data sets that differ only in some columns (the states' criterion of
+//! `pipeline::states` runs one per candidate discretisation of each stream) share their family
+//! scores through a [`FamilyMemo`]: a family is scored once per version of its members' columns.
+//!
 //! Whitelisted edges follow bnlearn: they are required — present from the start and never
 //! removed or reversed. Blacklisted edges are never added.
 
@@ -132,11 +136,60 @@ impl Priority {
     }
 }
 
-/// Family-score cache keyed by (child, sorted parents).
+/// Family scores kept across searches on data sets whose columns are versioned: the score of
+/// a family is stored under its child, its sorted parents and the version of each member's
+/// column, so a search on data whose columns carry the same versions reuses it. The caller
+/// keeps the versions honest: equal versions of a variable mean equal columns, and one memo
+/// serves one score.
+#[derive(Clone, Debug, Default)]
+pub struct FamilyMemo {
+    map: HashMap<Vec<u64>, f64>,
+}
+
+impl FamilyMemo {
+    /// The key of a family: child first, then the sorted parents, each packed with its column's
+    /// version.
+    fn key(child: usize, sorted_parents: &[usize], versions: &[u32]) -> Vec<u64> {
+        std::iter::once(child)
+            .chain(sorted_parents.iter().copied())
+            .map(|v| (v as u64) << 32 | u64::from(versions[v]))
+            .collect()
+    }
+
+    /// Family scores held.
+    pub fn len(&self) -> usize {
+        self.map.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.map.is_empty()
+    }
+
+    /// Adds the scores of `other` (a later search's new families).
+    pub fn absorb(&mut self, other: FamilyMemo) {
+        self.map.extend(other.map);
+    }
+}
+
+/// A search's shared scores: the memo and the versions of this data's columns.
+#[derive(Clone, Copy)]
+pub struct Shared<'a> {
+    pub memo: &'a FamilyMemo,
+    pub versions: &'a [u32],
+}
+
+/// A family: (child, sorted parents).
+type Family = (usize, Vec<usize>);
+
+/// A family's score, and whether this chain computed it (rather than read it from the memo).
+type Scored = (f64, bool);
+
+/// Family-score cache of one chain, backed by the shared memo.
 struct Cache<'a> {
     data: &'a DiscreteData,
     score: Score,
-    map: HashMap<(usize, Vec<usize>), f64>,
+    shared: Option<Shared<'a>>,
+    map: HashMap<Family, Scored>,
 }
 
 impl Cache<'_> {
@@ -146,20 +199,34 @@ impl Cache<'_> {
         (child, p)
     }
 
+    /// Whether the family is known, copying it from the shared memo when it is there.
+    fn known(&mut self, k: &(usize, Vec<usize>)) -> bool {
+        if self.map.contains_key(k) {
+            return true;
+        }
+        let held = self
+            .shared
+            .and_then(|s| s.memo.map.get(&FamilyMemo::key(k.0, &k.1, s.versions)));
+        if let Some(&v) = held {
+            self.map.insert(k.clone(), (v, false));
+        }
+        held.is_some()
+    }
+
     /// Scores every missing family in parallel.
     fn fill(&mut self, keys: Vec<(usize, Vec<usize>)>) {
         let missing: Vec<(usize, Vec<usize>)> = keys
             .into_iter()
-            .filter(|k| !self.map.contains_key(k))
             .collect::<HashSet<_>>()
             .into_iter()
+            .filter(|k| !self.known(k))
             .collect();
         let (data, score) = (self.data, self.score);
-        let scored: Vec<((usize, Vec<usize>), f64)> = missing
+        let scored: Vec<(Family, Scored)> = missing
             .into_par_iter()
             .map(|k| {
                 let s = score.family(data, k.0, &k.1);
-                (k, s)
+                (k, (s, true))
             })
             .collect();
         self.map.extend(scored);
@@ -170,21 +237,21 @@ impl Cache<'_> {
     /// u in pa.
     fn fill_column(&mut self, x: usize, pa: &[usize]) {
         let n = self.data.vars.len();
-        let adds: Vec<usize> = (0..n)
-            .filter(|&u| u != x && !pa.contains(&u))
-            .filter(|&u| {
-                let mut p = pa.to_vec();
-                p.push(u);
-                !self.map.contains_key(&Self::key(x, &p))
-            })
-            .collect();
+        let mut adds = Vec::new();
+        for u in (0..n).filter(|&u| u != x && !pa.contains(&u)) {
+            let mut p = pa.to_vec();
+            p.push(u);
+            if !self.known(&Self::key(x, &p)) {
+                adds.push(u);
+            }
+        }
         let mut fam: Vec<usize> = pa.to_vec();
         fam.push(x);
         if !adds.is_empty() && !self.data.any_soft(&fam) && !self.data.any_soft(&adds) {
             let (data, score) = (self.data, self.score);
             let (base, q) = data.configs(pa);
             let (r, total) = (data.vars[x].card(), data.total_weight());
-            let scored: Vec<((usize, Vec<usize>), f64)> = adds
+            let scored: Vec<(Family, Scored)> = adds
                 .into_par_iter()
                 .map(|u| {
                     let counts = data.counts_extended(x, &base, q, u);
@@ -192,7 +259,7 @@ impl Cache<'_> {
                     p.push(u);
                     (
                         Self::key(x, &p),
-                        score.family_from_counts(&counts, r, total),
+                        (score.family_from_counts(&counts, r, total), true),
                     )
                 })
                 .collect();
@@ -216,7 +283,19 @@ impl Cache<'_> {
     }
 
     fn get(&self, child: usize, parents: &[usize]) -> f64 {
-        self.map[&Self::key(child, parents)]
+        self.map[&Self::key(child, parents)].0
+    }
+
+    /// The scores this chain computed, as memo entries for `versions`.
+    fn fresh(&self, versions: &[u32]) -> FamilyMemo {
+        FamilyMemo {
+            map: self
+                .map
+                .iter()
+                .filter(|(_, v)| v.1)
+                .map(|((c, p), v)| (FamilyMemo::key(*c, p, versions), v.0))
+                .collect(),
+        }
     }
 }
 
@@ -432,6 +511,17 @@ fn climb(
 
 /// Hill climbing on `data` (see the module documentation).
 pub fn hill_climb(data: &DiscreteData, opts: &SearchOptions) -> Result<SearchResult, SearchError> {
+    hill_climb_shared(data, opts, None).map(|(r, _)| r)
+}
+
+/// Hill climbing that reads family scores from `shared` (the memo and the versions of `data`'s
+/// columns) and returns, beside the result, the scores it computed that the memo lacks. The
+/// result is the one [`hill_climb`] finds: only the work differs.
+pub fn hill_climb_shared(
+    data: &DiscreteData,
+    opts: &SearchOptions,
+    shared: Option<Shared<'_>>,
+) -> Result<(SearchResult, FamilyMemo), SearchError> {
     let n = data.vars.len();
     let name = |v: usize| data.vars[v].name.clone();
     let c = Constraints {
@@ -457,37 +547,44 @@ pub fn hill_climb(data: &DiscreteData, opts: &SearchOptions) -> Result<SearchRes
     if let Some(v) = (0..n).find(|&v| start[v].len() > c.max_parents) {
         return Err(SearchError::TooManyRequired(name(v)));
     }
-    let results: Vec<SearchResult> = (0..opts.chains.max(1) as u64)
+    let results: Vec<(SearchResult, FamilyMemo)> = (0..opts.chains.max(1) as u64)
         .into_par_iter()
         .map(|k| {
             let seed = opts
                 .seed
                 .wrapping_add(k.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            climb_with_restarts(data, start.clone(), &c, opts, seed)
+            climb_with_restarts(data, start.clone(), &c, opts, shared, seed)
         })
         .collect();
-    let scored: usize = results.iter().map(|r| r.families_scored).sum();
-    let mut best = results
-        .into_iter()
-        .reduce(|a, b| if b.score > a.score { b } else { a })
-        .expect("at least one chain");
+    let scored: usize = results.iter().map(|r| r.0.families_scored).sum();
+    let mut fresh = FamilyMemo::default();
+    let mut best: Option<SearchResult> = None;
+    for (r, f) in results {
+        fresh.absorb(f);
+        if best.as_ref().is_none_or(|b| r.score > b.score) {
+            best = Some(r);
+        }
+    }
+    let mut best = best.expect("at least one chain");
     best.families_scored = scored;
-    Ok(best)
+    Ok((best, fresh))
 }
 
 /// One chain: a climb from `start`, then `opts.restarts` climbs from perturbations of the best
-/// DAG so far, ties broken and perturbations drawn from `seed`.
+/// DAG so far, ties broken and perturbations drawn from `seed`; with the scores it computed.
 fn climb_with_restarts(
     data: &DiscreteData,
     start: Vec<Vec<usize>>,
     c: &Constraints,
     opts: &SearchOptions,
+    shared: Option<Shared<'_>>,
     seed: u64,
-) -> SearchResult {
+) -> (SearchResult, FamilyMemo) {
     let n = data.vars.len();
     let mut cache = Cache {
         data,
         score: opts.score,
+        shared,
         map: HashMap::new(),
     };
     let mut rng = StdRng::seed_from_u64(seed);
@@ -511,12 +608,14 @@ fn climb_with_restarts(
     for p in &mut best {
         p.sort_unstable();
     }
-    SearchResult {
+    let result = SearchResult {
         parents: best,
         score: best_score,
         steps: best_steps,
-        families_scored: cache.map.len(),
-    }
+        families_scored: cache.map.values().filter(|v| v.1).count(),
+    };
+    let fresh = shared.map(|s| cache.fresh(s.versions)).unwrap_or_default();
+    (result, fresh)
 }
 
 #[cfg(test)]
@@ -585,5 +684,41 @@ mod tests {
         assert_eq!(four.parents, again.parents);
         assert_eq!(four.score, again.score);
         assert!((four.score - Score::Bic.dag(&d, &four.parents)).abs() < 1e-9);
+    }
+
+    /// A search through the memo finds what a search without it finds; the same data again
+    /// costs nothing, and data with one column replaced (its version bumped) costs only the
+    /// families that hold that column.
+    #[test]
+    fn the_memo_changes_the_work_not_the_result() {
+        let d = chain();
+        let o = SearchOptions::new(Score::Bic);
+        let plain = hill_climb(&d, &o).unwrap();
+        let mut memo = FamilyMemo::default();
+        let search = |data: &DiscreteData, memo: &FamilyMemo, versions: &[u32]| {
+            hill_climb_shared(data, &o, Some(Shared { memo, versions })).unwrap()
+        };
+        let (first, fresh) = search(&d, &memo, &[0, 0, 0]);
+        assert_eq!((&first.parents, first.score), (&plain.parents, plain.score));
+        assert_eq!(fresh.len(), first.families_scored);
+        memo.absorb(fresh);
+        let (again, none) = search(&d, &memo, &[0, 0, 0]);
+        assert_eq!((&again.parents, again.score), (&plain.parents, plain.score));
+        assert!(none.is_empty() && again.families_scored == 0);
+
+        let mut e = d.clone();
+        e.columns[2] = (0..d.n_rows())
+            .map(|i| d.columns[0][i] ^ u32::from(i % 7 == 0))
+            .collect();
+        let direct = hill_climb(&e, &o).unwrap();
+        let (changed, fresh) = search(&e, &memo, &[0, 0, 1]);
+        assert_eq!(
+            (&changed.parents, changed.score),
+            (&direct.parents, direct.score)
+        );
+        assert_ne!(direct.parents, plain.parents);
+        assert!(changed.families_scored > 0 && changed.families_scored < direct.families_scored);
+        let c1 = 2u64 << 32 | 1;
+        assert!(fresh.map.keys().all(|k| k.contains(&c1)));
     }
 }

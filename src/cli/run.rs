@@ -35,6 +35,9 @@ pub struct RunArgs {
     /// Do not write the figures (RUNDIR/figures/*.png).
     #[arg(long)]
     no_figures: bool,
+    /// Skip Fig. 1's fits without the prior (gplvm.compare_without_prior = false): half the time.
+    #[arg(long)]
+    no_comparison: bool,
     #[command(flatten)]
     rerun: super::RerunArgs,
     /// Print the report as one JSON object instead of a summary.
@@ -78,11 +81,14 @@ pub struct InferArgs {
 }
 
 pub fn run(a: RunArgs) -> anyhow::Result<()> {
-    let config = match (&a.config, a.preset) {
+    let mut config = match (&a.config, a.preset) {
         (Some(p), _) => PipelineConfig::load(p)?,
         (None, Some(Preset::Paper)) => PipelineConfig::paper(),
         (None, _) => PipelineConfig::default(),
     };
+    if a.no_comparison {
+        config.gplvm.compare_without_prior = false;
+    }
     let mut seconds = Vec::new();
     let mut clock = Instant::now();
     let mut lap = |name: &str, seconds: &mut Vec<(String, f64)>| {
@@ -117,9 +123,15 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         .count();
     let bar = progress_bar(continuous as u64, a.json);
     bar.set_message("GP-LVMs");
+    // When each of training's stages began, for the breakdown of its time.
+    let stages = std::sync::Mutex::new(Vec::<(String, Instant)>::new());
     let model = train(&data, &config, &|e| {
         match e {
-            Event::Stage(name) => bar.set_message(name.to_string()),
+            Event::Stage(name) => {
+                bar.set_message(name.to_string());
+                let mut stages = stages.lock().expect("not poisoned");
+                stages.push((name.to_string(), Instant::now()));
+            }
             Event::StreamDone { stream, done, .. } => {
                 bar.set_position(done as u64);
                 bar.set_message(format!("{stream} done"));
@@ -134,6 +146,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         ControlFlow::Continue(())
     })?;
     bar.finish_and_clear();
+    let trained = Instant::now();
     lap("train", &mut seconds);
     let model_path = a.out.join("model.json");
     model
@@ -170,6 +183,12 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     let _ = logger;
     let total: f64 = seconds.iter().map(|s| s.1).sum();
     seconds.push(("total".into(), total));
+    // Training's stages, after the total they are part of.
+    let stages = stages.into_inner().expect("not poisoned");
+    for (i, (name, began)) in stages.iter().enumerate() {
+        let ended = stages.get(i + 1).map_or(trained, |s| s.1);
+        seconds.push((format!("train_{name}"), (ended - *began).as_secs_f64()));
+    }
     let write = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
         let p = a.out.join(name);
         latentbn::fsutil::write_atomic(&p, bytes)

@@ -6,7 +6,8 @@ use super::recovery::Recovery;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 
-/// The summary written to `report.json`; `seconds` are the stages' wall times.
+/// The summary written to `report.json`; `seconds` are the stages' wall times (`train_*`:
+/// the parts of `train`).
 pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
     let c = e.classification.as_ref();
     let stats = |s: &super::model::SeparationStats| {

@@ -24,14 +24,22 @@
 //! with the latent mixture as the continuous part. J is maximised one stream at a time (every
 //! candidate K of a stream with the others fixed, a full structure search for each), starting
 //! from each stream's current K (`states.count` in a new training; a retrain starts from the
-//! previous choice), for `states.sweeps` rounds or until no stream changes.
+//! previous choice), for `states.sweeps` rounds or until no stream changes. The searches share
+//! their family scores (`bn::search::FamilyMemo`, a column's version being its stream's level):
+//! a candidate of one stream rescores only the families that hold that stream.
 
 use super::model::{StatesCurve, StatesPoint};
 use super::train::TrainError;
+use crate::bn::search::{FamilyMemo, Shared};
 use crate::bn::{DiscreteData, Variable};
 use crate::states::Grouping;
 use faer::MatRef;
 use rayon::prelude::*;
+
+/// A structure search for the criterion: the best network's score for some data, reading family
+/// scores from the shared memo and returning those it computed.
+pub type Search<'a> =
+    dyn Fn(&DiscreteData, Shared<'_>) -> Result<(f64, FamilyMemo), TrainError> + Sync + 'a;
 
 /// One candidate discretisation of a stream: its hard states and its emission term.
 #[derive(Clone, Debug)]
@@ -86,48 +94,76 @@ pub struct StreamLevels {
 }
 
 /// Maximises J over the streams' levels. `base` is the network's data with the discrete
-/// streams filled in; `search` returns the score of the best network for some data. Returns,
-/// per stream, the index of the chosen level and the curve of its last round.
+/// streams filled in; `search` returns the score of the best network for some data, reading
+/// family scores from the shared memo (the data's column versions are the streams' level
+/// indices) and returning those it computed. Returns, per stream, the index of the chosen
+/// level and the curve of its last round.
 pub fn choose(
     base: &DiscreteData,
     streams: &[StreamLevels],
     sweeps: usize,
-    search: &(dyn Fn(&DiscreteData) -> Result<f64, TrainError> + Sync),
+    search: &Search<'_>,
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<(usize, StatesCurve)>, TrainError> {
     let mut at: Vec<usize> = streams.iter().map(|s| s.start).collect();
     let mut curves: Vec<Option<StatesCurve>> = vec![None; streams.len()];
+    let mut memo = FamilyMemo::default();
     for _ in 0..sweeps.max(1) {
         let mut changed = false;
         for s in 0..streams.len() {
             if streams[s].levels.len() < 2 && curves[s].is_some() {
                 continue;
             }
-            let points: Vec<StatesPoint> = (0..streams[s].levels.len())
+            let point = |c: usize, memo: &FamilyMemo| {
+                if cancelled() {
+                    return Err(TrainError::Cancelled);
+                }
+                let mut choice = at.clone();
+                choice[s] = c;
+                let data = with_levels(base, streams, &choice);
+                let mut versions = vec![0; base.vars.len()];
+                for (st, &i) in streams.iter().zip(&choice) {
+                    versions[st.var] = i as u32;
+                }
+                let (network, fresh) = search(
+                    &data,
+                    Shared {
+                        memo,
+                        versions: &versions,
+                    },
+                )?;
+                let emission: f64 = streams
+                    .iter()
+                    .zip(&choice)
+                    .map(|(st, &i)| st.levels[i].emission)
+                    .sum();
+                let level = &streams[s].levels[c];
+                let point = StatesPoint {
+                    k: level.k,
+                    criterion: network + emission,
+                    network,
+                    emission: level.emission,
+                    mean_max_weight: level.mean_max_weight,
+                };
+                Ok((point, fresh))
+            };
+            // The current level first, alone: its search scores the families the other
+            // candidates share, which they then read in parallel.
+            let (current, fresh) = point(at[s], &memo)?;
+            memo.absorb(fresh);
+            let others: Vec<(usize, (StatesPoint, FamilyMemo))> = (0..streams[s].levels.len())
+                .filter(|&c| c != at[s])
+                .collect::<Vec<_>>()
                 .into_par_iter()
-                .map(|c| {
-                    if cancelled() {
-                        return Err(TrainError::Cancelled);
-                    }
-                    let mut choice = at.clone();
-                    choice[s] = c;
-                    let data = with_levels(base, streams, &choice);
-                    let network = search(&data)?;
-                    let emission: f64 = streams
-                        .iter()
-                        .zip(&choice)
-                        .map(|(st, &i)| st.levels[i].emission)
-                        .sum();
-                    let level = &streams[s].levels[c];
-                    Ok(StatesPoint {
-                        k: level.k,
-                        criterion: network + emission,
-                        network,
-                        emission: level.emission,
-                        mean_max_weight: level.mean_max_weight,
-                    })
-                })
-                .collect::<Result<_, _>>()?;
+                .map(|c| Ok((c, point(c, &memo)?)))
+                .collect::<Result<_, TrainError>>()?;
+            let mut points = vec![None; streams[s].levels.len()];
+            points[at[s]] = Some(current);
+            for (c, (p, fresh)) in others {
+                points[c] = Some(p);
+                memo.absorb(fresh);
+            }
+            let points: Vec<StatesPoint> = points.into_iter().map(|p| p.expect("scored")).collect();
             // The largest J; ties (within rounding) go to fewer states.
             let top = points
                 .iter()
@@ -222,7 +258,7 @@ mod tests {
             levels,
             start: 3,
         }];
-        let search = |d: &DiscreteData| -> Result<f64, TrainError> {
+        let search = |d: &DiscreteData, _: Shared<'_>| -> Result<_, TrainError> {
             let opts = crate::bn::exact::ExactOptions {
                 score: Score::Bic,
                 max_parents: 1,
@@ -230,10 +266,21 @@ mod tests {
                 whitelist: vec![],
             };
             crate::bn::exact::exact_search(d, &opts)
-                .map(|r| r.1)
+                .map(|r| (r.1, FamilyMemo::default()))
                 .map_err(|e| TrainError::Search(e.to_string()))
         };
         let chosen = choose(&base, &streams, 2, &search, &|| false).unwrap();
+        // Hill climbing through the shared memo gives the curve it gives without one: the
+        // memo keeps each level's families apart.
+        let climb = |d: &DiscreteData, shared: Option<Shared<'_>>| {
+            let opts = crate::bn::search::SearchOptions::new(Score::Bic);
+            let (r, fresh) = crate::bn::search::hill_climb_shared(d, &opts, shared).unwrap();
+            Ok((r.score, fresh))
+        };
+        let shared = choose(&base, &streams, 2, &|d, s| climb(d, Some(s)), &|| false).unwrap();
+        let alone = choose(&base, &streams, 2, &|d, _| climb(d, None), &|| false).unwrap();
+        assert_eq!(shared, alone);
+        assert_eq!(shared[0].1.points, chosen[0].1.points);
         let (i, curve) = &chosen[0];
         assert_eq!((*i, curve.chosen), (1, 2), "{curve:?}");
         let j: Vec<f64> = curve.points.iter().map(|p| p.criterion).collect();

@@ -11,7 +11,7 @@ use super::states::{Level, StreamLevels, choose, merged_state_names};
 use crate::bn::estimate::{Estimator, fit_parameters, fit_parameters_em, log_likelihood};
 use crate::bn::exact::{ExactOptions, MAX_VARS, exact_search};
 use crate::bn::score::Score;
-use crate::bn::search::{SearchOptions, hill_climb};
+use crate::bn::search::{FamilyMemo, SearchOptions, Shared, hill_climb_shared};
 use crate::bn::{DiscreteData, Variable};
 use crate::dataset::{Dataset, StreamKind, StreamValues};
 use crate::gplvm::model::TrainOptions;
@@ -477,8 +477,10 @@ impl<'a> Session<'a> {
                 })
             })
             .collect();
-        let search =
-            |d: &DiscreteData| learn_structure(config, d, self.states_score()).map(|r| r.1);
+        let search = |d: &DiscreteData, shared: Shared<'_>| {
+            learn_structure_shared(config, d, self.states_score(), Some(shared))
+                .map(|(_, score, fresh)| (score, fresh))
+        };
         let cancelled = || self.cancelled.load(Ordering::Relaxed);
         let chosen = choose(&base, &streams, config.states.sweeps, &search, &cancelled)?;
         for (st, (i, curve)) in streams.iter().zip(chosen) {
@@ -513,6 +515,17 @@ pub fn learn_structure(
     discrete: &DiscreteData,
     score: Score,
 ) -> Result<(Vec<Vec<usize>>, f64), TrainError> {
+    learn_structure_shared(config, discrete, score, None).map(|(p, s, _)| (p, s))
+}
+
+/// [`learn_structure`] reading and returning family scores through `shared` (the hill
+/// climb's; the exact search computes its own).
+pub fn learn_structure_shared(
+    config: &PipelineConfig,
+    discrete: &DiscreteData,
+    score: Score,
+    shared: Option<Shared<'_>>,
+) -> Result<(Vec<Vec<usize>>, f64, FamilyMemo), TrainError> {
     if exact_search_for(config, discrete.vars.len()) {
         let opts = ExactOptions {
             score,
@@ -520,14 +533,17 @@ pub fn learn_structure(
             blacklist: Vec::new(),
             whitelist: Vec::new(),
         };
-        exact_search(discrete, &opts).map_err(|e| TrainError::Search(e.to_string()))
+        exact_search(discrete, &opts)
+            .map(|(p, s)| (p, s, FamilyMemo::default()))
+            .map_err(|e| TrainError::Search(e.to_string()))
     } else {
         let mut opts = SearchOptions::new(score);
         opts.max_parents = Some(config.bn.max_parents);
         opts.restarts = 2;
         opts.seed = config.seed;
-        let r = hill_climb(discrete, &opts).map_err(|e| TrainError::Search(e.to_string()))?;
-        Ok((r.parents, r.score))
+        let (r, fresh) = hill_climb_shared(discrete, &opts, shared)
+            .map_err(|e| TrainError::Search(e.to_string()))?;
+        Ok((r.parents, r.score, fresh))
     }
 }
 
