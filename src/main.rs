@@ -8,8 +8,9 @@ mod cli;
 #[global_allocator]
 static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-/// mimalloc's `mi_option_purge_delay` (the same index in the v2 and v3 `mimalloc.h`;
-/// libmimalloc-sys names no constant for it).
+/// mimalloc's `mi_option_allow_large_os_pages` and `mi_option_purge_delay` (the same indices in
+/// the v2 and v3 `mimalloc.h`; libmimalloc-sys names no constant for the second).
+const MI_OPTION_ALLOW_LARGE_OS_PAGES: std::ffi::c_int = 6;
 const MI_OPTION_PURGE_DELAY: std::ffi::c_int = 15;
 
 unsafe extern "C" {
@@ -17,15 +18,27 @@ unsafe extern "C" {
     fn mi_option_set(option: std::ffi::c_int, value: std::ffi::c_long);
 }
 
-/// Keeps freed memory for 10 s before returning it to the kernel. mimalloc's default (10 ms,
-/// times 10 for arenas) hands the ψ blocks of one bound evaluation back before the next one
-/// allocates them again, so each evaluation faulted fresh zeroed pages in: 10 400 page faults
-/// in 60 iterations of a 14 000-row stream against 580 with the delay (BENCHMARKS.md).
-/// A `MIMALLOC_PURGE_DELAY` in the environment is left to rule.
-fn keep_freed_memory() {
-    if std::env::var_os("MIMALLOC_PURGE_DELAY").is_none() {
-        // SAFETY: an option setter of the linked allocator, called with a valid option index.
-        unsafe { mi_option_set(MI_OPTION_PURGE_DELAY, 10_000) };
+/// The allocator's options, each unless the environment sets it:
+/// - freed memory is kept 10 s before it goes back to the kernel: with mimalloc's default the
+///   ψ blocks of one bound evaluation went back before the next evaluation allocated them
+///   again, and every evaluation faulted zeroed pages in (17 000 page faults in 100 iterations
+///   of a 14 000-row stream, against 570);
+/// - no transparent huge pages: on a kernel that compacts memory for them on demand
+///   (`defrag = madvise`), a short process such as `bn learn` spent up to 0.35 s of system
+///   time in one run out of four, against 0.02 s without them (BENCHMARKS.md).
+fn tune_allocator() {
+    for (option, env, value) in [
+        (MI_OPTION_PURGE_DELAY, "MIMALLOC_PURGE_DELAY", 10_000),
+        (
+            MI_OPTION_ALLOW_LARGE_OS_PAGES,
+            "MIMALLOC_ALLOW_LARGE_OS_PAGES",
+            0,
+        ),
+    ] {
+        if std::env::var_os(env).is_none() {
+            // SAFETY: an option setter of the linked allocator, called with a valid index.
+            unsafe { mi_option_set(option, value) };
+        }
     }
 }
 
@@ -33,7 +46,7 @@ use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    keep_freed_memory();
+    tune_allocator();
     // latentbn chooses its own graphics adapter (figures prefer the software one); Mesa's
     // implicit device-select Vulkan layer would only connect to Wayland to rank devices and, on
     // a headless machine, print a libwayland warning on stderr. Set before any thread starts.

@@ -84,12 +84,19 @@ fn parse_cell(cell: &str) -> Option<Cell<'_>> {
     (parts.iter().map(|p| p.1).sum::<f64>() > 0.0).then_some(Cell::Soft(parts))
 }
 
-/// State names a cell mentions.
-fn cell_states(cell: &str) -> Vec<String> {
-    match parse_cell(cell) {
-        Some(Cell::Soft(parts)) => parts.into_iter().map(|(s, _)| s.to_string()).collect(),
-        _ => vec![cell.to_string()],
+/// The distinct state names a column's cells mention (each name copied once, not once per
+/// row: reading 5 000 ALARM rows spent a fifth of its time copying and sorting every cell).
+fn distinct_states<'a>(cells: impl Iterator<Item = &'a str>) -> Vec<String> {
+    let mut seen: std::collections::HashSet<&str> = std::collections::HashSet::new();
+    for cell in cells {
+        match parse_cell(cell) {
+            Some(Cell::Soft(parts)) => seen.extend(parts.into_iter().map(|(s, _)| s)),
+            _ => {
+                seen.insert(cell);
+            }
+        }
     }
+    seen.into_iter().map(str::to_string).collect()
 }
 
 /// The cells of a data file, every one non-empty.
@@ -111,7 +118,6 @@ fn read_raw(text: &str, file: &str) -> Result<Grid, DataError> {
 /// lexicographic.
 fn ordered_states(mut seen: Vec<String>) -> Vec<String> {
     seen.sort();
-    seen.dedup();
     let numeric: Option<Vec<f64>> = seen.iter().map(|s| s.parse::<f64>().ok()).collect();
     if let Some(values) = numeric {
         let mut idx: Vec<usize> = (0..seen.len()).collect();
@@ -176,12 +182,9 @@ impl DiscreteData {
             .enumerate()
             .map(|(j, name)| Variable {
                 name: name.clone(),
-                states: ordered_states(
-                    raw.rows
-                        .iter()
-                        .flat_map(|(_, r)| cell_states(&r[j]))
-                        .collect(),
-                ),
+                states: ordered_states(distinct_states(
+                    raw.rows.iter().map(|(_, r)| r[j].as_str()),
+                )),
             })
             .collect();
         let cols: Vec<usize> = (0..vars.len()).collect();
