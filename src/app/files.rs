@@ -123,7 +123,7 @@ pub fn export(
             ))
         }
         Some(f) => {
-            let image = figures::render(&mut h, &run, f, stream, f.default_size())
+            let image = figures::render(&mut h, &run, f, stream, f.size_for(&run))
                 .map_err(|e| e.to_string())?;
             std::fs::create_dir_all(dir)
                 .map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;

@@ -94,6 +94,8 @@ pub struct Explorer {
     pub latent: latent::LatentPanel,
     pub network: network::NetworkPanel,
     pub affordance: results::AffordancePanel,
+    /// The streams panel's filter (shown when there are many streams).
+    stream_filter: String,
 }
 
 impl Explorer {
@@ -117,6 +119,7 @@ impl Explorer {
             latent: Default::default(),
             network: Default::default(),
             affordance: Default::default(),
+            stream_filter: String::new(),
         };
         e.retrain();
         e
@@ -722,6 +725,7 @@ impl Explorer {
             &mut self.settings.config,
             self.trained.as_deref(),
             self.settings.stream.as_deref(),
+            &mut self.stream_filter,
             busy,
         );
         match action {

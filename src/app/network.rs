@@ -60,32 +60,26 @@ impl NetworkPanel {
         let posteriors = self.posteriors(t, generation).as_ref().ok().cloned();
         let (_, view) = self.view.as_mut().expect("just set");
         view.posteriors = posteriors;
-        let rect = ui.available_rect_before_wrap();
-        let painter = ui.painter_at(rect);
-        graph::paint(&painter, rect, view);
-        let mut clicked = None;
-        for (v, r) in view.node_rects(rect).into_iter().enumerate() {
-            let name = view.names[v].clone();
-            let response = ui.interact(r, ui.scope_id().with(("node", v)), Sense::click());
-            response.widget_info(|| WidgetInfo::labeled(egui::Role::Button, true, &name));
-            if self.selected == Some(v) || self.evidence.contains_key(&v) {
-                let colour = if self.evidence.contains_key(&v) {
-                    egui::Color32::from_rgb(200, 30, 30)
-                } else {
-                    ui.visuals().selection.stroke.color
-                };
-                painter.rect_stroke(
-                    r.expand(3.0),
-                    8.0,
-                    egui::Stroke::new(2.5, colour),
-                    egui::StrokeKind::Outside,
-                );
-            }
-            if response.clicked() {
-                clicked = Some(v);
-            }
-            response.on_hover_text(format!("{name}: click to set evidence"));
-        }
+        // The graph at the panel's size, or larger (scrolled) where many streams would shrink
+        // the nodes to less than four fifths of the legible size.
+        let avail = ui.available_size();
+        let need = view.figure_size((avail.x as u32, avail.y as u32));
+        let fits = need.0 as f32 <= 1.25 * avail.x && need.1 as f32 <= 1.25 * avail.y;
+        let (w, h) = if fits {
+            (avail.x as u32, avail.y as u32)
+        } else {
+            need
+        };
+        let view = &*view;
+        let (selected, evidence) = (self.selected, &self.evidence);
+        let clicked = egui::ScrollArea::both()
+            .auto_shrink(false)
+            .show(ui, |ui| {
+                let (rect, _) =
+                    ui.allocate_exact_size(egui::vec2(w as f32, h as f32), Sense::hover());
+                nodes(ui, rect, view, selected, evidence)
+            })
+            .inner;
         if let Some(v) = clicked {
             self.selected = Some(v);
         }
@@ -195,4 +189,40 @@ impl NetworkPanel {
             }
         }
     }
+}
+
+/// Paints the graph into `rect` and makes its nodes buttons; returns the node clicked.
+fn nodes(
+    ui: &mut Ui,
+    rect: egui::Rect,
+    view: &GraphView,
+    selected: Option<usize>,
+    evidence: &BTreeMap<usize, Evidence>,
+) -> Option<usize> {
+    let painter = ui.painter_at(rect);
+    graph::paint(&painter, rect, view);
+    let mut clicked = None;
+    for (v, r) in view.node_rects(rect).into_iter().enumerate() {
+        let name = view.names[v].clone();
+        let response = ui.interact(r, ui.scope_id().with(("node", v)), Sense::click());
+        response.widget_info(|| WidgetInfo::labeled(egui::Role::Button, true, &name));
+        if selected == Some(v) || evidence.contains_key(&v) {
+            let colour = if evidence.contains_key(&v) {
+                egui::Color32::from_rgb(200, 30, 30)
+            } else {
+                ui.visuals().selection.stroke.color
+            };
+            painter.rect_stroke(
+                r.expand(3.0),
+                8.0,
+                egui::Stroke::new(2.5, colour),
+                egui::StrokeKind::Outside,
+            );
+        }
+        if response.clicked() {
+            clicked = Some(v);
+        }
+        response.on_hover_text(format!("{name}: click to set evidence"));
+    }
+    clicked
 }

@@ -20,12 +20,17 @@ pub enum Action {
     Retrain(String),
 }
 
-/// The list of streams and the selected stream's options.
+/// Streams listed before the list scrolls and offers a filter.
+const LISTED: usize = 12;
+
+/// The list of streams (filtered by `filter`: a part of the name or the group) and the
+/// selected stream's options.
 pub fn ui(
     ui: &mut Ui,
     config: &mut PipelineConfig,
     trained: Option<&Trained>,
     selected: Option<&str>,
+    filter: &mut String,
     busy: bool,
 ) -> Action {
     let mut action = Action::None;
@@ -34,22 +39,46 @@ pub fn ui(
         return action;
     };
     let names = t.run().continuous_streams();
-    for &n in &names {
-        let s = t.model.stream(n).expect("a stream");
-        let m = t.model.models[s].as_ref().expect("continuous");
-        let text = format!(
-            "{n}  ({}, M = {}, K = {})",
-            t.model.streams[s].group,
-            m.gplvm.params.m(),
-            m.k()
-        );
-        if ui
-            .selectable_label(selected == Some(n), text)
-            .on_hover_text(&t.model.streams[s].description)
-            .clicked()
-        {
-            action = Action::Select(n.to_string());
+    let many = names.len() > LISTED;
+    if many {
+        ui.add(
+            egui::TextEdit::singleline(filter)
+                .hint_text("filter: name or group")
+                .desired_width(f32::INFINITY),
+        )
+        .on_hover_text("Show the streams whose name or group contains this text");
+    }
+    let wanted = filter.trim().to_lowercase();
+    let mut list = |ui: &mut Ui| {
+        for &n in &names {
+            let s = t.model.stream(n).expect("a stream");
+            let group = &t.model.streams[s].group;
+            if many
+                && !wanted.is_empty()
+                && !n.to_lowercase().contains(&wanted)
+                && !group.to_lowercase().contains(&wanted)
+            {
+                continue;
+            }
+            let m = t.model.models[s].as_ref().expect("continuous");
+            let text = format!("{n}  ({group}, M = {}, K = {})", m.gplvm.params.m(), m.k());
+            if ui
+                .selectable_label(selected == Some(n), text)
+                .on_hover_text(&t.model.streams[s].description)
+                .clicked()
+            {
+                action = Action::Select(n.to_string());
+            }
         }
+    };
+    if many {
+        // The list scrolls on its own, so the selected stream's options stay in view.
+        egui::ScrollArea::vertical()
+            .id_salt("streams list")
+            .max_height(LISTED as f32 * 23.0)
+            .show(ui, list);
+    } else {
+        list(ui);
     }
     let Some(name) = selected.filter(|n| names.contains(n)) else {
         return action;

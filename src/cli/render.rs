@@ -54,7 +54,7 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
         &run,
         a.figure,
         a.stream.as_deref(),
-        a.size.unwrap_or(a.figure.default_size()),
+        a.size.unwrap_or_else(|| a.figure.size_for(&run)),
     )?;
     save_png(&image, &a.out)?;
     println!(

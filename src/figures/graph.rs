@@ -9,6 +9,17 @@ use egui::{Align2, Color32, Painter, Pos2, Rect, Stroke, StrokeKind, pos2, vec2}
 /// Node size in layout units (the layout is scaled to the figure).
 const NODE: (f64, f64) = (120.0, 44.0);
 
+/// Width over height the components are packed for (the figure's default 1100×640).
+const ASPECT: f64 = 1.7;
+
+/// The smallest scale of layout units to pixels at which a node's label stays legible (9 px
+/// type in a 100×36 px node); a figure sized by [`GraphView::figure_size`] keeps at least it.
+const MIN_SCALE: f64 = 0.75;
+
+/// Margins of the graph area inside the figure: left + right (the legend), top + bottom (the
+/// title).
+const MARGINS: (f32, f32) = (126.0, 56.0);
+
 /// The network laid out.
 #[derive(Clone, Debug)]
 pub struct GraphView {
@@ -57,27 +68,44 @@ impl GraphView {
             ..Default::default()
         };
         let layouts = rust_sugiyama::from_vertices_and_edges(&vertices, &e32, &config);
-        // Components side by side, each starting at y = 0.
+        // Components, largest first, packed into shelves: left to right until a shelf is as wide as the figure's aspect asks of the total area, then
+        // a new shelf below — one row of 40 components would shrink every node to a dot.
+        let boxes: Vec<(f64, f64, f64, f64)> = layouts
+            .iter()
+            .map(|(layout, _, _)| {
+                let xs = layout.iter().map(|(_, (x, _))| *x);
+                let ys = layout.iter().map(|(_, (_, y))| *y);
+                let (min_x, max_x) = (
+                    xs.clone().fold(f64::INFINITY, f64::min),
+                    xs.fold(f64::NEG_INFINITY, f64::max),
+                );
+                let (min_y, max_y) = (
+                    ys.clone().fold(f64::INFINITY, f64::min),
+                    ys.fold(f64::NEG_INFINITY, f64::max),
+                );
+                (min_x, min_y, max_x - min_x + node.0, max_y - min_y + node.1)
+            })
+            .collect();
+        let gap = 40.0;
+        let area: f64 = boxes.iter().map(|b| (b.2 + gap) * (b.3 + gap)).sum();
+        let widest = boxes.iter().map(|b| b.2).fold(node.0, f64::max);
+        let shelf_width = widest.max((area * ASPECT).sqrt());
         let mut positions = vec![(0.0, 0.0); n];
-        let (mut x0, mut height) = (0.0f64, 0.0f64);
-        for (layout, _, _) in &layouts {
-            let min_x = layout
-                .iter()
-                .map(|(_, (x, _))| *x)
-                .fold(f64::INFINITY, f64::min);
-            let max_x = layout
-                .iter()
-                .map(|(_, (x, _))| *x)
-                .fold(f64::NEG_INFINITY, f64::max);
-            let min_y = layout
-                .iter()
-                .map(|(_, (_, y))| *y)
-                .fold(f64::INFINITY, f64::min);
-            for &(v, (x, y)) in layout {
-                positions[v] = (x0 + x - min_x, y - min_y);
-                height = height.max(y - min_y);
+        let (mut x0, mut y0, mut shelf_height, mut width) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let mut order: Vec<usize> = (0..layouts.len()).collect();
+        order.sort_by_key(|&c| std::cmp::Reverse(layouts[c].0.len()));
+        for c in order {
+            let (layout, (min_x, min_y, w, h)) = (&layouts[c].0, boxes[c]);
+            if x0 > 0.0 && x0 + w > shelf_width {
+                (x0, y0) = (0.0, y0 + shelf_height + gap);
+                shelf_height = 0.0;
             }
-            x0 += max_x - min_x + node.0 + 40.0;
+            for &(v, (x, y)) in layout.iter() {
+                positions[v] = (x0 + x - min_x, y0 + y - min_y);
+            }
+            width = width.max(x0 + w);
+            shelf_height = shelf_height.max(h);
+            x0 += w + gap;
         }
         GraphView {
             title: title.into(),
@@ -87,18 +115,33 @@ impl GraphView {
             edges,
             strength: None,
             positions,
-            extent: ((x0 - 40.0).max(node.0), height + node.1),
+            extent: (width.max(node.0), y0 + shelf_height.max(node.1)),
             posteriors: None,
             node,
         }
     }
 
+    /// The figure size (pixels) that shows this graph at least at `MIN_SCALE`: `default`, grown
+    /// where the graph needs more room.
+    pub fn figure_size(&self, default: (u32, u32)) -> (u32, u32) {
+        let need = |extent: f64, margin: f32| (extent * MIN_SCALE).ceil() as u32 + margin as u32;
+        (
+            default.0.max(need(self.extent.0, MARGINS.0)),
+            default.1.max(need(self.extent.1, MARGINS.1)),
+        )
+    }
+
+    /// Layout units to pixels for a figure painted into `rect`.
+    fn scale(&self, rect: Rect) -> f64 {
+        let sx = (rect.width() - MARGINS.0) as f64 / self.extent.0.max(1.0);
+        let sy = (rect.height() - MARGINS.1) as f64 / self.extent.1.max(1.0);
+        sx.min(sy).min(1.6)
+    }
+
     /// Node rectangles on screen for a figure painted into `rect`.
     pub fn node_rects(&self, rect: Rect) -> Vec<Rect> {
         let area = Rect::from_min_max(rect.min + vec2(16.0, 40.0), rect.max - vec2(110.0, 16.0));
-        let sx = area.width() as f64 / self.extent.0.max(1.0);
-        let sy = area.height() as f64 / self.extent.1.max(1.0);
-        let s = sx.min(sy).min(1.6);
+        let s = self.scale(rect);
         let offset = vec2(
             (area.width() - (self.extent.0 * s) as f32) / 2.0,
             (area.height() - (self.extent.1 * s) as f32) / 2.0,
@@ -171,11 +214,14 @@ pub fn paint(p: &Painter, rect: Rect, view: &GraphView) {
         p.rect_filled(*r, 6.0, mix(c, Color32::WHITE, 0.78));
         p.rect_stroke(*r, 6.0, Stroke::new(1.5, c), StrokeKind::Inside);
         let label = format!("{} ({}, {})", view.names[v], view.groups[v], view.states[v]);
+        // 12 px type, smaller where the label would overflow its node (a glyph is about 0.58
+        // of the type size wide), never below 8 px.
+        let fit = 0.9 * r.width() / (0.58 * label.chars().count().max(1) as f32);
         p.text(
             r.center_top() + vec2(0.0, 4.0),
             Align2::CENTER_TOP,
             label,
-            font(12.0),
+            font(fit.clamp(8.0, 12.0)),
             INK,
         );
         if let Some(post) = view.posteriors.as_ref().map(|ps| &ps[v]) {
@@ -209,4 +255,57 @@ pub fn paint(p: &Painter, rect: Rect, view: &GraphView) {
         font(15.0),
         INK,
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bn::Variable;
+
+    /// `n` binary variables, variable i + 1 a child of i for i < `chain`.
+    fn network(n: usize, chain: usize) -> Network {
+        Network {
+            name: "t".into(),
+            vars: (0..n)
+                .map(|i| Variable {
+                    name: format!("v{i}"),
+                    states: vec!["a".into(), "b".into()],
+                })
+                .collect(),
+            parents: (0..n)
+                .map(|i| {
+                    if i > 0 && i <= chain {
+                        vec![i - 1]
+                    } else {
+                        vec![]
+                    }
+                })
+                .collect(),
+            cpts: (0..n)
+                .map(|i| vec![0.5; if i > 0 && i <= chain { 4 } else { 2 }])
+                .collect(),
+        }
+    }
+
+    /// Many components are packed into shelves near the figure's aspect, not one long row; the
+    /// figure grows for them so that nodes keep a legible size, and nodes never overlap.
+    #[test]
+    fn components_pack_into_shelves_and_the_figure_grows_to_keep_nodes_legible() {
+        let groups = vec!["C".to_string(); 40];
+        let view = GraphView::new(&network(40, 5), &groups, "t");
+        let (w, h) = view.extent;
+        assert!(w / h < 3.0 && w / h > 0.8, "{w} × {h}");
+        let size = view.figure_size((1100, 640));
+        assert!(size.0 >= 1100 && size.1 >= 640);
+        let rect = Rect::from_min_size(Pos2::ZERO, vec2(size.0 as f32, size.1 as f32));
+        let nodes = view.node_rects(rect);
+        assert!(nodes[0].width() >= (NODE.0 * MIN_SCALE * 0.92) as f32 - 0.5);
+        for (i, a) in nodes.iter().enumerate() {
+            assert!(rect.contains_rect(*a));
+            assert!(nodes[i + 1..].iter().all(|b| !a.intersects(*b)), "node {i}");
+        }
+        // A small network keeps the default size.
+        let small = GraphView::new(&network(6, 5), &groups[..6], "t");
+        assert_eq!(small.figure_size((1100, 640)), (1100, 640));
+    }
 }

@@ -75,6 +75,17 @@ impl Figure {
     }
 }
 
+impl Figure {
+    /// The size `run`'s figure is drawn at when none is asked for: the default, grown for a
+    /// network too large to stay legible in it.
+    pub fn size_for(self, run: &Run<'_>) -> (u32, u32) {
+        match self {
+            Figure::Bn => run.graph_view().figure_size(self.default_size()),
+            _ => self.default_size(),
+        }
+    }
+}
+
 /// Why a figure cannot be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum FigureError {
@@ -178,6 +189,12 @@ impl<'a> Run<'a> {
         })
     }
 
+    /// The learned network laid out, nodes coloured by stream group.
+    pub fn graph_view(&self) -> graph::GraphView {
+        let groups: Vec<String> = self.model.streams.iter().map(|s| s.group.clone()).collect();
+        graph::GraphView::new(&self.model.network, &groups, "learned network")
+    }
+
     /// The meshes of the first object of each class (Fig. 2's rows).
     pub fn meshes(&self) -> Result<Vec<(String, Mesh)>, FigureError> {
         let (data, dir) = self.data.ok_or_else(|| {
@@ -233,8 +250,7 @@ pub fn render(
             })?)
         }
         Figure::Bn => {
-            let groups: Vec<String> = run.model.streams.iter().map(|s| s.group.clone()).collect();
-            let view = graph::GraphView::new(&run.model.network, &groups, "learned network");
+            let view = run.graph_view();
             Ok(h.render(w, hgt, |_, p, rect| graph::paint(p, rect, &view))?)
         }
         Figure::Confusion => {
@@ -348,7 +364,7 @@ pub fn export_all(
                 continue;
             }
             save(
-                render(h, run, f, Some(s), f.default_size())?,
+                render(h, run, f, Some(s), f.size_for(run))?,
                 format!("{}-{s}.png", f.name()),
             )?;
         }
@@ -359,7 +375,7 @@ pub fn export_all(
         Figure::Affordance,
         Figure::Curves,
     ] {
-        match render(h, run, f, None, f.default_size()) {
+        match render(h, run, f, None, f.size_for(run)) {
             Ok(image) => save(image, format!("{}.png", f.name()))?,
             Err(FigureError::Missing(_)) => continue,
             Err(e) => return Err(e),
