@@ -169,6 +169,16 @@ impl FamilyMemo {
     pub fn absorb(&mut self, other: FamilyMemo) {
         self.map.extend(other.map);
     }
+
+    /// Keeps only the families whose every member's column is at its version in `versions`:
+    /// a caller that has moved on from a column's other versions drops their scores, so the
+    /// memo holds one data set's families, not every candidate's ever tried.
+    pub fn retain_versions(&mut self, versions: &[u32]) {
+        self.map.retain(|key, _| {
+            key.iter()
+                .all(|&k| (k & 0xffff_ffff) as u32 == versions[(k >> 32) as usize])
+        });
+    }
 }
 
 /// A search's shared scores: the memo and the versions of this data's columns.
@@ -720,5 +730,12 @@ mod tests {
         assert!(changed.families_scored > 0 && changed.families_scored < direct.families_scored);
         let c1 = 2u64 << 32 | 1;
         assert!(fresh.map.keys().all(|k| k.contains(&c1)));
+        // Moving on to version 1 of c drops every family that holds c at version 0.
+        memo.absorb(fresh);
+        let before = memo.len();
+        memo.retain_versions(&[0, 0, 1]);
+        assert!(memo.len() < before && !memo.is_empty());
+        let c0 = 2u64 << 32;
+        assert!(memo.map.keys().all(|k| !k.contains(&c0)));
     }
 }

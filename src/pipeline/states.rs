@@ -175,6 +175,10 @@ pub fn choose(
                 .expect("a candidate");
             changed |= best != at[s];
             at[s] = best;
+            // The scores of this stream's other levels are of no further use: the memo keeps
+            // the families of the data as chosen so far (at 100 streams, keeping every
+            // candidate's ran a run out of its 24 GiB).
+            memo.retain_versions(&versions(base.vars.len(), streams, &at));
             curves[s] = Some(StatesCurve {
                 chosen: streams[s].levels[best].k,
                 points,
@@ -189,6 +193,16 @@ pub fn choose(
         .zip(curves)
         .map(|(i, c)| (i, c.expect("every stream has a curve")))
         .collect())
+}
+
+/// The column versions of the network's data with each stream at its chosen level: a
+/// stream's level index (a discrete stream's column never changes: 0).
+fn versions(vars: usize, streams: &[StreamLevels], choice: &[usize]) -> Vec<u32> {
+    let mut v = vec![0; vars];
+    for (st, &i) in streams.iter().zip(choice) {
+        v[st.var] = i as u32;
+    }
+    v
 }
 
 /// The network's data with each stream at its chosen level.
