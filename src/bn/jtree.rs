@@ -45,7 +45,21 @@ pub enum InferenceError {
     NoConvergence(usize),
     #[error("evidence on '{var}': {message}")]
     BadEvidence { var: String, message: String },
+    #[error(
+        "exact inference on this network needs junction-tree tables of {entries:.3e} entries \
+         (largest clique {largest:.3e}), more than the {limit:.3e} allowed"
+    )]
+    TooLarge {
+        entries: f64,
+        largest: f64,
+        limit: f64,
+    },
 }
+
+/// Most clique-table entries a junction tree may hold (2²⁷: 1 GiB of f64 per set of tables;
+/// munin, the largest of pgmpy's example networks, needs 4·10⁶). A denser network is refused
+/// with [`InferenceError::TooLarge`] instead of exhausting memory.
+pub const MAX_TREE_ENTRIES: f64 = (1u64 << 27) as f64;
 
 #[derive(Clone, Debug)]
 struct Clique {
@@ -248,8 +262,14 @@ fn projection(vars: &[usize], cards: &[usize], sub: &[usize]) -> Vec<u32> {
 }
 
 impl JunctionTree {
-    /// Compiles the junction tree of `net`.
+    /// Compiles the junction tree of `net`; panics where [`Self::try_new`] refuses.
     pub fn new(net: &Network) -> Self {
+        Self::try_new(net).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Compiles the junction tree of `net`, or says that its tables would exceed
+    /// [`MAX_TREE_ENTRIES`].
+    pub fn try_new(net: &Network) -> Result<Self, InferenceError> {
         let n = net.vars.len();
         let cards: Vec<usize> = net.vars.iter().map(|v| v.card()).collect();
         // Moral graph.
@@ -277,6 +297,18 @@ impl JunctionTree {
         } else {
             by_fill
         };
+        let entries = size(&raw_cliques);
+        if entries > MAX_TREE_ENTRIES {
+            let largest = raw_cliques
+                .iter()
+                .map(|c| c.iter().map(|&v| cards[v] as f64).product::<f64>())
+                .fold(0.0, f64::max);
+            return Err(InferenceError::TooLarge {
+                entries,
+                largest,
+                limit: MAX_TREE_ENTRIES,
+            });
+        }
         let m = raw_cliques.len();
         // Maximum spanning tree on separator size (Kruskal), joining components by empty ones.
         let mut pairs: Vec<(usize, usize, usize)> = Vec::new();
@@ -426,7 +458,7 @@ impl JunctionTree {
                 .collect();
             jt.prior_tables = b.tables;
         }
-        jt
+        Ok(jt)
     }
 
     /// Number of variables.
@@ -975,5 +1007,48 @@ mod tests {
                 .unwrap_err(),
             InferenceError::MarginalUnreachable(_)
         ));
+    }
+
+    /// A network whose tables would not fit is refused with its sizes, not compiled: 40
+    /// variables of 8 states, each a child of the previous one and of the one ten back, give
+    /// cliques of about eleven variables (8¹¹ entries), while every CPT has 512.
+    #[test]
+    fn a_tree_too_large_is_refused_not_built() {
+        let n = 40;
+        let parents: Vec<Vec<usize>> = (0..n)
+            .map(|i| match i {
+                0 => vec![],
+                1..=9 => vec![i - 1],
+                _ => vec![i - 10, i - 1],
+            })
+            .collect();
+        let net = Network {
+            name: "band".into(),
+            vars: (0..n)
+                .map(|i| crate::bn::Variable {
+                    name: format!("v{i}"),
+                    states: (0..8).map(|k| format!("s{k}")).collect(),
+                })
+                .collect(),
+            cpts: parents
+                .iter()
+                .map(|ps| vec![0.125; 8usize.pow(ps.len() as u32 + 1)])
+                .collect(),
+            parents,
+        };
+        match JunctionTree::try_new(&net) {
+            Err(InferenceError::TooLarge {
+                entries, largest, ..
+            }) => {
+                assert!(
+                    largest > MAX_TREE_ENTRIES && entries >= largest,
+                    "{largest}"
+                );
+            }
+            other => panic!(
+                "expected TooLarge, got {:?}",
+                other.map(|t| t.max_clique_size())
+            ),
+        }
     }
 }

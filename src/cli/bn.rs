@@ -316,7 +316,7 @@ fn learn(a: LearnArgs) -> anyhow::Result<()> {
 
 fn query(a: QueryArgs) -> anyhow::Result<()> {
     let net = read_bif(&a.bif)?;
-    let jt = JunctionTree::new(&net);
+    let jt = JunctionTree::try_new(&net).with_context(|| a.bif.display().to_string())?;
     if let Some(path) = &a.queries {
         let file = std::fs::File::open(path)
             .with_context(|| format!("{}: cannot read", path.display()))?;

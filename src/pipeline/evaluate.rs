@@ -308,7 +308,7 @@ fn classify(
         .as_ref()
         .map(|ps| {
             let net = fit_parameters(train, ps, estimator, "truth");
-            judge(&JunctionTree::new(&net), &hard)
+            judge(&JunctionTree::try_new(&net)?, &hard)
         })
         .transpose()?;
     let variants = variants(model, train)?
@@ -325,7 +325,7 @@ fn classify(
                 target_neighbours: names(neighbours),
                 edges: net.parents.iter().map(Vec::len).sum(),
                 shd: truth_parents.as_ref().map(|t| shd(&net.parents, t)),
-                confusion: judge(&JunctionTree::new(&net), &hard)?,
+                confusion: judge(&JunctionTree::try_new(&net)?, &hard)?,
             })
         })
         .collect::<Result<_, QueryError>>()?;

@@ -282,7 +282,7 @@ impl PipelineModel {
         }
         self.network.validate()?;
         self.runtime = Some(Arc::new(Runtime {
-            tree: JunctionTree::new(&self.network),
+            tree: JunctionTree::try_new(&self.network).map_err(|e| format!("the network: {e}"))?,
             posteriors,
         }));
         Ok(())

@@ -215,7 +215,7 @@ fn query_divergence(
     let rows: Vec<usize> = queries.iter().map(|q| q.0).collect();
     let all: Vec<usize> = (0..n).collect();
     let ours = row_evidence(model, data, &rows, &all)?.hard;
-    let tree = JunctionTree::new(&truth.network);
+    let tree = JunctionTree::try_new(&truth.network)?;
     let prior = tree.query(&[])?;
     let maps: Vec<Vec<Vec<f64>>> = (0..n)
         .map(|s| {
