@@ -285,11 +285,8 @@ impl JunctionTree {
             }
         }
         // Triangulate twice — greedy min-fill and greedy min-weight — and keep the cheaper.
-        let size = |cs: &[Vec<usize>]| -> f64 {
-            cs.iter()
-                .map(|c| c.iter().map(|&v| cards[v] as f64).product::<f64>())
-                .sum()
-        };
+        let clique_entries = |c: &Vec<usize>| c.iter().map(|&v| cards[v] as f64).product::<f64>();
+        let size = |cs: &[Vec<usize>]| -> f64 { cs.iter().map(clique_entries).sum() };
         let by_fill = eliminate(&adj, &cards, false);
         let by_weight = eliminate(&adj, &cards, true);
         let raw_cliques = if size(&by_weight) < size(&by_fill) {
@@ -299,10 +296,7 @@ impl JunctionTree {
         };
         let entries = size(&raw_cliques);
         if entries > MAX_TREE_ENTRIES {
-            let largest = raw_cliques
-                .iter()
-                .map(|c| c.iter().map(|&v| cards[v] as f64).product::<f64>())
-                .fold(0.0, f64::max);
+            let largest = raw_cliques.iter().map(clique_entries).fold(0.0, f64::max);
             return Err(InferenceError::TooLarge {
                 entries,
                 largest,

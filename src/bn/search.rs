@@ -203,14 +203,14 @@ struct Cache<'a> {
 }
 
 impl Cache<'_> {
-    fn key(child: usize, parents: &[usize]) -> (usize, Vec<usize>) {
+    fn key(child: usize, parents: &[usize]) -> Family {
         let mut p = parents.to_vec();
         p.sort_unstable();
         (child, p)
     }
 
     /// Whether the family is known, copying it from the shared memo when it is there.
-    fn known(&mut self, k: &(usize, Vec<usize>)) -> bool {
+    fn known(&mut self, k: &Family) -> bool {
         if self.map.contains_key(k) {
             return true;
         }
@@ -224,8 +224,8 @@ impl Cache<'_> {
     }
 
     /// Scores every missing family in parallel.
-    fn fill(&mut self, keys: Vec<(usize, Vec<usize>)>) {
-        let missing: Vec<(usize, Vec<usize>)> = keys
+    fn fill(&mut self, keys: Vec<Family>) {
+        let missing: Vec<Family> = keys
             .into_iter()
             .collect::<HashSet<_>>()
             .into_iter()
@@ -276,7 +276,7 @@ impl Cache<'_> {
             self.map.extend(scored);
         }
         // Removals, and additions on soft data, the general way.
-        let rest: Vec<(usize, Vec<usize>)> = (0..n)
+        let rest: Vec<Family> = (0..n)
             .filter(|&u| u != x)
             .map(|u| {
                 let mut p = pa.to_vec();

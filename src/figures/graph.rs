@@ -16,9 +16,10 @@ const ASPECT: f64 = 1.7;
 /// type in a 100×36 px node); a figure sized by [`GraphView::figure_size`] keeps at least it.
 const MIN_SCALE: f64 = 0.75;
 
-/// Margins of the graph area inside the figure: left + right (the legend), top + bottom (the
-/// title).
-const MARGINS: (f32, f32) = (126.0, 56.0);
+/// Insets of the graph area inside the figure: left and top (the title), right (the legend) and
+/// bottom.
+const INSET_MIN: (f32, f32) = (16.0, 40.0);
+const INSET_MAX: (f32, f32) = (110.0, 16.0);
 
 /// The network laid out.
 #[derive(Clone, Debug)]
@@ -126,22 +127,25 @@ impl GraphView {
     pub fn figure_size(&self, default: (u32, u32)) -> (u32, u32) {
         let need = |extent: f64, margin: f32| (extent * MIN_SCALE).ceil() as u32 + margin as u32;
         (
-            default.0.max(need(self.extent.0, MARGINS.0)),
-            default.1.max(need(self.extent.1, MARGINS.1)),
+            default
+                .0
+                .max(need(self.extent.0, INSET_MIN.0 + INSET_MAX.0)),
+            default
+                .1
+                .max(need(self.extent.1, INSET_MIN.1 + INSET_MAX.1)),
         )
-    }
-
-    /// Layout units to pixels for a figure painted into `rect`.
-    fn scale(&self, rect: Rect) -> f64 {
-        let sx = (rect.width() - MARGINS.0) as f64 / self.extent.0.max(1.0);
-        let sy = (rect.height() - MARGINS.1) as f64 / self.extent.1.max(1.0);
-        sx.min(sy).min(1.6)
     }
 
     /// Node rectangles on screen for a figure painted into `rect`.
     pub fn node_rects(&self, rect: Rect) -> Vec<Rect> {
-        let area = Rect::from_min_max(rect.min + vec2(16.0, 40.0), rect.max - vec2(110.0, 16.0));
-        let s = self.scale(rect);
+        let area = Rect::from_min_max(
+            rect.min + vec2(INSET_MIN.0, INSET_MIN.1),
+            rect.max - vec2(INSET_MAX.0, INSET_MAX.1),
+        );
+        // Layout units to pixels.
+        let s = (area.width() as f64 / self.extent.0.max(1.0))
+            .min(area.height() as f64 / self.extent.1.max(1.0))
+            .min(1.6);
         let offset = vec2(
             (area.width() - (self.extent.0 * s) as f32) / 2.0,
             (area.height() - (self.extent.1 * s) as f32) / 2.0,

@@ -121,10 +121,7 @@ pub fn choose(
                 let mut choice = at.clone();
                 choice[s] = c;
                 let data = with_levels(base, streams, &choice);
-                let mut versions = vec![0; base.vars.len()];
-                for (st, &i) in streams.iter().zip(&choice) {
-                    versions[st.var] = i as u32;
-                }
+                let versions = versions(base.vars.len(), streams, &choice);
                 let (network, fresh) = search(
                     &data,
                     Shared {
