@@ -50,7 +50,8 @@ def main(world, out, models=(0,)):
         ax.add_collection3d(Poly3DCollection(tri, facecolors=np.c_[shade, shade, shade], edgecolor="none", alpha=0.55))
         mine = [r for r in rows if r["object"] == name]
         for task, colour in COLOURS.items():
-            p = np.array([[float(r[f"upos_{a}"]) for a in "xyz"] for r in mine if r["task"] == task])
+            # upos is in object heights; back to metres to sit on the mesh.
+            p = np.array([[float(r[f"upos_{a}"]) * float(r["size_z"]) for a in "xyz"] for r in mine if r["task"] == task])
             if len(p):
                 ax.scatter(p[:, 0], p[:, 1], p[:, 2], s=9, c=colour, label=task, depthshade=False)
         c = np.array([[float(r[f"coc_{a}"]) for a in "xyz"] for r in mine])

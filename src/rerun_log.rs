@@ -178,6 +178,7 @@ impl Logger {
                 continue;
             };
             let top = o.heat_peak();
+            let c = mesh.box_centre();
             let positions: Vec<[f32; 3]> = mesh
                 .vertices
                 .iter()
@@ -186,7 +187,7 @@ impl Logger {
             let triangles: Vec<[u32; 3]> = mesh.triangles.clone();
             for (task, heat) in a.tasks.iter().zip(&o.heat) {
                 let colours = mesh.vertices.iter().map(|v| {
-                    let d = [v.x - o.centre[0], v.y - o.centre[1], v.z - o.centre[2]];
+                    let d = [v.x - c.x, v.y - c.y, v.z - c.z];
                     let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-12);
                     let nearest = a
                         .directions

@@ -57,7 +57,7 @@ pub struct InferArgs {
     /// A run directory written by `latentbn run` (or its model.json).
     #[arg(long, value_name = "RUNDIR")]
     model: PathBuf,
-    /// STREAM=STATE,… ; a continuous stream also as a vector: upos=0.01:0.0:0.12.
+    /// STREAM=STATE,… ; a continuous stream also as a vector: upos=0.3:0.0:0.9 (object heights).
     #[arg(long, value_name = "SPEC", default_value = "")]
     evidence: String,
     /// The stream asked about.

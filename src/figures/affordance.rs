@@ -101,7 +101,7 @@ pub fn render_cell(
     let top = object.heat_peak();
     let (lo, hi) = mesh.aabb();
     let radius = 0.5 * (hi - lo).length() as f32 * 1.12;
-    let mid = (lo + hi) * 0.5;
+    let mid = mesh.box_centre();
     let scaled: Vec<f64> = object.heat[task].iter().map(|h| h / top).collect();
     let cell = Cell {
         orbit,

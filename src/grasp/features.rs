@@ -7,7 +7,7 @@
 //! | `size`  | O | 3  | bounding-box extents x, y, z (m) |
 //! | `cvex`  | O | 1  | convexity: volume / convex-hull volume |
 //! | `shape` | O | 3  | elongation 1 − √(λ₂/λ₁), flatness 1 − √(λ₃/λ₂) of the solid's second moments λ₁ ≥ λ₂ ≥ λ₃, and the centroid's height as a fraction of the object's height |
-//! | `upos`  | A | 3  | grasp position: the palm centre in the object frame (m) |
+//! | `upos`  | A | 3  | grasp position: the palm centre in the object frame, in units of the object's height (its extent along the main axis) |
 //! | `dir`   | A | 4  | approach orientation: the hand's rotation as a unit quaternion (w, x, y, z) with w ≥ 0 (w = 0: the first non-zero of x, y, z positive) |
 //! | `fcfg`  | A | 20 | final joint angles, thumb, index, middle, ring, little, 4 each (rad) |
 //! | `coc`   | C | 3  | centre of the contact points (m, object frame) |
@@ -76,8 +76,16 @@ pub fn object_features(object: &Object) -> ObjectFeatures {
     }
 }
 
-/// Measures a grasp.
-pub fn grasp_features(grasp: &Grasp) -> GraspFeatures {
+/// Measures a grasp of an object measured as `object`.
+///
+/// `upos` is the palm centre relative to the object's size — the object frame scaled by the
+/// object's height, so that z = 1 is the top of every object — because a grasp *position* is
+/// the same action on models of different sizes only in those units: the rim of a short glass
+/// and the body of a tall one are a few centimetres apart in metres, and a planner that
+/// approaches the faces of an object's boxes (BADGr, the paper's) states where it grasps
+/// relative to the box. The absolute geometry of the grasp stays in the C streams (`coc` in
+/// metres). The scale is uniform, so directions from the object's centre are those in metres.
+pub fn grasp_features(grasp: &Grasp, object: &ObjectFeatures) -> GraspFeatures {
     let q = grasp.pose.rotation.normalize();
     let mut dir = [q.w, q.x, q.y, q.z];
     let first = dir.iter().copied().find(|v| *v != 0.0).unwrap_or(1.0);
@@ -94,7 +102,7 @@ pub fn grasp_features(grasp: &Grasp) -> GraspFeatures {
         / n)
         .sqrt();
     GraspFeatures {
-        upos: grasp.pose.translation.to_array(),
+        upos: (grasp.pose.translation / object.size[2]).to_array(),
         dir,
         fcfg: grasp.joints,
         coc: centre.to_array(),
@@ -152,7 +160,7 @@ pub fn stream_specs(classes: &[&str], tasks: &[&str]) -> Vec<StreamSpec> {
             "upos",
             "A",
             cols("upos", &["x", "y", "z"]),
-            "palm centre in the object frame (m)",
+            "palm centre in the object frame, in object heights",
         ),
         continuous(
             "dir",

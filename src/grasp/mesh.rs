@@ -234,6 +234,13 @@ impl Mesh {
         (lo, hi)
     }
 
+    /// The centre of the bounding box: the centre of the sphere the affordance maps are drawn
+    /// on, in the figures and in rerun alike.
+    pub fn box_centre(&self) -> Vector {
+        let (lo, hi) = self.aabb();
+        (lo + hi) * 0.5
+    }
+
     /// Checks that every part is a closed shell whose triangles are consistently oriented
     /// outward: each directed edge appears once and its reverse once, and the part's signed
     /// volume is positive.

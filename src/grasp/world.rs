@@ -163,7 +163,7 @@ fn assemble(config: &WorldConfig, objects: &[Object], grasps: &[LabelledGrasp]) 
     let mut task = Vec::with_capacity(grasps.len());
     for g in grasps {
         let o = &object_features[g.object];
-        let a = grasp_features(&g.grasp);
+        let a = grasp_features(&g.grasp, o);
         obcl.push(objects[g.object].class as u32);
         task.push(Task::ALL.iter().position(|&t| t == g.task).expect("a task") as u32);
         let rows: [&[f64]; 9] = [

@@ -117,7 +117,8 @@ pub struct Variant {
 pub struct ObjectAffordance {
     pub object: String,
     pub class: String,
-    /// Sphere centre: the mean grasp position of the object's rows.
+    /// Sphere centre: the mean grasp position of the object's rows, in the position stream's
+    /// units (the directions of the map are taken from it).
     pub centre: Vec<f64>,
     /// p(task | the object's O streams), per task.
     pub mass: Vec<f64>,
