@@ -164,7 +164,8 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
     // The density of an observation: higher at a decoded sample's mean than far away, and
     // the same estimate from the reloaded model.
     let near: Vec<f64> = (0..3).map(|j| d1.mean[(0, j)]).collect();
-    let far = [near[0] + 0.5, near[1] - 0.5, near[2] + 0.5];
+    // Three object heights away (upos is in object heights).
+    let far = [near[0] + 3.0, near[1] - 3.0, near[2] + 3.0];
     let at = |m: &PipelineModel, y: &[f64]| {
         m.log_density(upos, &p, y, 200, &mut StdRng::seed_from_u64(9))
             .unwrap()
