@@ -7,7 +7,7 @@
 //! and prints one JSON line.
 
 use latentbn::bn::bif::read_bif;
-use latentbn::bn::jtree::JunctionTree;
+use latentbn::bn::inference::Engine;
 use latentbn::bn::query::Query;
 use std::time::Instant;
 
@@ -34,11 +34,12 @@ fn main() {
         .collect();
     let reps: usize = args[3].parse().expect("repetitions");
     let t = Instant::now();
-    let jt = JunctionTree::new(&net);
+    let engine = Engine::new(&net);
     let compile = t.elapsed().as_secs_f64();
+    let jt = engine.tree().expect("a network whose junction tree fits");
     let mut worst: f64 = 0.0;
     for (q, a) in queries.iter().zip(&answers) {
-        let ours = q.answer(&net, &jt).expect("answer");
+        let ours = q.answer(&net, &engine).expect("answer");
         for (var, table) in a.as_object().unwrap() {
             for (state, p) in table.as_object().unwrap() {
                 worst = worst.max((ours[var][state].as_f64().unwrap() - p.as_f64().unwrap()).abs());
@@ -58,7 +59,7 @@ fn main() {
         for _ in 0..reps {
             for (ev, &v) in evidence.iter().zip(&targets) {
                 sink += if by_tree {
-                    jt.query_targets(ev, &[v]).unwrap().marginal(&jt, v)[0]
+                    jt.query_targets(ev, &[v]).unwrap().marginal(jt, v)[0]
                 } else {
                     jt.posterior(ev, v).unwrap()[0]
                 };

@@ -154,6 +154,8 @@ pub(crate) struct Plan<'a> {
     order: Vec<usize>,
     /// Summed sizes of the tables the eliminations multiply (entries).
     cost: f64,
+    /// The largest of them (entries).
+    largest: f64,
 }
 
 impl<'a> Plan<'a> {
@@ -219,13 +221,14 @@ impl<'a> Plan<'a> {
             .zip(used)
             .filter_map(|(f, u)| u.then_some(f))
             .collect();
-        let (order, cost) = greedy_order(&factors, &reached, cards, target);
+        let (order, cost, largest) = greedy_order(&factors, &reached, cards, target);
         Self {
             cards,
             target,
             factors,
             order,
             cost,
+            largest,
         }
     }
 
@@ -237,6 +240,11 @@ impl<'a> Plan<'a> {
     /// Summed sizes of the tables the eliminations will multiply.
     pub(crate) fn cost(&self) -> f64 {
         self.cost
+    }
+
+    /// The largest table the eliminations multiply.
+    pub(crate) fn largest(&self) -> f64 {
+        self.largest
     }
 
     /// Eliminates and returns the normalised posterior of the target.
@@ -286,13 +294,14 @@ impl<'a> Plan<'a> {
 
 /// Greedy elimination order of every reached variable but the target over the tables'
 /// interaction graph: each step the variable whose elimination makes the smallest table (ties:
-/// fewest fill edges, then the lowest index). Returns the order and the summed table sizes.
+/// fewest fill edges, then the lowest index). Returns the order, the summed table sizes and the
+/// largest table.
 fn greedy_order(
     factors: &[Factor],
     reached: &[bool],
     cards: &[usize],
     target: usize,
-) -> (Vec<usize>, f64) {
+) -> (Vec<usize>, f64, f64) {
     let vars: Vec<usize> = (0..reached.len()).filter(|&v| reached[v]).collect();
     let k = vars.len();
     let mut local = vec![usize::MAX; reached.len()];
@@ -350,7 +359,7 @@ fn greedy_order(
     let mut alive = vec![true; k];
     let mut scores: Vec<(f64, usize)> = (0..k).map(|a| score(&adj, a)).collect();
     let mut order = Vec::with_capacity(k.saturating_sub(1));
-    let mut cost = 0.0;
+    let (mut cost, mut largest) = (0.0, 0.0f64);
     for _ in 1..k {
         let a = (0..k)
             .filter(|&a| alive[a] && a != t)
@@ -363,6 +372,7 @@ fn greedy_order(
             })
             .expect("a variable left to eliminate");
         cost += scores[a].0;
+        largest = largest.max(scores[a].0);
         let nb = neighbours(&adj, a);
         for &x in &nb {
             for &y in &nb {
@@ -378,7 +388,7 @@ fn greedy_order(
             scores[x] = score(&adj, x);
         }
     }
-    (order, cost)
+    (order, cost, largest)
 }
 
 #[cfg(test)]

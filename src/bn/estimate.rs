@@ -130,7 +130,7 @@ pub fn fit_parameters_em(
     let mut previous = f64::NEG_INFINITY;
     let (mut iterations, mut converged, mut log_likelihood) = (0, false, f64::NEG_INFINITY);
     while iterations < max_iters {
-        let jt = JunctionTree::new(&net);
+        let jt = JunctionTree::try_new(&net)?;
         let mut counts: Vec<Vec<f64>> = net.cpts.iter().map(|t| vec![0.0; t.len()]).collect();
         let mut ll = 0.0;
         for row in 0..rows {

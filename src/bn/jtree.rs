@@ -261,6 +261,35 @@ fn projection(vars: &[usize], cards: &[usize], sub: &[usize]) -> Vec<u32> {
     Offsets::new(cards, step, 0).map(|k| k as u32).collect()
 }
 
+/// Checks one piece of evidence on variable `var` of `net`: a state index in range, or one
+/// finite, non-negative, not all-zero value per state.
+pub(crate) fn check_evidence(
+    net: &Network,
+    var: usize,
+    ev: &Evidence,
+) -> Result<(), InferenceError> {
+    let bad = |message: String| InferenceError::BadEvidence {
+        var: net.vars[var].name.clone(),
+        message,
+    };
+    let r = net.vars[var].card();
+    match ev {
+        Evidence::Hard(k) if *k >= r => Err(bad(format!("state index {k} of {r}"))),
+        Evidence::Virtual(l) | Evidence::Marginal(l) if l.len() != r => {
+            Err(bad(format!("{} values for {r} states", l.len())))
+        }
+        Evidence::Virtual(l) | Evidence::Marginal(l)
+            if l.iter().any(|x| !(x.is_finite() && *x >= 0.0)) =>
+        {
+            Err(bad("values must be finite and ≥ 0".into()))
+        }
+        Evidence::Virtual(l) | Evidence::Marginal(l) if l.iter().all(|x| *x == 0.0) => {
+            Err(bad("all values are 0".into()))
+        }
+        _ => Ok(()),
+    }
+}
+
 impl JunctionTree {
     /// Compiles the junction tree of `net`; panics where [`Self::try_new`] refuses.
     pub fn new(net: &Network) -> Self {
@@ -469,29 +498,6 @@ impl JunctionTree {
             .unwrap_or(0)
     }
 
-    fn check(&self, var: usize, ev: &Evidence) -> Result<(), InferenceError> {
-        let bad = |message: String| InferenceError::BadEvidence {
-            var: self.net.vars[var].name.clone(),
-            message,
-        };
-        let r = self.cards[var];
-        match ev {
-            Evidence::Hard(k) if *k >= r => Err(bad(format!("state index {k} of {r}"))),
-            Evidence::Virtual(l) | Evidence::Marginal(l) if l.len() != r => {
-                Err(bad(format!("{} values for {r} states", l.len())))
-            }
-            Evidence::Virtual(l) | Evidence::Marginal(l)
-                if l.iter().any(|x| !(x.is_finite() && *x >= 0.0)) =>
-            {
-                Err(bad("values must be finite and ≥ 0".into()))
-            }
-            Evidence::Virtual(l) | Evidence::Marginal(l) if l.iter().all(|x| *x == 0.0) => {
-                Err(bad("all values are 0".into()))
-            }
-            _ => Ok(()),
-        }
-    }
-
     /// Multiplies the home-clique table of `v` by the likelihood `l` of v's states.
     fn multiply_likelihood(&self, table: &mut [f64], v: usize, l: &[f64]) {
         let (stride, card) = self.layout[v];
@@ -583,7 +589,7 @@ impl JunctionTree {
     ) -> Result<Option<Likelihoods>, InferenceError> {
         let mut lik = Vec::with_capacity(evidence.len());
         for (v, ev) in evidence {
-            self.check(*v, ev)?;
+            check_evidence(&self.net, *v, ev)?;
             match ev {
                 Evidence::Hard(k) => {
                     let mut l = vec![0.0; self.cards[*v]];
@@ -724,7 +730,7 @@ impl JunctionTree {
             .expect("no fixed-marginal evidence left");
         let mut fixed: Vec<(usize, Vec<f64>)> = Vec::new();
         for (v, ev) in &fixed_ev {
-            self.check(*v, ev)?;
+            check_evidence(&self.net, *v, ev)?;
             if let Evidence::Marginal(q) = ev {
                 let s: f64 = q.iter().sum();
                 fixed.push((*v, q.iter().map(|x| x / s).collect()));

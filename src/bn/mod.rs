@@ -1,6 +1,7 @@
 //! Discrete Bayesian networks: data, the BIF format, decomposable scores, structure and
 //! parameter learning, exact inference by the junction tree ([`jtree`]) or, per query, by
-//! variable elimination on its relevant part ([`elimination`]), and questions by name ([`query`]).
+//! variable elimination on its relevant part ([`elimination`]) — [`inference`] picks one for a
+//! network — and questions by name ([`query`]).
 
 pub mod bif;
 pub mod bootstrap;
@@ -9,6 +10,7 @@ pub mod data;
 pub mod elimination;
 pub mod estimate;
 pub mod exact;
+pub mod inference;
 pub mod jtree;
 mod layout;
 pub mod network;

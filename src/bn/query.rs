@@ -1,9 +1,11 @@
 //! Questions to a network in the terms users write them: variable and state names, evidence
 //! strings such as `A=a,B=b` and `C=0.2:0.8`, and JSON query lines; answered with the junction
-//! tree as JSON objects `{"X": {"state": p, …}, …}`.
+//! tree, or marginals by per-query elimination where the tree is too large ([`Engine`]), as
+//! JSON objects `{"X": {"state": p, …}, …}`.
 
 use crate::bn::Network;
-use crate::bn::jtree::{Evidence, InferenceError, JunctionTree};
+use crate::bn::inference::Engine;
+use crate::bn::jtree::{Evidence, InferenceError};
 use serde::Deserialize;
 use serde_json::{Map, Value, json};
 use std::collections::BTreeMap;
@@ -157,8 +159,9 @@ impl Query {
 
     /// The answer as `{"X": {"state": p, …}, …}`, or `{"X,Y": {"x,y": p, …}}` for a joint,
     /// `{"most_probable": {"X": "x", …}, "probability": p}` for the most probable state, and
-    /// `{"p_evidence": p}` for the probability of the evidence.
-    pub fn answer(&self, net: &Network, jt: &JunctionTree) -> Result<Value, QueryError> {
+    /// `{"p_evidence": p}` for the probability of the evidence. Joints, the most probable
+    /// state and P(evidence) need the junction tree; marginals do not.
+    pub fn answer(&self, net: &Network, engine: &Engine) -> Result<Value, QueryError> {
         let evidence = self.evidence(net)?;
         if self.p_evidence {
             if !self.marginal.is_empty() {
@@ -167,7 +170,7 @@ impl Query {
                     message: "P(evidence) is defined for hard and virtual evidence only".into(),
                 });
             }
-            let b = jt.query(&evidence)?;
+            let b = engine.tree()?.query(&evidence)?;
             return Ok(json!({"p_evidence": b.log_evidence().exp()}));
         }
         if self.targets.is_empty() {
@@ -186,7 +189,7 @@ impl Query {
         }
         let mut out = Map::new();
         if self.most_probable {
-            let table = jt.joint(&targets, &evidence)?;
+            let table = engine.tree()?.joint(&targets, &evidence)?;
             let (best, p) = table
                 .iter()
                 .enumerate()
@@ -207,7 +210,7 @@ impl Query {
             return Ok(json!({"most_probable": Value::Object(state), "probability": p}));
         }
         if self.joint {
-            let table = jt.joint(&targets, &evidence)?;
+            let table = engine.tree()?.joint(&targets, &evidence)?;
             let cards: Vec<usize> = targets.iter().map(|&t| net.vars[t].card()).collect();
             let mut cells = Map::new();
             for (i, p) in table.iter().enumerate() {
@@ -223,11 +226,8 @@ impl Query {
         } else {
             // One target: the cheaper of the tree and pruned elimination; several: one pass.
             let marginals: Vec<Vec<f64>> = match targets[..] {
-                [t] => vec![jt.posterior(&evidence, t)?],
-                _ => {
-                    let beliefs = jt.query_targets(&evidence, &targets)?;
-                    targets.iter().map(|&t| beliefs.marginal(jt, t)).collect()
-                }
+                [t] => vec![engine.posterior(&evidence, t)?],
+                _ => engine.marginals(&evidence, &targets)?,
             };
             for ((&t, name), m) in targets.iter().zip(&self.targets).zip(marginals) {
                 let cells: Map<String, Value> = net.vars[t]
@@ -254,7 +254,7 @@ mod tests {
     #[test]
     fn parses_and_answers_named_queries() {
         let net = parse_bif(NET, "t.bif").unwrap();
-        let jt = JunctionTree::new(&net);
+        let jt = Engine::new(&net);
         let q = Query {
             targets: vec!["a".into()],
             evidence: parse_hard("b=x").unwrap(),
@@ -290,7 +290,7 @@ mod tests {
     #[test]
     fn bad_queries_name_the_value() {
         let net = parse_bif(NET, "t.bif").unwrap();
-        let jt = JunctionTree::new(&net);
+        let jt = Engine::new(&net);
         let ask = |ev: &str, soft: &str, t: &str| {
             let q = Query {
                 targets: vec![t.into()],
@@ -318,5 +318,31 @@ mod tests {
             "'a' is both a target and observed"
         );
         assert_eq!(e(ask("", "", "zz")), "unknown variable 'zz'");
+    }
+
+    #[test]
+    fn a_network_too_wide_for_a_tree_answers_marginals_and_refuses_joints() {
+        let net = crate::bn::inference::tests::wide();
+        let engine = Engine::new(&net);
+        let q = Query {
+            targets: vec!["r0".into()],
+            evidence: [("c0".to_string(), "s1".to_string())].into(),
+            ..Default::default()
+        };
+        let ans = q.answer(&net, &engine).unwrap();
+        let total: f64 = ans["r0"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|p| p.as_f64().unwrap())
+            .sum();
+        assert!((total - 1.0).abs() < 1e-12, "{ans}");
+        let joint = Query {
+            targets: vec!["r0".into(), "r1".into()],
+            joint: true,
+            ..q
+        };
+        let e = joint.answer(&net, &engine).unwrap_err().to_string();
+        assert!(e.contains("needs junction-tree tables"), "{e}");
     }
 }

@@ -8,7 +8,7 @@ use latentbn::bn::bootstrap::arc_strength;
 use latentbn::bn::cpdag::shd;
 use latentbn::bn::estimate::{Estimator, fit_parameters, fit_parameters_em};
 use latentbn::bn::exact::{ExactOptions, exact_search};
-use latentbn::bn::jtree::JunctionTree;
+use latentbn::bn::inference::Engine;
 use latentbn::bn::query::{Query, parse_hard, parse_values};
 use latentbn::bn::score::Score;
 use latentbn::bn::search::{SearchOptions, hill_climb};
@@ -316,7 +316,7 @@ fn learn(a: LearnArgs) -> anyhow::Result<()> {
 
 fn query(a: QueryArgs) -> anyhow::Result<()> {
     let net = read_bif(&a.bif)?;
-    let jt = JunctionTree::try_new(&net).with_context(|| a.bif.display().to_string())?;
+    let engine = Engine::new(&net);
     if let Some(path) = &a.queries {
         let file = std::fs::File::open(path)
             .with_context(|| format!("{}: cannot read", path.display()))?;
@@ -328,7 +328,7 @@ fn query(a: QueryArgs) -> anyhow::Result<()> {
             }
             let place = || format!("{}:{}", path.display(), i + 1);
             let q: Query = serde_json::from_str(&line).with_context(place)?;
-            let ans = q.answer(&net, &jt).with_context(place)?;
+            let ans = q.answer(&net, &engine).with_context(place)?;
             writeln!(out, "{ans}")?;
         }
         return Ok(());
@@ -348,7 +348,7 @@ fn query(a: QueryArgs) -> anyhow::Result<()> {
         most_probable: a.most_probable,
         p_evidence: a.evidence_probability,
     };
-    let ans = q.answer(&net, &jt)?;
+    let ans = q.answer(&net, &engine)?;
     if a.json || q.most_probable || q.p_evidence {
         print_json(&ans);
     } else {

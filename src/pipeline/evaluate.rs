@@ -10,8 +10,8 @@ use super::train::{
 };
 use crate::bn::cpdag::shd;
 use crate::bn::estimate::{Estimator, fit_parameters};
+use crate::bn::inference::Engine;
 use crate::bn::jtree::Evidence;
-use crate::bn::jtree::JunctionTree;
 use crate::bn::score::Score;
 use crate::bn::{DiscreteData, Network};
 use crate::dataset::{Dataset, StreamKind, StreamValues};
@@ -261,15 +261,15 @@ pub fn row_evidence(
     Ok(RowEvidence { hard, soft })
 }
 
-/// The posteriors of `target` given each row's evidence, in the network of `tree`.
+/// The posteriors of `target` given each row's evidence, in the network of `engine`.
 fn posteriors(
-    tree: &JunctionTree,
+    engine: &Engine,
     evidence: &[Vec<(usize, Evidence)>],
     target: usize,
 ) -> Result<Vec<Vec<f64>>, QueryError> {
     evidence
         .par_iter()
-        .map(|e| Ok(tree.posterior(e, target)?))
+        .map(|e| Ok(engine.posterior(e, target)?))
         .collect()
 }
 
@@ -296,20 +296,19 @@ fn classify(
     let truth: Vec<usize> = test.iter().map(|&r| labels[r] as usize).collect();
     let classes = specs[target].states.clone();
     let RowEvidence { hard, soft } = row_evidence(model, data, test, &evidence)?;
-    let judge =
-        |tree: &JunctionTree, e: &[Vec<(usize, Evidence)>]| -> Result<Confusion, QueryError> {
-            let p = posteriors(tree, e, target)?;
-            Ok(Confusion::of_posteriors(&truth, &p, classes.len()))
-        };
-    let network = judge(model.junction_tree(), &hard)?;
-    let network_soft = judge(model.junction_tree(), &soft)?;
+    let judge = |engine: &Engine, e: &[Vec<(usize, Evidence)>]| -> Result<Confusion, QueryError> {
+        let p = posteriors(engine, e, target)?;
+        Ok(Confusion::of_posteriors(&truth, &p, classes.len()))
+    };
+    let network = judge(model.engine(), &hard)?;
+    let network_soft = judge(model.engine(), &soft)?;
     let estimator = Estimator::Bdeu(model.config.bn.parameter_ess);
     let truth_parents = true_parents(model, data);
     let true_structure = truth_parents
         .as_ref()
         .map(|ps| {
             let net = fit_parameters(train, ps, estimator, "truth");
-            judge(&JunctionTree::try_new(&net)?, &hard)
+            judge(&Engine::new(&net), &hard)
         })
         .transpose()?;
     let variants = variants(model, train)?
@@ -326,7 +325,7 @@ fn classify(
                 target_neighbours: names(neighbours),
                 edges: net.parents.iter().map(Vec::len).sum(),
                 shd: truth_parents.as_ref().map(|t| shd(&net.parents, t)),
-                confusion: judge(&JunctionTree::try_new(&net)?, &hard)?,
+                confusion: judge(&Engine::new(&net), &hard)?,
             })
         })
         .collect::<Result<_, QueryError>>()?;

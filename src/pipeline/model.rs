@@ -3,7 +3,8 @@
 
 use super::config::PipelineConfig;
 use crate::bn::Network;
-use crate::bn::jtree::{Evidence, InferenceError, JunctionTree};
+use crate::bn::inference::Engine;
+use crate::bn::jtree::{Evidence, InferenceError};
 use crate::dataset::{StreamKind, StreamSpec};
 use crate::gplvm::{Assignment, GplvmModel, Posterior};
 use crate::linalg::CholeskyError;
@@ -186,7 +187,7 @@ pub struct Decoded {
 /// What queries need beyond the stored parameters; rebuilt on load.
 #[derive(Debug)]
 struct Runtime {
-    tree: JunctionTree,
+    engine: Engine,
     posteriors: Vec<Option<Posterior>>,
 }
 
@@ -262,7 +263,8 @@ impl PipelineModel {
         Ok(m)
     }
 
-    /// Rebuilds the junction tree, the GP posteriors and the mixtures' factors.
+    /// Rebuilds the inference engine (the junction tree, or per-query elimination where the
+    /// tree would be too large), the GP posteriors and the mixtures' factors.
     fn prepare(&mut self) -> Result<(), String> {
         let mut posteriors = Vec::with_capacity(self.models.len());
         for (s, m) in self.streams.iter().zip(&mut self.models) {
@@ -282,15 +284,15 @@ impl PipelineModel {
         }
         self.network.validate()?;
         self.runtime = Some(Arc::new(Runtime {
-            tree: JunctionTree::try_new(&self.network).map_err(|e| format!("the network: {e}"))?,
+            engine: Engine::new(&self.network),
             posteriors,
         }));
         Ok(())
     }
 
-    /// The network's compiled junction tree.
-    pub(crate) fn junction_tree(&self) -> &JunctionTree {
-        &self.runtime().tree
+    /// How the network's queries are answered.
+    pub(crate) fn engine(&self) -> &Engine {
+        &self.runtime().engine
     }
 
     fn runtime(&self) -> &Runtime {
@@ -366,17 +368,14 @@ impl PipelineModel {
         evidence: &[(usize, Evidence)],
         target: usize,
     ) -> Result<Vec<f64>, QueryError> {
-        let rt = self.runtime();
-        Ok(rt.tree.posterior(evidence, target)?)
+        Ok(self.engine().posterior(evidence, target)?)
     }
 
     /// The posterior of every stream given the evidence, from one junction-tree propagation
     /// (the explorer's posterior bars).
     pub fn marginals(&self, evidence: &[(usize, Evidence)]) -> Result<Vec<Vec<f64>>, QueryError> {
-        let rt = self.runtime();
         let all: Vec<usize> = (0..self.streams.len()).collect();
-        let beliefs = rt.tree.query_targets(evidence, &all)?;
-        Ok(all.iter().map(|&v| beliefs.marginal(&rt.tree, v)).collect())
+        Ok(self.engine().marginals(evidence, &all)?)
     }
 
     /// `count` samples of a continuous stream given a distribution `mu` over its states (eq. 9),

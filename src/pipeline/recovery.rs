@@ -9,7 +9,8 @@ use super::evaluate::row_evidence;
 use super::model::{PipelineModel, QueryError};
 use crate::bn::DiscreteData;
 use crate::bn::cpdag::shd;
-use crate::bn::jtree::{Evidence, JunctionTree};
+use crate::bn::inference::Engine;
+use crate::bn::jtree::{Evidence, InferenceError};
 use crate::dataset::{Dataset, Truth};
 use rand::rngs::StdRng;
 use rand::seq::{IndexedRandom, SliceRandom};
@@ -40,7 +41,12 @@ pub struct Recovery {
     pub query_kl: f64,
     /// Mean over the same queries of KL(true posterior ‖ the true marginal without evidence).
     pub query_kl_baseline: f64,
+    /// Queries answered by both networks (the means are over these).
     pub queries: usize,
+    /// Queries left out because one network's exact answer would need tables larger than
+    /// [`crate::bn::jtree::MAX_TREE_ENTRIES`] (a dense true network over many streams).
+    #[serde(default)]
+    pub queries_too_large: usize,
 }
 
 /// The adjusted Rand index of two labelings of the same items (Hubert & Arabie 1985), as
@@ -166,8 +172,12 @@ pub fn recovery(
         })
         .collect();
     let (precision, recall) = skeleton_precision_recall(&model.network.parents, &true_parents);
-    let (query_kl, query_kl_baseline, queries) =
-        query_divergence(model, data, truth, train, &true_train, &of)?;
+    let Divergence {
+        kl: query_kl,
+        baseline: query_kl_baseline,
+        answered: queries,
+        too_large: queries_too_large,
+    } = query_divergence(model, data, truth, train, &true_train, &of)?;
     Ok(Some(Recovery {
         streams,
         shd: shd(&model.network.parents, &true_parents),
@@ -176,7 +186,25 @@ pub fn recovery(
         query_kl,
         query_kl_baseline,
         queries,
+        queries_too_large,
     }))
+}
+
+/// The mean KL divergences over the queries both networks answered, and how many were too large.
+#[derive(Default)]
+struct Divergence {
+    kl: f64,
+    baseline: f64,
+    answered: usize,
+    too_large: usize,
+}
+
+/// `Ok(None)` where exact inference refused the query as too large.
+fn unless_too_large<T>(r: Result<T, QueryError>) -> Result<Option<T>, QueryError> {
+    match r {
+        Err(QueryError::Inference(InferenceError::TooLarge { .. })) => Ok(None),
+        other => other.map(Some),
+    }
 }
 
 /// [`QUERIES`] random queries, each a test row, a target stream and one to three other
@@ -184,7 +212,8 @@ pub fn recovery(
 /// states, the model from its own states of the row (mapped through its GP-LVMs as any new
 /// row); the model's answer over its states is mapped to the true states through the training
 /// rows' correspondence (`true_train`: their true states, aligned with `train`). Returns the
-/// mean KL of the model's answers and of the true marginals.
+/// mean KL of the model's answers and of the true marginals over the queries both networks can
+/// answer exactly, and how many they could not.
 fn query_divergence(
     model: &PipelineModel,
     data: &Dataset,
@@ -192,10 +221,10 @@ fn query_divergence(
     train: &DiscreteData,
     true_train: &[Vec<u32>],
     of: &[usize],
-) -> Result<(f64, f64, usize), QueryError> {
+) -> Result<Divergence, QueryError> {
     let n = model.streams.len();
     if n < 2 {
-        return Ok((0.0, 0.0, 0));
+        return Ok(Divergence::default());
     }
     let pool = if data.manifest.split.test.is_empty() {
         data.train_rows()
@@ -215,8 +244,7 @@ fn query_divergence(
     let rows: Vec<usize> = queries.iter().map(|q| q.0).collect();
     let all: Vec<usize> = (0..n).collect();
     let ours = row_evidence(model, data, &rows, &all)?.hard;
-    let tree = JunctionTree::try_new(&truth.network)?;
-    let prior = tree.query(&[])?;
+    let engine = Engine::new(&truth.network);
     let maps: Vec<Vec<Vec<f64>>> = (0..n)
         .map(|s| {
             correspondence(
@@ -227,28 +255,41 @@ fn query_divergence(
             )
         })
         .collect();
-    let (mut total, mut baseline) = (0.0, 0.0);
+    let mut d = Divergence::default();
     for (q, (row, target, given)) in queries.iter().enumerate() {
         let true_evidence: Vec<(usize, Evidence)> = given
             .iter()
             .map(|&s| (of[s], Evidence::Hard(truth.states[of[s]][*row] as usize)))
             .collect();
-        let p = tree.posterior(&true_evidence, of[*target])?;
+        let truth_answer = engine
+            .posterior(&true_evidence, of[*target])
+            .map_err(QueryError::from);
         let evidence: Vec<(usize, Evidence)> = ours[q]
             .iter()
             .filter(|(s, _)| given.contains(s))
             .cloned()
             .collect();
-        let mu = model.posterior(&evidence, *target)?;
+        let prior = engine.posterior(&[], of[*target]).map_err(QueryError::from);
+        let (Some(p), Some(mu), Some(prior)) = (
+            unless_too_large(truth_answer)?,
+            unless_too_large(model.posterior(&evidence, *target))?,
+            unless_too_large(prior)?,
+        ) else {
+            d.too_large += 1;
+            continue;
+        };
         let map = &maps[*target];
         let mapped: Vec<f64> = (0..p.len())
             .map(|x| mu.iter().zip(map).map(|(m, row)| m * row[x]).sum())
             .collect();
-        total += kl(&p, &mapped);
-        baseline += kl(&p, &prior.marginal(&tree, of[*target]));
+        d.kl += kl(&p, &mapped);
+        d.baseline += kl(&p, &prior);
+        d.answered += 1;
     }
-    let m = queries.len() as f64;
-    Ok((total / m, baseline / m, queries.len()))
+    let m = d.answered.max(1) as f64;
+    d.kl /= m;
+    d.baseline /= m;
+    Ok(d)
 }
 
 #[cfg(test)]

@@ -81,8 +81,17 @@ fn recovery_section(out: &mut String, r: &Recovery) {
 
 SHD {}; skeleton precision {:.2}, recall {:.2}. \
          Mean KL of {} random queries' answers from the true network's: {:.4} nats \
-         (answers ignoring the evidence: {:.4}).\n\n| stream | ARI | states (true) | states (chosen) |\n|---|---|---|---|",
-        r.shd, r.skeleton_precision, r.skeleton_recall, r.queries, r.query_kl, r.query_kl_baseline
+         (answers ignoring the evidence: {:.4}){}.\n\n| stream | ARI | states (true) | states (chosen) |\n|---|---|---|---|",
+        r.shd,
+        r.skeleton_precision,
+        r.skeleton_recall,
+        r.queries,
+        r.query_kl,
+        r.query_kl_baseline,
+        match r.queries_too_large {
+            0 => String::new(),
+            k => format!("; {k} more were too large for exact inference"),
+        }
     );
     for (name, s) in &r.streams {
         let _ = writeln!(
