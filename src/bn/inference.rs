@@ -191,14 +191,11 @@ pub(crate) mod tests {
             cpts: vars.iter().map(|&v| net.cpts[v].clone()).collect(),
         };
         let at = |v: usize| vars.iter().position(|&x| x == v).expect("in the part");
-        let mut out = vec![0.0; net.vars[target].card()];
-        sub.for_each_joint(|x, p| {
-            if evidence.iter().all(|&(v, k)| x[at(v)] == k) {
-                out[x[at(target)]] += p;
-            }
-        });
-        let z: f64 = out.iter().sum();
-        out.iter().map(|p| p / z).collect()
+        let evidence: Vec<(usize, Evidence)> = evidence
+            .iter()
+            .map(|&(v, k)| (at(v), Evidence::Hard(k)))
+            .collect();
+        crate::bn::jtree::tests::brute_force(&sub, &evidence, at(target)).0
     }
 
     #[test]

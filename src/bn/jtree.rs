@@ -866,7 +866,7 @@ impl Beliefs {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::bn::bif::parse_bif;
 

@@ -254,13 +254,13 @@ mod tests {
     #[test]
     fn parses_and_answers_named_queries() {
         let net = parse_bif(NET, "t.bif").unwrap();
-        let jt = Engine::new(&net);
+        let engine = Engine::new(&net);
         let q = Query {
             targets: vec!["a".into()],
             evidence: parse_hard("b=x").unwrap(),
             ..Default::default()
         };
-        let ans = q.answer(&net, &jt).unwrap();
+        let ans = q.answer(&net, &engine).unwrap();
         let p = 0.3 * 0.9 / (0.3 * 0.9 + 0.7 * 0.2);
         assert!((ans["a"]["yes"].as_f64().unwrap() - p).abs() < 1e-15);
         let q = Query {
@@ -268,14 +268,14 @@ mod tests {
             joint: true,
             ..Default::default()
         };
-        let ans = q.answer(&net, &jt).unwrap();
+        let ans = q.answer(&net, &engine).unwrap();
         assert!((ans["a,b"]["no,y"].as_f64().unwrap() - 0.56).abs() < 1e-15);
         let q = Query {
             targets: vec!["a".into(), "b".into()],
             most_probable: true,
             ..Default::default()
         };
-        let ans = q.answer(&net, &jt).unwrap();
+        let ans = q.answer(&net, &engine).unwrap();
         assert_eq!(ans["most_probable"], json!({"a": "no", "b": "y"}));
         assert!((ans["probability"].as_f64().unwrap() - 0.56).abs() < 1e-15);
         let q = Query {
@@ -283,14 +283,14 @@ mod tests {
             p_evidence: true,
             ..Default::default()
         };
-        let ans = q.answer(&net, &jt).unwrap();
+        let ans = q.answer(&net, &engine).unwrap();
         assert!((ans["p_evidence"].as_f64().unwrap() - (0.3 * 0.9 + 0.7 * 0.2)).abs() < 1e-15);
     }
 
     #[test]
     fn bad_queries_name_the_value() {
         let net = parse_bif(NET, "t.bif").unwrap();
-        let jt = Engine::new(&net);
+        let engine = Engine::new(&net);
         let ask = |ev: &str, soft: &str, t: &str| {
             let q = Query {
                 targets: vec![t.into()],
@@ -298,7 +298,7 @@ mod tests {
                 soft: parse_values(soft)?,
                 ..Default::default()
             };
-            q.answer(&net, &jt)
+            q.answer(&net, &engine)
         };
         let e = |r: Result<Value, QueryError>| r.unwrap_err().to_string();
         assert_eq!(e(ask("q=x", "", "a")), "unknown variable 'q'");

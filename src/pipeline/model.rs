@@ -371,8 +371,8 @@ impl PipelineModel {
         Ok(self.engine().posterior(evidence, target)?)
     }
 
-    /// The posterior of every stream given the evidence, from one junction-tree propagation
-    /// (the explorer's posterior bars).
+    /// The posterior of every stream given the evidence (the explorer's posterior bars): one
+    /// junction-tree propagation, or one elimination per stream where the tree is too large.
     pub fn marginals(&self, evidence: &[(usize, Evidence)]) -> Result<Vec<Vec<f64>>, QueryError> {
         let all: Vec<usize> = (0..self.streams.len()).collect();
         Ok(self.engine().marginals(evidence, &all)?)
