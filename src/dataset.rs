@@ -271,7 +271,7 @@ impl Dataset {
                     let mut data = Vec::with_capacity(rows);
                     for (line, cells) in &grid.rows {
                         let cell = &cells[idx[0]];
-                        let Some(&k) = states.get(cell.as_str()) else {
+                        let Some(&k) = states.get(*cell) else {
                             return Err(DatasetError::Row {
                                 file: csv_file.clone(),
                                 line: *line,
@@ -306,7 +306,7 @@ impl Dataset {
                     .collect();
                 let mut objects = Vec::with_capacity(rows);
                 for (line, cells) in &grid.rows {
-                    let Some(&k) = by_name.get(cells[i].as_str()) else {
+                    let Some(&k) = by_name.get(cells[i]) else {
                         return Err(DatasetError::Row {
                             file: csv_file.clone(),
                             line: *line,
@@ -448,7 +448,8 @@ fn load_truth(
     }
     let csv_path = dir.join(&files.states);
     let csv_file = csv_path.display().to_string();
-    let grid = grid::parse_grid(&grid::read_text(&csv_path)?, &csv_file, Header::Required)?;
+    let text = grid::read_text(&csv_path)?;
+    let grid = grid::parse_grid(&text, &csv_file, Header::Required)?;
     if grid.rows.len() != rows {
         return Err(DatasetError::Invalid {
             file: csv_file,
@@ -468,7 +469,7 @@ fn load_truth(
         let index = state_lookup(&v.states);
         let mut column = Vec::with_capacity(rows);
         for (line, cells) in &grid.rows {
-            let Some(&k) = index.get(cells[col].as_str()) else {
+            let Some(&k) = index.get(cells[col]) else {
                 return Err(DatasetError::Row {
                     file: csv_file.clone(),
                     line: *line,

@@ -16,7 +16,14 @@ const MI_OPTION_PURGE_DELAY: std::ffi::c_int = 15;
 unsafe extern "C" {
     /// mimalloc's `mi_option_set`, exported by the allocator linked above.
     fn mi_option_set(option: std::ffi::c_int, value: std::ffi::c_long);
+    /// The C library's `prctl`.
+    #[cfg(target_os = "linux")]
+    fn prctl(option: std::ffi::c_int, ...) -> std::ffi::c_int;
 }
+
+/// `PR_SET_THP_DISABLE` of `<linux/prctl.h>`.
+#[cfg(target_os = "linux")]
+const PR_SET_THP_DISABLE: std::ffi::c_int = 41;
 
 /// The allocator's options, each unless the environment sets it:
 /// - freed memory is kept 10 s before it goes back to the kernel: with mimalloc's default the
@@ -25,8 +32,20 @@ unsafe extern "C" {
 ///   of a 14 000-row stream, against 570);
 /// - no transparent huge pages: on a kernel that compacts memory for them on demand
 ///   (`defrag = madvise`), a short process such as `bn learn` spent up to 0.35 s of system
-///   time in one run out of four, against 0.02 s without them (BENCHMARKS.md).
+///   time in one run out of four, against 0.02 s without them (BENCHMARKS.md). mimalloc's own
+///   switch (`allow_thp`) is read when it initialises, before `main`, and its large-page option
+///   alone still left the first arena advised for huge pages (their zeroing was a quarter of a
+///   `bn learn` profile), so the process opts out with `prctl` unless `MIMALLOC_ALLOW_THP` is
+///   set. A GP-LVM fit of 14 000 rows runs as fast either way (1.9 s for 150 iterations).
 fn tune_allocator() {
+    #[cfg(target_os = "linux")]
+    if std::env::var_os("MIMALLOC_ALLOW_THP").is_none() {
+        // SAFETY: prctl with integer arguments (the unused ones must be 0); it changes only this
+        // process's memory policy, and a kernel without it returns an error, which changes
+        // nothing.
+        let zero: std::ffi::c_ulong = 0;
+        unsafe { prctl(PR_SET_THP_DISABLE, 1 as std::ffi::c_ulong, zero, zero, zero) };
+    }
     for (option, env, value) in [
         (MI_OPTION_PURGE_DELAY, "MIMALLOC_PURGE_DELAY", 10_000),
         (

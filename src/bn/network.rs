@@ -15,8 +15,9 @@ impl Variable {
     }
 }
 
-/// Each state name's index in `states`, for reading cells.
-pub fn state_lookup(states: &[String]) -> std::collections::HashMap<&str, u32> {
+/// Each state name's index in `states`, for reading cells (Fx-hashed: a data file looks up
+/// every cell).
+pub fn state_lookup(states: &[String]) -> rustc_hash::FxHashMap<&str, u32> {
     states
         .iter()
         .enumerate()

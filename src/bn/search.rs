@@ -22,7 +22,8 @@ use super::score::Score;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
-use std::collections::{HashMap, HashSet, VecDeque};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+use std::collections::VecDeque;
 
 /// Options of the search.
 #[derive(Clone, Debug)]
@@ -259,12 +260,12 @@ impl Cache<'_> {
         fam.push(x);
         if !adds.is_empty() && !self.data.any_soft(&fam) && !self.data.any_soft(&adds) {
             let (data, score) = (self.data, self.score);
-            let (base, q) = data.configs(pa);
+            let rows = data.family_rows(x, pa);
             let (r, total) = (data.vars[x].card(), data.total_weight());
             let scored: Vec<(Family, Scored)> = adds
                 .into_par_iter()
                 .map(|u| {
-                    let counts = data.counts_extended(x, &base, q, u);
+                    let counts = data.counts_extended(&rows, u);
                     let mut p = pa.to_vec();
                     p.push(u);
                     (
@@ -292,8 +293,83 @@ impl Cache<'_> {
         self.fill(rest);
     }
 
+    /// Scores every one-parent family among the parentless hard variables `vars`, both
+    /// directions of a pair from one pass over the rows: the counts of u | v are those of v | u
+    /// transposed.
+    fn fill_pairs(&mut self, vars: &[usize]) {
+        let data = self.data;
+        let vars: Vec<usize> = vars
+            .iter()
+            .copied()
+            .filter(|&v| !data.any_soft(&[v]))
+            .collect();
+        let pairs: Vec<(usize, usize)> = vars
+            .iter()
+            .enumerate()
+            .flat_map(|(i, &a)| vars[i + 1..].iter().map(move |&b| (a, b)))
+            .filter(|&(a, b)| !self.known(&(a, vec![b])) || !self.known(&(b, vec![a])))
+            .collect();
+        let (score, total) = (self.score, data.total_weight());
+        let scored: Vec<[(Family, Scored); 2]> = pairs
+            .into_par_iter()
+            .map(|(a, b)| {
+                let (ra, rb) = (data.vars[a].card(), data.vars[b].card());
+                let a_given_b = data.counts_extended(&data.family_rows(a, &[]), b);
+                let b_given_a: Vec<f64> = (0..ra * rb)
+                    .map(|k| a_given_b[(k % rb) * ra + k / rb])
+                    .collect();
+                [
+                    (
+                        (a, vec![b]),
+                        (score.family_from_counts(&a_given_b, ra, total), true),
+                    ),
+                    (
+                        (b, vec![a]),
+                        (score.family_from_counts(&b_given_a, rb, total), true),
+                    ),
+                ]
+            })
+            .collect();
+        self.map.extend(scored.into_iter().flatten());
+    }
+
+    /// Scores every family one edge away from `dag` (what a climb from it reads first).
+    fn fill_around(&mut self, dag: &[Vec<usize>]) {
+        let roots: Vec<usize> = (0..dag.len()).filter(|&v| dag[v].is_empty()).collect();
+        self.fill_pairs(&roots);
+        self.fill(
+            dag.iter()
+                .enumerate()
+                .map(|(v, p)| Self::key(v, p))
+                .collect(),
+        );
+        for (x, pa) in dag.iter().enumerate() {
+            self.fill_column(x, pa);
+        }
+    }
+
     fn get(&self, child: usize, parents: &[usize]) -> f64 {
         self.map[&Self::key(child, parents)].0
+    }
+
+    /// A cache for another search on the same data, holding this one's scores as known (not
+    /// computed by it).
+    fn seeded(&self) -> Self {
+        Cache {
+            data: self.data,
+            score: self.score,
+            shared: self.shared,
+            map: self
+                .map
+                .iter()
+                .map(|(k, v)| (k.clone(), (v.0, false)))
+                .collect(),
+        }
+    }
+
+    /// Family scores this cache computed.
+    fn computed(&self) -> usize {
+        self.map.values().filter(|v| v.1).count()
     }
 
     /// The scores this chain computed, as memo entries for `versions`.
@@ -444,7 +520,7 @@ fn climb(
     let mut gain_rem = vec![f64::NEG_INFINITY; n * n];
     let mut dirty: Vec<usize> = (0..n).collect();
     let mut tabu: VecDeque<Move> = VecDeque::new();
-    let mut tabu_count: HashMap<Move, usize> = HashMap::new();
+    let mut tabu_count: HashMap<Move, usize> = HashMap::default();
     let mut steps = 0;
     while steps < opts.max_iters {
         // Refresh the gains of the families that changed.
@@ -557,17 +633,26 @@ pub fn hill_climb_shared(
     if let Some(v) = (0..n).find(|&v| start[v].len() > c.max_parents) {
         return Err(SearchError::TooManyRequired(name(v)));
     }
+    // Every chain's first climb reads the same families around the start: score them once,
+    // with all threads, and hand each chain a copy.
+    let mut around = Cache {
+        data,
+        score: opts.score,
+        shared,
+        map: HashMap::default(),
+    };
+    around.fill_around(&start);
     let results: Vec<(SearchResult, FamilyMemo)> = (0..opts.chains.max(1) as u64)
         .into_par_iter()
         .map(|k| {
             let seed = opts
                 .seed
                 .wrapping_add(k.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            climb_with_restarts(data, start.clone(), &c, opts, shared, seed)
+            climb_with_restarts(&around, start.clone(), &c, opts, seed)
         })
         .collect();
-    let scored: usize = results.iter().map(|r| r.0.families_scored).sum();
-    let mut fresh = FamilyMemo::default();
+    let scored = around.computed() + results.iter().map(|r| r.0.families_scored).sum::<usize>();
+    let mut fresh = shared.map(|s| around.fresh(s.versions)).unwrap_or_default();
     let mut best: Option<SearchResult> = None;
     for (r, f) in results {
         fresh.absorb(f);
@@ -583,20 +668,14 @@ pub fn hill_climb_shared(
 /// One chain: a climb from `start`, then `opts.restarts` climbs from perturbations of the best
 /// DAG so far, ties broken and perturbations drawn from `seed`; with the scores it computed.
 fn climb_with_restarts(
-    data: &DiscreteData,
+    around: &Cache<'_>,
     start: Vec<Vec<usize>>,
     c: &Constraints,
     opts: &SearchOptions,
-    shared: Option<Shared<'_>>,
     seed: u64,
 ) -> (SearchResult, FamilyMemo) {
-    let n = data.vars.len();
-    let mut cache = Cache {
-        data,
-        score: opts.score,
-        shared,
-        map: HashMap::new(),
-    };
+    let n = start.len();
+    let mut cache = around.seeded();
     let mut rng = StdRng::seed_from_u64(seed);
     let priority = Priority::new(n, &mut rng);
     let (mut best, mut best_score, mut best_steps) = climb(&mut cache, start, c, opts, &priority);
@@ -622,9 +701,12 @@ fn climb_with_restarts(
         parents: best,
         score: best_score,
         steps: best_steps,
-        families_scored: cache.map.values().filter(|v| v.1).count(),
+        families_scored: cache.computed(),
     };
-    let fresh = shared.map(|s| cache.fresh(s.versions)).unwrap_or_default();
+    let fresh = cache
+        .shared
+        .map(|s| cache.fresh(s.versions))
+        .unwrap_or_default();
     (result, fresh)
 }
 
@@ -661,7 +743,7 @@ mod tests {
             .enumerate()
             .flat_map(|(v, ps)| ps.iter().map(move |&p| (p.min(v), p.max(v))))
             .collect();
-        assert_eq!(edges, HashSet::from([(0, 1), (1, 2)]));
+        assert_eq!(edges, HashSet::from_iter([(0, 1), (1, 2)]));
         assert!((r.score - Score::Bic.dag(&d, &r.parents)).abs() < 1e-9);
 
         let mut o = SearchOptions::new(Score::Bic);
@@ -676,6 +758,34 @@ mod tests {
 
         o.whitelist = vec![(0, 1)];
         assert!(matches!(hill_climb(&d, &o), Err(SearchError::Conflict(..))));
+    }
+
+    /// Both directions of a pair scored from one pass are the families' own scores, for a
+    /// plain and a weighted data set.
+    #[test]
+    fn pair_scores_are_the_family_scores() {
+        let mut d = chain();
+        for weighted in [false, true] {
+            if weighted {
+                d.weights = Some((0..d.n_rows()).map(|i| 1.0 + (i % 3) as f64).collect());
+            }
+            for score in [Score::Bic, Score::Bdeu(10.0)] {
+                let mut cache = Cache {
+                    data: &d,
+                    score,
+                    shared: None,
+                    map: HashMap::default(),
+                };
+                cache.fill_pairs(&[0, 1, 2]);
+                assert_eq!(cache.computed(), 6);
+                for a in 0..3 {
+                    for b in (0..3).filter(|&b| b != a) {
+                        let want = score.family(&d, a, &[b]);
+                        assert!((cache.get(a, &[b]) - want).abs() < 1e-9 * want.abs());
+                    }
+                }
+            }
+        }
     }
 
     /// Chain 0 is the one-chain search; more chains can only find a better DAG, and the result
