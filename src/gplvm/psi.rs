@@ -19,11 +19,37 @@
 use crate::linalg::{exp_shifted_in_place, gemm, sum};
 use faer::{Accum, Mat, MatRef};
 use rayon::prelude::*;
+use std::sync::Mutex;
 
 /// Rows per parallel work item.
 const CHUNK: usize = 128;
 /// Largest number of ψ2_n entries kept between the forward and backward pass (64 MiB).
 const CACHE_ENTRIES: usize = 1 << 23;
+
+/// Chunk blocks (rows × columns of ψ1 or ψ2_n) whose evaluation is over, kept for the next
+/// evaluation's forward pass: a new block was zeroed before the product overwrote it, a pass
+/// over 15 MB per evaluation of a 14 000-row stream that was an eighth of the fit. At most
+/// [`CACHE_ENTRIES`] entries are kept.
+static SPARE_BLOCKS: Mutex<Vec<Mat<f64>>> = Mutex::new(Vec::new());
+
+/// An n×p block whose entries the caller overwrites: a spare one when there is one.
+fn block(n: usize, p: usize) -> Mat<f64> {
+    let spare = SPARE_BLOCKS.lock().ok().and_then(|mut s| {
+        let i = s.iter().position(|b| b.nrows() == n && b.ncols() == p)?;
+        Some(s.swap_remove(i))
+    });
+    spare.unwrap_or_else(|| Mat::zeros(n, p))
+}
+
+/// Hands a block back for [`block`] to reuse.
+fn spare(b: Mat<f64>) {
+    if let Ok(mut s) = SPARE_BLOCKS.lock() {
+        let held: usize = s.iter().map(|b| b.nrows() * b.ncols()).sum();
+        if held + b.nrows() * b.ncols() <= CACHE_ENTRIES {
+            s.push(b);
+        }
+    }
+}
 
 /// The inputs the ψ statistics depend on.
 #[derive(Clone, Copy)]
@@ -164,7 +190,7 @@ impl Expansion {
 
     /// The exponent of ψ[n,p] without the row offsets a_n − κΣ_q wμ² (n×P).
     fn exponent(&self, rows: &RowTerms) -> Mat<f64> {
-        let mut out = Mat::<f64>::zeros(rows.lhs.nrows(), self.c.nrows());
+        let mut out = block(rows.lhs.nrows(), self.c.nrows());
         gemm(
             out.as_mut(),
             Accum::Replace,
@@ -336,11 +362,16 @@ pub fn psi_stats(inp: &PsiInputs<'_>) -> PsiStats {
             let (psi1, _) = e1.eval(&rows1);
             let rows2 = e2.rows(mean, var, inp.lengthscales);
             let (psi2n, sums) = e2.eval(&rows2);
-            let cached = keep.then_some(ChunkCache {
-                rows1,
-                rows2,
-                psi2n,
-            });
+            let cached = if keep {
+                Some(ChunkCache {
+                    rows1,
+                    rows2,
+                    psi2n,
+                })
+            } else {
+                spare(psi2n);
+                None
+            };
             (psi1, sums, cached)
         })
         .collect();
@@ -350,6 +381,7 @@ pub fn psi_stats(inp: &PsiInputs<'_>) -> PsiStats {
     let mut cache = keep.then(Vec::new);
     for ((start, len), (p1, sums, block)) in chunk_ranges(n).into_iter().zip(parts) {
         psi1.subrows_mut(start, len).copy_from(&p1);
+        spare(p1);
         for (a, s) in packed.iter_mut().zip(sums) {
             *a += s;
         }
@@ -419,6 +451,7 @@ pub fn psi_backward(
             let grad1 = e1.backward(&rows1, g1.as_ref(), None, mean, inp.lengthscales);
             let psi2n = psi2n.unwrap_or_else(|| e2.eval(&rows2).0);
             let grad2 = e2.backward(&rows2, psi2n.as_ref(), Some(&w2), mean, inp.lengthscales);
+            spare(psi2n);
             (grad1, grad2)
         })
         .collect();
