@@ -103,18 +103,16 @@ impl Engine {
         plan.run()
     }
 
-    /// The posterior marginal of each of `targets` given `evidence`: one propagation through
-    /// the tree, or one elimination per target (in parallel).
+    /// The posterior marginal of each of `targets` given `evidence`: through the tree
+    /// ([`JunctionTree::marginals`]: one pass, or one elimination per target where that is
+    /// cheaper), or one elimination per target (in parallel).
     pub fn marginals(
         &self,
         evidence: &[(usize, Evidence)],
         targets: &[usize],
     ) -> Result<Vec<Vec<f64>>, InferenceError> {
         match self {
-            Engine::Tree(tree) => {
-                let beliefs = tree.query_targets(evidence, targets)?;
-                Ok(targets.iter().map(|&v| beliefs.marginal(tree, v)).collect())
-            }
+            Engine::Tree(tree) => tree.marginals(evidence, targets),
             Engine::Elimination { .. } => targets
                 .par_iter()
                 .map(|&t| self.posterior(evidence, t))
@@ -132,16 +130,20 @@ pub(crate) mod tests {
     /// moral graph joins every root: a junction tree needs a clique over all roots (12¹⁰
     /// entries), while a query on one child and its parents touches four variables.
     pub(crate) fn wide() -> Network {
-        let roots = 10;
+        wide_with(10, 12)
+    }
+
+    /// [`wide`] with `roots` roots of `states` states (at least four roots).
+    fn wide_with(roots: usize, states: usize) -> Network {
         let var = |name: String, r: usize| Variable {
             name,
             states: (0..r).map(|k| format!("s{k}")).collect(),
         };
-        let mut vars: Vec<Variable> = (0..roots).map(|i| var(format!("r{i}"), 12)).collect();
+        let mut vars: Vec<Variable> = (0..roots).map(|i| var(format!("r{i}"), states)).collect();
         let mut parents = vec![vec![]; roots];
         let mut cpts: Vec<Vec<f64>> = (0..roots)
             .map(|i| {
-                let w: Vec<f64> = (0..12)
+                let w: Vec<f64> = (0..states)
                     .map(|k| 1.0 + ((i * 7 + k * 3) % 5) as f64)
                     .collect();
                 let z: f64 = w.iter().sum();
@@ -152,7 +154,7 @@ pub(crate) mod tests {
             vars.push(var(format!("c{c}"), 2));
             parents.push(vec![c, (c + 1) % roots, (c + 3) % roots]);
             cpts.push(
-                (0..12 * 12 * 12)
+                (0..states.pow(3))
                     .flat_map(|j| {
                         let p = 0.05 + 0.9 * (((j * 31 + c * 17) % 97) as f64 / 96.0);
                         [p, 1.0 - p]
@@ -196,6 +198,32 @@ pub(crate) mod tests {
             .map(|&(v, k)| (at(v), Evidence::Hard(k)))
             .collect();
         crate::bn::jtree::tests::brute_force(&sub, &evidence, at(target)).0
+    }
+
+    /// A tree that compiles but is large next to each query (one 6⁶-entry clique over the
+    /// roots, four variables per query): its marginals go by elimination, target by target, and
+    /// equal the tree's own pass and brute force; a query whose subtree is small stays on it.
+    #[test]
+    fn a_large_tree_answers_small_queries_by_elimination() {
+        let net = wide_with(6, 6);
+        let tree = JunctionTree::try_new(&net).unwrap();
+        let c0 = 6;
+        let ev = [(c0, Evidence::Hard(1))];
+        let targets = [0, 1, 3, 2];
+        assert!(tree.elimination_plans(&ev, &targets).unwrap().is_some());
+        let got = tree.marginals(&ev, &targets).unwrap();
+        let pass = tree.query(&ev).unwrap();
+        for (&t, p) in targets.iter().zip(&got) {
+            let want = pass.marginal(&tree, t);
+            assert!(p.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-12));
+        }
+        let want = brute(&net, &[0, 1, 3, c0], &[(c0, 1)], 0);
+        assert!(got[0].iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-12));
+        let one = tree.posterior(&ev, 3).unwrap();
+        assert!(one.iter().zip(&got[2]).all(|(a, b)| (a - b).abs() < 1e-12));
+        // Fixed-marginal evidence is the tree's alone.
+        let fixed = [(c0, Evidence::Marginal(vec![0.5, 0.5]))];
+        assert!(tree.elimination_plans(&fixed, &targets).unwrap().is_none());
     }
 
     #[test]

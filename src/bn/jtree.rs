@@ -19,6 +19,7 @@
 use crate::bn::Network;
 use crate::bn::elimination::{Plan, ancestral_set};
 use crate::bn::layout::{Offsets, strides};
+use rayon::prelude::*;
 
 /// One piece of evidence on a variable.
 #[derive(Clone, Debug, PartialEq)]
@@ -685,38 +686,77 @@ impl JunctionTree {
         evidence: &[(usize, Evidence)],
         target: usize,
     ) -> Result<Vec<f64>, InferenceError> {
-        let lik = match self.likelihoods(evidence)? {
-            Some(lik) if !self.prior_tables.is_empty() => lik,
-            _ => return Ok(self.query(evidence)?.marginal(self, target)),
-        };
-        let (top, inside) = self.subtree(evidence, &[target]);
-        let by_tree = || {
-            Ok(self
-                .subtree_pass(&lik, top, &inside)?
-                .marginal(self, target))
-        };
+        let mut one = self.marginals(evidence, &[target])?;
+        Ok(one.pop().expect("one target, one marginal"))
+    }
+
+    /// The posterior marginal of each of `targets`, by whichever is cheaper for the set, with
+    /// the costs of [`Self::posterior`]: one subtree pass joining the evidence and all targets,
+    /// or one elimination per target (in parallel). A tree near its size limit whose queries
+    /// each touch a few families is the case for the second: a 100-stream network with a
+    /// 10⁸-entry tree answered 98 marginals in 14 s by the pass, in 25 ms by elimination.
+    pub fn marginals(
+        &self,
+        evidence: &[(usize, Evidence)],
+        targets: &[usize],
+    ) -> Result<Vec<Vec<f64>>, InferenceError> {
+        match self.elimination_plans(evidence, targets)? {
+            Some(plans) => plans.into_par_iter().map(Plan::run).collect(),
+            None => {
+                let beliefs = self.query_targets(evidence, targets)?;
+                Ok(targets.iter().map(|&v| beliefs.marginal(self, v)).collect())
+            }
+        }
+    }
+
+    /// One elimination plan per target where together they cost fewer table entries than the
+    /// subtree pass, else `None` (also for fixed-marginal evidence, which only the tree takes).
+    /// Elimination reads the relevant CPTs and sets up a table for each: where the subtree's
+    /// tables cost no more than that, the tree is cheaper before any plan is made.
+    pub(crate) fn elimination_plans(
+        &self,
+        evidence: &[(usize, Evidence)],
+        targets: &[usize],
+    ) -> Result<Option<Vec<Plan<'_>>>, InferenceError> {
+        if self.likelihoods(evidence)?.is_none()
+            || self.prior_tables.is_empty()
+            || targets.is_empty()
+        {
+            return Ok(None);
+        }
+        let (_, inside) = self.subtree(evidence, targets);
         let tree_cost: f64 = (0..self.cliques.len())
             .filter(|&c| inside[c])
             .map(|c| self.cliques[c].potential.len() as f64)
             .sum();
-        // Elimination reads the relevant CPTs and sets up a table for each: where the subtree's
-        // tables cost no more than that, the tree is cheaper before any plan is made.
-        let keep = ancestral_set(&self.net, evidence.iter().map(|(v, _)| *v).chain([target]));
-        let (mut cpt_entries, mut tables) = (0.0, 0.0);
-        for v in (0..keep.len()).filter(|&v| keep[v]) {
-            cpt_entries += self.net.cpts[v].len() as f64;
-            tables += 1.0;
+        let keeps: Vec<Vec<bool>> = targets
+            .iter()
+            .map(|&t| ancestral_set(&self.net, evidence.iter().map(|(v, _)| *v).chain([t])))
+            .collect();
+        let mut cpt_entries = 0.0;
+        let mut bound = 0.0;
+        for keep in &keeps {
+            let kept = (0..keep.len()).filter(|&v| keep[v]);
+            let (entries, tables) = kept.fold((0.0, 0.0), |(e, t), v| {
+                (e + self.net.cpts[v].len() as f64, t + 1.0)
+            });
+            cpt_entries += entries;
+            bound += entries + TABLE_SETUP * (tables - evidence.len() as f64);
         }
-        if cpt_entries + TABLE_SETUP * (tables - evidence.len() as f64) >= tree_cost {
-            return by_tree();
+        if bound >= tree_cost {
+            return Ok(None);
         }
-        let plan = Plan::new(&self.net, &self.cards, &keep, evidence, target);
-        let setup = TABLE_SETUP * plan.n_factors() as f64;
-        if plan.cost() + cpt_entries + setup < tree_cost {
-            plan.run()
-        } else {
-            by_tree()
-        }
+        let plans: Vec<Plan<'_>> = targets
+            .iter()
+            .zip(&keeps)
+            .map(|(&t, keep)| Plan::new(&self.net, &self.cards, keep, evidence, t))
+            .collect();
+        let cost: f64 = plans
+            .iter()
+            .map(|p| p.cost() + TABLE_SETUP * p.n_factors() as f64)
+            .sum::<f64>()
+            + cpt_entries;
+        Ok((cost < tree_cost).then_some(plans))
     }
 
     /// Propagates `evidence` (at most one entry per variable).
