@@ -431,6 +431,55 @@ fn legal_moves(parents: &[Vec<usize>], c: &Constraints) -> Vec<Move> {
     moves
 }
 
+/// The best legal move that `is_tabu` allows, by `gain` and then `priority`: the moves of
+/// [`legal_moves`] in the same order, but a move's legality and tabu status are looked up only
+/// when its gain would make it the best so far (at 100 variables, building every step's ten
+/// thousand moves and looking each up in the tabu list was a quarter of choosing the states).
+fn best_move(
+    parents: &[Vec<usize>],
+    c: &Constraints,
+    gain: impl Fn(Move) -> f64,
+    is_tabu: impl Fn(Move) -> bool,
+    priority: &Priority,
+) -> Option<(f64, Move)> {
+    let n = parents.len();
+    let reach = reachability(parents);
+    let children = children_of(parents);
+    let mut best: Option<(f64, Move)> = None;
+    let mut consider = |m: Move, legal: &dyn Fn() -> bool| {
+        let delta = gain(m);
+        let better = match best {
+            None => true,
+            Some((d, bm)) => delta > d || (delta == d && priority.rank(m) > priority.rank(bm)),
+        };
+        if better && legal() && !is_tabu(m) {
+            best = Some((delta, m));
+        }
+    };
+    for v in 0..n {
+        for u in (0..n).filter(|&u| u != v) {
+            if parents[v].contains(&u) {
+                if c.white.contains(&(u, v)) {
+                    continue;
+                }
+                consider(Move::Remove(u, v), &|| true);
+                consider(Move::Reverse(u, v), &|| {
+                    !c.black.contains(&(v, u))
+                        && parents[u].len() < c.max_parents
+                        && !children[u].iter().any(|&w| w != v && has(&reach[w], v))
+                });
+            } else if !parents[u].contains(&v) {
+                consider(Move::Add(u, v), &|| {
+                    !c.black.contains(&(u, v))
+                        && parents[v].len() < c.max_parents
+                        && !has(&reach[v], u)
+                });
+            }
+        }
+    }
+    best
+}
+
 /// The families (child, new parents) a move produces.
 fn touched(parents: &[Vec<usize>], m: Move) -> Vec<(usize, Vec<usize>)> {
     let with = |v: usize, u: usize| {
@@ -549,24 +598,12 @@ fn climb(
         // from the seed, additions first, then removals, then reversals (pgmpy's generator
         // order). Measured on ALARM (10 seeds): treating gains within 1e-9 as ties and breaking
         // them by priority lowered the median BIC by ~120, redrawing the order at every step by ~320.
-        let mut best: Option<(f64, Move)> = None;
-        for m in legal_moves(&parents, c) {
-            if tabu_count.contains_key(&m) {
-                continue;
-            }
-            let delta = match m {
-                Move::Add(u, v) => gain_add[u * n + v],
-                Move::Remove(u, v) => gain_rem[u * n + v],
-                Move::Reverse(u, v) => gain_rem[u * n + v] + gain_add[v * n + u],
-            };
-            let better = match best {
-                None => true,
-                Some((d, bm)) => delta > d || (delta == d && priority.rank(m) > priority.rank(bm)),
-            };
-            if better {
-                best = Some((delta, m));
-            }
-        }
+        let gain = |m: Move| match m {
+            Move::Add(u, v) => gain_add[u * n + v],
+            Move::Remove(u, v) => gain_rem[u * n + v],
+            Move::Reverse(u, v) => gain_rem[u * n + v] + gain_add[v * n + u],
+        };
+        let best = best_move(&parents, c, gain, |m| tabu_count.contains_key(&m), priority);
         let Some((delta, m)) = best else { break };
         if delta < opts.epsilon {
             break;
