@@ -258,13 +258,14 @@ impl Cache<'_> {
         }
         let mut fam: Vec<usize> = pa.to_vec();
         fam.push(x);
-        if !adds.is_empty() && !self.data.any_soft(&fam) && !self.data.any_soft(&adds) {
+        let counted = !self.data.any_soft(&fam) && !self.data.any_soft(&adds);
+        if !adds.is_empty() && counted {
             let (data, score) = (self.data, self.score);
             let rows = data.family_rows(x, pa);
             let (r, total) = (data.vars[x].card(), data.total_weight());
             let scored: Vec<(Family, Scored)> = adds
-                .into_par_iter()
-                .map(|u| {
+                .par_iter()
+                .map(|&u| {
                     let counts = data.counts_extended(&rows, u);
                     let mut p = pa.to_vec();
                     p.push(u);
@@ -276,20 +277,22 @@ impl Cache<'_> {
                 .collect();
             self.map.extend(scored);
         }
-        // Removals, and additions on soft data, the general way.
-        let rest: Vec<Family> = (0..n)
-            .filter(|&u| u != x)
-            .map(|u| {
-                let mut p = pa.to_vec();
-                match p.iter().position(|&y| y == u) {
-                    Some(i) => {
-                        p.remove(i);
-                    }
-                    None => p.push(u),
-                }
+        // Removals, and additions on soft data, the general way (additions already known or
+        // counted above are not looked up again).
+        let mut rest: Vec<Family> = pa
+            .iter()
+            .map(|&u| {
+                let p: Vec<usize> = pa.iter().copied().filter(|&y| y != u).collect();
                 Self::key(x, &p)
             })
             .collect();
+        if !counted {
+            rest.extend(adds.iter().map(|&u| {
+                let mut p = pa.to_vec();
+                p.push(u);
+                Self::key(x, &p)
+            }));
+        }
         self.fill(rest);
     }
 
