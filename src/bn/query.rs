@@ -224,11 +224,8 @@ impl Query {
             }
             out.insert(self.targets.join(","), Value::Object(cells));
         } else {
-            // One target: the cheaper of the tree and pruned elimination; several: one pass.
-            let marginals: Vec<Vec<f64>> = match targets[..] {
-                [t] => vec![engine.posterior(&evidence, t)?],
-                _ => engine.marginals(&evidence, &targets)?,
-            };
+            // The cheaper of one tree pass and pruned elimination per target, for the set.
+            let marginals = engine.marginals(&evidence, &targets)?;
             for ((&t, name), m) in targets.iter().zip(&self.targets).zip(marginals) {
                 let cells: Map<String, Value> = net.vars[t]
                     .states

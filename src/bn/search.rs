@@ -404,40 +404,56 @@ struct Constraints {
     max_parents: usize,
 }
 
-/// The legal moves from `parents`: additions that keep the graph acyclic, removals and
-/// reversals (when no other path joins the pair), within the constraints.
-fn legal_moves(parents: &[Vec<usize>], c: &Constraints) -> Vec<Move> {
+/// Every single-edge move from `parents` outside the required edges, in a fixed order (per
+/// child v, per other variable u: removing and reversing u → v, or adding it), each handed to
+/// `visit` with its legality check — acyclicity (a reversal only when no other path joins the
+/// pair), the parent limit and the forbidden edges — to call only where the caller needs it.
+fn each_move(
+    parents: &[Vec<usize>],
+    c: &Constraints,
+    mut visit: impl FnMut(Move, &dyn Fn() -> bool),
+) {
     let n = parents.len();
     let reach = reachability(parents);
     let children = children_of(parents);
-    let mut moves = Vec::new();
     for v in 0..n {
         for u in (0..n).filter(|&u| u != v) {
             if parents[v].contains(&u) {
                 if c.white.contains(&(u, v)) {
                     continue;
                 }
-                moves.push(Move::Remove(u, v));
-                let other_path = children[u].iter().any(|&w| w != v && has(&reach[w], v));
-                if !c.black.contains(&(v, u)) && parents[u].len() < c.max_parents && !other_path {
-                    moves.push(Move::Reverse(u, v));
-                }
-            } else if !parents[u].contains(&v)
-                && !c.black.contains(&(u, v))
-                && parents[v].len() < c.max_parents
-                && !has(&reach[v], u)
-            {
-                moves.push(Move::Add(u, v));
+                visit(Move::Remove(u, v), &|| true);
+                visit(Move::Reverse(u, v), &|| {
+                    !c.black.contains(&(v, u))
+                        && parents[u].len() < c.max_parents
+                        && !children[u].iter().any(|&w| w != v && has(&reach[w], v))
+                });
+            } else if !parents[u].contains(&v) {
+                visit(Move::Add(u, v), &|| {
+                    !c.black.contains(&(u, v))
+                        && parents[v].len() < c.max_parents
+                        && !has(&reach[v], u)
+                });
             }
         }
     }
+}
+
+/// The legal moves from `parents` (the restarts' random perturbations draw from them).
+fn legal_moves(parents: &[Vec<usize>], c: &Constraints) -> Vec<Move> {
+    let mut moves = Vec::new();
+    each_move(parents, c, |m, legal| {
+        if legal() {
+            moves.push(m);
+        }
+    });
     moves
 }
 
-/// The best legal move that `is_tabu` allows, by `gain` and then `priority`: the moves of
-/// [`legal_moves`] in the same order, but a move's legality and tabu status are looked up only
-/// when its gain would make it the best so far (at 100 variables, building every step's ten
-/// thousand moves and looking each up in the tabu list was a quarter of choosing the states).
+/// The best legal move that `is_tabu` allows, by `gain` and then `priority`, among the moves of
+/// [`each_move`] in its order; a move's legality and tabu status are looked up only when its
+/// gain would make it the best so far (at 100 variables, building every step's ten thousand
+/// legal moves and looking each up in the tabu list was a quarter of choosing the states).
 fn best_move(
     parents: &[Vec<usize>],
     c: &Constraints,
@@ -445,11 +461,8 @@ fn best_move(
     is_tabu: impl Fn(Move) -> bool,
     priority: &Priority,
 ) -> Option<(f64, Move)> {
-    let n = parents.len();
-    let reach = reachability(parents);
-    let children = children_of(parents);
     let mut best: Option<(f64, Move)> = None;
-    let mut consider = |m: Move, legal: &dyn Fn() -> bool| {
+    each_move(parents, c, |m, legal| {
         let delta = gain(m);
         let better = match best {
             None => true,
@@ -458,28 +471,7 @@ fn best_move(
         if better && legal() && !is_tabu(m) {
             best = Some((delta, m));
         }
-    };
-    for v in 0..n {
-        for u in (0..n).filter(|&u| u != v) {
-            if parents[v].contains(&u) {
-                if c.white.contains(&(u, v)) {
-                    continue;
-                }
-                consider(Move::Remove(u, v), &|| true);
-                consider(Move::Reverse(u, v), &|| {
-                    !c.black.contains(&(v, u))
-                        && parents[u].len() < c.max_parents
-                        && !children[u].iter().any(|&w| w != v && has(&reach[w], v))
-                });
-            } else if !parents[u].contains(&v) {
-                consider(Move::Add(u, v), &|| {
-                    !c.black.contains(&(u, v))
-                        && parents[v].len() < c.max_parents
-                        && !has(&reach[v], u)
-                });
-            }
-        }
-    }
+    });
     best
 }
 
