@@ -1,17 +1,20 @@
-//! Exact inference on a network of any size: its junction tree where the clique tables fit in
-//! [`MAX_TREE_ENTRIES`], and otherwise variable elimination per query on the part of the
+//! Exact inference on a network of any size: its junction tree where it fits in
+//! [`MAX_TREE_BYTES`], and otherwise variable elimination per query on the part of the
 //! network that query depends on ([`crate::bn::elimination`]: barren variables dropped,
 //! evidence the target is separated from left out).
 //!
 //! A network learned over 100 streams can need 10⁹ junction-tree entries (its moral graph is
 //! dense where several streams share children) while each of its queries touches a few
 //! families: such a network is still answered exactly, one query at a time, and only a query
-//! whose own elimination would exceed the limit is refused ([`InferenceError::TooLarge`]).
+//! whose own elimination would exceed [`MAX_ELIMINATION_ENTRIES`] is refused
+//! ([`InferenceError::TooLarge`]).
 //! Answers agree with the junction tree to round-off (the test below checks 1e-12 on ALARM).
 
 use crate::bn::Network;
 use crate::bn::elimination::{Plan, ancestral_set};
-use crate::bn::jtree::{Evidence, InferenceError, JunctionTree, MAX_TREE_ENTRIES, check_evidence};
+use crate::bn::jtree::{
+    Evidence, InferenceError, JunctionTree, MAX_ELIMINATION_ENTRIES, MAX_TREE_BYTES, check_evidence,
+};
 use rayon::prelude::*;
 
 /// How a network's queries are answered.
@@ -26,21 +29,26 @@ pub enum Engine {
         cards: Vec<usize>,
         tree_entries: f64,
         tree_largest: f64,
+        tree_bytes: f64,
     },
 }
 
 impl Engine {
-    /// The junction tree of `net` if its tables fit in [`MAX_TREE_ENTRIES`], else
-    /// per-query elimination.
+    /// The junction tree of `net` if it fits in [`MAX_TREE_BYTES`], else per-query
+    /// elimination.
     pub fn new(net: &Network) -> Self {
         match JunctionTree::try_new(net) {
-            Err(InferenceError::TooLarge {
-                entries, largest, ..
+            Err(InferenceError::TreeTooLarge {
+                entries,
+                largest,
+                bytes,
+                ..
             }) => Engine::Elimination {
                 net: net.clone(),
                 cards: net.vars.iter().map(|v| v.card()).collect(),
                 tree_entries: entries,
                 tree_largest: largest,
+                tree_bytes: bytes,
             },
             Ok(tree) => Engine::Tree(Box::new(tree)),
             Err(e) => unreachable!("compiling a junction tree fails only as too large: {e}"),
@@ -55,11 +63,13 @@ impl Engine {
             Engine::Elimination {
                 tree_entries,
                 tree_largest,
+                tree_bytes,
                 ..
-            } => Err(InferenceError::TooLarge {
+            } => Err(InferenceError::TreeTooLarge {
                 entries: *tree_entries,
                 largest: *tree_largest,
-                limit: MAX_TREE_ENTRIES,
+                bytes: *tree_bytes,
+                limit: MAX_TREE_BYTES,
             }),
         }
     }
@@ -93,11 +103,11 @@ impl Engine {
         }
         let keep = ancestral_set(net, evidence.iter().map(|(v, _)| *v).chain([target]));
         let plan = Plan::new(net, cards, &keep, evidence, target);
-        if plan.cost() > MAX_TREE_ENTRIES {
+        if plan.cost() > MAX_ELIMINATION_ENTRIES {
             return Err(InferenceError::TooLarge {
                 entries: plan.cost(),
                 largest: plan.largest(),
-                limit: MAX_TREE_ENTRIES,
+                limit: MAX_ELIMINATION_ENTRIES,
             });
         }
         plan.run()
@@ -231,7 +241,7 @@ pub(crate) mod tests {
         let net = wide();
         assert!(matches!(
             JunctionTree::try_new(&net),
-            Err(InferenceError::TooLarge { .. })
+            Err(InferenceError::TreeTooLarge { .. })
         ));
         let engine = Engine::new(&net);
         assert!(!engine.is_tree());
@@ -259,7 +269,7 @@ pub(crate) mod tests {
         let all: Vec<(usize, Evidence)> = (10..20).map(|c| (c, Evidence::Hard(0))).collect();
         let e = engine.posterior(&all, 0).unwrap_err();
         assert!(
-            matches!(e, InferenceError::TooLarge { entries, .. } if entries > MAX_TREE_ENTRIES)
+            matches!(e, InferenceError::TooLarge { entries, .. } if entries > MAX_ELIMINATION_ENTRIES)
         );
         // Bad evidence is refused as the tree refuses it; fixed marginals need the tree.
         let e = engine.posterior(&[(c0, Evidence::Hard(2))], 0).unwrap_err();

@@ -47,8 +47,21 @@ pub enum InferenceError {
     #[error("evidence on '{var}': {message}")]
     BadEvidence { var: String, message: String },
     #[error(
-        "exact inference on this network needs junction-tree tables of {entries:.3e} entries \
-         (largest clique {largest:.3e}), more than the {limit:.3e} allowed"
+        "exact inference on this network's junction tree needs {:.2} GiB (tables of \
+         {entries:.3e} entries, largest clique {largest:.3e}, with their index maps), more \
+         than the {:.2} GiB allowed",
+        bytes / GIB,
+        limit / GIB
+    )]
+    TreeTooLarge {
+        entries: f64,
+        largest: f64,
+        bytes: f64,
+        limit: f64,
+    },
+    #[error(
+        "exact inference of this query needs elimination tables of {entries:.3e} entries \
+         (largest {largest:.3e}), more than the {limit:.3e} allowed"
     )]
     TooLarge {
         entries: f64,
@@ -57,10 +70,16 @@ pub enum InferenceError {
     },
 }
 
-/// Most clique-table entries a junction tree may hold (2²⁷: 1 GiB of f64 per set of tables;
-/// munin, the largest of pgmpy's example networks, needs 4·10⁶). A denser network is refused
-/// with [`InferenceError::TooLarge`] instead of exhausting memory.
-pub const MAX_TREE_ENTRIES: f64 = (1u64 << 27) as f64;
+/// Most bytes a compiled junction tree may take with one query's working tables (2 GiB): per
+/// clique entry its potential, its calibrated prior and a query's copy (f64 each), and a u32
+/// index into a smaller table for each tree edge at the clique and each CPT assigned to it
+/// (see [`tree_bytes`]). munin, the largest of pgmpy's example networks, needs 4·10⁶ entries,
+/// about 0.2 GB. A denser network is refused with [`InferenceError::TreeTooLarge`] instead of
+/// exhausting memory, and [`crate::bn::inference::Engine`] answers it query by query.
+pub const MAX_TREE_BYTES: f64 = (1u64 << 31) as f64;
+
+/// Most table entries one query's variable elimination may hold at once (2²⁷: 1 GiB of f64).
+pub const MAX_ELIMINATION_ENTRIES: f64 = (1u64 << 27) as f64;
 
 #[derive(Clone, Debug)]
 struct Clique {
@@ -168,6 +187,21 @@ impl std::ops::IndexMut<usize> for Tables {
 pub struct Beliefs {
     tables: Tables,
     log_evidence: f64,
+}
+
+const GIB: f64 = (1u64 << 30) as f64;
+
+/// The bytes of a compiled tree with one query's working tables, from its cliques' entries
+/// (`sizes`), the tree edges at each clique and the CPTs assigned to each: an entry holds three
+/// f64 (potential, calibrated prior, a query's copy) and one u32 index per edge (into the
+/// separator) and per CPT (into the family); the separators are smaller than their cliques and
+/// are left out.
+fn tree_bytes(sizes: &[f64], edges_at: &[usize], families_at: &[usize]) -> f64 {
+    sizes
+        .iter()
+        .zip(edges_at.iter().zip(families_at))
+        .map(|(&entries, (&e, &f))| entries * (3.0 * 8.0 + 4.0 * (e + f) as f64))
+        .sum()
 }
 
 /// Sums a clique table into a separator table through a projection map.
@@ -297,8 +331,8 @@ impl JunctionTree {
         Self::try_new(net).unwrap_or_else(|e| panic!("{e}"))
     }
 
-    /// Compiles the junction tree of `net`, or says that its tables would exceed
-    /// [`MAX_TREE_ENTRIES`].
+    /// Compiles the junction tree of `net`, or says that it would take more than
+    /// [`MAX_TREE_BYTES`] (checked before any table is allocated).
     pub fn try_new(net: &Network) -> Result<Self, InferenceError> {
         let n = net.vars.len();
         let cards: Vec<usize> = net.vars.iter().map(|v| v.card()).collect();
@@ -324,15 +358,6 @@ impl JunctionTree {
         } else {
             by_fill
         };
-        let entries = size(&raw_cliques);
-        if entries > MAX_TREE_ENTRIES {
-            let largest = raw_cliques.iter().map(clique_entries).fold(0.0, f64::max);
-            return Err(InferenceError::TooLarge {
-                entries,
-                largest,
-                limit: MAX_TREE_ENTRIES,
-            });
-        }
         let m = raw_cliques.len();
         // Maximum spanning tree on separator size (Kruskal), joining components by empty ones.
         let mut pairs: Vec<(usize, usize, usize)> = Vec::new();
@@ -369,7 +394,30 @@ impl JunctionTree {
                 tree[j].push(i);
             }
         }
-        // Potentials: each CPT into the smallest clique holding its family.
+        // Each CPT goes into the smallest clique holding its family; the tree's size is known
+        // before any table is allocated.
+        let sizes: Vec<f64> = raw_cliques.iter().map(clique_entries).collect();
+        let family_home: Vec<usize> = (0..n)
+            .map(|v| {
+                let fam: Vec<usize> = net.parents[v].iter().copied().chain([v]).collect();
+                (0..m)
+                    .filter(|&c| fam.iter().all(|x| raw_cliques[c].contains(x)))
+                    .min_by(|&a, &b| sizes[a].total_cmp(&sizes[b]))
+                    .expect("a clique holds every family")
+            })
+            .collect();
+        let mut families_at = vec![0; m];
+        family_home.iter().for_each(|&c| families_at[c] += 1);
+        let edges_at: Vec<usize> = tree.iter().map(Vec::len).collect();
+        let bytes = tree_bytes(&sizes, &edges_at, &families_at);
+        if bytes > MAX_TREE_BYTES {
+            return Err(InferenceError::TreeTooLarge {
+                entries: sizes.iter().sum(),
+                largest: sizes.iter().copied().fold(0.0, f64::max),
+                bytes,
+                limit: MAX_TREE_BYTES,
+            });
+        }
         let mut cliques: Vec<Clique> = raw_cliques
             .iter()
             .map(|vars| {
@@ -384,12 +432,8 @@ impl JunctionTree {
             .collect();
         let size_of = |c: &Clique| c.potential.len();
         let mut families = Vec::with_capacity(n);
-        for v in 0..n {
+        for (v, &target) in family_home.iter().enumerate() {
             let fam: Vec<usize> = net.parents[v].iter().copied().chain([v]).collect();
-            let target = (0..m)
-                .filter(|&c| fam.iter().all(|x| cliques[c].vars.contains(x)))
-                .min_by_key(|&c| size_of(&cliques[c]))
-                .expect("a clique holds every family");
             let c = &mut cliques[target];
             let map = projection(&c.vars, &c.cards, &fam);
             for (p, &k) in c.potential.iter_mut().zip(&map) {
@@ -1049,12 +1093,43 @@ pub(crate) mod tests {
         ));
     }
 
-    /// A network whose tables would not fit is refused with its sizes, not compiled: 40
-    /// variables of 8 states, each a child of the previous one and of the one ten back, give
-    /// cliques of about eleven variables (8¹¹ entries), while every CPT has 512.
+    /// The budget counts what a compiled tree holds: its potentials, calibrated priors and one
+    /// query's tables, and every index map of its edges and families.
     #[test]
-    fn a_tree_too_large_is_refused_not_built() {
-        let n = 40;
+    fn the_tree_bytes_are_what_the_tree_holds() {
+        let net = band(14, 4);
+        let jt = JunctionTree::new(&net);
+        let sizes: Vec<f64> = jt
+            .cliques
+            .iter()
+            .map(|c| c.potential.len() as f64)
+            .collect();
+        let mut edges_at = vec![0; sizes.len()];
+        let mut families_at = vec![0; sizes.len()];
+        let mut maps = 0;
+        for e in &jt.edges {
+            edges_at[e.parent] += 1;
+            edges_at[e.child] += 1;
+            maps += e.child_map.len() + e.parent_map.len();
+        }
+        for (c, map, _) in &jt.families {
+            families_at[*c] += 1;
+            maps += map.len();
+        }
+        let entries: usize = jt.cliques.iter().map(|c| c.potential.len()).sum();
+        assert_eq!(jt.prior_tables.buf.len(), entries);
+        let query = jt
+            .propagate_likelihoods(&[(0, vec![1.0, 0.0, 0.0, 0.0])])
+            .unwrap();
+        assert_eq!(query.tables.buf.len(), entries);
+        let held = 8 * (entries + jt.prior_tables.buf.len() + query.tables.buf.len()) + 4 * maps;
+        assert!(jt.edges.len() > 5 && maps > 2 * entries, "{maps} {entries}");
+        assert_eq!(tree_bytes(&sizes, &edges_at, &families_at), held as f64);
+    }
+
+    /// `n` variables of `states` states, each a child of the previous one and of the one ten
+    /// back.
+    fn band(n: usize, states: usize) -> Network {
         let parents: Vec<Vec<usize>> = (0..n)
             .map(|i| match i {
                 0 => vec![],
@@ -1062,31 +1137,39 @@ pub(crate) mod tests {
                 _ => vec![i - 10, i - 1],
             })
             .collect();
-        let net = Network {
+        let p = 1.0 / states as f64;
+        Network {
             name: "band".into(),
             vars: (0..n)
                 .map(|i| crate::bn::Variable {
                     name: format!("v{i}"),
-                    states: (0..8).map(|k| format!("s{k}")).collect(),
+                    states: (0..states).map(|k| format!("s{k}")).collect(),
                 })
                 .collect(),
             cpts: parents
                 .iter()
-                .map(|ps| vec![0.125; 8usize.pow(ps.len() as u32 + 1)])
+                .map(|ps| vec![p; states.pow(ps.len() as u32 + 1)])
                 .collect(),
             parents,
-        };
-        match JunctionTree::try_new(&net) {
-            Err(InferenceError::TooLarge {
-                entries, largest, ..
+        }
+    }
+
+    /// A network whose tables would not fit is refused with its sizes, not compiled: 40
+    /// variables of 8 states, each a child of the previous one and of the one ten back, give
+    /// cliques of about eleven variables (8¹¹ entries), while every CPT has 512.
+    #[test]
+    fn a_tree_too_large_is_refused_not_built() {
+        match JunctionTree::try_new(&band(40, 8)) {
+            Err(InferenceError::TreeTooLarge {
+                entries,
+                largest,
+                bytes,
+                ..
             }) => {
-                assert!(
-                    largest > MAX_TREE_ENTRIES && entries >= largest,
-                    "{largest}"
-                );
+                assert!(bytes > MAX_TREE_BYTES && entries >= largest, "{largest}");
             }
             other => panic!(
-                "expected TooLarge, got {:?}",
+                "expected TreeTooLarge, got {:?}",
                 other.map(|t| t.max_clique_size())
             ),
         }

@@ -340,6 +340,6 @@ mod tests {
             ..q
         };
         let e = joint.answer(&net, &engine).unwrap_err().to_string();
-        assert!(e.contains("needs junction-tree tables"), "{e}");
+        assert!(e.contains("junction tree needs"), "{e}");
     }
 }

@@ -43,8 +43,9 @@ pub struct Recovery {
     pub query_kl_baseline: f64,
     /// Queries answered by both networks (the means are over these).
     pub queries: usize,
-    /// Queries left out because one network's exact answer would need tables larger than
-    /// [`crate::bn::jtree::MAX_TREE_ENTRIES`] (a dense true network over many streams).
+    /// Queries left out because one network's exact answer would need elimination tables
+    /// larger than [`crate::bn::jtree::MAX_ELIMINATION_ENTRIES`] (a dense true network over
+    /// many streams).
     #[serde(default)]
     pub queries_too_large: usize,
 }
