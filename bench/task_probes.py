@@ -8,7 +8,7 @@ WORLD is a `latentbn grasp generate` directory. Per world it prints
 * for the first world, 5-fold cross-validation on the training rows of full tables
   p(task | obcl, upos states, dir states), each stream's states from its own Gaussian mixture
   (full covariances) — the most a network over per-stream states of those two could say —
-  and of boosted trees on upos, obcl and the hand's rotation matrix (from the quaternion).
+  and of boosted trees on upos, dir (the hand's rotation matrix) and obcl.
 Needs numpy and scikit-learn.
 """
 import csv
@@ -44,16 +44,6 @@ def per_task(pred, y):
     return [round(100 * (pred[y == t] == t).mean()) for t in TASKS], round(100 * (pred == y).mean(), 1)
 
 
-def rotation(rows):
-    out = []
-    for r in rows:
-        w, x, y, z = (float(r["dir_" + a]) for a in "wxyz")
-        out.append([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-                    2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-                    2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
-    return np.array(out)
-
-
 def main(worlds):
     for k, world in enumerate(worlds):
         d, rows, test = load(world)
@@ -81,9 +71,9 @@ def main(worlds):
             Xc = OneHotEncoder(handle_unknown="ignore").fit_transform(cell.reshape(-1, 1))
             acc = cross_val_score(LogisticRegression(C=100, max_iter=3000), Xc, yt, cv=folds).mean()
             print(world, f"table p(task | obcl, upos:{ku}, dir:{kd}), 5-fold: {100 * acc:.1f} %")
-        Xr = np.hstack([columns(train, "upos"), rotation(train), one_hot(obcl)])
+        Xr = np.hstack([columns(train, "upos"), columns(train, "dir"), one_hot(obcl)])
         p = cross_val_predict(HistGradientBoostingClassifier(random_state=0), Xr, yt, cv=folds)
-        print(world, "boosted trees, upos + rotation matrix + obcl, 5-fold:", *per_task(p, yt))
+        print(world, "boosted trees, upos + dir + obcl, 5-fold:", *per_task(p, yt))
 
 
 if __name__ == "__main__":

@@ -122,7 +122,7 @@ fn the_default_world_is_sound_deterministic_and_round_trips() {
         ("cvex", 1),
         ("shape", 3),
         ("upos", 3),
-        ("dir", 4),
+        ("dir", 9),
         ("fcfg", 20),
         ("coc", 3),
         ("fvol", 1),
@@ -139,12 +139,26 @@ fn the_default_world_is_sound_deterministic_and_round_trips() {
             StreamValues::Discrete(x) => assert_eq!(x.len(), d.rows),
         }
     }
-    // dir is a unit quaternion with w >= 0.
-    let StreamValues::Continuous(q) = &d.values[d.stream("dir").unwrap()] else {
+    // dir is a rotation matrix, row by row: orthonormal rows, determinant +1.
+    let StreamValues::Continuous(r) = &d.values[d.stream("dir").unwrap()] else {
         unreachable!()
     };
-    for r in q.chunks(4) {
-        assert!(r[0] >= 0.0 && (r.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() < 1e-9);
+    for m in r.chunks(9) {
+        let row = |i: usize| [m[3 * i], m[3 * i + 1], m[3 * i + 2]];
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        for i in 0..3 {
+            for j in 0..3 {
+                let want = if i == j { 1.0 } else { 0.0 };
+                assert!((dot(row(i), row(j)) - want).abs() < 1e-9, "{m:?}");
+            }
+        }
+        let [x, y, z] = [row(0), row(1), row(2)];
+        let cross = [
+            x[1] * y[2] - x[2] * y[1],
+            x[2] * y[0] - x[0] * y[2],
+            x[0] * y[1] - x[1] * y[0],
+        ];
+        assert!((dot(cross, z) - 1.0).abs() < 1e-9, "{m:?}");
     }
     let held_out = d.manifest.split.test.len() as f64 / d.rows as f64;
     assert!((held_out - config.test_fraction).abs() < 1e-3);

@@ -8,7 +8,7 @@
 //! | `cvex`  | O | 1  | convexity: volume / convex-hull volume |
 //! | `shape` | O | 3  | elongation 1 − √(λ₂/λ₁), flatness 1 − √(λ₃/λ₂) of the solid's second moments λ₁ ≥ λ₂ ≥ λ₃, and the centroid's height as a fraction of the object's height |
 //! | `upos`  | A | 3  | grasp position: the palm centre in the object frame, in units of the object's height (its extent along the main axis) |
-//! | `dir`   | A | 4  | approach orientation: the hand's rotation as a unit quaternion (w, x, y, z) with w ≥ 0 (w = 0: the first non-zero of x, y, z positive) |
+//! | `dir`   | A | 9  | hand orientation: the hand's rotation matrix, row by row (its third column is the approach direction) |
 //! | `fcfg`  | A | 20 | final joint angles, thumb, index, middle, ring, little, 4 each (rad) |
 //! | `coc`   | C | 3  | centre of the contact points (m, object frame) |
 //! | `fvol`  | C | 1  | free volume between palm and object (cm³), see [`free_volume`](super::planner::free_volume) |
@@ -36,7 +36,7 @@ pub struct ObjectFeatures {
 #[derive(Clone, Debug, PartialEq)]
 pub struct GraspFeatures {
     pub upos: [f64; 3],
-    pub dir: [f64; 4],
+    pub dir: [f64; 9],
     pub fcfg: [f64; DOF],
     pub coc: [f64; 3],
     pub fvol: f64,
@@ -85,13 +85,14 @@ pub fn object_features(object: &Object) -> ObjectFeatures {
 /// approaches the faces of an object's boxes (BADGr, the paper's) states where it grasps
 /// relative to the box. The absolute geometry of the grasp stays in the C streams (`coc` in
 /// metres). The scale is uniform, so directions from the object's centre are those in metres.
+///
+/// `dir` is the rotation matrix rather than a quaternion: q and −q are one orientation, and any
+/// sign convention cuts the rotation group at the half-turns, putting nearby orientations at
+/// opposite ends of the stream's space; the matrix is continuous, and Euclidean distance
+/// between two of them is the chordal distance of the rotations, ‖R₁ − R₂‖² = 4 (1 − cos θ).
 pub fn grasp_features(grasp: &Grasp, object: &ObjectFeatures) -> GraspFeatures {
-    let q = grasp.pose.rotation.normalize();
-    let mut dir = [q.w, q.x, q.y, q.z];
-    let first = dir.iter().copied().find(|v| *v != 0.0).unwrap_or(1.0);
-    if first < 0.0 {
-        dir = dir.map(|v| -v);
-    }
+    let r = Mat3::from_quat(grasp.pose.rotation.normalize());
+    let dir = std::array::from_fn(|k| r.col(k % 3)[k / 3]);
     let n = grasp.contacts.len() as f64;
     let centre = grasp.contacts.iter().map(|c| c.point).sum::<Vector>() / n;
     let spread = (grasp
@@ -165,8 +166,11 @@ pub fn stream_specs(classes: &[&str], tasks: &[&str]) -> Vec<StreamSpec> {
         continuous(
             "dir",
             "A",
-            cols("dir", &["w", "x", "y", "z"]),
-            "hand orientation quaternion, w >= 0",
+            cols(
+                "dir",
+                &["xx", "xy", "xz", "yx", "yy", "yz", "zx", "zy", "zz"],
+            ),
+            "hand rotation matrix, row by row (column z: approach)",
         ),
         continuous(
             "fcfg",
