@@ -256,6 +256,8 @@ fn query_divergence(
             )
         })
         .collect();
+    // The true marginals without evidence, asked once per target stream.
+    let mut priors: Vec<Option<Option<Vec<f64>>>> = vec![None; n];
     let mut d = Divergence::default();
     for (q, (row, target, given)) in queries.iter().enumerate() {
         let true_evidence: Vec<(usize, Evidence)> = given
@@ -270,11 +272,19 @@ fn query_divergence(
             .filter(|(s, _)| given.contains(s))
             .cloned()
             .collect();
-        let prior = engine.posterior(&[], of[*target]).map_err(QueryError::from);
+        let prior = match &priors[*target] {
+            Some(prior) => prior.clone(),
+            None => {
+                let prior =
+                    unless_too_large(engine.posterior(&[], of[*target]).map_err(QueryError::from))?;
+                priors[*target] = Some(prior.clone());
+                prior
+            }
+        };
         let (Some(p), Some(mu), Some(prior)) = (
             unless_too_large(truth_answer)?,
             unless_too_large(model.posterior(&evidence, *target))?,
-            unless_too_large(prior)?,
+            prior,
         ) else {
             d.too_large += 1;
             continue;
