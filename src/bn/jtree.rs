@@ -73,9 +73,10 @@ pub enum InferenceError {
 /// Most bytes a compiled junction tree may take with one query's working tables (2 GiB): per
 /// clique entry its potential, its calibrated prior and a query's copy (f64 each), and a u32
 /// index into a smaller table for each tree edge at the clique and each CPT assigned to it
-/// (see [`tree_bytes`]). munin, the largest of pgmpy's example networks, needs 4·10⁶ entries,
-/// about 0.2 GB. A denser network is refused with [`InferenceError::TreeTooLarge`] instead of
-/// exhausting memory, and [`crate::bn::inference::Engine`] answers it query by query.
+/// (see [`tree_bytes`]). munin, the largest of pgmpy's example networks (largest clique 10⁶
+/// entries), compiles in about 0.5 GB. A denser network is refused with
+/// [`InferenceError::TreeTooLarge`] instead of exhausting memory, and
+/// [`crate::bn::inference::Engine`] answers it query by query.
 pub const MAX_TREE_BYTES: f64 = (1u64 << 31) as f64;
 
 /// Most table entries one query's variable elimination may hold at once (2²⁷: 1 GiB of f64).
