@@ -398,15 +398,17 @@ impl JunctionTree {
         // Each CPT goes into the smallest clique holding its family; the tree's size is known
         // before any table is allocated.
         let sizes: Vec<f64> = raw_cliques.iter().map(clique_entries).collect();
-        let family_home: Vec<usize> = (0..n)
-            .map(|v| {
-                let fam: Vec<usize> = net.parents[v].iter().copied().chain([v]).collect();
-                (0..m)
-                    .filter(|&c| fam.iter().all(|x| raw_cliques[c].contains(x)))
-                    .min_by(|&a, &b| sizes[a].total_cmp(&sizes[b]))
-                    .expect("a clique holds every family")
-            })
+        let smallest_holding = |vars: &[usize]| {
+            (0..m)
+                .filter(|&c| vars.iter().all(|x| raw_cliques[c].contains(x)))
+                .min_by(|&a, &b| sizes[a].total_cmp(&sizes[b]))
+                .expect("a clique holds every family")
+        };
+        let fams: Vec<Vec<usize>> = (0..n)
+            .map(|v| net.parents[v].iter().copied().chain([v]).collect())
             .collect();
+        let family_home: Vec<usize> = fams.iter().map(|f| smallest_holding(f)).collect();
+        let home: Vec<usize> = (0..n).map(|v| smallest_holding(&[v])).collect();
         let mut families_at = vec![0; m];
         family_home.iter().for_each(|&c| families_at[c] += 1);
         let edges_at: Vec<usize> = tree.iter().map(Vec::len).collect();
@@ -431,25 +433,15 @@ impl JunctionTree {
                 }
             })
             .collect();
-        let size_of = |c: &Clique| c.potential.len();
         let mut families = Vec::with_capacity(n);
-        for (v, &target) in family_home.iter().enumerate() {
-            let fam: Vec<usize> = net.parents[v].iter().copied().chain([v]).collect();
+        for (v, (&target, fam)) in family_home.iter().zip(&fams).enumerate() {
             let c = &mut cliques[target];
-            let map = projection(&c.vars, &c.cards, &fam);
+            let map = projection(&c.vars, &c.cards, fam);
             for (p, &k) in c.potential.iter_mut().zip(&map) {
                 *p *= net.cpts[v][k as usize];
             }
             families.push((target, map, net.cpts[v].len()));
         }
-        let home: Vec<usize> = (0..n)
-            .map(|v| {
-                (0..m)
-                    .filter(|&c| cliques[c].vars.contains(&v))
-                    .min_by_key(|&c| size_of(&cliques[c]))
-                    .expect("every variable is in a clique")
-            })
-            .collect();
         // Orient the tree from clique 0; list edges children-first (reverse BFS order).
         let root = 0;
         let mut order = vec![root];
