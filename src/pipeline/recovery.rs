@@ -256,8 +256,15 @@ fn query_divergence(
             )
         })
         .collect();
-    // The true marginals without evidence, asked once per target stream.
-    let mut priors: Vec<Option<Option<Vec<f64>>>> = vec![None; n];
+    // The true marginals without evidence, asked once per target stream (`None`: too large).
+    let mut priors: BTreeMap<usize, Option<Vec<f64>>> = BTreeMap::new();
+    for &(_, target, _) in &queries {
+        if let std::collections::btree_map::Entry::Vacant(e) = priors.entry(target) {
+            e.insert(unless_too_large(
+                engine.posterior(&[], of[target]).map_err(QueryError::from),
+            )?);
+        }
+    }
     let mut d = Divergence::default();
     for (q, (row, target, given)) in queries.iter().enumerate() {
         let true_evidence: Vec<(usize, Evidence)> = given
@@ -272,19 +279,10 @@ fn query_divergence(
             .filter(|(s, _)| given.contains(s))
             .cloned()
             .collect();
-        let prior = match &priors[*target] {
-            Some(prior) => prior.clone(),
-            None => {
-                let prior =
-                    unless_too_large(engine.posterior(&[], of[*target]).map_err(QueryError::from))?;
-                priors[*target] = Some(prior.clone());
-                prior
-            }
-        };
         let (Some(p), Some(mu), Some(prior)) = (
             unless_too_large(truth_answer)?,
             unless_too_large(model.posterior(&evidence, *target))?,
-            prior,
+            &priors[target],
         ) else {
             d.too_large += 1;
             continue;
@@ -294,7 +292,7 @@ fn query_divergence(
             .map(|x| mu.iter().zip(map).map(|(m, row)| m * row[x]).sum())
             .collect();
         d.kl += kl(&p, &mapped);
-        d.baseline += kl(&p, &prior);
+        d.baseline += kl(&p, prior);
         d.answered += 1;
     }
     let m = d.answered.max(1) as f64;
