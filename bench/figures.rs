@@ -25,6 +25,7 @@ fn main() -> anyhow::Result<()> {
         seed: 0,
         prior: None,
         standardise: true,
+        fit_rows: None,
     };
     let model = GplvmModel::train(table.columns.clone(), table.values.as_ref(), &opts, |_| {
         ControlFlow::Continue(())

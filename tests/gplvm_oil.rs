@@ -29,6 +29,7 @@ fn train(
         seed,
         prior,
         standardise: true,
+        fit_rows: None,
     };
     GplvmModel::train(t.columns.clone(), t.values.as_ref(), &opts, |p| {
         objective.push(p.elbo + p.log_prior);

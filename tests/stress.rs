@@ -65,6 +65,7 @@ fn a_fit_on_duplicated_rows_works() {
         seed: 0,
         prior: None,
         standardise: true,
+        fit_rows: None,
     };
     let cols = vec!["a".into(), "b".into(), "c".into()];
     let m = GplvmModel::train(cols, values.as_ref(), &opts, |_| ControlFlow::Continue(())).unwrap();

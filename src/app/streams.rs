@@ -150,6 +150,8 @@ pub fn ui(
     .on_hover_text("Optimiser steps of the fit");
     if (opts.clone(), auto, k, k_auto) != before {
         let o = config.stream_overrides_mut(name);
+        // (not edited here: kept as the configuration set it)
+        let fit_rows = o.fit_rows;
         *o = StreamOverrides {
             latent: Some(opts.latent),
             inducing: (!auto).then_some(opts.inducing),
@@ -158,6 +160,7 @@ pub fn ui(
             prior_beta: Some(opts.prior_beta),
             prior_width: Some(opts.prior_width),
             compare_without_prior: Some(opts.compare_without_prior),
+            fit_rows,
             states: (merged && !k_auto).then_some(k),
         };
     }

@@ -50,6 +50,10 @@ pub struct FitArgs {
     /// Fit the values as given (no standardising to mean 0, sd 1).
     #[arg(long)]
     no_standardise: bool,
+    /// Fit on N rows drawn at random (by the seed) and place the others as new points with the
+    /// model fixed; default: fit every row.
+    #[arg(long, value_name = "N")]
+    fit_rows: Option<usize>,
     /// Where to write the model (JSON).
     #[arg(long, value_name = "MODEL.json")]
     out: PathBuf,
@@ -116,6 +120,7 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
             width: a.prior_width,
         }),
         standardise: !a.no_standardise,
+        fit_rows: a.fit_rows,
     };
     let (n, d) = (table.values.nrows(), table.values.ncols());
     let bar = progress_bar(a.iters as u64, a.json);
@@ -133,7 +138,7 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
         .with_context(|| format!("{}: cannot write the model", a.out.display()))?;
     #[cfg(feature = "rerun")]
     if let Some(log) = &logger {
-        let n = model.params.n() as f64;
+        let n = model.fitted_rows() as f64;
         log.bound(
             "fit",
             &model.fit.trace.iter().map(|v| v / n).collect::<Vec<_>>(),
@@ -152,12 +157,16 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
             "elbo": f.elbo, "log_prior": f.log_prior, "n": n, "d": d, "q": a.latent,
             "m": a.inducing, "iters": f.iters, "seconds": seconds, "states_used": states_used,
             "min_separation": model.min_separation(), "stop": f.stop,
+            "fitted_rows": model.fitted_rows(),
         }));
     } else {
         println!(
             "fitted {n}×{d} data with Q = {}, M = {} in {} iterations ({:?}), {seconds:.2} s",
             a.latent, a.inducing, f.iters, f.stop
         );
+        if let Some(rows) = f.fitted_rows {
+            println!("(the bound over {rows} rows drawn at random; the others placed as new points)");
+        }
         println!("bound L = {:.6}, log p(U) = {:.6}", f.elbo, f.log_prior);
         println!(
             "states used: {states_used} of {}; closest inducing points {:.3} lengthscales apart",

@@ -292,7 +292,7 @@ pub fn render(
                 .zip(&run.model.models)
                 .filter_map(|(s, m)| {
                     m.as_ref().map(|m| {
-                        let n = m.gplvm.params.n() as f64;
+                        let n = m.gplvm.fitted_rows() as f64;
                         let (curve, chosen) = match choice {
                             curves::Choice::States => m
                                 .states

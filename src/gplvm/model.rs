@@ -35,6 +35,12 @@ pub struct TrainOptions {
     pub prior: Option<SeparationPrior>,
     /// Standardise each column to mean 0, sd 1 before fitting.
     pub standardise: bool,
+    /// Fit on at most this many rows, drawn at random (seeded by `seed`), and place the others
+    /// as new points with the fitted model held fixed (GPy's `infer_newX`); `None`: every row.
+    /// A fit's cost is linear in its rows while the GP's global parameters (Z, θ, σ²) are a
+    /// few dozen numbers that a few thousand rows pin down.
+    #[serde(default)]
+    pub fit_rows: Option<usize>,
 }
 
 /// Per-column shift and scale applied before fitting: y_model = (y − mean) / sd.
@@ -54,6 +60,10 @@ pub struct FitSummary {
     pub stop: Stop,
     /// The bound after each iteration (index 0: the initial parameters).
     pub trace: Vec<f64>,
+    /// How many rows the bound (`elbo`, `trace`) is over when the fit was on a subset
+    /// ([`TrainOptions::fit_rows`]); `None`: every row of the model.
+    #[serde(default)]
+    pub fitted_rows: Option<usize>,
 }
 
 /// A trained model of one stream.
@@ -89,6 +99,10 @@ pub enum TrainError {
     ConstantColumn { column: String, value: f64 },
     #[error("separation prior: {0}")]
     BadPrior(String),
+    #[error("a fit on {fit_rows} rows cannot have {m} inducing points")]
+    TooFewFitRows { fit_rows: usize, m: usize },
+    #[error("placing the rows beyond the fitted subset: {0}")]
+    Place(CholeskyError),
     #[error(transparent)]
     Fit(#[from] super::fit::FitError),
 }
@@ -116,6 +130,14 @@ impl GplvmModel {
                 m: opts.inducing,
             });
         }
+        if let Some(cap) = opts.fit_rows
+            && cap < opts.inducing
+        {
+            return Err(TrainError::TooFewFitRows {
+                fit_rows: cap,
+                m: opts.inducing,
+            });
+        }
         if let Some(p) = &opts.prior
             && !(p.beta.is_finite() && p.beta >= 0.0 && p.width.is_finite() && p.width > 0.0)
         {
@@ -139,14 +161,22 @@ impl GplvmModel {
             None => values.to_owned(),
         };
         let mut rng = StdRng::seed_from_u64(opts.seed);
-        let init = pca_init(y.as_ref(), opts.latent_dim, opts.inducing, &mut rng);
-        let obs = Observations::new(y.clone());
+        let subset = opts
+            .fit_rows
+            .filter(|&cap| cap < n)
+            .map(|cap| fit_subset(n, cap, &mut rng));
+        let y_fit = match &subset {
+            Some(rows) => Mat::from_fn(rows.len(), d, |i, j| y[(rows[i], j)]),
+            None => y.clone(),
+        };
+        let init = pca_init(y_fit.as_ref(), opts.latent_dim, opts.inducing, &mut rng);
+        let obs = Observations::new(y_fit);
         let fit_opts = FitOptions {
             max_iters: opts.max_iters,
             prior: opts.prior,
         };
         let Fit {
-            params,
+            mut params,
             elbo,
             log_prior,
             trace,
@@ -154,6 +184,9 @@ impl GplvmModel {
             evaluations,
             stop,
         } = fit(&obs, init, &fit_opts, on_iter)?;
+        if let Some(rows) = &subset {
+            params = place_rest(&obs, params, y.as_ref(), rows).map_err(TrainError::Place)?;
+        }
         Ok(Self {
             format: FORMAT.into(),
             version: VERSION,
@@ -170,8 +203,14 @@ impl GplvmModel {
                 evaluations,
                 stop,
                 trace,
+                fitted_rows: subset.map(|rows| rows.len()),
             },
         })
+    }
+
+    /// How many rows the fit's bound is over (all of them unless it was on a subset).
+    pub fn fitted_rows(&self) -> usize {
+        self.fit.fitted_rows.unwrap_or(self.params.n())
     }
 
     /// The fitted data as bound observations.
@@ -208,7 +247,7 @@ impl GplvmModel {
             None => raw.to_owned(),
         };
         let post = self.posterior()?;
-        Ok(post.infer(y.as_ref(), self.y.as_ref(), &self.params, 200))
+        Ok(post.infer(y.as_ref(), self.y.as_ref(), &self.params, PLACE_ITERS))
     }
 
     /// Smallest distance between two inducing points in lengthscale units.
@@ -291,6 +330,44 @@ impl Standardisation {
     }
 }
 
+/// `cap` of the rows 0..n drawn without replacement, in increasing order.
+fn fit_subset(n: usize, cap: usize, rng: &mut StdRng) -> Vec<usize> {
+    let mut rows = rand::seq::index::sample(rng, n, cap).into_vec();
+    rows.sort_unstable();
+    rows
+}
+
+/// The parameters over all rows of `y` (N×D, standardised): the fitted subset's q(x) where
+/// fitted, and q(x*) of every other row fitted with the model fixed (as test rows are).
+fn place_rest(
+    fitted: &Observations,
+    p: Params,
+    y: MatRef<'_, f64>,
+    rows: &[usize],
+) -> Result<Params, CholeskyError> {
+    let (n, q) = (y.nrows(), p.q());
+    let mut in_fit = vec![None; n];
+    rows.iter().enumerate().for_each(|(i, &r)| in_fit[r] = Some(i));
+    let rest: Vec<usize> = (0..n).filter(|&r| in_fit[r].is_none()).collect();
+    let y_rest = Mat::from_fn(rest.len(), y.ncols(), |i, j| y[(rest[i], j)]);
+    let post = Posterior::new(fitted, &p)?;
+    let (mean, var) = post.infer(y_rest.as_ref(), fitted.y(), &p, PLACE_ITERS);
+    let mut at_rest = vec![0; n];
+    rest.iter().enumerate().for_each(|(i, &r)| at_rest[r] = i);
+    let pick = |fit: &Mat<f64>, placed: &Mat<f64>, r: usize, k: usize| match in_fit[r] {
+        Some(i) => fit[(i, k)],
+        None => placed[(at_rest[r], k)],
+    };
+    Ok(Params {
+        x_mean: Mat::from_fn(n, q, |r, k| pick(&p.x_mean, &mean, r, k)),
+        x_var: Mat::from_fn(n, q, |r, k| pick(&p.x_var, &var, r, k)),
+        ..p
+    })
+}
+
+/// L-BFGS iterations of q(x*) for new rows (those of a test split, or beyond a fitted subset).
+const PLACE_ITERS: usize = 200;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -307,6 +384,7 @@ mod tests {
             seed: 2,
             prior: Some(SeparationPrior::default()),
             standardise: true,
+            fit_rows: None,
         };
         let cols = vec!["a".into(), "b".into(), "c".into()];
         let model =

@@ -11,6 +11,7 @@
 //! prior_beta = 10.0
 //! prior_width = 0.5
 //! compare_without_prior = true
+//! fit_rows = 4000      # rows a fit is over; the others are placed as new points
 //! [streams.fcfg]       # one stream's overrides (any key of [gplvm], and `states`)
 //! inducing = 12
 //! states = 6           # fixes this stream's number of states
@@ -59,6 +60,9 @@ pub struct StreamOptions {
     pub prior_width: f64,
     /// Also fit the stream without the prior, for the Fig. 1 comparison.
     pub compare_without_prior: bool,
+    /// Fit on at most this many training rows, drawn at random, and place the others as new
+    /// points with the model fixed (`gplvm::TrainOptions::fit_rows`).
+    pub fit_rows: usize,
 }
 
 impl Default for StreamOptions {
@@ -72,9 +76,17 @@ impl Default for StreamOptions {
             prior_beta: p.beta,
             prior_width: p.width,
             compare_without_prior: true,
+            fit_rows: DEFAULT_FIT_ROWS,
         }
     }
 }
+
+/// The rows a GP-LVM fit is over by default: the cost of a fit is linear in its rows, while
+/// the GP's global parameters (M×Q inducing inputs, Q lengthscales, two variances) are a few
+/// dozen numbers — 250 rows per inducing point at the default M = 16. Decided before any run
+/// was measured with it (README, *The method end to end*); worlds up to 4 000 training rows are
+/// fitted as before.
+pub const DEFAULT_FIT_ROWS: usize = 4000;
 
 /// Per-stream overrides: any subset of [`StreamOptions`].
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -87,6 +99,7 @@ pub struct StreamOverrides {
     pub prior_beta: Option<f64>,
     pub prior_width: Option<f64>,
     pub compare_without_prior: Option<bool>,
+    pub fit_rows: Option<usize>,
     /// The stream's number of states in the network (fixes it; only with the merged rule).
     pub states: Option<usize>,
 }
@@ -297,6 +310,7 @@ impl PipelineConfig {
             o.prior_beta = v.prior_beta.unwrap_or(o.prior_beta);
             o.prior_width = v.prior_width.unwrap_or(o.prior_width);
             o.compare_without_prior = v.compare_without_prior.unwrap_or(o.compare_without_prior);
+            o.fit_rows = v.fit_rows.unwrap_or(o.fit_rows);
         }
         o
     }
@@ -346,6 +360,12 @@ impl PipelineConfig {
             }
             if o.inducing < 2 {
                 return bad(format!("{key}.inducing must be at least 2"));
+            }
+            if o.fit_rows < o.inducing {
+                return bad(format!(
+                    "{key}.fit_rows must be at least its inducing points ({})",
+                    o.inducing
+                ));
             }
             if !(o.prior_beta.is_finite() && o.prior_beta >= 0.0) {
                 return bad(format!("{key}.prior_beta must be a finite number >= 0"));

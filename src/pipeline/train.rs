@@ -355,7 +355,7 @@ impl<'a> Session<'a> {
             points.push(AutoMPoint {
                 m,
                 states_used: a.states_used(),
-                elbo_per_point: model.fit.elbo / y.nrows() as f64,
+                elbo_per_point: model.fit.elbo / model.fitted_rows() as f64,
                 min_separation: model.min_separation(),
             });
         }
@@ -633,6 +633,7 @@ fn train_options(opts: &StreamOptions, prior: bool, seed: u64, iters: usize) -> 
             width: opts.prior_width,
         }),
         standardise: true,
+        fit_rows: Some(opts.fit_rows),
     }
 }
 
