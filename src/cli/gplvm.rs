@@ -165,7 +165,9 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
             a.latent, a.inducing, f.iters, f.stop
         );
         if let Some(rows) = f.fitted_rows {
-            println!("(the bound over {rows} rows drawn at random; the others placed as new points)");
+            println!(
+                "(the bound over {rows} rows drawn at random; the others placed as new points)"
+            );
         }
         println!("bound L = {:.6}, log p(U) = {:.6}", f.elbo, f.log_prior);
         println!(

@@ -347,7 +347,9 @@ fn place_rest(
 ) -> Result<Params, CholeskyError> {
     let (n, q) = (y.nrows(), p.q());
     let mut in_fit = vec![None; n];
-    rows.iter().enumerate().for_each(|(i, &r)| in_fit[r] = Some(i));
+    rows.iter()
+        .enumerate()
+        .for_each(|(i, &r)| in_fit[r] = Some(i));
     let rest: Vec<usize> = (0..n).filter(|&r| in_fit[r].is_none()).collect();
     let y_rest = Mat::from_fn(rest.len(), y.ncols(), |i, j| y[(rest[i], j)]);
     let post = Posterior::new(fitted, &p)?;
@@ -401,5 +403,93 @@ mod tests {
         let (a, b) = (model.assign_training(), back.assign_training());
         assert_eq!(a.hard, b.hard);
         assert_eq!(a.soft, b.soft);
+    }
+
+    /// A fit on a subset: its bound is over the drawn rows, every row gets its q(x), and the
+    /// others are placed where the test rows' q(x*) would be.
+    #[test]
+    fn a_fit_on_a_subset_places_the_other_rows_as_test_rows() {
+        let values = Mat::from_fn(60, 3, |i, j| {
+            let t = i as f64 * 0.21;
+            [t.sin(), t.cos(), 0.3 * (2.0 * t).sin()][j] + 0.01 * ((i * 13 + j) % 7) as f64
+        });
+        let opts = TrainOptions {
+            latent_dim: 2,
+            inducing: 6,
+            max_iters: 60,
+            seed: 4,
+            prior: Some(SeparationPrior::default()),
+            standardise: true,
+            fit_rows: Some(25),
+        };
+        let cols = vec!["a".into(), "b".into(), "c".into()];
+        let model = GplvmModel::train(cols, values.as_ref(), &opts, |p| {
+            assert_eq!(p.params.n(), 25);
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert_eq!((model.params.n(), model.fitted_rows()), (60, 25));
+        assert_eq!(model.y.nrows(), 60);
+        let mut rng = StdRng::seed_from_u64(opts.seed);
+        let rows = fit_subset(60, 25, &mut rng);
+        let fitted = Observations::new(Mat::from_fn(25, 3, |i, j| model.y[(rows[i], j)]));
+        let sub = Params {
+            x_mean: Mat::from_fn(25, 2, |i, k| model.params.x_mean[(rows[i], k)]),
+            x_var: Mat::from_fn(25, 2, |i, k| model.params.x_var[(rows[i], k)]),
+            ..model.params.clone()
+        };
+        // The subset's parameters reproduce the fit's own bound.
+        let (elbo, _, _) = super::super::fit::objective(&fitted, &sub, None).unwrap();
+        assert!(
+            (elbo - model.fit.elbo).abs() < 1e-9 * elbo.abs(),
+            "{elbo} {}",
+            model.fit.elbo
+        );
+        // The other rows are placed as test rows would be (and in their own order) ...
+        let post = Posterior::new(&fitted, &sub).unwrap();
+        let placed: Vec<usize> = (0..60).filter(|r| !rows.contains(r)).collect();
+        assert_eq!(placed.len(), 35);
+        let y_rest = Mat::from_fn(35, 3, |i, j| model.y[(placed[i], j)]);
+        let (mean, var) = post.infer(y_rest.as_ref(), fitted.y(), &sub, PLACE_ITERS);
+        for (i, &r) in placed.iter().enumerate() {
+            for k in 0..2 {
+                assert_eq!(model.params.x_mean[(r, k)], mean[(i, k)]);
+                assert_eq!(model.params.x_var[(r, k)], var[(i, k)]);
+            }
+        }
+        // ... higher on the per-point bound than where they started: the q(x) of the nearest
+        // fitted row.
+        let nearest = |r: usize| {
+            (0..25)
+                .min_by(|&a, &b| {
+                    let d = |i: usize| {
+                        (0..3)
+                            .map(|j| (model.y[(r, j)] - fitted.y()[(i, j)]).powi(2))
+                            .sum::<f64>()
+                    };
+                    d(a).total_cmp(&d(b))
+                })
+                .unwrap()
+        };
+        let start_mean = Mat::from_fn(35, 2, |i, k| sub.x_mean[(nearest(placed[i]), k)]);
+        let start_var = Mat::from_fn(35, 2, |i, k| sub.x_var[(nearest(placed[i]), k)]);
+        let at = |m: &Mat<f64>, v: &Mat<f64>| {
+            post.new_point_bound(y_rest.as_ref(), m.as_ref(), v.as_ref())
+                .0
+        };
+        let (placed_bound, start_bound) = (at(&mean, &var), at(&start_mean, &start_var));
+        assert!(placed_bound > start_bound, "{placed_bound} {start_bound}");
+        // Asking for more rows than there are fits them all.
+        let all = GplvmModel::train(
+            vec!["a".into(), "b".into(), "c".into()],
+            values.as_ref(),
+            &TrainOptions {
+                fit_rows: Some(60),
+                ..opts.clone()
+            },
+            |_| ControlFlow::Continue(()),
+        )
+        .unwrap();
+        assert_eq!(all.fit.fitted_rows, None);
     }
 }

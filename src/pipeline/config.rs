@@ -449,6 +449,16 @@ mod tests {
             "{e}"
         );
         assert!(!e.contains('\n'));
+        let e = parse("[streams.upos]\nfit_rows = 12\n").unwrap_err();
+        assert!(
+            e.contains("streams.upos.fit_rows must be at least its inducing points (16)"),
+            "{e}"
+        );
+        let c = parse("[gplvm]\nfit_rows = 500\n[streams.dir]\nfit_rows = 900\n").unwrap();
+        assert_eq!(
+            (c.stream("upos").fit_rows, c.stream("dir").fit_rows),
+            (500, 900)
+        );
 
         // The network's states: per-stream K, the rule, and their errors.
         let c = parse("[streams.upos]\nstates = 5\n[states]\nrule = \"inducing\"\n").unwrap();
