@@ -77,7 +77,7 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
     }
     assert!(e.structure.shd.is_some());
     // Table I beside what bounds it: soft evidence, the true structure over the same states,
-    // the tutor's ceiling, and three networks by other scores, all on the same test rows.
+    // the tutor's ceiling, and four networks by other scores, all on the same test rows.
     for c in [
         c.network_soft.as_ref().unwrap(),
         c.true_structure.as_ref().unwrap(),
@@ -96,6 +96,7 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
         [
             "BIC",
             "BDeu, ess by marginal likelihood",
+            "BIC, tree CPTs",
             "score by held-out log-likelihood"
         ]
     );

@@ -3,6 +3,8 @@
 
 use super::data::DiscreteData;
 use super::network::Network;
+use super::score::Score;
+use super::tree::{Tree, grow};
 use crate::bn::jtree::{Evidence, InferenceError, JunctionTree};
 
 /// How CPTs are estimated from counts.
@@ -15,11 +17,43 @@ pub enum Estimator {
     Bdeu(f64),
 }
 
-/// Fits the CPTs of the DAG `parents` (over the data's variables) to `data`.
+/// How the rows of each family's CPT are tied.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rows {
+    /// One row per parent configuration.
+    Table,
+    /// One row per leaf of the family's BIC tree (`bn::tree`): the local structure that
+    /// [`Score::BicTree`] learns, every configuration of a leaf estimated from the leaf's counts.
+    Tree,
+}
+
+impl Rows {
+    /// The tying a network learned with `score` is estimated with.
+    pub fn of(score: Score) -> Self {
+        match score {
+            Score::BicTree => Rows::Tree,
+            _ => Rows::Table,
+        }
+    }
+}
+
+/// Fits the CPTs of the DAG `parents` (over the data's variables) to `data`, one row per
+/// parent configuration.
 pub fn fit_parameters(
     data: &DiscreteData,
     parents: &[Vec<usize>],
     est: Estimator,
+    name: &str,
+) -> Network {
+    fit_parameters_with(data, parents, est, Rows::Table, name)
+}
+
+/// Fits the CPTs of the DAG `parents` to `data` with their rows tied as `rows` says.
+pub fn fit_parameters_with(
+    data: &DiscreteData,
+    parents: &[Vec<usize>],
+    est: Estimator,
+    rows: Rows,
     name: &str,
 ) -> Network {
     let counts: Vec<Vec<f64>> = parents
@@ -27,7 +61,28 @@ pub fn fit_parameters(
         .enumerate()
         .map(|(v, ps)| data.family_counts(v, ps))
         .collect();
-    from_counts(data, parents, counts, est, name)
+    let trees = trees_of(data, parents, &counts, rows);
+    from_counts(data, parents, counts, est, trees.as_deref(), name)
+}
+
+/// Each family's BIC tree from its counts, when the rows are tied by trees.
+fn trees_of(
+    data: &DiscreteData,
+    parents: &[Vec<usize>],
+    counts: &[Vec<f64>],
+    rows: Rows,
+) -> Option<Vec<Tree>> {
+    (rows == Rows::Tree).then(|| {
+        parents
+            .iter()
+            .zip(counts)
+            .enumerate()
+            .map(|(v, (ps, c))| {
+                let cards: Vec<usize> = ps.iter().map(|&p| data.vars[p].card()).collect();
+                grow(c, &cards, data.vars[v].card(), data.total_weight()).tree
+            })
+            .collect()
+    })
 }
 
 /// Σ over `rows` of ln p(row) in `net`, from the hard columns of `data` (the network's
@@ -44,12 +99,15 @@ pub fn log_likelihood(net: &Network, data: &DiscreteData, rows: &[usize]) -> f64
         .sum()
 }
 
-/// CPTs from (expected) counts, one q×r table per variable.
+/// CPTs from (expected) counts, one q×r table per variable; with `trees`, the rows of the
+/// configurations that share a leaf are estimated together from the leaf's counts (the BDeu
+/// prior then spreads its α over the leaves instead of the configurations).
 fn from_counts(
     data: &DiscreteData,
     parents: &[Vec<usize>],
     counts: Vec<Vec<f64>>,
     est: Estimator,
+    trees: Option<&[Tree]>,
     name: &str,
 ) -> Network {
     let cpts = counts
@@ -58,8 +116,17 @@ fn from_counts(
         .map(|(v, counts)| {
             let r = data.vars[v].card();
             let q = counts.len() / r;
-            let mut t = counts;
-            for row in t.chunks_mut(r) {
+            let tree = trees.map(|t| &t[v]);
+            // Each row's group (its leaf, or itself) and the groups' pooled counts.
+            let group: Vec<usize> = (0..q).map(|j| tree.map_or(j, |t| t.leaf_of(j))).collect();
+            let groups = tree.map_or(q, Tree::leaves);
+            let mut pooled = vec![0.0; groups * r];
+            for (j, row) in counts.chunks(r).enumerate() {
+                for (p, &x) in pooled[group[j] * r..(group[j] + 1) * r].iter_mut().zip(row) {
+                    *p += x;
+                }
+            }
+            for row in pooled.chunks_mut(r) {
                 let nj: f64 = row.iter().sum();
                 match est {
                     Estimator::MaximumLikelihood if nj > 0.0 => {
@@ -69,12 +136,15 @@ fn from_counts(
                         row.iter_mut().for_each(|x| *x = 1.0 / r as f64)
                     }
                     Estimator::Bdeu(ess) => {
-                        let (a, b) = (ess / (q * r) as f64, ess / q as f64);
+                        let (a, b) = (ess / (groups * r) as f64, ess / groups as f64);
                         row.iter_mut().for_each(|x| *x = (*x + a) / (nj + b));
                     }
                 }
             }
-            t
+            group
+                .iter()
+                .flat_map(|&g| pooled[g * r..(g + 1) * r].iter().copied())
+                .collect()
         })
         .collect();
     Network {
@@ -104,16 +174,24 @@ pub struct EmFit {
 /// weighted sums are the expected counts. M-step: `est` on the expected counts (MLE, or BDeu
 /// pseudo-counts: then EM climbs the posterior, not the likelihood). Stops when the
 /// log-likelihood improves by less than `tol` relative, or after `max_iters`. Each step is exact;
-/// EM converges to a local optimum.
+/// EM converges to a local optimum. With [`Rows::Tree`] the trees are grown once, from the
+/// starting counts, and every M-step ties the rows by them.
 pub fn fit_parameters_em(
     data: &DiscreteData,
     parents: &[Vec<usize>],
     est: Estimator,
+    rows_tied: Rows,
     name: &str,
     max_iters: usize,
     tol: f64,
 ) -> Result<EmFit, InferenceError> {
-    let mut net = fit_parameters(data, parents, est, name);
+    let start: Vec<Vec<f64>> = parents
+        .iter()
+        .enumerate()
+        .map(|(v, ps)| data.family_counts(v, ps))
+        .collect();
+    let trees = trees_of(data, parents, &start, rows_tied);
+    let mut net = from_counts(data, parents, start, est, trees.as_deref(), name);
     let n = data.vars.len();
     let rows = data.n_rows();
     let evidence_of = |row: usize| -> Vec<(usize, Evidence)> {
@@ -147,7 +225,7 @@ pub fn fit_parameters_em(
             }
         }
         log_likelihood = ll;
-        net = from_counts(data, parents, counts, est, name);
+        net = from_counts(data, parents, counts, est, trees.as_deref(), name);
         iterations += 1;
         if ll - previous <= tol * ll.abs() {
             converged = true;
@@ -182,12 +260,57 @@ mod tests {
         b.validate().unwrap();
     }
 
+    /// Tied rows: the configurations of one leaf share the leaf's estimate, with BDeu's α
+    /// spread over the leaves; with every configuration its own leaf the table comes back.
+    #[test]
+    fn tree_rows_share_their_leaf_estimate() {
+        // c depends on b only where a = x; where a = y it is 0 whatever b is.
+        let mut csv = String::from("a,b,c\n");
+        for (a, b, c, times) in [
+            ("x", "u", "0", 30),
+            ("x", "u", "1", 10),
+            ("x", "v", "0", 10),
+            ("x", "v", "1", 30),
+            ("y", "u", "0", 40),
+            ("y", "v", "0", 40),
+        ] {
+            csv.push_str(&format!("{a},{b},{c}\n").repeat(times));
+        }
+        let d = DiscreteData::parse_csv(&csv, "d.csv").unwrap();
+        let parents = vec![vec![], vec![], vec![0, 1]];
+        let tied = fit_parameters_with(&d, &parents, Estimator::Bdeu(3.0), Rows::Tree, "t");
+        let t = &tied.cpts[2];
+        // Configurations (x,u), (x,v), (y,u), (y,v): three leaves, the two y rows one.
+        assert_eq!(t[4..6], t[6..8]);
+        // α = 3 over 3 leaves of 2 states: (N_lk + 1/2) / (N_l + 1).
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert!(
+            close(t[0], 30.5 / 41.0) && close(t[1], 10.5 / 41.0),
+            "{t:?}"
+        );
+        assert!(close(t[2], 10.5 / 41.0), "{t:?}");
+        assert!(close(t[4], 80.5 / 81.0) && close(t[5], 0.5 / 81.0), "{t:?}");
+        tied.validate().unwrap();
+        // The table spreads α over the four configurations instead: (N_jk + 3/8) / (N_j + 3/4).
+        let table = fit_parameters(&d, &parents, Estimator::Bdeu(3.0), "t");
+        assert!(close(table.cpts[2][0], 30.375 / 40.75));
+        assert!(Score::BicTree.family(&d, 2, &[0, 1]) > Score::Bic.family(&d, 2, &[0, 1]));
+    }
+
     #[test]
     fn em_with_hard_data_is_maximum_likelihood_and_soft_data_raises_the_likelihood() {
         let d = DiscreteData::parse_csv("a,b\n0,x\n0,x\n1,y\n1,x\n0,y\n", "d.csv").unwrap();
         let parents = vec![vec![], vec![0]];
-        let em =
-            fit_parameters_em(&d, &parents, Estimator::MaximumLikelihood, "n", 20, 1e-12).unwrap();
+        let em = fit_parameters_em(
+            &d,
+            &parents,
+            Estimator::MaximumLikelihood,
+            Rows::Table,
+            "n",
+            20,
+            1e-12,
+        )
+        .unwrap();
         let mle = fit_parameters(&d, &parents, Estimator::MaximumLikelihood, "n");
         for (a, b) in em
             .network
@@ -206,8 +329,16 @@ mod tests {
         .unwrap();
         let mut lls = Vec::new();
         for iters in 1..6 {
-            let f = fit_parameters_em(&s, &parents, Estimator::MaximumLikelihood, "n", iters, 0.0)
-                .unwrap();
+            let f = fit_parameters_em(
+                &s,
+                &parents,
+                Estimator::MaximumLikelihood,
+                Rows::Table,
+                "n",
+                iters,
+                0.0,
+            )
+            .unwrap();
             lls.push(f.log_likelihood);
         }
         for w in lls.windows(2) {

@@ -17,6 +17,7 @@ pub mod network;
 pub mod query;
 pub mod score;
 pub mod search;
+pub mod tree;
 
 pub use data::DiscreteData;
 pub use network::{Network, Variable};

@@ -28,6 +28,9 @@ pub enum Score {
     /// BDeu with the given equivalent sample size.
     Bdeu(f64),
     K2,
+    /// BIC of the family's CPT as a decision tree over its parents' states (`bn::tree`): it
+    /// pays for the leaves the data need, not for every parent configuration.
+    BicTree,
 }
 
 impl fmt::Display for Score {
@@ -38,13 +41,21 @@ impl fmt::Display for Score {
             Score::Aic => write!(f, "aic"),
             Score::Bdeu(e) => write!(f, "bdeu(ess={e})"),
             Score::K2 => write!(f, "k2"),
+            Score::BicTree => write!(f, "bic-tree"),
         }
     }
 }
 
 impl Score {
-    /// The score of one family from its q×r counts table (row = parent configuration).
-    pub fn family_from_counts(&self, counts: &[f64], r: usize, n_total: f64) -> f64 {
+    /// The score of one family from its q×r counts table (row = parent configuration, the
+    /// first of the parents, whose numbers of states are `cards`, most significant).
+    pub fn family_from_counts(
+        &self,
+        counts: &[f64],
+        cards: &[usize],
+        r: usize,
+        n_total: f64,
+    ) -> f64 {
         let q = counts.len() / r;
         let ll = || {
             let mut s = 0.0;
@@ -80,6 +91,14 @@ impl Score {
                 }
                 s
             }
+            Score::BicTree => {
+                let g = super::tree::grow(counts, cards, r, n_total);
+                if g.uses_every_parent {
+                    g.score
+                } else {
+                    f64::NEG_INFINITY
+                }
+            }
             Score::K2 => {
                 let lg_r = lgamma(r as f64);
                 let mut s = 0.0;
@@ -98,7 +117,13 @@ impl Score {
     /// The score of `child` with `parents` on `data`.
     pub fn family(&self, data: &DiscreteData, child: usize, parents: &[usize]) -> f64 {
         let counts = data.family_counts(child, parents);
-        self.family_from_counts(&counts, data.vars[child].card(), data.total_weight())
+        let cards: Vec<usize> = parents.iter().map(|&p| data.vars[p].card()).collect();
+        self.family_from_counts(
+            &counts,
+            &cards,
+            data.vars[child].card(),
+            data.total_weight(),
+        )
     }
 
     /// The score of a whole DAG given as parent lists over the data's variables.
@@ -120,17 +145,19 @@ mod tests {
         // b | a with counts a=0: (3, 1), a=1: (0, 4); N = 8.
         let counts = [3.0, 1.0, 0.0, 4.0];
         let ll = 3.0 * (0.75f64).ln() + (0.25f64).ln();
-        assert!((Score::LogLikelihood.family_from_counts(&counts, 2, 8.0) - ll).abs() < 1e-12);
+        assert!(
+            (Score::LogLikelihood.family_from_counts(&counts, &[2], 2, 8.0) - ll).abs() < 1e-12
+        );
         let bic = ll - 0.5 * 8f64.ln() * 2.0;
-        assert!((Score::Bic.family_from_counts(&counts, 2, 8.0) - bic).abs() < 1e-12);
-        assert!((Score::Aic.family_from_counts(&counts, 2, 8.0) - (ll - 2.0)).abs() < 1e-12);
+        assert!((Score::Bic.family_from_counts(&counts, &[2], 2, 8.0) - bic).abs() < 1e-12);
+        assert!((Score::Aic.family_from_counts(&counts, &[2], 2, 8.0) - (ll - 2.0)).abs() < 1e-12);
         // K2: Σ_j lnΓ(2) − lnΓ(N_j + 2) + Σ lnΓ(N_jk + 1) = −ln 5! + ln 3! − ln 5! + ln 4!.
         let k2 = -(120f64).ln() + 6f64.ln() - (120f64).ln() + 24f64.ln();
-        assert!((Score::K2.family_from_counts(&counts, 2, 8.0) - k2).abs() < 1e-12);
+        assert!((Score::K2.family_from_counts(&counts, &[2], 2, 8.0) - k2).abs() < 1e-12);
         // BDeu with ess 4: α_j = 2, α_jk = 1 → lnΓ(2) − lnΓ(6) + lnΓ(4) + lnΓ(2) per row …
         let row =
             |a: f64, b: f64| lgamma(2.0) - lgamma(a + b + 2.0) + lgamma(a + 1.0) + lgamma(b + 1.0);
         let bdeu = row(3.0, 1.0) + row(0.0, 4.0);
-        assert!((Score::Bdeu(4.0).family_from_counts(&counts, 2, 8.0) - bdeu).abs() < 1e-12);
+        assert!((Score::Bdeu(4.0).family_from_counts(&counts, &[2], 2, 8.0) - bdeu).abs() < 1e-12);
     }
 }

@@ -263,15 +263,18 @@ impl Cache<'_> {
             let (data, score) = (self.data, self.score);
             let rows = data.family_rows(x, pa);
             let (r, total) = (data.vars[x].card(), data.total_weight());
+            let cards: Vec<usize> = pa.iter().map(|&p| data.vars[p].card()).collect();
             let scored: Vec<(Family, Scored)> = adds
                 .par_iter()
                 .map(|&u| {
                     let counts = data.counts_extended(&rows, u);
                     let mut p = pa.to_vec();
                     p.push(u);
+                    let mut c = cards.clone();
+                    c.push(data.vars[u].card());
                     (
                         Self::key(x, &p),
-                        (score.family_from_counts(&counts, r, total), true),
+                        (score.family_from_counts(&counts, &c, r, total), true),
                     )
                 })
                 .collect();
@@ -324,11 +327,11 @@ impl Cache<'_> {
                 [
                     (
                         (a, vec![b]),
-                        (score.family_from_counts(&a_given_b, ra, total), true),
+                        (score.family_from_counts(&a_given_b, &[rb], ra, total), true),
                     ),
                     (
                         (b, vec![a]),
-                        (score.family_from_counts(&b_given_a, rb, total), true),
+                        (score.family_from_counts(&b_given_a, &[ra], rb, total), true),
                     ),
                 ]
             })

@@ -6,7 +6,7 @@ use clap::{Args, Subcommand, ValueEnum};
 use latentbn::bn::bif::{read_bif, write_bif};
 use latentbn::bn::bootstrap::arc_strength;
 use latentbn::bn::cpdag::shd;
-use latentbn::bn::estimate::{Estimator, fit_parameters, fit_parameters_em};
+use latentbn::bn::estimate::{Estimator, Rows, fit_parameters_em, fit_parameters_with};
 use latentbn::bn::exact::{ExactOptions, exact_search};
 use latentbn::bn::inference::Engine;
 use latentbn::bn::query::{Query, parse_hard, parse_values};
@@ -39,6 +39,9 @@ pub enum ScoreName {
     K2,
     Bdeu,
     Ll,
+    // BIC of CPTs as decision trees over the parents' states (`learn` ties the CPT rows by
+    // them); a doc comment here would make clap list every value with its own help line.
+    BicTree,
 }
 
 fn score_of(name: ScoreName, ess: f64) -> anyhow::Result<Score> {
@@ -51,6 +54,7 @@ fn score_of(name: ScoreName, ess: f64) -> anyhow::Result<Score> {
         ScoreName::K2 => Score::K2,
         ScoreName::Bdeu => Score::Bdeu(ess),
         ScoreName::Ll => Score::LogLikelihood,
+        ScoreName::BicTree => Score::BicTree,
     })
 }
 
@@ -289,11 +293,22 @@ fn learn(a: LearnArgs) -> anyhow::Result<()> {
     };
     let soft = data.soft.iter().any(Option::is_some);
     let (net, em_iterations) = if soft {
-        let f = fit_parameters_em(&data, &parents, est, "learned", a.em_iters, 1e-9)
-            .context("EM over the soft evidence")?;
+        let f = fit_parameters_em(
+            &data,
+            &parents,
+            est,
+            Rows::of(s),
+            "learned",
+            a.em_iters,
+            1e-9,
+        )
+        .context("EM over the soft evidence")?;
         (f.network, Some(f.iterations))
     } else {
-        (fit_parameters(&data, &parents, est, "learned"), None)
+        (
+            fit_parameters_with(&data, &parents, est, Rows::of(s), "learned"),
+            None,
+        )
     };
     write_bif(&net, &a.out).with_context(|| format!("{}: cannot write", a.out.display()))?;
     let edges: Vec<[&str; 2]> = net

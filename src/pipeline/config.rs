@@ -23,7 +23,7 @@
 //! sweeps = 2           # rounds of the choice over all streams
 //! fit_means = true     # EM moves the mixture's means off the inducing points (false: eq. 8)
 //! [bn]
-//! score = "auto"       # "auto" (BIC or BDeu by held-out log-likelihood) | "bic" | "bdeu"
+//! score = "auto"       # "auto" (BIC, BDeu or BIC-tree by held-out log-likelihood) | "bic" | "bdeu" | "bic-tree"
 //! ess = 10.0           # BDeu's equivalent sample size (score)
 //! search = "auto"      # "auto" (exact up to 20 streams) | "exact" | "hill-climb"
 //! max_parents = 3
@@ -107,11 +107,15 @@ pub struct StreamOverrides {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ScoreName {
-    /// BIC or BDeu at an ess of `pipeline::train::ESS_GRID`, whichever structure learned on
-    /// four fifths of the training rows gives the other fifth the highest log-likelihood.
+    /// BIC, BDeu at an ess of `pipeline::train::ESS_GRID` or BIC with tree CPTs, whichever
+    /// structure learned on four fifths of the training rows gives the other fifth the highest
+    /// log-likelihood.
     Auto,
     Bic,
     Bdeu,
+    /// BIC of CPTs as decision trees over the parents' states (`bn::tree`).
+    #[serde(rename = "bic-tree")]
+    BicTree,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

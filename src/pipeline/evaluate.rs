@@ -9,7 +9,7 @@ use super::train::{
     argmax, discretise, held_out_log_likelihoods, learn_structure, rows_of, score_candidates,
 };
 use crate::bn::cpdag::shd;
-use crate::bn::estimate::{Estimator, fit_parameters};
+use crate::bn::estimate::{Estimator, Rows, fit_parameters, fit_parameters_with};
 use crate::bn::inference::Engine;
 use crate::bn::jtree::Evidence;
 use crate::bn::score::Score;
@@ -354,11 +354,12 @@ fn classify(
     }))
 }
 
-/// Networks over the training states `train` by three rules, each with its CPTs fitted as the
+/// Networks over the training states `train` by four rules, each with its CPTs fitted as the
 /// model's: BIC; BDeu with the ess of largest marginal likelihood (the BDeu score of its best
-/// structure) over [`ESS_GRID`](super::train::ESS_GRID); and the score among BIC and those BDeu whose structure, learned
-/// on four fifths of the training rows, gives the other fifth the highest log-likelihood
-/// ([`held_out_log_likelihoods`], the rule of `score = "auto"`), relearned on all of them.
+/// structure) over [`ESS_GRID`](super::train::ESS_GRID); BIC with tree CPTs; and the score
+/// among those whose structure, learned on four fifths of the training rows, gives the other
+/// fifth the highest log-likelihood ([`held_out_log_likelihoods`], the rule of
+/// `score = "auto"`), relearned on all of them.
 fn variants(
     model: &PipelineModel,
     train: &DiscreteData,
@@ -373,9 +374,19 @@ fn variants(
         .collect::<Result<_, _>>()
         .map_err(search)?;
     let held_out = held_out_log_likelihoods(config, train, &scores).map_err(search)?;
-    let ml = 1 + argmax(&full[1..].iter().map(|f| f.1).collect::<Vec<_>>());
+    let marginal = |i: usize| match scores[i] {
+        Score::Bdeu(_) => full[i].1,
+        _ => f64::NEG_INFINITY,
+    };
+    let ml = argmax(&(0..scores.len()).map(marginal).collect::<Vec<_>>());
+    let tree = scores
+        .iter()
+        .position(|&s| s == Score::BicTree)
+        .expect("a candidate");
     let ho = argmax(&held_out);
-    let net = |i: usize| fit_parameters(train, &full[i].0, estimator, "variant");
+    let net = |i: usize| {
+        fit_parameters_with(train, &full[i].0, estimator, Rows::of(scores[i]), "variant")
+    };
     Ok(vec![
         ("BIC".into(), scores[0].to_string(), net(0)),
         (
@@ -383,6 +394,7 @@ fn variants(
             scores[ml].to_string(),
             net(ml),
         ),
+        ("BIC, tree CPTs".into(), scores[tree].to_string(), net(tree)),
         (
             "score by held-out log-likelihood".into(),
             scores[ho].to_string(),

@@ -8,7 +8,9 @@ use super::model::{
     AutoMCurve, AutoMPoint, MergedStates, PipelineModel, SeparationStats, StreamModel,
 };
 use super::states::{Level, StreamLevels, choose, merged_state_names};
-use crate::bn::estimate::{Estimator, fit_parameters, fit_parameters_em, log_likelihood};
+use crate::bn::estimate::{
+    Estimator, Rows, fit_parameters_em, fit_parameters_with, log_likelihood,
+};
 use crate::bn::exact::{ExactOptions, MAX_VARS, exact_search};
 use crate::bn::score::Score;
 use crate::bn::search::{FamilyMemo, SearchOptions, Shared, hill_climb_shared};
@@ -393,18 +395,20 @@ impl<'a> Session<'a> {
             }
             ScoreName::Bic => Score::Bic,
             ScoreName::Bdeu => Score::Bdeu(config.bn.ess),
+            ScoreName::BicTree => Score::BicTree,
         };
         let (parents, _) = learn_structure(config, &discrete, score)?;
         let est = Estimator::Bdeu(config.bn.parameter_ess);
+        let rows = Rows::of(score);
         let network = if soft_used {
-            fit_parameters_em(&discrete, &parents, est, "latentbn", 50, 1e-6)
+            fit_parameters_em(&discrete, &parents, est, rows, "latentbn", 50, 1e-6)
                 .map_err(|e| TrainError::Parameters(e.to_string()))?
                 .network
         } else {
-            fit_parameters(&discrete, &parents, est, "latentbn")
+            fit_parameters_with(&discrete, &parents, est, rows, "latentbn")
         };
         let search = format!(
-            "{} search, {}{}, at most {} parents, {} evidence, CPTs: BDeu posterior mean (ess {})",
+            "{} search, {}{}, at most {} parents, {} evidence, CPTs: BDeu posterior mean (ess {}){}",
             if self.exact() {
                 "exact"
             } else {
@@ -418,7 +422,12 @@ impl<'a> Session<'a> {
             },
             config.bn.max_parents,
             if soft_used { "soft (EM)" } else { "hard" },
-            config.bn.parameter_ess
+            config.bn.parameter_ess,
+            if rows == Rows::Tree {
+                ", rows tied by each family's tree"
+            } else {
+                ""
+            }
         );
         PipelineModel::new(
             config.clone(),
@@ -500,6 +509,7 @@ impl<'a> Session<'a> {
         match self.config.bn.score {
             ScoreName::Auto | ScoreName::Bic => Score::Bic,
             ScoreName::Bdeu => Score::Bdeu(self.config.bn.ess),
+            ScoreName::BicTree => Score::BicTree,
         }
     }
 
@@ -550,10 +560,12 @@ pub fn learn_structure_shared(
 /// Equivalent sample sizes BDeu is tried with.
 pub const ESS_GRID: [f64; 8] = [0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0];
 
-/// The scores `score = "auto"` chooses from: BIC, and BDeu at each ess of [`ESS_GRID`].
+/// The scores `score = "auto"` chooses from: BIC, BDeu at each ess of [`ESS_GRID`], and BIC
+/// with tree CPTs.
 pub fn score_candidates() -> Vec<Score> {
     std::iter::once(Score::Bic)
         .chain(ESS_GRID.iter().map(|&e| Score::Bdeu(e)))
+        .chain([Score::BicTree])
         .collect()
 }
 
@@ -580,7 +592,7 @@ pub fn held_out_log_likelihoods(
         .par_iter()
         .map(|&score| {
             let (parents, _) = learn_structure(config, &fold, score)?;
-            let net = fit_parameters(&fold, &parents, est, "fold");
+            let net = fit_parameters_with(&fold, &parents, est, Rows::of(score), "fold");
             Ok(log_likelihood(&net, data, &validation))
         })
         .collect()
