@@ -298,3 +298,46 @@ fn bad_input_is_one_line_exit_2() {
         .unwrap();
     refused(&out, "bad.jsonl:2: unknown variable 'nope'");
 }
+
+/// `--score bic-tree`: the score `learn` reports is the written network's under `score`, and
+/// the written CPTs tie the rows of configurations that share a leaf — asia's `either` is
+/// "tub or lung", so its rows with tub = yes are one.
+#[test]
+fn learning_with_tree_cpts_ties_rows_and_reports_its_score() {
+    let dir = scratch_dir("bn-tree");
+    let learned = dir.join("asia-tree.bif");
+    let out = bin()
+        .args(["bn", "learn", "--score", "bic-tree", "--json", "--csv"])
+        .arg(fixture("bn/asia_sample.csv"))
+        .arg("--out")
+        .arg(&learned)
+        .output()
+        .unwrap();
+    let v = ok_json(&out);
+    let out = bin()
+        .args(["bn", "score", "--score", "bic-tree", "--json", "--csv"])
+        .arg(fixture("bn/asia_sample.csv"))
+        .arg("--bif")
+        .arg(&learned)
+        .output()
+        .unwrap();
+    let rescored = ok_json(&out)["score"].as_f64().unwrap();
+    assert!((rescored - v["score"].as_f64().unwrap()).abs() < 1e-9 * rescored.abs());
+    let net = latentbn::bn::bif::read_bif(&learned).unwrap();
+    net.validate().unwrap();
+    let tied = (0..net.vars.len()).any(|v| {
+        let r = net.vars[v].card();
+        let rows: Vec<&[f64]> = net.cpts[v].chunks(r).collect();
+        (1..rows.len()).any(|i| rows[..i].contains(&rows[i]))
+    });
+    assert!(tied, "no CPT with tied rows: {:?}", net.parents);
+    // Its trees pay for fewer parameters than its tables: its tree score is above its BIC.
+    let out = bin()
+        .args(["bn", "score", "--score", "bic", "--json", "--csv"])
+        .arg(fixture("bn/asia_sample.csv"))
+        .arg("--bif")
+        .arg(&learned)
+        .output()
+        .unwrap();
+    assert!(rescored >= ok_json(&out)["score"].as_f64().unwrap());
+}
