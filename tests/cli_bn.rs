@@ -4,44 +4,47 @@
 use crate::common::{bin, fixture, ok_json, refused, scratch_dir};
 use std::path::{Path, PathBuf};
 
+/// `bn score --score SCORE --json` of `bif` on the asia sample.
+fn asia_score(score: &str, bif: &Path) -> f64 {
+    let out = bin()
+        .args(["bn", "score", "--score", score, "--json", "--csv"])
+        .arg(fixture("bn/asia_sample.csv"))
+        .arg("--bif")
+        .arg(bif)
+        .output()
+        .unwrap();
+    ok_json(&out)["score"].as_f64().unwrap()
+}
+
+/// `bn learn --score SCORE --json` on the asia sample, written to `out`.
+fn asia_learn(score: &str, out: &Path) -> serde_json::Value {
+    let run = bin()
+        .args(["bn", "learn", "--score", score, "--json", "--csv"])
+        .arg(fixture("bn/asia_sample.csv"))
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    ok_json(&run)
+}
+
 #[test]
 fn score_matches_pgmpy_and_learn_query_shd_work() {
     let dir = scratch_dir("bn-flow");
     let fx: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(fixture("bn/asia_scores.json")).unwrap())
             .unwrap();
-    let out = bin()
-        .args(["bn", "score", "--score", "bic", "--json", "--csv"])
-        .arg(fixture("bn/asia_sample.csv"))
-        .arg("--bif")
-        .arg(fixture("bif/asia.bif.gz"))
-        .output()
-        .unwrap();
-    let ours = ok_json(&out)["score"].as_f64().unwrap();
+    let ours = asia_score("bic", &fixture("bif/asia.bif.gz"));
     let theirs = fx["dags"]["true"]["scores"]["bic"].as_f64().unwrap();
     assert!((ours - theirs).abs() < 1e-9 * theirs.abs());
 
     let learned = dir.join("asia.bif");
-    let out = bin()
-        .args(["bn", "learn", "--score", "bic", "--json", "--csv"])
-        .arg(fixture("bn/asia_sample.csv"))
-        .arg("--out")
-        .arg(&learned)
-        .output()
-        .unwrap();
-    let v = ok_json(&out);
+    let v = asia_learn("bic", &learned);
     assert!(v["edges"].as_array().unwrap().len() >= 4);
     assert!(v["seconds"].as_f64().unwrap() >= 0.0);
     // The reported score is the score of the network written (greedy search may stop below
     // the true DAG's: on this sample it does, −4486.9 against −4481.0).
-    let out = bin()
-        .args(["bn", "score", "--score", "bic", "--json", "--csv"])
-        .arg(fixture("bn/asia_sample.csv"))
-        .arg("--bif")
-        .arg(&learned)
-        .output()
-        .unwrap();
-    let rescored = ok_json(&out)["score"].as_f64().unwrap();
+    let rescored = asia_score("bic", &learned);
     assert!((rescored - v["score"].as_f64().unwrap()).abs() < 1e-9 * rescored.abs());
 
     let out = bin()
@@ -306,22 +309,8 @@ fn bad_input_is_one_line_exit_2() {
 fn learning_with_tree_cpts_ties_rows_and_reports_its_score() {
     let dir = scratch_dir("bn-tree");
     let learned = dir.join("asia-tree.bif");
-    let out = bin()
-        .args(["bn", "learn", "--score", "bic-tree", "--json", "--csv"])
-        .arg(fixture("bn/asia_sample.csv"))
-        .arg("--out")
-        .arg(&learned)
-        .output()
-        .unwrap();
-    let v = ok_json(&out);
-    let out = bin()
-        .args(["bn", "score", "--score", "bic-tree", "--json", "--csv"])
-        .arg(fixture("bn/asia_sample.csv"))
-        .arg("--bif")
-        .arg(&learned)
-        .output()
-        .unwrap();
-    let rescored = ok_json(&out)["score"].as_f64().unwrap();
+    let v = asia_learn("bic-tree", &learned);
+    let rescored = asia_score("bic-tree", &learned);
     assert!((rescored - v["score"].as_f64().unwrap()).abs() < 1e-9 * rescored.abs());
     let net = latentbn::bn::bif::read_bif(&learned).unwrap();
     net.validate().unwrap();
@@ -332,12 +321,5 @@ fn learning_with_tree_cpts_ties_rows_and_reports_its_score() {
     });
     assert!(tied, "no CPT with tied rows: {:?}", net.parents);
     // Its trees pay for fewer parameters than its tables: its tree score is above its BIC.
-    let out = bin()
-        .args(["bn", "score", "--score", "bic", "--json", "--csv"])
-        .arg(fixture("bn/asia_sample.csv"))
-        .arg("--bif")
-        .arg(&learned)
-        .output()
-        .unwrap();
-    assert!(rescored >= ok_json(&out)["score"].as_f64().unwrap());
+    assert!(rescored >= asia_score("bic", &learned));
 }

@@ -56,13 +56,18 @@ pub fn fit_parameters_with(
     rows: Rows,
     name: &str,
 ) -> Network {
-    let counts: Vec<Vec<f64>> = parents
+    let counts = family_counts(data, parents);
+    let trees = trees_of(data, parents, &counts, rows);
+    from_counts(data, parents, counts, est, trees.as_deref(), name)
+}
+
+/// Every family's (expected) counts.
+fn family_counts(data: &DiscreteData, parents: &[Vec<usize>]) -> Vec<Vec<f64>> {
+    parents
         .iter()
         .enumerate()
         .map(|(v, ps)| data.family_counts(v, ps))
-        .collect();
-    let trees = trees_of(data, parents, &counts, rows);
-    from_counts(data, parents, counts, est, trees.as_deref(), name)
+        .collect()
 }
 
 /// Each family's BIC tree from its counts, when the rows are tied by trees.
@@ -185,11 +190,7 @@ pub fn fit_parameters_em(
     max_iters: usize,
     tol: f64,
 ) -> Result<EmFit, InferenceError> {
-    let start: Vec<Vec<f64>> = parents
-        .iter()
-        .enumerate()
-        .map(|(v, ps)| data.family_counts(v, ps))
-        .collect();
+    let start = family_counts(data, parents);
     let trees = trees_of(data, parents, &start, rows_tied);
     let mut net = from_counts(data, parents, start, est, trees.as_deref(), name);
     let n = data.vars.len();

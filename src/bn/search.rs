@@ -537,6 +537,15 @@ fn has(bits: &[u64], b: usize) -> bool {
 
 /// One climb from `start`.
 ///
+/// The change of a score from `old` to `new`. A score may refuse a family with −∞ (a tree CPT
+/// that ignores one of its parents, `Score::BicTree`), and a restart's random moves may start a
+/// climb from such a family: leaving it is an infinite gain, and going from one refused family
+/// to another is −∞ rather than NaN, which no comparison would rank.
+fn change(new: f64, old: f64) -> f64 {
+    let d = new - old;
+    if d.is_nan() { f64::NEG_INFINITY } else { d }
+}
+
 /// Every move's gain is a sum of family gains: add(u → v) = s(v, pa(v) + u) − s(v, pa(v)),
 /// remove likewise, reverse(u → v) = remove-gain(u, v) + add-gain(v, u). The gains of the
 /// families into x are kept in column x of two n×n tables and recomputed only when a move
@@ -581,11 +590,11 @@ fn climb(
                 let mut p = parents[x].clone();
                 if present {
                     p.retain(|&y| y != u);
-                    gain_rem[i] = cache.get(x, &p) - current[x];
+                    gain_rem[i] = change(cache.get(x, &p), current[x]);
                     gain_add[i] = f64::NEG_INFINITY;
                 } else {
                     p.push(u);
-                    gain_add[i] = cache.get(x, &p) - current[x];
+                    gain_add[i] = change(cache.get(x, &p), current[x]);
                     gain_rem[i] = f64::NEG_INFINITY;
                 }
             }
@@ -599,7 +608,7 @@ fn climb(
         let gain = |m: Move| match m {
             Move::Add(u, v) => gain_add[u * n + v],
             Move::Remove(u, v) => gain_rem[u * n + v],
-            Move::Reverse(u, v) => gain_rem[u * n + v] + gain_add[v * n + u],
+            Move::Reverse(u, v) => change(gain_rem[u * n + v], -gain_add[v * n + u]),
         };
         let best = best_move(&parents, c, gain, |m| tabu_count.contains_key(&m), priority);
         let Some((delta, m)) = best else { break };
@@ -793,6 +802,25 @@ mod tests {
 
         o.whitelist = vec![(0, 1)];
         assert!(matches!(hill_climb(&d, &o), Err(SearchError::Conflict(..))));
+    }
+
+    /// With tree CPTs a family whose tree ignores a parent scores −∞: a climb started there
+    /// (as a restart's random moves may leave it) drops the parent, and restarts end at a
+    /// finite score that is the DAG's own.
+    #[test]
+    fn climbs_leave_families_a_tree_score_refuses() {
+        let d = chain();
+        assert_eq!(Score::BicTree.family(&d, 2, &[0, 1]), f64::NEG_INFINITY);
+        let mut o = SearchOptions::new(Score::BicTree);
+        o.start = Some(vec![vec![], vec![0], vec![0, 1]]);
+        let r = hill_climb(&d, &o).unwrap();
+        assert_eq!(r.parents[2], vec![1], "{:?}", r.parents);
+        o.start = None;
+        o.restarts = 4;
+        o.chains = 2;
+        let r = hill_climb(&d, &o).unwrap();
+        assert!(r.score.is_finite());
+        assert!((r.score - Score::BicTree.dag(&d, &r.parents)).abs() < 1e-9);
     }
 
     /// Both directions of a pair scored from one pass are the families' own scores, for a
