@@ -185,6 +185,93 @@ fn border_point(r: Rect, to: Pos2) -> Pos2 {
     r.center() + d * tx.min(ty).min(1.0)
 }
 
+/// Clearance between a routed edge and a box it goes round, in pixels.
+const CLEARANCE: f32 = 8.0;
+
+/// Most detours one edge takes (each goes round one box).
+const MAX_DETOURS: usize = 6;
+
+/// The path of an edge from `from` to `to` round the boxes `others`. Nodes are painted over the
+/// edges, so a straight edge under a third node would be hidden there and read as two edges
+/// through that node; where a segment would cross a box, it goes round the box's nearer side
+/// instead — beside it for an edge that runs mostly down (between layers), over or under it for
+/// one that runs across.
+fn route(from: Pos2, to: Pos2, others: &[Rect]) -> Vec<Pos2> {
+    let mut path = vec![from, to];
+    let mut i = 0;
+    let mut detours = 0;
+    while i + 1 < path.len() && detours < MAX_DETOURS {
+        let (a, b) = (path[i], path[i + 1]);
+        let hit = others
+            .iter()
+            .filter_map(|r| entry(*r, a, b).map(|t| (t, *r)))
+            .min_by(|x, y| x.0.total_cmp(&y.0));
+        let Some((_, r)) = hit else {
+            i += 1;
+            continue;
+        };
+        let d = b - a;
+        let (first, second) = if d.y.abs() >= d.x.abs() {
+            // Beside the box, on the side where the segment crosses its middle.
+            let at = a.x + d.x * ((r.center().y - a.y) / d.y);
+            let x = if at < r.center().x {
+                r.left() - CLEARANCE
+            } else {
+                r.right() + CLEARANCE
+            };
+            let (near, far) = if d.y > 0.0 {
+                (r.top(), r.bottom())
+            } else {
+                (r.bottom(), r.top())
+            };
+            (pos2(x, near), pos2(x, far))
+        } else {
+            let at = a.y + d.y * ((r.center().x - a.x) / d.x);
+            let y = if at < r.center().y {
+                r.top() - CLEARANCE
+            } else {
+                r.bottom() + CLEARANCE
+            };
+            let (near, far) = if d.x > 0.0 {
+                (r.left(), r.right())
+            } else {
+                (r.right(), r.left())
+            };
+            (pos2(near, y), pos2(far, y))
+        };
+        path.splice(i + 1..i + 1, [first, second]);
+        detours += 1;
+    }
+    path
+}
+
+/// Where the segment from `a` to `b` enters `r` (its parameter in [0, 1]), if it meets `r`
+/// (Liang–Barsky clipping).
+fn entry(r: Rect, a: Pos2, b: Pos2) -> Option<f32> {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0f32, 1.0f32);
+    for (p, q) in [
+        (-d.x, a.x - r.left()),
+        (d.x, r.right() - a.x),
+        (-d.y, a.y - r.top()),
+        (d.y, r.bottom() - a.y),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let t = q / p;
+            if p < 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+    }
+    (t0 < t1).then_some(t0)
+}
+
 /// Paints the network into `rect`.
 pub fn paint(p: &Painter, rect: Rect, view: &GraphView) {
     p.rect_filled(rect, 0.0, PAPER);
@@ -196,12 +283,20 @@ pub fn paint(p: &Painter, rect: Rect, view: &GraphView) {
             .map_or(1.6, |s| 0.8 + 3.2 * s[k] as f32);
         let from = border_point(nodes[a], nodes[b].center());
         let to = border_point(nodes[b], nodes[a].center());
-        let v = to - from;
+        let others: Vec<Rect> = (0..nodes.len())
+            .filter(|&v| v != a && v != b)
+            .map(|v| nodes[v])
+            .collect();
+        let path = route(from, to, &others);
+        let last = path[path.len() - 2];
+        let v = to - last;
         let len = v.length().max(1e-3);
         let tip = 10.0f32.min(len * 0.5);
         let dir = v / len;
         let stroke = Stroke::new(width, mix(INK, PAPER, 0.2));
-        p.line_segment([from, to - dir * tip * 0.6], stroke);
+        let mut line = path.clone();
+        *line.last_mut().expect("two points") = to - dir * tip * 0.6;
+        p.add(egui::Shape::line(line, stroke));
         let normal = vec2(-dir.y, dir.x);
         p.add(egui::Shape::convex_polygon(
             vec![
@@ -265,6 +360,33 @@ pub fn paint(p: &Painter, rect: Rect, view: &GraphView) {
 mod tests {
     use super::*;
     use crate::bn::Variable;
+
+    /// An edge whose straight line would pass under a third node goes round it, ends where it
+    /// started and stopped, and crosses no box; one with nothing in the way stays straight.
+    #[test]
+    fn edges_go_round_the_nodes_in_their_way() {
+        let boxes = [
+            Rect::from_center_size(pos2(100.0, 100.0), vec2(80.0, 30.0)),
+            Rect::from_center_size(pos2(300.0, 160.0), vec2(80.0, 30.0)),
+        ];
+        let crosses = |path: &[Pos2]| {
+            path.windows(2)
+                .any(|w| boxes.iter().any(|r| entry(*r, w[0], w[1]).is_some()))
+        };
+        // Down through the first box, across through the second.
+        for (from, to) in [
+            (pos2(110.0, 20.0), pos2(95.0, 200.0)),
+            (pos2(200.0, 150.0), pos2(420.0, 170.0)),
+        ] {
+            assert!(crosses(&[from, to]));
+            let path = route(from, to, &boxes);
+            assert!(path.len() > 2, "{path:?}");
+            assert_eq!((path[0], *path.last().unwrap()), (from, to));
+            assert!(!crosses(&path), "{path:?}");
+        }
+        let clear = route(pos2(0.0, 0.0), pos2(0.0, 300.0), &boxes);
+        assert_eq!(clear.len(), 2);
+    }
 
     /// `n` binary variables, variable i + 1 a child of i for i < `chain`.
     fn network(n: usize, chain: usize) -> Network {
