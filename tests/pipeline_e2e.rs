@@ -100,14 +100,20 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
             "score by held-out log-likelihood"
         ]
     );
-    // The model's score is chosen by held-out log-likelihood (`score = "auto"`): the third
-    // variant is the model's own network, with the same answers.
-    assert_eq!(c.variants[2].confusion, c.network);
+    // The model's score is chosen by held-out log-likelihood (`score = "auto"`): the last
+    // variant is the model's own network, with the same answers, its CPT rows tied as its
+    // score ties them.
+    let own = &c.variants[3];
+    assert_eq!(own.confusion, c.network);
     assert!(
-        model.search.contains(&c.variants[2].score),
+        model.search.contains(&own.score),
         "{} / {}",
         model.search,
-        c.variants[2].score
+        own.score
+    );
+    assert_eq!(
+        model.rows == latentbn::bn::estimate::Rows::Tree,
+        own.score == "bic-tree"
     );
     // Fig. 2's shapes: total variation is symmetric, 0 on the diagonal, within [0, 1].
     for o in &a.objects {

@@ -18,9 +18,11 @@ pub enum Estimator {
 }
 
 /// How the rows of each family's CPT are tied.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Rows {
     /// One row per parent configuration.
+    #[default]
     Table,
     /// One row per leaf of the family's BIC tree (`bn::tree`): the local structure that
     /// [`Score::BicTree`] learns, every configuration of a leaf estimated from the leaf's counts.

@@ -9,7 +9,7 @@ use super::train::{
     argmax, discretise, held_out_log_likelihoods, learn_structure, rows_of, score_candidates,
 };
 use crate::bn::cpdag::shd;
-use crate::bn::estimate::{Estimator, Rows, fit_parameters, fit_parameters_with};
+use crate::bn::estimate::{Estimator, Rows, fit_parameters_with};
 use crate::bn::inference::Engine;
 use crate::bn::jtree::Evidence;
 use crate::bn::score::Score;
@@ -307,7 +307,7 @@ fn classify(
     let true_structure = truth_parents
         .as_ref()
         .map(|ps| {
-            let net = fit_parameters(train, ps, estimator, "truth");
+            let net = fit_parameters_with(train, ps, estimator, model.rows, "truth");
             judge(&Engine::new(&net), &hard)
         })
         .transpose()?;

@@ -3,6 +3,7 @@
 
 use super::config::PipelineConfig;
 use crate::bn::Network;
+use crate::bn::estimate::Rows;
 use crate::bn::inference::Engine;
 use crate::bn::jtree::{Evidence, InferenceError};
 use crate::dataset::{StreamKind, StreamSpec};
@@ -230,6 +231,10 @@ pub struct PipelineModel {
     pub network: Network,
     /// How the structure was found, e.g. "exact search, BIC, at most 3 parents".
     pub search: String,
+    /// How the network's CPT rows are tied: by each family's tree when the score was
+    /// `bic-tree` (the evaluation fits the generator's structure the same way).
+    #[serde(default)]
+    pub rows: Rows,
     pub train_rows: usize,
     #[serde(default)]
     pub checksum: String,
@@ -245,6 +250,7 @@ impl PipelineModel {
         models: Vec<Option<StreamModel>>,
         network: Network,
         search: String,
+        rows: Rows,
         train_rows: usize,
     ) -> Result<Self, String> {
         let mut m = PipelineModel {
@@ -255,6 +261,7 @@ impl PipelineModel {
             models,
             network,
             search,
+            rows,
             train_rows,
             checksum: String::new(),
             runtime: None,

@@ -435,6 +435,7 @@ impl<'a> Session<'a> {
             models,
             network,
             search,
+            rows,
             self.rows.len(),
         )
         .map_err(TrainError::Parameters)
