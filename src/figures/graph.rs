@@ -210,39 +210,39 @@ fn route(from: Pos2, to: Pos2, others: &[Rect]) -> Vec<Pos2> {
             i += 1;
             continue;
         };
+        // Beside the box for a segment that runs mostly down, over or under it for one that
+        // runs across: the second is the first with x and y swapped.
         let d = b - a;
-        let (first, second) = if d.y.abs() >= d.x.abs() {
-            // Beside the box, on the side where the segment crosses its middle.
-            let at = a.x + d.x * ((r.center().y - a.y) / d.y);
-            let x = if at < r.center().x {
-                r.left() - CLEARANCE
-            } else {
-                r.right() + CLEARANCE
-            };
-            let (near, far) = if d.y > 0.0 {
-                (r.top(), r.bottom())
-            } else {
-                (r.bottom(), r.top())
-            };
-            (pos2(x, near), pos2(x, far))
+        let [first, second] = if d.y.abs() >= d.x.abs() {
+            beside(a, b, r)
         } else {
-            let at = a.y + d.y * ((r.center().x - a.x) / d.x);
-            let y = if at < r.center().y {
-                r.top() - CLEARANCE
-            } else {
-                r.bottom() + CLEARANCE
-            };
-            let (near, far) = if d.x > 0.0 {
-                (r.left(), r.right())
-            } else {
-                (r.right(), r.left())
-            };
-            (pos2(near, y), pos2(far, y))
+            let swap = |p: Pos2| pos2(p.y, p.x);
+            let r = Rect::from_min_max(swap(r.min), swap(r.max));
+            beside(swap(a), swap(b), r).map(swap)
         };
         path.splice(i + 1..i + 1, [first, second]);
         detours += 1;
     }
     path
+}
+
+/// The two corners of a detour beside `r` for the segment from `a` to `b`, which runs mostly
+/// down or up: on the side where the segment crosses the box's middle, `CLEARANCE` out, at the
+/// box's near and far edge along the segment.
+fn beside(a: Pos2, b: Pos2, r: Rect) -> [Pos2; 2] {
+    let d = b - a;
+    let at = a.x + d.x * ((r.center().y - a.y) / d.y);
+    let x = if at < r.center().x {
+        r.left() - CLEARANCE
+    } else {
+        r.right() + CLEARANCE
+    };
+    let (near, far) = if d.y > 0.0 {
+        (r.top(), r.bottom())
+    } else {
+        (r.bottom(), r.top())
+    };
+    [pos2(x, near), pos2(x, far)]
 }
 
 /// Where the segment from `a` to `b` enters `r` (its parameter in [0, 1]), if it meets `r`
