@@ -535,8 +535,6 @@ fn has(bits: &[u64], b: usize) -> bool {
     bits[b / 64] >> (b % 64) & 1 == 1
 }
 
-/// One climb from `start`.
-///
 /// The change of a score from `old` to `new`. A score may refuse a family with −∞ (a tree CPT
 /// that ignores one of its parents, `Score::BicTree`), and a restart's random moves may start a
 /// climb from such a family: leaving it is an infinite gain, and going from one refused family
@@ -546,6 +544,8 @@ fn change(new: f64, old: f64) -> f64 {
     if d.is_nan() { f64::NEG_INFINITY } else { d }
 }
 
+/// One climb from `start`.
+///
 /// Every move's gain is a sum of family gains: add(u → v) = s(v, pa(v) + u) − s(v, pa(v)),
 /// remove likewise, reverse(u → v) = remove-gain(u, v) + add-gain(v, u). The gains of the
 /// families into x are kept in column x of two n×n tables and recomputed only when a move
