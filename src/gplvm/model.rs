@@ -346,25 +346,23 @@ fn place_rest(
     rows: &[usize],
 ) -> Result<Params, CholeskyError> {
     let (n, q) = (y.nrows(), p.q());
-    let mut in_fit = vec![None; n];
-    rows.iter()
-        .enumerate()
-        .for_each(|(i, &r)| in_fit[r] = Some(i));
-    let rest: Vec<usize> = (0..n).filter(|&r| in_fit[r].is_none()).collect();
+    let mut in_fit = vec![false; n];
+    rows.iter().for_each(|&r| in_fit[r] = true);
+    let rest: Vec<usize> = (0..n).filter(|&r| !in_fit[r]).collect();
     let y_rest = Mat::from_fn(rest.len(), y.ncols(), |i, j| y[(rest[i], j)]);
     let post = Posterior::new(fitted, &p)?;
     let (mean, var) = post.infer(y_rest.as_ref(), fitted.y(), &p, PLACE_ITERS);
-    let mut at_rest = vec![0; n];
-    rest.iter().enumerate().for_each(|(i, &r)| at_rest[r] = i);
-    let pick = |fit: &Mat<f64>, placed: &Mat<f64>, r: usize, k: usize| match in_fit[r] {
-        Some(i) => fit[(i, k)],
-        None => placed[(at_rest[r], k)],
-    };
-    Ok(Params {
-        x_mean: Mat::from_fn(n, q, |r, k| pick(&p.x_mean, &mean, r, k)),
-        x_var: Mat::from_fn(n, q, |r, k| pick(&p.x_var, &var, r, k)),
-        ..p
-    })
+    // Each row's q(x) from where it was fitted or placed.
+    let (mut x_mean, mut x_var) = (Mat::zeros(n, q), Mat::zeros(n, q));
+    for (from_mean, from_var, at) in [(&p.x_mean, &p.x_var, rows), (&mean, &var, &rest[..])] {
+        for (i, &r) in at.iter().enumerate() {
+            for k in 0..q {
+                x_mean[(r, k)] = from_mean[(i, k)];
+                x_var[(r, k)] = from_var[(i, k)];
+            }
+        }
+    }
+    Ok(Params { x_mean, x_var, ..p })
 }
 
 /// L-BFGS iterations of q(x*) for new rows (those of a test split, or beyond a fitted subset).
