@@ -76,6 +76,39 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
         assert!(info >= -1e-9 && cost > 0.0, "{}: {info} {cost}", s.name);
     }
     assert!(e.structure.shd.is_some());
+    // The structure's held-out likelihood: the learned network's mean ln p(row) over the test
+    // rows is the chain rule of the junction tree's posteriors, ln p(x₁) + ln p(x₂ | x₁) + …,
+    // with every stream at the state its evidence maps to.
+    let held = e.structure.test_log_likelihood.unwrap();
+    assert!(held.truth.is_finite() && held.truth < 0.0, "{held:?}");
+    let test = &data.manifest.split.test;
+    let states: Vec<Vec<usize>> = (0..model.streams.len())
+        .map(|s| match &data.values[s] {
+            latentbn::dataset::StreamValues::Discrete(v) => {
+                test.iter().map(|&r| v[r] as usize).collect()
+            }
+            latentbn::dataset::StreamValues::Continuous(_) => {
+                let rows = latentbn::pipeline::train::rows_of(&data, s, test);
+                model.assign(s, rows.as_ref()).unwrap().hard
+            }
+        })
+        .collect();
+    let chain: f64 = (0..test.len())
+        .map(|i| {
+            let mut evidence = Vec::new();
+            let mut ln_p = 0.0;
+            for (s, column) in states.iter().enumerate() {
+                ln_p += model.posterior(&evidence, s).unwrap()[column[i]].ln();
+                evidence.push((s, Evidence::Hard(column[i])));
+            }
+            ln_p
+        })
+        .sum::<f64>()
+        / test.len() as f64;
+    assert!(
+        (chain - held.learned).abs() < 1e-9 * chain.abs(),
+        "{chain} {held:?}"
+    );
     // Table I beside what bounds it: soft evidence, the true structure over the same states,
     // the tutor's ceiling, and four networks by other scores, all on the same test rows.
     for c in [
@@ -137,6 +170,7 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
         "streams",
         "edges",
         "shd",
+        "structure_test_log_likelihood",
         "seconds",
         "ceiling_accuracy_per_task",
         "soft_evidence",

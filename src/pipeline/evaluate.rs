@@ -9,7 +9,7 @@ use super::train::{
     argmax, discretise, held_out_log_likelihoods, learn_structure, rows_of, score_candidates,
 };
 use crate::bn::cpdag::shd;
-use crate::bn::estimate::{Estimator, Rows, fit_parameters_with};
+use crate::bn::estimate::{Estimator, Rows, fit_parameters_with, log_likelihood};
 use crate::bn::inference::Engine;
 use crate::bn::jtree::Evidence;
 use crate::bn::score::Score;
@@ -195,6 +195,18 @@ pub struct Structure {
     /// Structural Hamming distance between the CPDAGs.
     pub shd: Option<usize>,
     pub search: String,
+    /// Mean ln p(row) of the test rows (every stream at its hard state) under the learned
+    /// network and under the generator's structure fitted on the same training states as the
+    /// model's CPTs: which of the two the data prefer, whatever the SHD between them.
+    #[serde(default)]
+    pub test_log_likelihood: Option<HeldOut>,
+}
+
+/// Mean held-out log-likelihood per row of the learned and the true structure.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HeldOut {
+    pub learned: f64,
+    pub truth: f64,
 }
 
 /// Everything evaluated.
@@ -216,7 +228,7 @@ pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, Que
         classification: classify(model, data, &train)?,
         affordance: affordance(model, data)?,
         streams: streams(model, &train),
-        structure: structure(model, data),
+        structure: structure(model, data, &train)?,
         recovery: recovery(model, data, &train)?,
     })
 }
@@ -697,7 +709,11 @@ fn target_information(
     )
 }
 
-fn structure(model: &PipelineModel, data: &Dataset) -> Structure {
+fn structure(
+    model: &PipelineModel,
+    data: &Dataset,
+    train: &DiscreteData,
+) -> Result<Structure, QueryError> {
     let names: Vec<&str> = model.streams.iter().map(|s| s.name.as_str()).collect();
     let edges = model
         .network
@@ -705,14 +721,55 @@ fn structure(model: &PipelineModel, data: &Dataset) -> Structure {
         .into_iter()
         .map(|(p, c)| (names[p].to_string(), names[c].to_string()))
         .collect();
-    let true_edges = data.manifest.structure.clone();
-    let shd = true_parents(model, data).map(|truth| shd(&model.network.parents, &truth));
-    Structure {
+    let truth = true_parents(model, data);
+    let test = &data.manifest.split.test;
+    let test_log_likelihood = match &truth {
+        Some(truth) if !test.is_empty() => {
+            let states = test_states(model, data, test)?;
+            let rows: Vec<usize> = (0..test.len()).collect();
+            let est = Estimator::Bdeu(model.config.bn.parameter_ess);
+            let true_net = fit_parameters_with(train, truth, est, model.rows, "truth");
+            let mean = |net: &Network| log_likelihood(net, &states, &rows) / test.len() as f64;
+            Some(HeldOut {
+                learned: mean(&model.network),
+                truth: mean(&true_net),
+            })
+        }
+        _ => None,
+    };
+    Ok(Structure {
         edges,
-        true_edges,
-        shd,
+        true_edges: data.manifest.structure.clone(),
+        shd: truth.map(|t| shd(&model.network.parents, &t)),
         search: model.search.clone(),
-    }
+        test_log_likelihood,
+    })
+}
+
+/// The hard states of every stream on `rows` (continuous streams through their GP-LVM's
+/// q(x*), as the test rows' evidence), as discrete data over the network's variables.
+fn test_states(
+    model: &PipelineModel,
+    data: &Dataset,
+    rows: &[usize],
+) -> Result<DiscreteData, QueryError> {
+    let columns = (0..model.streams.len())
+        .map(|s| match &data.values[s] {
+            StreamValues::Discrete(v) => Ok(rows.iter().map(|&r| v[r]).collect()),
+            StreamValues::Continuous(_) => Ok(model
+                .assign(s, rows_of(data, s, rows).as_ref())?
+                .hard
+                .iter()
+                .map(|&k| k as u32)
+                .collect()),
+        })
+        .collect::<Result<_, QueryError>>()?;
+    Ok(DiscreteData {
+        vars: model.network.vars.clone(),
+        columns,
+        weights: None,
+        soft: vec![None; model.streams.len()],
+    })
 }
 
 #[cfg(test)]

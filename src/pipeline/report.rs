@@ -67,6 +67,7 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
         "edges": e.structure.edges,
         "true_edges": e.structure.true_edges,
         "shd": e.structure.shd,
+        "structure_test_log_likelihood": e.structure.test_log_likelihood,
         "search": e.structure.search,
         "recovery": e.recovery,
         "seconds": seconds.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
@@ -334,6 +335,20 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
             out,
             "SHD between the CPDAGs of the learned and the generator's true structure ({} edges): {shd}.\n",
             st.true_edges.len()
+        );
+    }
+    if let Some(h) = st.test_log_likelihood {
+        let _ = writeln!(
+            out,
+            "Mean ln p(row) of the test rows, every stream at its hard state: {:.3} under the learned network, {:.3} under the generator's structure with its CPTs fitted on the same training states — the data prefer the {} by {:.2} nats a row.\n",
+            h.learned,
+            h.truth,
+            if h.learned >= h.truth {
+                "learned network"
+            } else {
+                "generator's structure"
+            },
+            (h.learned - h.truth).abs()
         );
     }
     if let Some(r) = &e.recovery {
