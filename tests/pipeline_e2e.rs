@@ -138,6 +138,12 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
     // score ties them.
     let own = &c.variants[3];
     assert_eq!(own.confusion, c.network);
+    assert_eq!(own.test_log_likelihood, Some(held.learned));
+    assert!(
+        c.variants
+            .iter()
+            .all(|v| v.test_log_likelihood.unwrap() < 0.0)
+    );
     assert!(
         model.search.contains(&own.score),
         "{} / {}",

@@ -110,6 +110,9 @@ pub struct Variant {
     pub edges: usize,
     pub shd: Option<usize>,
     pub confusion: Confusion,
+    /// Mean ln p(row) of the test rows, every stream at its hard state.
+    #[serde(default)]
+    pub test_log_likelihood: Option<f64>,
 }
 
 /// Fig. 2 for one object: p(task | O) and, per task, the likelihood of grasp directions.
@@ -224,11 +227,15 @@ pub struct Evaluation {
 /// Evaluates a trained model on its dataset.
 pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, QueryError> {
     let train = discretise(data, &data.train_rows(), &model.models, EvidenceMode::Hard);
+    let test = &data.manifest.split.test;
+    let test_states = (!test.is_empty())
+        .then(|| test_states(model, data, test))
+        .transpose()?;
     Ok(Evaluation {
-        classification: classify(model, data, &train)?,
+        classification: classify(model, data, &train, test_states.as_ref())?,
         affordance: affordance(model, data)?,
         streams: streams(model, &train),
-        structure: structure(model, data, &train)?,
+        structure: structure(model, data, &train, test_states.as_ref()),
         recovery: recovery(model, data, &train)?,
     })
 }
@@ -289,6 +296,7 @@ fn classify(
     model: &PipelineModel,
     data: &Dataset,
     train: &DiscreteData,
+    test_states: Option<&DiscreteData>,
 ) -> Result<Option<Classification>, QueryError> {
     let opts = &model.config.evaluate;
     let Ok(target) = model.stream(&opts.target) else {
@@ -338,6 +346,7 @@ fn classify(
                 edges: net.parents.iter().map(Vec::len).sum(),
                 shd: truth_parents.as_ref().map(|t| shd(&net.parents, t)),
                 confusion: judge(&Engine::new(&net), &hard)?,
+                test_log_likelihood: test_states.map(|t| mean_log_likelihood(&net, t)),
             })
         })
         .collect::<Result<_, QueryError>>()?;
@@ -713,7 +722,8 @@ fn structure(
     model: &PipelineModel,
     data: &Dataset,
     train: &DiscreteData,
-) -> Result<Structure, QueryError> {
+    test_states: Option<&DiscreteData>,
+) -> Structure {
     let names: Vec<&str> = model.streams.iter().map(|s| s.name.as_str()).collect();
     let edges = model
         .network
@@ -722,28 +732,27 @@ fn structure(
         .map(|(p, c)| (names[p].to_string(), names[c].to_string()))
         .collect();
     let truth = true_parents(model, data);
-    let test = &data.manifest.split.test;
-    let test_log_likelihood = match &truth {
-        Some(truth) if !test.is_empty() => {
-            let states = test_states(model, data, test)?;
-            let rows: Vec<usize> = (0..test.len()).collect();
-            let est = Estimator::Bdeu(model.config.bn.parameter_ess);
-            let true_net = fit_parameters_with(train, truth, est, model.rows, "truth");
-            let mean = |net: &Network| log_likelihood(net, &states, &rows) / test.len() as f64;
-            Some(HeldOut {
-                learned: mean(&model.network),
-                truth: mean(&true_net),
-            })
+    let test_log_likelihood = truth.as_ref().zip(test_states).map(|(truth, states)| {
+        let est = Estimator::Bdeu(model.config.bn.parameter_ess);
+        let true_net = fit_parameters_with(train, truth, est, model.rows, "truth");
+        HeldOut {
+            learned: mean_log_likelihood(&model.network, states),
+            truth: mean_log_likelihood(&true_net, states),
         }
-        _ => None,
-    };
-    Ok(Structure {
+    });
+    Structure {
         edges,
         true_edges: data.manifest.structure.clone(),
         shd: truth.map(|t| shd(&model.network.parents, &t)),
         search: model.search.clone(),
         test_log_likelihood,
-    })
+    }
+}
+
+/// Mean ln p(row) over every row of `states`.
+fn mean_log_likelihood(net: &Network, states: &DiscreteData) -> f64 {
+    let rows: Vec<usize> = (0..states.n_rows()).collect();
+    log_likelihood(net, states, &rows) / rows.len() as f64
 }
 
 /// The hard states of every stream on `rows` (continuous streams through their GP-LVM's

@@ -38,6 +38,7 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
             "accuracy_per_task": v.confusion.accuracy_per_class,
             "accuracy": v.confusion.accuracy,
             "mean_log_likelihood": v.confusion.mean_log_likelihood,
+            "test_log_likelihood": v.test_log_likelihood,
         })).collect::<Vec<_>>()),
         "affordance": e.affordance.as_ref().map(|a| json!(a.by_class)),
         "affordance_shape_tv": e.affordance.as_ref().map(|a| a.objects.iter().map(|o| {
@@ -180,20 +181,22 @@ fn where_lost(out: &mut String, c: &super::evaluate::Classification) {
     }
     let _ = writeln!(
         out,
-        "### Networks over the same states by other scores\n\n| rule | score | neighbours of {} | edges | SHD | accuracy | mean ln p(true {}) |\n|---|---|---|---|---|---|---|",
+        "### Networks over the same states by other scores\n\nmean ln p(row): the test rows with every stream at its hard state.\n\n| rule | score | neighbours of {} | edges | SHD | accuracy | mean ln p(true {}) | mean ln p(row) |\n|---|---|---|---|---|---|---|---|",
         c.target, c.target
     );
     for v in &c.variants {
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {:.1} % | {:.3} |",
+            "| {} | {} | {} | {} | {} | {:.1} % | {:.3} | {} |",
             v.name,
             v.score,
             v.target_neighbours.join(", "),
             v.edges,
             v.shd.map_or("–".to_string(), |d| d.to_string()),
             100.0 * v.confusion.accuracy,
-            v.confusion.mean_log_likelihood.unwrap_or(f64::NAN)
+            v.confusion.mean_log_likelihood.unwrap_or(f64::NAN),
+            v.test_log_likelihood
+                .map_or("–".to_string(), |l| format!("{l:.3}"))
         );
     }
     out.push('\n');
