@@ -699,3 +699,57 @@ pub fn discretise(
         soft,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bn::Variable;
+
+    /// With no parents allowed every candidate learns the empty graph, so the held-out
+    /// log-likelihood has a closed form: each validation row (every fifth in the seeded order)
+    /// scored by its variables' BDeu posterior means (n_k + α/r) / (n + α) over the other rows.
+    #[test]
+    fn the_validation_fold_is_scored_under_the_other_rows_estimates() {
+        let n = 23;
+        let columns: Vec<Vec<u32>> = vec![
+            (0..n).map(|i| (i * 7 % 3) as u32).collect(),
+            (0..n).map(|i| u32::from(i % 5 == 0)).collect(),
+        ];
+        let var = |name: &str, r: usize| Variable {
+            name: name.into(),
+            states: (0..r).map(|k| k.to_string()).collect(),
+        };
+        let data = DiscreteData {
+            vars: vec![var("a", 3), var("b", 2)],
+            columns: columns.clone(),
+            weights: None,
+            soft: vec![None, None],
+        };
+        let mut config = PipelineConfig::default();
+        config.bn.max_parents = 0;
+        config.bn.parameter_ess = 2.0;
+        let got =
+            held_out_log_likelihoods(&config, &data, &[Score::Bic, Score::Bdeu(1.0)]).unwrap();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.shuffle(&mut StdRng::seed_from_u64(config.seed ^ 0x4845_4c44));
+        let held: Vec<usize> = order.iter().copied().step_by(5).collect();
+        let rest: Vec<usize> = (0..n).filter(|i| !held.contains(i)).collect();
+        let want: f64 = held
+            .iter()
+            .map(|&row| {
+                columns
+                    .iter()
+                    .zip([3.0, 2.0])
+                    .map(|(col, r)| {
+                        let n_k = rest.iter().filter(|&&i| col[i] == col[row]).count() as f64;
+                        ((n_k + 2.0 / r) / (rest.len() as f64 + 2.0)).ln()
+                    })
+                    .sum::<f64>()
+            })
+            .sum();
+        assert_eq!(held.len(), 5);
+        for g in got {
+            assert!((g - want).abs() < 1e-12 * want.abs(), "{g} {want}");
+        }
+    }
+}
