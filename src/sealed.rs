@@ -71,6 +71,18 @@ fn content_checksum<T: Sealed>(value: &T) -> Result<String, serde_json::Error> {
     Ok(format!("crc32:{:08x}", crc32fast::hash(&bytes)))
 }
 
+/// The checksum of sealed-file text as [`save`] computed it: the file's bytes with the stored
+/// checksum's value emptied, when that value occurs once. It checks the bytes as written, so a
+/// file from a build whose layout had fewer fields (read here with their defaults) still checks,
+/// where re-serialising the value read would add the new fields and differ.
+fn text_checksum(text: &str, stored: &str) -> Option<String> {
+    let field = format!("\"checksum\":\"{stored}\"");
+    (!stored.is_empty() && text.matches(&field).count() == 1).then(|| {
+        let blank = text.replacen(&field, "\"checksum\":\"\"", 1);
+        format!("crc32:{:08x}", crc32fast::hash(blank.as_bytes()))
+    })
+}
+
 /// Writes `value` sealed with its checksum, atomically.
 pub fn save<T: Sealed>(value: &T, path: &Path) -> std::io::Result<()> {
     let mut sealed = value.clone();
@@ -119,8 +131,11 @@ pub fn parse<T: Sealed>(text: &str, file: &str) -> Result<T, LoadError> {
         });
     }
     let mut value: T = serde_json::from_str(text).map_err(parse)?;
-    let actual = content_checksum(&value).map_err(parse)?;
     let stored = value.checksum_mut().clone();
+    let actual = match text_checksum(text, &stored) {
+        Some(sum) => sum,
+        None => content_checksum(&value).map_err(parse)?,
+    };
     if stored != actual {
         return Err(LoadError::Checksum {
             file,
@@ -138,4 +153,81 @@ pub fn parse<T: Sealed>(text: &str, file: &str) -> Result<T, LoadError> {
         detail,
     })?;
     Ok(value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde::Deserialize;
+
+    /// A layout, and the same layout before `added` existed.
+    #[derive(Clone, Serialize, Deserialize)]
+    struct Now {
+        format: String,
+        version: u32,
+        x: f64,
+        #[serde(default)]
+        added: String,
+        checksum: String,
+    }
+    #[derive(Clone, Serialize, Deserialize)]
+    struct Before {
+        format: String,
+        version: u32,
+        x: f64,
+        checksum: String,
+    }
+    macro_rules! sealed {
+        ($t:ty) => {
+            impl Sealed for $t {
+                const FORMAT: &'static str = "latentbn-test";
+                const VERSION: u32 = 1;
+                const WHAT: &'static str = "test";
+                fn checksum_mut(&mut self) -> &mut String {
+                    &mut self.checksum
+                }
+                fn check(&self) -> Result<(), String> {
+                    Ok(())
+                }
+            }
+        };
+    }
+    sealed!(Now);
+    sealed!(Before);
+
+    fn sealed_text<T: Sealed>(value: &T) -> String {
+        let mut v = value.clone();
+        *v.checksum_mut() = content_checksum(&v).unwrap();
+        serde_json::to_string(&v).unwrap()
+    }
+
+    #[test]
+    fn a_file_checks_as_written_by_this_or_an_older_layout_and_a_changed_byte_is_refused() {
+        let now = Now {
+            format: "latentbn-test".into(),
+            version: 1,
+            x: 0.1,
+            added: "yes".into(),
+            checksum: String::new(),
+        };
+        let text = sealed_text(&now);
+        assert_eq!(parse::<Now>(&text, "now").unwrap().added, "yes");
+        // Written before `added` existed: read with its default, and its checksum holds.
+        let before = sealed_text(&Before {
+            format: "latentbn-test".into(),
+            version: 1,
+            x: 0.1,
+            checksum: String::new(),
+        });
+        let read = parse::<Now>(&before, "before").unwrap();
+        assert_eq!((read.x, read.added.as_str()), (0.1, ""));
+        // One digit changed: refused, in either layout.
+        for t in [text, before] {
+            let bad = t.replace("0.1", "0.2");
+            assert!(matches!(
+                parse::<Now>(&bad, "bad"),
+                Err(LoadError::Checksum { .. })
+            ));
+        }
+    }
 }

@@ -130,7 +130,7 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
             "BIC",
             "BDeu, ess by marginal likelihood",
             "BIC, tree CPTs",
-            "score by held-out log-likelihood"
+            "the model's (score by held-out log-likelihood)"
         ]
     );
     // The model's score is chosen by held-out log-likelihood (`score = "auto"`): the last
@@ -154,6 +154,19 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
         model.rows == latentbn::bn::estimate::Rows::Tree,
         own.score == "bic-tree"
     );
+    // Tables or trees, weighed by the validation fold's ln p(task | A, O): the model is the
+    // pipeline with the larger, and a tree pipeline's score is BIC-tree.
+    let weighed = model
+        .search
+        .split_once("tables or trees by held-out ln p(task | evidence): ")
+        .expect(&model.search)
+        .1;
+    let (tables, trees) = weighed.split_once(" / ").unwrap();
+    let (tables, trees): (f64, f64) = (tables.parse().unwrap(), trees.parse().unwrap());
+    assert!(tables < 0.0 && trees < 0.0, "{weighed}");
+    if trees > tables {
+        assert_eq!(own.score, "bic-tree");
+    }
     // Fig. 2's shapes: total variation is symmetric, 0 on the diagonal, within [0, 1].
     for o in &a.objects {
         for i in 0..4 {

@@ -23,7 +23,7 @@
 //! sweeps = 2           # rounds of the choice over all streams
 //! fit_means = true     # EM moves the mixture's means off the inducing points (false: eq. 8)
 //! [bn]
-//! score = "auto"       # "auto" (BIC, BDeu or BIC-tree by held-out log-likelihood) | "bic" | "bdeu" | "bic-tree"
+//! score = "auto"       # "auto" (tables or trees by the target's held-out likelihood, below) | "bic" | "bdeu" | "bic-tree"
 //! ess = 10.0           # BDeu's equivalent sample size (score)
 //! search = "auto"      # "auto" (exact up to 20 streams) | "exact" | "hill-climb"
 //! max_parents = 3
@@ -43,6 +43,7 @@
 //! sphere_points = 256
 //! ```
 
+use crate::dataset::{StreamKind, StreamSpec};
 use crate::gplvm::SeparationPrior;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -107,9 +108,12 @@ pub struct StreamOverrides {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ScoreName {
-    /// BIC, BDeu at an ess of `pipeline::train::ESS_GRID` or BIC with tree CPTs, whichever
-    /// structure learned on four fifths of the training rows gives the other fifth the highest
-    /// log-likelihood.
+    /// Tables: the states by J with BIC, then BIC, BDeu at an ess of
+    /// `pipeline::train::ESS_GRID` or BIC with tree CPTs, whichever structure learned on four
+    /// fifths of the training rows gives the other fifth the highest log-likelihood. With
+    /// automatic states and an evaluation target among the streams, trees too — the states by
+    /// J with BIC-tree and tree CPTs — and of the two the one that gives the held-out fifth's
+    /// target the higher log-likelihood given its evidence.
     Auto,
     Bic,
     Bdeu,
@@ -236,6 +240,20 @@ pub struct EvaluateOptions {
     pub samples: usize,
     /// Directions on the sphere (a Fibonacci lattice).
     pub sphere_points: usize,
+}
+
+impl EvaluateOptions {
+    /// The question the run is evaluated on, as stream indices: the target, when it is a
+    /// discrete stream of `specs`, and its evidence (every other stream of the evidence groups).
+    pub fn question(&self, specs: &[StreamSpec]) -> Option<(usize, Vec<usize>)> {
+        let target = specs
+            .iter()
+            .position(|s| s.name == self.target && s.kind == StreamKind::Discrete)?;
+        let evidence = (0..specs.len())
+            .filter(|&s| s != target && self.evidence_groups.contains(&specs[s].group))
+            .collect();
+        Some((target, evidence))
+    }
 }
 
 impl Default for EvaluateOptions {

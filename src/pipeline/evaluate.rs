@@ -2,19 +2,17 @@
 //! classifier beside it, grasp-position likelihoods on a sphere per object and task (Fig. 2),
 //! inducing-point separation with and without the prior (Fig. 1), and the learned structure.
 
-use super::config::EvidenceMode;
+use super::config::{EvidenceMode, ScoreName};
 use super::model::{PipelineModel, QueryError, SeparationStats};
 use super::recovery::{Recovery, recovery};
-use super::train::{
-    argmax, discretise, held_out_log_likelihoods, learn_structure, rows_of, score_candidates,
-};
+use super::train::{argmax, discretise, learn_structure, rows_of, score_candidates};
 use crate::bn::cpdag::shd;
 use crate::bn::estimate::{Estimator, Rows, fit_parameters_with, log_likelihood};
 use crate::bn::inference::Engine;
 use crate::bn::jtree::Evidence;
 use crate::bn::score::Score;
 use crate::bn::{DiscreteData, Network};
-use crate::dataset::{Dataset, StreamKind, StreamValues};
+use crate::dataset::{Dataset, StreamValues};
 use faer::Mat;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -299,17 +297,14 @@ fn classify(
     test_states: Option<&DiscreteData>,
 ) -> Result<Option<Classification>, QueryError> {
     let opts = &model.config.evaluate;
-    let Ok(target) = model.stream(&opts.target) else {
-        return Ok(None);
-    };
     let specs = &data.manifest.streams;
     let test = &data.manifest.split.test;
-    if specs[target].kind != StreamKind::Discrete || test.is_empty() {
+    let Some((target, evidence)) = opts.question(specs) else {
+        return Ok(None);
+    };
+    if test.is_empty() {
         return Ok(None);
     }
-    let evidence: Vec<usize> = (0..specs.len())
-        .filter(|&s| s != target && opts.evidence_groups.contains(&specs[s].group))
-        .collect();
     let StreamValues::Discrete(labels) = &data.values[target] else {
         unreachable!()
     };
@@ -375,12 +370,11 @@ fn classify(
     }))
 }
 
-/// Networks over the training states `train` by four rules, each with its CPTs fitted as the
-/// model's: BIC; BDeu with the ess of largest marginal likelihood (the BDeu score of its best
-/// structure) over [`ESS_GRID`](super::train::ESS_GRID); BIC with tree CPTs; and the score
-/// among those whose structure, learned on four fifths of the training rows, gives the other
-/// fifth the highest log-likelihood ([`held_out_log_likelihoods`], the rule of
-/// `score = "auto"`), relearned on all of them.
+/// Networks over the training states `train` by three rules, each with its CPTs fitted as the
+/// model's — BIC; BDeu with the ess of largest marginal likelihood (the BDeu score of its best
+/// structure) over [`ESS_GRID`](super::train::ESS_GRID); BIC with tree CPTs — and the model's
+/// own network last (`score = "auto"`: the score by held-out log-likelihood, tables or trees
+/// by the target's).
 fn variants(
     model: &PipelineModel,
     train: &DiscreteData,
@@ -394,7 +388,6 @@ fn variants(
         .map(|&sc| learn_structure(config, train, sc))
         .collect::<Result<_, _>>()
         .map_err(search)?;
-    let held_out = held_out_log_likelihoods(config, train, &scores).map_err(search)?;
     let marginal = |i: usize| match scores[i] {
         Score::Bdeu(_) => full[i].1,
         _ => f64::NEG_INFINITY,
@@ -404,7 +397,6 @@ fn variants(
         .iter()
         .position(|&s| s == Score::BicTree)
         .expect("a candidate");
-    let ho = argmax(&held_out);
     let net = |i: usize| {
         fit_parameters_with(train, &full[i].0, estimator, Rows::of(scores[i]), "variant")
     };
@@ -417,9 +409,14 @@ fn variants(
         ),
         ("BIC, tree CPTs".into(), scores[tree].to_string(), net(tree)),
         (
-            "score by held-out log-likelihood".into(),
-            scores[ho].to_string(),
-            net(ho),
+            if config.bn.score == ScoreName::Auto {
+                "the model's (score by held-out log-likelihood)"
+            } else {
+                "the model's (score as configured)"
+            }
+            .into(),
+            model.score.clone(),
+            model.network.clone(),
         ),
     ])
 }

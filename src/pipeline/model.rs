@@ -219,6 +219,17 @@ pub enum QueryError {
     Search(String),
 }
 
+/// How the states and the network of a model were chosen together: with table CPTs (J by
+/// BIC, the network's score by held-out log-likelihood) or with tree CPTs (J and the network by
+/// BIC-tree).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Pipeline {
+    #[default]
+    Tables,
+    Trees,
+}
+
 /// A trained pipeline.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PipelineModel {
@@ -231,6 +242,14 @@ pub struct PipelineModel {
     pub network: Network,
     /// How the structure was found, e.g. "exact search, BIC, at most 3 parents".
     pub search: String,
+    /// The score the structure was learned with, e.g. `bdeu(ess=50)` (empty in a model saved
+    /// before it was recorded).
+    #[serde(default)]
+    pub score: String,
+    /// Which of `score = "auto"`'s pipelines the model is (tables for a model saved before
+    /// trees were weighed); a retrain of one stream keeps it.
+    #[serde(default)]
+    pub pipeline: Pipeline,
     /// How the network's CPT rows are tied: by each family's tree when the score was
     /// `bic-tree` (the evaluation fits the generator's structure the same way).
     #[serde(default)]
@@ -261,6 +280,8 @@ impl PipelineModel {
             models,
             network,
             search,
+            score: String::new(),
+            pipeline: Pipeline::default(),
             rows,
             train_rows,
             checksum: String::new(),

@@ -5,13 +5,15 @@ use super::config::{
     EvidenceMode, PipelineConfig, ScoreName, SearchName, StateRule, StreamOptions,
 };
 use super::model::{
-    AutoMCurve, AutoMPoint, MergedStates, PipelineModel, SeparationStats, StreamModel,
+    AutoMCurve, AutoMPoint, MergedStates, Pipeline, PipelineModel, SeparationStats, StreamModel,
 };
 use super::states::{Level, StreamLevels, choose, merged_state_names};
 use crate::bn::estimate::{
     Estimator, Rows, fit_parameters_em, fit_parameters_with, log_likelihood,
 };
 use crate::bn::exact::{ExactOptions, MAX_VARS, exact_search};
+use crate::bn::inference::Engine;
+use crate::bn::jtree::Evidence;
 use crate::bn::score::Score;
 use crate::bn::search::{FamilyMemo, SearchOptions, Shared, hill_climb_shared};
 use crate::bn::{DiscreteData, Variable};
@@ -131,7 +133,7 @@ pub fn train(
         let (s, m) = r?;
         models[s] = Some(m);
     }
-    run.network(models)
+    run.network(models, None)
 }
 
 /// Retrains one continuous stream of a trained model with the stream's options in `config`
@@ -168,7 +170,7 @@ pub fn retrain_stream(
     run.cancelled()?;
     let mut models = previous.models.clone();
     models[s] = Some(model);
-    run.network(models)
+    run.network(models, Some(previous.pipeline))
 }
 
 /// One training job: the data, the configuration, where events go and whether it was
@@ -373,30 +375,78 @@ impl<'a> Session<'a> {
 
     /// The network's structure and parameters over all streams (after choosing the streams'
     /// numbers of states with it, when asked), and the assembled model.
-    fn network(&self, mut models: Vec<Option<StreamModel>>) -> Result<PipelineModel, TrainError> {
+    ///
+    /// With `score = "auto"`, automatic states and a question to answer (the evaluation's
+    /// target, a discrete stream, and its evidence), both [`Pipeline`]s are run — tables
+    /// (states by J with BIC, then the score by held-out log-likelihood) and trees (states by
+    /// J with BIC-tree, tree CPTs) — and the one whose network, learned without the validation
+    /// fold, gives that fold's target the higher conditional log-likelihood given its evidence
+    /// is kept; without a question, tables. `keep` (a retrain of one stream) runs only the
+    /// previous model's pipeline, so that an edit in the explorer changes one thing.
+    fn network(
+        &self,
+        models: Vec<Option<StreamModel>>,
+        keep: Option<Pipeline>,
+    ) -> Result<PipelineModel, TrainError> {
         let (data, config) = (self.data, self.config);
-        if config.states.rule == StateRule::Merged && config.states.automatic {
-            if !self.check((self.events)(Event::Stage("states"))) {
-                return Err(TrainError::Cancelled);
+        let specs = &data.manifest.streams;
+        let automatic = config.states.rule == StateRule::Merged && config.states.automatic;
+        let weighable = automatic && config.bn.score == ScoreName::Auto;
+        let question = config.evaluate.question(specs).filter(|_| weighable);
+        let pipelines = match keep.filter(|_| weighable) {
+            Some(p) => vec![p],
+            None if question.is_some() => vec![Pipeline::Tables, Pipeline::Trees],
+            None => vec![Pipeline::Tables],
+        };
+        if automatic && !self.check((self.events)(Event::Stage("states"))) {
+            return Err(TrainError::Cancelled);
+        }
+        let mut runs = Vec::with_capacity(pipelines.len());
+        for &pipeline in &pipelines {
+            let mut ms = models.clone();
+            if automatic {
+                let j = match pipeline {
+                    Pipeline::Tables => self.states_score(),
+                    Pipeline::Trees => Score::BicTree,
+                };
+                self.choose_states(&mut ms, j)?;
             }
-            self.choose_states(&mut models)?;
+            let discrete = discretise(data, &self.rows, &ms, config.bn.evidence);
+            let score = match (pipeline, config.bn.score) {
+                (Pipeline::Trees, _) | (_, ScoreName::BicTree) => Score::BicTree,
+                (Pipeline::Tables, ScoreName::Auto) => {
+                    let candidates = score_candidates();
+                    let ll = held_out_log_likelihoods(config, &discrete, &candidates)?;
+                    candidates[argmax(&ll)]
+                }
+                (_, ScoreName::Bic) => Score::Bic,
+                (_, ScoreName::Bdeu) => Score::Bdeu(config.bn.ess),
+            };
+            runs.push((pipeline, ms, discrete, score));
         }
         if !self.check((self.events)(Event::Stage("network"))) {
             return Err(TrainError::Cancelled);
         }
-        let specs = &data.manifest.streams;
-        let discrete = discretise(data, &self.rows, &models, config.bn.evidence);
-        let soft_used = discrete.soft.iter().any(Option::is_some);
-        let score = match config.bn.score {
-            ScoreName::Auto => {
-                let candidates = score_candidates();
-                let ll = held_out_log_likelihoods(config, &discrete, &candidates)?;
-                candidates[argmax(&ll)]
+        let mut weighed = String::new();
+        let chosen = match (&question, runs.len()) {
+            (Some((target, evidence)), 2) => {
+                let ll: Vec<f64> = runs
+                    .iter()
+                    .map(|(_, _, d, score)| {
+                        held_out_conditional(config, d, *score, *target, evidence)
+                    })
+                    .collect::<Result<_, _>>()?;
+                weighed = format!(
+                    "; tables or trees by held-out ln p({} | evidence): {:.1} / {:.1}",
+                    specs[*target].name, ll[0], ll[1]
+                );
+                // Ties to tables, the simpler model class.
+                usize::from(ll[1] > ll[0])
             }
-            ScoreName::Bic => Score::Bic,
-            ScoreName::Bdeu => Score::Bdeu(config.bn.ess),
-            ScoreName::BicTree => Score::BicTree,
+            _ => 0,
         };
+        let (pipeline, models, discrete, score) = runs.swap_remove(chosen);
+        let soft_used = discrete.soft.iter().any(Option::is_some);
         let (parents, _) = learn_structure(config, &discrete, score)?;
         let est = Estimator::Bdeu(config.bn.parameter_ess);
         let rows = Rows::of(score);
@@ -427,9 +477,9 @@ impl<'a> Session<'a> {
                 ", rows tied by each family's tree"
             } else {
                 ""
-            }
-        );
-        PipelineModel::new(
+            },
+        ) + &weighed;
+        let mut model = PipelineModel::new(
             config.clone(),
             specs.clone(),
             models,
@@ -438,12 +488,19 @@ impl<'a> Session<'a> {
             rows,
             self.rows.len(),
         )
-        .map_err(TrainError::Parameters)
+        .map_err(TrainError::Parameters)?;
+        model.score = score.to_string();
+        model.pipeline = pipeline;
+        Ok(model)
     }
 
     /// Sets each merged stream's number of states by the joint criterion of
     /// [`super::states`] over `states.candidates` (a stream whose K is fixed keeps it).
-    fn choose_states(&self, models: &mut [Option<StreamModel>]) -> Result<(), TrainError> {
+    fn choose_states(
+        &self,
+        models: &mut [Option<StreamModel>],
+        score: Score,
+    ) -> Result<(), TrainError> {
         let config = self.config;
         let base = discretise(self.data, &self.rows, models, EvidenceMode::Hard);
         let streams: Vec<StreamLevels> = models
@@ -488,7 +545,7 @@ impl<'a> Session<'a> {
             })
             .collect();
         let search = |d: &DiscreteData, shared: Shared<'_>| {
-            learn_structure_shared(config, d, self.states_score(), Some(shared))
+            learn_structure_shared(config, d, score, Some(shared))
                 .map(|(_, score, fresh)| (score, fresh))
         };
         let cancelled = || self.cancelled.load(Ordering::Relaxed);
@@ -570,14 +627,9 @@ pub fn score_candidates() -> Vec<Score> {
         .collect()
 }
 
-/// Per candidate score, the log-likelihood of a validation fold — every fifth training row in
-/// an order drawn from the run's seed — under the structure that score learns from the other
-/// rows, with CPTs estimated as the model's.
-pub fn held_out_log_likelihoods(
-    config: &PipelineConfig,
-    data: &DiscreteData,
-    candidates: &[Score],
-) -> Result<Vec<f64>, TrainError> {
+/// The training rows without the validation fold (its rows weighted 0), and the fold: every
+/// fifth row in an order drawn from the run's seed.
+fn validation_fold(config: &PipelineConfig, data: &DiscreteData) -> (DiscreteData, Vec<usize>) {
     let n = data.n_rows();
     let mut order: Vec<usize> = (0..n).collect();
     order.shuffle(&mut StdRng::seed_from_u64(config.seed ^ 0x4845_4c44));
@@ -588,6 +640,18 @@ pub fn held_out_log_likelihoods(
         weights: Some(weight),
         ..data.clone()
     };
+    (fold, validation)
+}
+
+/// Per candidate score, the log-likelihood of a validation fold — every fifth training row in
+/// an order drawn from the run's seed — under the structure that score learns from the other
+/// rows, with CPTs estimated as the model's.
+pub fn held_out_log_likelihoods(
+    config: &PipelineConfig,
+    data: &DiscreteData,
+    candidates: &[Score],
+) -> Result<Vec<f64>, TrainError> {
+    let (fold, validation) = validation_fold(config, data);
     let est = Estimator::Bdeu(config.bn.parameter_ess);
     candidates
         .par_iter()
@@ -597,6 +661,37 @@ pub fn held_out_log_likelihoods(
             Ok(log_likelihood(&net, data, &validation))
         })
         .collect()
+}
+
+/// The log-likelihood of the validation fold's `target` given its `evidence` (hard states):
+/// Σ ln p(target | evidence) under the network `score` learns from the other rows, its CPTs
+/// estimated as the model's — the fold and the rows of [`held_out_log_likelihoods`].
+pub fn held_out_conditional(
+    config: &PipelineConfig,
+    data: &DiscreteData,
+    score: Score,
+    target: usize,
+    evidence: &[usize],
+) -> Result<f64, TrainError> {
+    let (fold, validation) = validation_fold(config, data);
+    let (parents, _) = learn_structure(config, &fold, score)?;
+    let est = Estimator::Bdeu(config.bn.parameter_ess);
+    let net = fit_parameters_with(&fold, &parents, est, Rows::of(score), "fold");
+    let engine = Engine::new(&net);
+    let lls: Vec<f64> = validation
+        .par_iter()
+        .map(|&r| {
+            let e: Vec<(usize, Evidence)> = evidence
+                .iter()
+                .map(|&s| (s, Evidence::Hard(data.columns[s][r] as usize)))
+                .collect();
+            let p = engine
+                .posterior(&e, target)
+                .map_err(|e| TrainError::Search(e.to_string()))?;
+            Ok(p[data.columns[target][r] as usize].ln())
+        })
+        .collect::<Result<_, TrainError>>()?;
+    Ok(lls.iter().sum())
 }
 
 /// Index of the largest value (the first of ties).
@@ -705,6 +800,15 @@ mod tests {
     use super::*;
     use crate::bn::Variable;
 
+    /// The validation fold of `n` rows and the others, drawn as [`validation_fold`] draws them.
+    fn fold_rows(config: &PipelineConfig, n: usize) -> (Vec<usize>, Vec<usize>) {
+        let mut order: Vec<usize> = (0..n).collect();
+        order.shuffle(&mut StdRng::seed_from_u64(config.seed ^ 0x4845_4c44));
+        let held: Vec<usize> = order.iter().copied().step_by(5).collect();
+        let rest = (0..n).filter(|i| !held.contains(i)).collect();
+        (held, rest)
+    }
+
     /// With no parents allowed every candidate learns the empty graph, so the held-out
     /// log-likelihood has a closed form: each validation row (every fifth in the seeded order)
     /// scored by its variables' BDeu posterior means (n_k + α/r) / (n + α) over the other rows.
@@ -730,10 +834,7 @@ mod tests {
         config.bn.parameter_ess = 2.0;
         let got =
             held_out_log_likelihoods(&config, &data, &[Score::Bic, Score::Bdeu(1.0)]).unwrap();
-        let mut order: Vec<usize> = (0..n).collect();
-        order.shuffle(&mut StdRng::seed_from_u64(config.seed ^ 0x4845_4c44));
-        let held: Vec<usize> = order.iter().copied().step_by(5).collect();
-        let rest: Vec<usize> = (0..n).filter(|i| !held.contains(i)).collect();
+        let (held, rest) = fold_rows(&config, n);
         let want: f64 = held
             .iter()
             .map(|&row| {
@@ -751,5 +852,71 @@ mod tests {
         for g in got {
             assert!((g - want).abs() < 1e-12 * want.abs(), "{g} {want}");
         }
+        // The target's conditional log-likelihood: with no edges p(a | b) is p(a), so only the
+        // target's column counts.
+        let target_only: f64 = held
+            .iter()
+            .map(|&row| {
+                let n_k = rest
+                    .iter()
+                    .filter(|&&i| columns[0][i] == columns[0][row])
+                    .count();
+                ((n_k as f64 + 2.0 / 3.0) / (rest.len() as f64 + 2.0)).ln()
+            })
+            .sum();
+        let conditional = held_out_conditional(&config, &data, Score::Bic, 0, &[1]).unwrap();
+        assert!((conditional - target_only).abs() < 1e-12 * target_only.abs());
+    }
+
+    /// Where the target depends on its evidence, the fold's conditional log-likelihood under
+    /// the learned edge is that of the other rows' conditional frequencies, and beats the
+    /// marginal's.
+    #[test]
+    fn the_conditional_is_scored_through_the_learned_network() {
+        let n = 200;
+        // b is a fair coin; a copies b except on every seventh row.
+        let b: Vec<u32> = (0..n).map(|i| ((i * 37 + 11) % 100 < 50) as u32).collect();
+        let a: Vec<u32> = (0..n)
+            .map(|i| if i % 7 == 0 { 1 - b[i] } else { b[i] })
+            .collect();
+        let var = |name: &str| Variable {
+            name: name.into(),
+            states: vec!["0".into(), "1".into()],
+        };
+        let data = DiscreteData {
+            vars: vec![var("a"), var("b")],
+            columns: vec![a.clone(), b.clone()],
+            weights: None,
+            soft: vec![None, None],
+        };
+        let config = PipelineConfig::default();
+        let got = held_out_conditional(&config, &data, Score::Bic, 0, &[1]).unwrap();
+        let (held, rest) = fold_rows(&config, n);
+        // BDeu posterior mean with ess 1 over q = 2 rows of r = 2: (n_jk + 1/4) / (n_j + 1/2)
+        // (the edge's direction does not matter: p(a | b) comes out of the joint either way).
+        let want: f64 = held
+            .iter()
+            .map(|&row| {
+                let same_b: Vec<usize> = rest.iter().copied().filter(|&i| b[i] == b[row]).collect();
+                let n_jk = same_b.iter().filter(|&&i| a[i] == a[row]).count() as f64;
+                ((n_jk + 0.25) / (same_b.len() as f64 + 0.5)).ln()
+            })
+            .sum();
+        let marginal = held_out_conditional(
+            &PipelineConfig {
+                bn: super::super::config::BnOptions {
+                    max_parents: 0,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+            &data,
+            Score::Bic,
+            0,
+            &[1],
+        )
+        .unwrap();
+        assert!((got - want).abs() < 1e-9 * want.abs(), "{got} {want}");
+        assert!(got > marginal + 5.0, "{got} {marginal}");
     }
 }
