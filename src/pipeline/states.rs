@@ -10,7 +10,8 @@
 //!
 //! with w_n(s) the row's weight on state s and Λ_s the state's share. log p(x_n) does not
 //! depend on K; Λ_s is the state's frequency, which the network's own likelihood also holds.
-//! With the network scored by BIC (or BDeu) and the emission's M − K free within-state weights
+//! With the network scored by BIC (BDeu or BIC-tree when configured; BIC-tree in the trees
+//! pipeline of `score = "auto"`) and the emission's M − K free within-state weights
 //! penalised as BIC does, the criterion maximised over the K of all streams is
 //!
 //!   J = score(best network | states) + Σ_streams [Σ_n log w_n(s_n) + N Ĥ(s) − ½ ln N (M − K)].
