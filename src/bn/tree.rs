@@ -15,7 +15,7 @@
 //! Σ_leaves [Σ_k N_lk ln(N_lk / N_l) − ½ ln N (r − 1)]. A tree that never asks about one of its
 //! parents is the tree of the smaller family; such a family scores −∞, so that a search keeps
 //! the parents its trees use. The network's CPT rows of configurations that share a leaf are
-//! that leaf's estimate (`estimate::fit_parameters_tied`).
+//! that leaf's estimate (`estimate::fit_parameters_with` with `Rows::Tree`).
 
 /// One node of a tree: a leaf (its index), or the question "is parent `parent` in state
 /// `state`?" with the node to go to on yes and on no.
@@ -93,11 +93,8 @@ pub fn grow(counts: &[f64], cards: &[usize], r: usize, n_total: f64) -> Grown {
     debug_assert_eq!(counts.len(), q * r);
     let mut grower = Grower {
         counts,
-        cards,
         r,
         penalty,
-        nodes: Vec::new(),
-        leaves: 0,
         used: vec![false; cards.len()],
         tree: Tree {
             nodes: Vec::new(),
@@ -109,31 +106,19 @@ pub fn grow(counts: &[f64], cards: &[usize], r: usize, n_total: f64) -> Grown {
         .filter(|&c| counts[c * r..(c + 1) * r].iter().any(|&x| x > 0.0))
         .collect();
     let score = grower.node(seen);
-    let Grower {
-        nodes,
-        leaves,
-        used,
-        mut tree,
-        ..
-    } = grower;
-    tree.nodes = nodes;
-    tree.leaves = leaves;
     Grown {
-        tree,
+        tree: grower.tree,
         score,
-        uses_every_parent: used.iter().all(|&u| u),
+        uses_every_parent: grower.used.iter().all(|&u| u),
     }
 }
 
+/// A tree being grown: its nodes are pushed into `tree` as they are made.
 struct Grower<'a> {
     counts: &'a [f64],
-    cards: &'a [usize],
     r: usize,
     penalty: f64,
-    nodes: Vec<Node>,
-    leaves: usize,
     used: Vec<bool>,
-    /// Decodes configurations (its nodes are filled in at the end).
     tree: Tree,
 }
 
@@ -142,11 +127,12 @@ impl Grower<'_> {
     /// score; the subtree's root is the node pushed first.
     fn node(&mut self, configs: Vec<usize>) -> f64 {
         let r = self.r;
-        let at = self.nodes.len();
-        self.nodes.push(Node::Leaf(usize::MAX));
+        let at = self.tree.nodes.len();
+        self.tree.nodes.push(Node::Leaf(usize::MAX));
         let mut total = vec![0.0; r];
         // by_state[p][v·r + k]: the counts of child state k where parent p is in state v.
-        let mut by_state: Vec<Vec<f64>> = self.cards.iter().map(|&c| vec![0.0; c * r]).collect();
+        let mut by_state: Vec<Vec<f64>> =
+            self.tree.cards.iter().map(|&c| vec![0.0; c * r]).collect();
         for &c in &configs {
             let row = &self.counts[c * r..(c + 1) * r];
             for (t, &x) in total.iter_mut().zip(row) {
@@ -179,8 +165,8 @@ impl Grower<'_> {
         }
         match best {
             None => {
-                self.nodes[at] = Node::Leaf(self.leaves);
-                self.leaves += 1;
+                self.tree.nodes[at] = Node::Leaf(self.tree.leaves);
+                self.tree.leaves += 1;
                 here - self.penalty
             }
             Some((parent, state, _)) => {
@@ -188,11 +174,11 @@ impl Grower<'_> {
                 let (yes, no): (Vec<usize>, Vec<usize>) = configs
                     .into_iter()
                     .partition(|&c| self.tree.state_of(c, parent) == state);
-                let yes_at = self.nodes.len();
+                let yes_at = self.tree.nodes.len();
                 let score_yes = self.node(yes);
-                let no_at = self.nodes.len();
+                let no_at = self.tree.nodes.len();
                 let score_no = self.node(no);
-                self.nodes[at] = Node::Split {
+                self.tree.nodes[at] = Node::Split {
                     parent,
                     state,
                     yes: yes_at,
