@@ -229,11 +229,12 @@ pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, Que
     let test_states = (!test.is_empty())
         .then(|| test_states(model, data, test))
         .transpose()?;
+    let truth = true_network(model, data, &train);
     Ok(Evaluation {
-        classification: classify(model, data, &train, test_states.as_ref())?,
+        classification: classify(model, data, &train, test_states.as_ref(), truth.as_ref())?,
         affordance: affordance(model, data)?,
         streams: streams(model, &train),
-        structure: structure(model, data, &train, test_states.as_ref()),
+        structure: structure(model, data, test_states.as_ref(), truth.as_ref()),
         recovery: recovery(model, data, &train)?,
     })
 }
@@ -295,6 +296,7 @@ fn classify(
     data: &Dataset,
     train: &DiscreteData,
     test_states: Option<&DiscreteData>,
+    truth_net: Option<&Network>,
 ) -> Result<Option<Classification>, QueryError> {
     let opts = &model.config.evaluate;
     let specs = &data.manifest.streams;
@@ -317,14 +319,8 @@ fn classify(
     };
     let network = judge(model.engine(), &hard)?;
     let network_soft = judge(model.engine(), &soft)?;
-    let estimator = Estimator::Bdeu(model.config.bn.parameter_ess);
-    let truth_parents = true_parents(model, data);
-    let true_structure = truth_parents
-        .as_ref()
-        .map(|ps| {
-            let net = fit_parameters_with(train, ps, estimator, model.rows, "truth");
-            judge(&Engine::new(&net), &hard)
-        })
+    let true_structure = truth_net
+        .map(|net| judge(&Engine::new(net), &hard))
         .transpose()?;
     let variants = variants(model, train)?
         .into_iter()
@@ -339,7 +335,7 @@ fn classify(
                 score,
                 target_neighbours: names(neighbours),
                 edges: net.parents.iter().map(Vec::len).sum(),
-                shd: truth_parents.as_ref().map(|t| shd(&net.parents, t)),
+                shd: truth_net.map(|t| shd(&net.parents, &t.parents)),
                 confusion: judge(&Engine::new(&net), &hard)?,
                 test_log_likelihood: test_states.map(|t| mean_log_likelihood(&net, t)),
             })
@@ -421,9 +417,10 @@ fn variants(
     ])
 }
 
-/// The generator's true structure as parent lists over the model's streams, when the data
-/// has one.
-fn true_parents(model: &PipelineModel, data: &Dataset) -> Option<Vec<Vec<usize>>> {
+/// The generator's true structure over the model's streams, when the data has one, with its
+/// CPTs fitted on the training states as the model's are (Table I's truth row and the
+/// structure's held-out check).
+fn true_network(model: &PipelineModel, data: &Dataset, train: &DiscreteData) -> Option<Network> {
     let edges = &data.manifest.structure;
     if edges.is_empty() {
         return None;
@@ -435,7 +432,8 @@ fn true_parents(model: &PipelineModel, data: &Dataset) -> Option<Vec<Vec<usize>>
         }
     }
     truth.iter_mut().for_each(|ps| ps.sort_unstable());
-    Some(truth)
+    let est = Estimator::Bdeu(model.config.bn.parameter_ess);
+    Some(fit_parameters_with(train, &truth, est, model.rows, "truth"))
 }
 
 /// The baseline: k-NN on the raw features of the evidence streams.
@@ -718,8 +716,8 @@ fn target_information(
 fn structure(
     model: &PipelineModel,
     data: &Dataset,
-    train: &DiscreteData,
     test_states: Option<&DiscreteData>,
+    truth: Option<&Network>,
 ) -> Structure {
     let names: Vec<&str> = model.streams.iter().map(|s| s.name.as_str()).collect();
     let edges = model
@@ -728,19 +726,14 @@ fn structure(
         .into_iter()
         .map(|(p, c)| (names[p].to_string(), names[c].to_string()))
         .collect();
-    let truth = true_parents(model, data);
-    let test_log_likelihood = truth.as_ref().zip(test_states).map(|(truth, states)| {
-        let est = Estimator::Bdeu(model.config.bn.parameter_ess);
-        let true_net = fit_parameters_with(train, truth, est, model.rows, "truth");
-        HeldOut {
-            learned: mean_log_likelihood(&model.network, states),
-            truth: mean_log_likelihood(&true_net, states),
-        }
+    let test_log_likelihood = truth.zip(test_states).map(|(truth, states)| HeldOut {
+        learned: mean_log_likelihood(&model.network, states),
+        truth: mean_log_likelihood(truth, states),
     });
     Structure {
         edges,
         true_edges: data.manifest.structure.clone(),
-        shd: truth.map(|t| shd(&model.network.parents, &t)),
+        shd: truth.map(|t| shd(&model.network.parents, &t.parents)),
         search: model.search.clone(),
         test_log_likelihood,
     }
