@@ -219,11 +219,7 @@ impl Logger {
         for name in figures.continuous_streams() {
             let s = run.model.stream(name).expect("a stream");
             let m = run.model.models[s].as_ref().expect("continuous");
-            let n = m.gplvm.fitted_rows() as f64;
-            self.bound(
-                name,
-                &m.gplvm.fit.trace.iter().map(|v| v / n).collect::<Vec<_>>(),
-            )?;
+            self.bound(name, &m.gplvm.trace_per_row())?;
             if let Ok(view) = figures.latent_view(s, true) {
                 self.latent(name, &view)?;
             }

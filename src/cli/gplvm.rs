@@ -138,11 +138,7 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
         .with_context(|| format!("{}: cannot write the model", a.out.display()))?;
     #[cfg(feature = "rerun")]
     if let Some(log) = &logger {
-        let n = model.fitted_rows() as f64;
-        log.bound(
-            "fit",
-            &model.fit.trace.iter().map(|v| v / n).collect::<Vec<_>>(),
-        )?;
+        log.bound("fit", &model.trace_per_row())?;
         let view = latentbn::figures::latent::LatentView::new(&model, "fit", 100)
             .map_err(anyhow::Error::msg)?;
         log.latent("fit", &view)?;

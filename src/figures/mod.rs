@@ -292,7 +292,6 @@ pub fn render(
                 .zip(&run.model.models)
                 .filter_map(|(s, m)| {
                     m.as_ref().map(|m| {
-                        let n = m.gplvm.fitted_rows() as f64;
                         let (curve, chosen) = match choice {
                             curves::Choice::States => m
                                 .states
@@ -323,7 +322,7 @@ pub fn render(
                         };
                         curves::StreamCurves {
                             name: s.name.clone(),
-                            trace: m.gplvm.fit.trace.iter().map(|v| v / n).collect(),
+                            trace: m.gplvm.trace_per_row(),
                             choice: curve,
                             chosen,
                         }

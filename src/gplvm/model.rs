@@ -213,6 +213,13 @@ impl GplvmModel {
         self.fit.fitted_rows.unwrap_or(self.params.n())
     }
 
+    /// The bound after each iteration per fitted row (the curves that compare fits of
+    /// different sizes).
+    pub fn trace_per_row(&self) -> Vec<f64> {
+        let n = self.fitted_rows() as f64;
+        self.fit.trace.iter().map(|v| v / n).collect()
+    }
+
     /// The fitted data as bound observations.
     pub fn observations(&self) -> Observations {
         Observations::new(self.y.clone())
