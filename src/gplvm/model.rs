@@ -166,7 +166,7 @@ impl GplvmModel {
             .filter(|&cap| cap < n)
             .map(|cap| fit_subset(n, cap, &mut rng));
         let y_fit = match &subset {
-            Some(rows) => Mat::from_fn(rows.len(), d, |i, j| y[(rows[i], j)]),
+            Some(rows) => rows_of(y.as_ref(), rows),
             None => y.clone(),
         };
         let init = pca_init(y_fit.as_ref(), opts.latent_dim, opts.inducing, &mut rng);
@@ -337,6 +337,11 @@ impl Standardisation {
     }
 }
 
+/// The given rows of `m`, in that order.
+fn rows_of(m: MatRef<'_, f64>, rows: &[usize]) -> Mat<f64> {
+    Mat::from_fn(rows.len(), m.ncols(), |i, j| m[(rows[i], j)])
+}
+
 /// `cap` of the rows 0..n drawn without replacement, in increasing order.
 fn fit_subset(n: usize, cap: usize, rng: &mut StdRng) -> Vec<usize> {
     let mut rows = rand::seq::index::sample(rng, n, cap).into_vec();
@@ -356,7 +361,7 @@ fn place_rest(
     let mut in_fit = vec![false; n];
     rows.iter().for_each(|&r| in_fit[r] = true);
     let rest: Vec<usize> = (0..n).filter(|&r| !in_fit[r]).collect();
-    let y_rest = Mat::from_fn(rest.len(), y.ncols(), |i, j| y[(rest[i], j)]);
+    let y_rest = rows_of(y, &rest);
     let post = Posterior::new(fitted, &p)?;
     let (mean, var) = post.infer(y_rest.as_ref(), fitted.y(), &p, PLACE_ITERS);
     // Each row's q(x) from where it was fitted or placed.
@@ -437,10 +442,10 @@ mod tests {
         assert_eq!(model.y.nrows(), 60);
         let mut rng = StdRng::seed_from_u64(opts.seed);
         let rows = fit_subset(60, 25, &mut rng);
-        let fitted = Observations::new(Mat::from_fn(25, 3, |i, j| model.y[(rows[i], j)]));
+        let fitted = Observations::new(rows_of(model.y.as_ref(), &rows));
         let sub = Params {
-            x_mean: Mat::from_fn(25, 2, |i, k| model.params.x_mean[(rows[i], k)]),
-            x_var: Mat::from_fn(25, 2, |i, k| model.params.x_var[(rows[i], k)]),
+            x_mean: rows_of(model.params.x_mean.as_ref(), &rows),
+            x_var: rows_of(model.params.x_var.as_ref(), &rows),
             ..model.params.clone()
         };
         // The subset's parameters reproduce the fit's own bound.
@@ -454,7 +459,7 @@ mod tests {
         let post = Posterior::new(&fitted, &sub).unwrap();
         let placed: Vec<usize> = (0..60).filter(|r| !rows.contains(r)).collect();
         assert_eq!(placed.len(), 35);
-        let y_rest = Mat::from_fn(35, 3, |i, j| model.y[(placed[i], j)]);
+        let y_rest = rows_of(model.y.as_ref(), &placed);
         let (mean, var) = post.infer(y_rest.as_ref(), fitted.y(), &sub, PLACE_ITERS);
         for (i, &r) in placed.iter().enumerate() {
             for k in 0..2 {
@@ -476,8 +481,9 @@ mod tests {
                 })
                 .unwrap()
         };
-        let start_mean = Mat::from_fn(35, 2, |i, k| sub.x_mean[(nearest(placed[i]), k)]);
-        let start_var = Mat::from_fn(35, 2, |i, k| sub.x_var[(nearest(placed[i]), k)]);
+        let near: Vec<usize> = placed.iter().map(|&r| nearest(r)).collect();
+        let start_mean = rows_of(sub.x_mean.as_ref(), &near);
+        let start_var = rows_of(sub.x_var.as_ref(), &near);
         let at = |m: &Mat<f64>, v: &Mat<f64>| {
             post.new_point_bound(y_rest.as_ref(), m.as_ref(), v.as_ref())
                 .0
