@@ -226,12 +226,15 @@ pub struct Evaluation {
 pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, QueryError> {
     let train = discretise(data, &data.train_rows(), &model.models, EvidenceMode::Hard);
     let test = &data.manifest.split.test;
-    let test_states = (!test.is_empty())
-        .then(|| test_states(model, data, test))
+    let all: Vec<usize> = (0..model.streams.len()).collect();
+    let test_rows = (!test.is_empty())
+        .then(|| row_states(model, data, test, &all))
         .transpose()?;
+    let test_states = test_rows.as_deref().map(|st| discrete_states(model, st));
     let truth = true_network(model, data, &train);
+    let test_rows = test_rows.as_deref().zip(test_states.as_ref());
     Ok(Evaluation {
-        classification: classify(model, data, &train, test_states.as_ref(), truth.as_ref())?,
+        classification: classify(model, data, &train, test_rows, truth.as_ref())?,
         affordance: affordance(model, data)?,
         streams: streams(model, &train),
         structure: structure(model, data, test_states.as_ref(), truth.as_ref()),
@@ -254,29 +257,67 @@ pub fn row_evidence(
     rows: &[usize],
     streams: &[usize],
 ) -> Result<RowEvidence, QueryError> {
-    let mut hard: Vec<Vec<(usize, Evidence)>> = vec![Vec::new(); rows.len()];
+    Ok(evidence_of(
+        &row_states(model, data, rows, streams)?,
+        rows.len(),
+    ))
+}
+
+/// One stream's states on some rows: its index, each row's hard state, and for a continuous
+/// stream the state weights (rows × states).
+struct StreamStates {
+    stream: usize,
+    hard: Vec<usize>,
+    weights: Option<Mat<f64>>,
+}
+
+/// The states of `rows` on each of `streams`, each continuous stream mapped through its
+/// GP-LVM's q(x*) once.
+fn row_states(
+    model: &PipelineModel,
+    data: &Dataset,
+    rows: &[usize],
+    streams: &[usize],
+) -> Result<Vec<StreamStates>, QueryError> {
+    streams
+        .iter()
+        .map(|&s| {
+            Ok(match &data.values[s] {
+                StreamValues::Discrete(v) => StreamStates {
+                    stream: s,
+                    hard: rows.iter().map(|&r| v[r] as usize).collect(),
+                    weights: None,
+                },
+                StreamValues::Continuous(_) => {
+                    let a = model.assign(s, rows_of(data, s, rows).as_ref())?;
+                    StreamStates {
+                        stream: s,
+                        hard: a.hard,
+                        weights: Some(a.soft),
+                    }
+                }
+            })
+        })
+        .collect()
+}
+
+/// The evidence of `n` rows on the streams of `states` (see [`RowEvidence`]).
+fn evidence_of<'a>(states: impl IntoIterator<Item = &'a StreamStates>, n: usize) -> RowEvidence {
+    let mut hard: Vec<Vec<(usize, Evidence)>> = vec![Vec::new(); n];
     let mut soft = hard.clone();
-    for &s in streams {
-        match &data.values[s] {
-            StreamValues::Discrete(v) => {
-                for ((h, w), &r) in hard.iter_mut().zip(&mut soft).zip(rows) {
-                    h.push((s, Evidence::Hard(v[r] as usize)));
-                    w.push((s, Evidence::Hard(v[r] as usize)));
-                }
-            }
-            StreamValues::Continuous(_) => {
-                let a = model.assign(s, rows_of(data, s, rows).as_ref())?;
-                for (i, (h, w)) in hard.iter_mut().zip(&mut soft).enumerate() {
-                    h.push((s, Evidence::Hard(a.hard[i])));
-                    w.push((
-                        s,
-                        Evidence::Virtual(a.soft.row(i).iter().copied().collect()),
-                    ));
-                }
-            }
+    for st in states {
+        for (i, (h, w)) in hard.iter_mut().zip(&mut soft).enumerate() {
+            h.push((st.stream, Evidence::Hard(st.hard[i])));
+            w.push((
+                st.stream,
+                match &st.weights {
+                    Some(m) => Evidence::Virtual(m.row(i).iter().copied().collect()),
+                    None => Evidence::Hard(st.hard[i]),
+                },
+            ));
         }
     }
-    Ok(RowEvidence { hard, soft })
+    RowEvidence { hard, soft }
 }
 
 /// The posteriors of `target` given each row's evidence, in the network of `engine`.
@@ -295,24 +336,26 @@ fn classify(
     model: &PipelineModel,
     data: &Dataset,
     train: &DiscreteData,
-    test_states: Option<&DiscreteData>,
+    test_rows: Option<(&[StreamStates], &DiscreteData)>,
     truth_net: Option<&Network>,
 ) -> Result<Option<Classification>, QueryError> {
     let opts = &model.config.evaluate;
     let specs = &data.manifest.streams;
     let test = &data.manifest.split.test;
-    let Some((target, evidence)) = opts.question(specs) else {
+    let (Some((target, evidence)), Some((test_rows, test_states))) =
+        (opts.question(specs), test_rows)
+    else {
         return Ok(None);
     };
-    if test.is_empty() {
-        return Ok(None);
-    }
     let StreamValues::Discrete(labels) = &data.values[target] else {
         unreachable!()
     };
     let truth: Vec<usize> = test.iter().map(|&r| labels[r] as usize).collect();
     let classes = specs[target].states.clone();
-    let RowEvidence { hard, soft } = row_evidence(model, data, test, &evidence)?;
+    let RowEvidence { hard, soft } = evidence_of(
+        test_rows.iter().filter(|st| evidence.contains(&st.stream)),
+        test.len(),
+    );
     let judge = |engine: &Engine, e: &[Vec<(usize, Evidence)>]| -> Result<Confusion, QueryError> {
         let p = posteriors(engine, e, target)?;
         Ok(Confusion::of_posteriors(&truth, &p, classes.len()))
@@ -337,7 +380,7 @@ fn classify(
                 edges: net.parents.iter().map(Vec::len).sum(),
                 shd: truth_net.map(|t| shd(&net.parents, &t.parents)),
                 confusion: judge(&Engine::new(&net), &hard)?,
-                test_log_likelihood: test_states.map(|t| mean_log_likelihood(&net, t)),
+                test_log_likelihood: Some(mean_log_likelihood(&net, test_states)),
             })
         })
         .collect::<Result<_, QueryError>>()?;
@@ -745,30 +788,18 @@ fn mean_log_likelihood(net: &Network, states: &DiscreteData) -> f64 {
     log_likelihood(net, states, &rows) / rows.len() as f64
 }
 
-/// The hard states of every stream on `rows` (continuous streams through their GP-LVM's
-/// q(x*), as the test rows' evidence), as discrete data over the network's variables.
-fn test_states(
-    model: &PipelineModel,
-    data: &Dataset,
-    rows: &[usize],
-) -> Result<DiscreteData, QueryError> {
-    let columns = (0..model.streams.len())
-        .map(|s| match &data.values[s] {
-            StreamValues::Discrete(v) => Ok(rows.iter().map(|&r| v[r]).collect()),
-            StreamValues::Continuous(_) => Ok(model
-                .assign(s, rows_of(data, s, rows).as_ref())?
-                .hard
-                .iter()
-                .map(|&k| k as u32)
-                .collect()),
-        })
-        .collect::<Result<_, QueryError>>()?;
-    Ok(DiscreteData {
+/// The hard states of every stream (`states` in stream order) as discrete data over the
+/// network's variables.
+fn discrete_states(model: &PipelineModel, states: &[StreamStates]) -> DiscreteData {
+    DiscreteData {
         vars: model.network.vars.clone(),
-        columns,
+        columns: states
+            .iter()
+            .map(|st| st.hard.iter().map(|&k| k as u32).collect())
+            .collect(),
         weights: None,
-        soft: vec![None; model.streams.len()],
-    })
+        soft: vec![None; states.len()],
+    }
 }
 
 #[cfg(test)]
