@@ -48,7 +48,8 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
         assert_eq!(s.without_prior.as_ref().unwrap().m, auto.chosen);
         assert!(s.with_prior.states_used <= s.with_prior.m);
         // The network's states: merged components, K chosen among the candidates up to M by
-        // the largest criterion, and that K is the network's number of states.
+        // the largest criterion J, then for an evidence stream (A, O) by the largest held-out
+        // ln p(task | A, O), ties to J's K; that K is the network's number of states.
         let curve = s.states_curve.as_ref().unwrap();
         let ks: Vec<usize> = curve.points.iter().map(|p| p.k).collect();
         let want: Vec<usize> = [2, 3, 4]
@@ -67,7 +68,30 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
             .iter()
             .find(|p| p.criterion >= top - 1e-9 * top.abs().max(1.0))
             .unwrap();
-        assert_eq!((curve.chosen, s.states), (best.k, best.k), "{}", s.name);
+        assert_eq!(curve.chosen, best.k, "{}", s.name);
+        match (&s.target_curve, s.group.as_str()) {
+            (Some(t), "A" | "O") => {
+                assert_eq!(t.target, "task");
+                let ks: Vec<usize> = t.points.iter().map(|p| p.k).collect();
+                assert_eq!(ks, want, "{}", s.name);
+                let ll = |k: usize| t.points.iter().find(|p| p.k == k).unwrap().log_likelihood;
+                let top = t
+                    .points
+                    .iter()
+                    .map(|p| p.log_likelihood)
+                    .fold(f64::MIN, f64::max);
+                let tied = |k: usize| ll(k) >= top - 1e-9 * top.abs().max(1.0);
+                let refined = if tied(best.k) {
+                    best.k
+                } else {
+                    ks.iter().copied().find(|&k| tied(k)).unwrap()
+                };
+                assert_eq!((t.chosen, s.states), (refined, refined), "{}", s.name);
+                assert!(top < 0.0, "{}: {top}", s.name);
+            }
+            (None, "C") => assert_eq!(s.states, best.k, "{}", s.name),
+            (t, g) => panic!("{} (group {g}): target curve {t:?}", s.name),
+        }
         assert_eq!(s.state_rule, "merged");
         let v = model.stream(&s.name).unwrap();
         assert_eq!(model.network.vars[v].card(), s.states);

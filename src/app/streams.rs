@@ -196,6 +196,19 @@ pub fn ui(
             false,
         );
     }
+    if let Some(curve) = m.states.as_ref().and_then(|st| st.target_curve.as_ref()) {
+        let points = curve.points.iter().map(|p| (p.k, p.log_likelihood));
+        curve_plot(
+            ui,
+            &format!(
+                "then K: {} (held-out ln p({} | evidence) against K)",
+                curve.chosen, curve.target
+            ),
+            points,
+            (curve.chosen, m.k()),
+            false,
+        );
+    }
     if let Some(curve) = &m.auto_m {
         let points = curve.points.iter().map(|q| (q.m, q.states_used as f64));
         curve_plot(

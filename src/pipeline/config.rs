@@ -21,6 +21,7 @@
 //! candidates = [2, 3, 4, 5, 6, 8, 10, 12, 16]
 //! count = 8            # K of every stream when not automatic
 //! sweeps = 2           # rounds of the choice over all streams
+//! refine = true        # then each evidence stream's K by the held-out fold's ln p(target | evidence)
 //! fit_means = true     # EM moves the mixture's means off the inducing points (false: eq. 8)
 //! [bn]
 //! score = "auto"       # "auto" (tables or trees by the target's held-out likelihood, below) | "bic" | "bdeu" | "bic-tree"
@@ -161,6 +162,10 @@ pub struct StatesOptions {
     pub count: usize,
     /// Rounds of the choice over all streams.
     pub sweeps: usize,
+    /// After J, set each continuous evidence stream's K (one pass, in stream order) by the
+    /// validation fold's Σ ln p(target | evidence), when the evaluation's target is a stream
+    /// (`pipeline::states::refine`).
+    pub refine: bool,
     /// Let EM move the latent mixture's means off the inducing points (eq. 8 holds them there).
     pub fit_means: bool,
 }
@@ -173,6 +178,7 @@ impl Default for StatesOptions {
             candidates: vec![2, 3, 4, 5, 6, 8, 10, 12, 16],
             count: 8,
             sweeps: 2,
+            refine: true,
             fit_means: true,
         }
     }

@@ -180,6 +180,9 @@ pub struct StreamSummary {
     /// How the number of states was chosen, when it was chosen from data.
     #[serde(default)]
     pub states_curve: Option<super::model::StatesCurve>,
+    /// How the question then set it, for an evidence stream (`states.refine`).
+    #[serde(default)]
+    pub target_curve: Option<super::model::TargetCurve>,
     /// N·I(target; this stream's states | the target's other parents), nats
     /// ([`target_information`]), and BIC's charge for the edge.
     #[serde(default)]
@@ -722,6 +725,7 @@ fn streams(model: &PipelineModel, train: &DiscreteData) -> Vec<StreamSummary> {
                 .into(),
                 states_mean_max_weight: m.assign_training().mean_max_weight(),
                 states_curve: m.states.as_ref().and_then(|st| st.curve.clone()),
+                target_curve: m.states.as_ref().and_then(|st| st.target_curve.clone()),
                 target_information: info.map(|i| i.0),
                 target_edge_cost: info.map(|i| i.1),
             })

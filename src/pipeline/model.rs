@@ -96,14 +96,36 @@ pub struct StatesCurve {
     pub points: Vec<StatesPoint>,
 }
 
+/// One candidate K of an evidence stream in the question's refinement, the other streams at
+/// their choice.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TargetPoint {
+    pub k: usize,
+    /// Σ ln p(target | evidence) over the validation fold, under the network learned from the
+    /// other training rows.
+    pub log_likelihood: f64,
+}
+
+/// How an evidence stream's K was set for the question after J (`pipeline::states::refine`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TargetCurve {
+    /// The question's target stream.
+    pub target: String,
+    pub chosen: usize,
+    pub points: Vec<TargetPoint>,
+}
+
 /// The network's states of a stream as merged mixture components (see [`crate::states`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MergedStates {
     pub hierarchy: Hierarchy,
     /// The number of states in use, a level of the hierarchy.
     pub k: usize,
-    /// How K was chosen, when it was chosen from data.
+    /// How J chose K, when it was chosen from data.
     pub curve: Option<StatesCurve>,
+    /// How the question then set K, for an evidence stream (`states.refine`).
+    #[serde(default)]
+    pub target_curve: Option<TargetCurve>,
 }
 
 /// A continuous stream's discretisation and its way back to the continuous domain.

@@ -62,6 +62,7 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
             "state_rule": s.state_rule,
             "states_mean_max_weight": s.states_mean_max_weight,
             "states_curve": s.states_curve,
+            "target_curve": s.target_curve,
             "target_information": s.target_information,
             "target_edge_cost": s.target_edge_cost,
         }))).collect::<serde_json::Map<_, _>>(),
@@ -73,6 +74,24 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
         "recovery": e.recovery,
         "seconds": seconds.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
     })
+}
+
+/// A curve as `K: value` pairs, the chosen K in bold, values to `decimals` places.
+fn curve_cell(
+    points: impl Iterator<Item = (usize, f64)>,
+    chosen: usize,
+    decimals: usize,
+) -> String {
+    points
+        .map(|(k, v)| {
+            if k == chosen {
+                format!("**{k}: {v:.decimals$}**")
+            } else {
+                format!("{k}: {v:.decimals$}")
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Recovery of a known world: the structure's numbers, the queries, then the states per stream.
@@ -297,22 +316,18 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
     }
     let _ = writeln!(
         out,
-        "\n## The network's states\n\nInformation: N·I(target; states | the target's other parents) in nats, beside what BIC charges for the edge.\n\n| stream | rule | M | states K | mean max weight | information / edge cost | criterion J by K (chosen in bold) |\n|---|---|---|---|---|---|---|"
+        "\n## The network's states\n\nInformation: N·I(target; states | the target's other parents) in nats, beside what BIC charges for the edge.\n\n| stream | rule | M | states K | mean max weight | information / edge cost | criterion J by K (J's choice in bold) | then held-out ln p(target \\| evidence) by K (chosen in bold) |\n|---|---|---|---|---|---|---|---|"
     );
     for s in &e.streams {
         let curve = s.states_curve.as_ref().map_or("–".to_string(), |c| {
-            let pts: Vec<String> = c
-                .points
-                .iter()
-                .map(|p| {
-                    if p.k == c.chosen {
-                        format!("**{}: {:.0}**", p.k, p.criterion)
-                    } else {
-                        format!("{}: {:.0}", p.k, p.criterion)
-                    }
-                })
-                .collect();
-            pts.join(", ")
+            curve_cell(c.points.iter().map(|p| (p.k, p.criterion)), c.chosen, 0)
+        });
+        let target = s.target_curve.as_ref().map_or("–".to_string(), |c| {
+            curve_cell(
+                c.points.iter().map(|p| (p.k, p.log_likelihood)),
+                c.chosen,
+                1,
+            )
         });
         let info = match (s.target_information, s.target_edge_cost) {
             (Some(i), Some(c)) => format!("{i:.0} / {c:.0}"),
@@ -320,7 +335,7 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
         };
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {:.3} | {info} | {curve} |",
+            "| {} | {} | {} | {} | {:.3} | {info} | {curve} | {target} |",
             s.name, s.state_rule, s.with_prior.m, s.states, s.states_mean_max_weight
         );
     }

@@ -28,8 +28,21 @@
 //! previous choice), for `states.sweeps` rounds or until no stream changes. The searches share
 //! their family scores (`bn::search::FamilyMemo`, a column's version being its stream's level):
 //! a candidate of one stream rescores only the families that hold that stream.
+//!
+//! J describes all the data; it does not know which questions the network will be asked. A
+//! stream whose states tell the target little per parameter (the hand's orientation telling a
+//! rim grasp, for dish-washing) gets the K that describes the whole network best, and its
+//! curve may be flat across K. When the run has a question — the evaluation's target among
+//! the streams and its evidence — [`refine`] then sets each continuous evidence stream's K, one
+//! pass in stream order with the others fixed, to the candidate whose network (learned without
+//! a validation fold, the pipeline's J score) gives that fold's target the highest
+//! Σ ln p(target | evidence): the cross-validated conditional likelihood of the target, the
+//! discriminative criterion for the states the question is asked with. Ties (a stream the
+//! target's posterior does not read at any K) keep J's choice. The streams that are not
+//! evidence keep J's K: at question time they are summed out, and their states are there to
+//! describe the data.
 
-use super::model::{StatesCurve, StatesPoint};
+use super::model::{StatesCurve, StatesPoint, TargetPoint};
 use super::train::TrainError;
 use crate::bn::search::{FamilyMemo, Shared};
 use crate::bn::{DiscreteData, Variable};
@@ -82,6 +95,9 @@ impl Level {
         }
     }
 }
+
+/// The question's criterion for some data: the validation fold's Σ ln p(target | evidence).
+pub type Criterion<'a> = dyn Fn(&DiscreteData) -> Result<f64, TrainError> + Sync + 'a;
 
 /// A continuous stream's candidates.
 #[derive(Clone, Debug)]
@@ -193,6 +209,54 @@ pub fn choose(
         .collect())
 }
 
+/// Sets the level of each stream marked in `which`, one at a time in order with the others at
+/// `at`, to the one with the largest `criterion`; ties keep the current level, then go to fewer
+/// states. Returns, per stream, the curve it was set from (`None` for the others and for a
+/// stream with one level).
+pub fn refine(
+    base: &DiscreteData,
+    streams: &[StreamLevels],
+    at: &mut [usize],
+    which: &[bool],
+    criterion: &Criterion<'_>,
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<Option<Vec<TargetPoint>>>, TrainError> {
+    let mut curves = vec![None; streams.len()];
+    for s in 0..streams.len() {
+        if !which[s] || streams[s].levels.len() < 2 {
+            continue;
+        }
+        let values: Vec<f64> = (0..streams[s].levels.len())
+            .into_par_iter()
+            .map(|c| {
+                if cancelled() {
+                    return Err(TrainError::Cancelled);
+                }
+                let mut choice = at.to_vec();
+                choice[s] = c;
+                criterion(&with_levels(base, streams, &choice))
+            })
+            .collect::<Result<_, _>>()?;
+        let top = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let tied = |c: usize| values[c] >= top - 1e-9 * top.abs().max(1.0);
+        if !tied(at[s]) {
+            at[s] = (0..values.len()).find(|&c| tied(c)).expect("a candidate");
+        }
+        curves[s] = Some(
+            streams[s]
+                .levels
+                .iter()
+                .zip(values)
+                .map(|(l, log_likelihood)| TargetPoint {
+                    k: l.k,
+                    log_likelihood,
+                })
+                .collect(),
+        );
+    }
+    Ok(curves)
+}
+
 /// The column versions of the network's data with each stream at its chosen level: a
 /// stream's level index (a discrete stream's column never changes: 0).
 fn versions(vars: usize, streams: &[StreamLevels], choice: &[usize]) -> Vec<u32> {
@@ -302,5 +366,81 @@ mod tests {
         let emission = n as f64 * 2f64.ln() - 0.5 * ln_n * 2.0;
         let network = -(n as f64) * 2f64.ln() - 0.5 * ln_n * 3.0;
         assert!((j[1] - (network + emission)).abs() < 1e-9, "{}", j[1]);
+    }
+
+    fn level(k: usize, hard: Vec<u32>) -> Level {
+        Level {
+            k,
+            hard,
+            emission: 0.0,
+            mean_max_weight: 1.0,
+        }
+    }
+
+    /// The target `c` is stream x's cluster (x's two states; its four states split each
+    /// cluster in two). Refining x from one state by the held-out ln p(c | x, z) takes the two
+    /// states: one tells nothing, four tell the same at twice the parameters. A stream whose
+    /// levels all give the same columns (z) is a tie and keeps its level, and a stream that is
+    /// not marked (y) is left alone.
+    #[test]
+    fn refine_takes_the_states_that_tell_the_target_and_keeps_ties() {
+        let n = 500;
+        let c: Vec<u32> = (0..n).map(|i| (i % 2) as u32).collect();
+        let var = |name: &str, k: usize| Variable {
+            name: name.into(),
+            states: merged_state_names(k),
+        };
+        let base = DiscreteData {
+            vars: vec![var("x", 1), var("y", 1), var("z", 1), var("c", 2)],
+            columns: vec![vec![0; n], vec![0; n], vec![0; n], c.clone()],
+            weights: None,
+            soft: vec![None; 4],
+        };
+        let fours: Vec<u32> = (0..n).map(|i| (i % 4) as u32).collect();
+        let streams = [
+            StreamLevels {
+                var: 0,
+                levels: vec![level(1, vec![0; n]), level(2, c.clone()), level(4, fours)],
+                start: 0,
+            },
+            StreamLevels {
+                var: 1,
+                levels: vec![level(1, vec![0; n]), level(2, c.clone())],
+                start: 0,
+            },
+            StreamLevels {
+                var: 2,
+                levels: vec![level(2, vec![0; n]), level(3, vec![0; n])],
+                start: 1,
+            },
+        ];
+        let config = super::super::config::PipelineConfig::default();
+        let criterion = |d: &DiscreteData| {
+            super::super::train::held_out_conditional(&config, d, Score::Bic, 3, &[0, 1, 2])
+        };
+        let mut at = vec![0, 0, 1];
+        let curves = refine(
+            &base,
+            &streams,
+            &mut at,
+            &[true, false, true],
+            &criterion,
+            &|| false,
+        )
+        .unwrap();
+        assert_eq!(at, vec![1, 0, 1]);
+        assert!(curves[1].is_none());
+        let x = curves[0].as_ref().unwrap();
+        assert_eq!(x.iter().map(|p| p.k).collect::<Vec<_>>(), vec![1, 2, 4]);
+        let x: Vec<f64> = x.iter().map(|p| p.log_likelihood).collect();
+        // Each point is the criterion on the data at that level, the others at their choice.
+        let at_four = with_levels(&base, &streams, &[2, 0, 1]);
+        assert_eq!(x[2], criterion(&at_four).unwrap());
+        assert!(x[1] > x[2] && x[2] > x[0], "{x:?}");
+        // One state tells nothing: the fold's rows at the prior's 1/2 for c, near enough.
+        let fold = n.div_ceil(5) as f64;
+        assert!((x[0] / fold + 2f64.ln()).abs() < 0.01, "{}", x[0]);
+        let z = curves[2].as_ref().unwrap();
+        assert_eq!(z[0].log_likelihood, z[1].log_likelihood);
     }
 }

@@ -5,9 +5,10 @@ use super::config::{
     EvidenceMode, PipelineConfig, ScoreName, SearchName, StateRule, StreamOptions,
 };
 use super::model::{
-    AutoMCurve, AutoMPoint, MergedStates, Pipeline, PipelineModel, SeparationStats, StreamModel,
+    AutoMCurve, AutoMPoint, MergedStates, Pipeline, PipelineModel, SeparationStats, StatesCurve,
+    StreamModel, TargetCurve,
 };
-use super::states::{Level, StreamLevels, choose, merged_state_names};
+use super::states::{Level, StreamLevels, choose, merged_state_names, refine};
 use crate::bn::estimate::{
     Estimator, Rows, fit_parameters_em, fit_parameters_with, log_likelihood,
 };
@@ -299,6 +300,7 @@ impl<'a> Session<'a> {
                 .unwrap_or(config.states.count)
                 .clamp(1, gplvm.params.m()),
             curve: None,
+            target_curve: None,
         });
         self.cancelled()?;
         Ok(StreamModel {
@@ -392,6 +394,10 @@ impl<'a> Session<'a> {
         let specs = &data.manifest.streams;
         let automatic = config.states.rule == StateRule::Merged && config.states.automatic;
         let weighable = automatic && config.bn.score == ScoreName::Auto;
+        let refine = config
+            .evaluate
+            .question(specs)
+            .filter(|_| automatic && config.states.refine);
         let question = config.evaluate.question(specs).filter(|_| weighable);
         let pipelines = match keep.filter(|_| weighable) {
             Some(p) => vec![p],
@@ -409,7 +415,7 @@ impl<'a> Session<'a> {
                     Pipeline::Tables => self.states_score(),
                     Pipeline::Trees => Score::BicTree,
                 };
-                self.choose_states(&mut ms, j)?;
+                self.choose_states(&mut ms, j, refine.as_ref())?;
             }
             let discrete = discretise(data, &self.rows, &ms, config.bn.evidence);
             let score = match (pipeline, config.bn.score) {
@@ -478,7 +484,12 @@ impl<'a> Session<'a> {
             } else {
                 ""
             },
-        ) + &weighed;
+        ) + &refine.map_or(String::new(), |(target, _)| {
+            format!(
+                "; evidence streams' states by held-out ln p({} | evidence)",
+                specs[target].name
+            )
+        }) + &weighed;
         let mut model = PipelineModel::new(
             config.clone(),
             specs.clone(),
@@ -495,11 +506,14 @@ impl<'a> Session<'a> {
     }
 
     /// Sets each merged stream's number of states by the joint criterion of
-    /// [`super::states`] over `states.candidates` (a stream whose K is fixed keeps it).
+    /// [`super::states`] over `states.candidates` (a stream whose K is fixed keeps it), then,
+    /// given a question (target, evidence), each evidence stream's by the validation fold's
+    /// Σ ln p(target | evidence) ([`super::states::refine`]).
     fn choose_states(
         &self,
         models: &mut [Option<StreamModel>],
         score: Score,
+        question: Option<&(usize, Vec<usize>)>,
     ) -> Result<(), TrainError> {
         let config = self.config;
         let base = discretise(self.data, &self.rows, models, EvidenceMode::Hard);
@@ -549,14 +563,36 @@ impl<'a> Session<'a> {
                 .map(|(_, score, fresh)| (score, fresh))
         };
         let cancelled = || self.cancelled.load(Ordering::Relaxed);
-        let chosen = choose(&base, &streams, config.states.sweeps, &search, &cancelled)?;
-        for (st, (i, curve)) in streams.iter().zip(chosen) {
+        let (mut at, curves): (Vec<usize>, Vec<StatesCurve>) =
+            choose(&base, &streams, config.states.sweeps, &search, &cancelled)?
+                .into_iter()
+                .unzip();
+        let target_points = match question {
+            Some((target, evidence)) => {
+                let which: Vec<bool> = streams
+                    .iter()
+                    .map(|st| evidence.contains(&st.var))
+                    .collect();
+                let criterion =
+                    |d: &DiscreteData| held_out_conditional(config, d, score, *target, evidence);
+                refine(&base, &streams, &mut at, &which, &criterion, &cancelled)?
+            }
+            None => vec![None; streams.len()],
+        };
+        for (((st, i), curve), points) in streams.iter().zip(at).zip(curves).zip(target_points) {
             let merged = models[st.var]
                 .as_mut()
                 .and_then(|m| m.states.as_mut())
                 .expect("a merged stream");
             merged.k = st.levels[i].k;
             merged.curve = Some(curve);
+            merged.target_curve = points
+                .zip(question)
+                .map(|(points, (target, _))| TargetCurve {
+                    target: self.data.manifest.streams[*target].name.clone(),
+                    chosen: merged.k,
+                    points,
+                });
         }
         Ok(())
     }
