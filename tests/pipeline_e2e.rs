@@ -527,11 +527,17 @@ fn retraining_one_stream_keeps_the_others_and_relearns_the_network() {
             continue;
         }
         match (a, b) {
-            (Some(a), Some(b)) => assert!(
-                a.gplvm.params.x_mean == b.gplvm.params.x_mean
-                    && a.gplvm.params.z == b.gplvm.params.z,
-                "stream {k} changed"
-            ),
+            (Some(a), Some(b)) => {
+                assert!(
+                    a.gplvm.params.x_mean == b.gplvm.params.x_mean
+                        && a.gplvm.params.z == b.gplvm.params.z,
+                    "stream {k} changed"
+                );
+                // A stream the retrain leaves alone keeps its states and their curves.
+                if k != u {
+                    assert_eq!(a.states, b.states, "stream {k}'s states changed");
+                }
+            }
             (None, None) => {}
             _ => panic!("stream {k} changed kind"),
         }

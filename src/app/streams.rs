@@ -201,8 +201,8 @@ pub fn ui(
         curve_plot(
             ui,
             &format!(
-                "then K: {} (held-out ln p({} | evidence) against K)",
-                curve.chosen, curve.target
+                "K for {}: {} (held-out ln p({0} | evidence) against K)",
+                curve.target, curve.chosen
             ),
             points,
             (curve.chosen, m.k()),

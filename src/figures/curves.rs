@@ -1,6 +1,7 @@
 //! Training curves: each stream's bound per data point over the optimiser's iterations, and
 //! the curve each stream's number of states was chosen from — the criterion J against K,
-//! shown as J − max J so every stream's curve peaks at 0 — or, for runs with automatic M, the
+//! shown as J − max J so every stream's curve peaks at 0, with a ring at the K the network
+//! uses (an evidence stream's may be the question's, `states.refine`) — or, for runs with automatic M, the
 //! states used against M (the diagonal: every inducing point used).
 
 use super::plot::{Axes, CATEGORY, INK, PAPER, legend};
@@ -15,6 +16,9 @@ pub struct StreamCurves {
     /// The choice's curve: (candidate, value), and the candidate chosen.
     pub choice: Vec<(usize, f64)>,
     pub chosen: Option<usize>,
+    /// The candidate the model uses, when it may differ from the curve's choice (an evidence
+    /// stream's K after `states.refine`): a ring.
+    pub used: Option<usize>,
 }
 
 /// What the right panel shows.
@@ -100,6 +104,9 @@ pub fn paint(p: &Painter, rect: Rect, streams: &[StreamCurves], choice: Choice) 
         for (q, &(x, _)) in pts.iter().zip(&s.choice) {
             let r = if s.chosen == Some(x) { 5.0 } else { 2.5 };
             p.circle_filled(*q, r, colour(i));
+            if s.used == Some(x) {
+                p.circle_stroke(*q, 8.0, Stroke::new(1.5, colour(i)));
+            }
         }
         p.add(egui::Shape::line(pts, Stroke::new(1.2, colour(i))));
     }
@@ -112,7 +119,7 @@ pub fn paint(p: &Painter, rect: Rect, streams: &[StreamCurves], choice: Choice) 
         ),
         Choice::States => axes.draw(
             p,
-            "number of states: criterion J (chosen: large dot)",
+            "number of states: criterion J (J's choice: large dot; the network's K: ring)",
             "K (states)",
             "J − max J (nats)",
         ),

@@ -325,6 +325,7 @@ pub fn render(
                             trace: m.gplvm.trace_per_row(),
                             choice: curve,
                             chosen,
+                            used: (choice == curves::Choice::States).then(|| m.k()),
                         }
                     })
                 })

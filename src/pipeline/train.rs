@@ -138,8 +138,9 @@ pub fn train(
 }
 
 /// Retrains one continuous stream of a trained model with the stream's options in `config`
-/// (the other streams keep their GP-LVMs), then learns the network over all streams again —
-/// what the explorer's "retrain stream" does after M, Q or the prior changed.
+/// (the other streams keep their GP-LVMs and their states), chooses its number of states, then
+/// learns the network over all streams again — what the explorer's "retrain stream" does after
+/// M, Q or the prior changed.
 pub fn retrain_stream(
     data: &Dataset,
     config: &PipelineConfig,
@@ -171,7 +172,7 @@ pub fn retrain_stream(
     run.cancelled()?;
     let mut models = previous.models.clone();
     models[s] = Some(model);
-    run.network(models, Some(previous.pipeline))
+    run.network(models, Some((previous.pipeline, s)))
 }
 
 /// One training job: the data, the configuration, where events go and whether it was
@@ -383,12 +384,13 @@ impl<'a> Session<'a> {
     /// (states by J with BIC, then the score by held-out log-likelihood) and trees (states by
     /// J with BIC-tree, tree CPTs) — and the one whose network, learned without the validation
     /// fold, gives that fold's target the higher conditional log-likelihood given its evidence
-    /// is kept; without a question, tables. `keep` (a retrain of one stream) runs only the
-    /// previous model's pipeline, so that an edit in the explorer changes one thing.
+    /// is kept; without a question, tables. `retrain` (the previous model's pipeline and the
+    /// retrained stream) runs only that pipeline and chooses only that stream's K, the others
+    /// keeping their states, so that an edit in the explorer changes one thing.
     fn network(
         &self,
         models: Vec<Option<StreamModel>>,
-        keep: Option<Pipeline>,
+        retrain: Option<(Pipeline, usize)>,
     ) -> Result<PipelineModel, TrainError> {
         let (data, config) = (self.data, self.config);
         let specs = &data.manifest.streams;
@@ -399,7 +401,7 @@ impl<'a> Session<'a> {
             .question(specs)
             .filter(|_| automatic && config.states.refine);
         let question = config.evaluate.question(specs).filter(|_| weighable);
-        let pipelines = match keep.filter(|_| weighable) {
+        let pipelines = match retrain.map(|r| r.0).filter(|_| weighable) {
             Some(p) => vec![p],
             None if question.is_some() => vec![Pipeline::Tables, Pipeline::Trees],
             None => vec![Pipeline::Tables],
@@ -415,7 +417,7 @@ impl<'a> Session<'a> {
                     Pipeline::Tables => self.states_score(),
                     Pipeline::Trees => Score::BicTree,
                 };
-                self.choose_states(&mut ms, j, refine.as_ref())?;
+                self.choose_states(&mut ms, j, refine.as_ref(), retrain.map(|r| r.1))?;
             }
             let discrete = discretise(data, &self.rows, &ms, config.bn.evidence);
             let score = match (pipeline, config.bn.score) {
@@ -508,12 +510,15 @@ impl<'a> Session<'a> {
     /// Sets each merged stream's number of states by the joint criterion of
     /// [`super::states`] over `states.candidates` (a stream whose K is fixed keeps it), then,
     /// given a question (target, evidence), each evidence stream's by the validation fold's
-    /// Σ ln p(target | evidence) ([`super::states::refine`]).
+    /// Σ ln p(target | evidence) ([`super::states::refine`]). With `only` (a retrain), only
+    /// that stream's K is chosen; the others keep theirs and the curves they were chosen from,
+    /// or take the K the configuration fixes.
     fn choose_states(
         &self,
         models: &mut [Option<StreamModel>],
         score: Score,
         question: Option<&(usize, Vec<usize>)>,
+        only: Option<usize>,
     ) -> Result<(), TrainError> {
         let config = self.config;
         let base = discretise(self.data, &self.rows, models, EvidenceMode::Hard);
@@ -528,10 +533,12 @@ impl<'a> Session<'a> {
                     .mixture
                     .responsibilities(p.x_mean.as_ref(), p.x_var.as_ref());
                 let name = &self.data.manifest.streams[s].name;
-                // A fixed K is the stream's only candidate; otherwise the candidates and the
-                // stream's current K, where the choice starts.
+                // A fixed K is the stream's only candidate, and so is the current K of a stream
+                // a retrain leaves alone; otherwise the candidates and the stream's current K,
+                // where the choice starts.
                 let (mut ks, from) = match config.states_fixed(name) {
                     Some(k) => (vec![], k.clamp(1, p.m())),
+                    None if only.is_some_and(|o| o != s) => (vec![], merged.k),
                     None => (
                         config
                             .states
@@ -580,6 +587,10 @@ impl<'a> Session<'a> {
             None => vec![None; streams.len()],
         };
         for (((st, i), curve), points) in streams.iter().zip(at).zip(curves).zip(target_points) {
+            let name = &self.data.manifest.streams[st.var].name;
+            if only.is_some_and(|o| o != st.var) && config.states_fixed(name).is_none() {
+                continue;
+            }
             let merged = models[st.var]
                 .as_mut()
                 .and_then(|m| m.states.as_mut())
