@@ -1,8 +1,8 @@
 //! Training curves: each stream's bound per data point over the optimiser's iterations, and
 //! the curve each stream's number of states was chosen from — the criterion J against K,
 //! shown as J − max J so every stream's curve peaks at 0, with a ring at the K the network
-//! uses (an evidence stream's may be the question's, `states.refine`) — or, for runs with automatic M, the
-//! states used against M (the diagonal: every inducing point used).
+//! uses (an evidence stream's may be the question's, `states.refine`) — or, for runs with
+//! automatic M, the states used against M (the diagonal: every inducing point used).
 
 use super::plot::{Axes, CATEGORY, INK, PAPER, legend};
 use egui::{Color32, Painter, Rect, Stroke, pos2};

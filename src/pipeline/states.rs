@@ -24,8 +24,9 @@
 //! Goldszmidt (1996, *Discretizing continuous attributes while learning Bayesian networks*),
 //! with the latent mixture as the continuous part. J is maximised one stream at a time (every
 //! candidate K of a stream with the others fixed, a full structure search for each), starting
-//! from each stream's current K (`states.count` in a new training; a retrain starts from the
-//! previous choice), for `states.sweeps` rounds or until no stream changes. The searches share
+//! from each stream's current K (`states.count`), for `states.sweeps` rounds or until no
+//! stream changes; a retrain chooses the retrained stream's K alone, the others fixed at
+//! theirs. The searches share
 //! their family scores (`bn::search::FamilyMemo`, a column's version being its stream's level):
 //! a candidate of one stream rescores only the families that hold that stream.
 //!
