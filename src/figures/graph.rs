@@ -294,7 +294,7 @@ pub fn paint(p: &Painter, rect: Rect, view: &GraphView) {
         let tip = 10.0f32.min(len * 0.5);
         let dir = v / len;
         let stroke = Stroke::new(width, mix(INK, PAPER, 0.2));
-        let mut line = path.clone();
+        let mut line = path;
         *line.last_mut().expect("two points") = to - dir * tip * 0.6;
         p.add(egui::Shape::line(line, stroke));
         let normal = vec2(-dir.y, dir.x);

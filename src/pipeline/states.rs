@@ -26,9 +26,9 @@
 //! candidate K of a stream with the others fixed, a full structure search for each), starting
 //! from each stream's current K (`states.count`), for `states.sweeps` rounds or until no
 //! stream changes; a retrain chooses the retrained stream's K alone, the others fixed at
-//! theirs. The searches share
-//! their family scores (`bn::search::FamilyMemo`, a column's version being its stream's level):
-//! a candidate of one stream rescores only the families that hold that stream.
+//! theirs. The searches share their family scores (`bn::search::FamilyMemo`, a column's
+//! version being its stream's level): a candidate of one stream rescores only the families that
+//! hold that stream.
 //!
 //! J describes all the data; it does not know which questions the network will be asked. A
 //! stream whose states tell the target little per parameter (the hand's orientation telling a

@@ -17,7 +17,7 @@ use crate::bn::inference::Engine;
 use crate::bn::jtree::Evidence;
 use crate::bn::score::Score;
 use crate::bn::search::{FamilyMemo, SearchOptions, Shared, hill_climb_shared};
-use crate::bn::{DiscreteData, Variable};
+use crate::bn::{DiscreteData, Network, Variable};
 use crate::dataset::{Dataset, StreamKind, StreamValues};
 use crate::gplvm::model::TrainOptions;
 use crate::gplvm::{GplvmModel, Params, Progress, SeparationPrior};
@@ -396,11 +396,9 @@ impl<'a> Session<'a> {
         let specs = &data.manifest.streams;
         let automatic = config.states.rule == StateRule::Merged && config.states.automatic;
         let weighable = automatic && config.bn.score == ScoreName::Auto;
-        let refine = config
-            .evaluate
-            .question(specs)
-            .filter(|_| automatic && config.states.refine);
-        let question = config.evaluate.question(specs).filter(|_| weighable);
+        let asked = config.evaluate.question(specs);
+        let refine = asked.clone().filter(|_| automatic && config.states.refine);
+        let question = asked.filter(|_| weighable);
         let pipelines = match retrain.map(|r| r.0).filter(|_| weighable) {
             Some(p) => vec![p],
             None if question.is_some() => vec![Pipeline::Tables, Pipeline::Trees],
@@ -699,15 +697,34 @@ pub fn held_out_log_likelihoods(
     candidates: &[Score],
 ) -> Result<Vec<f64>, TrainError> {
     let (fold, validation) = validation_fold(config, data);
-    let est = Estimator::Bdeu(config.bn.parameter_ess);
     candidates
         .par_iter()
         .map(|&score| {
-            let (parents, _) = learn_structure(config, &fold, score)?;
-            let net = fit_parameters_with(&fold, &parents, est, Rows::of(score), "fold");
-            Ok(log_likelihood(&net, data, &validation))
+            Ok(log_likelihood(
+                &fold_network(config, &fold, score)?,
+                data,
+                &validation,
+            ))
         })
         .collect()
+}
+
+/// The network `score` learns from the training rows outside the validation fold (`fold`, as
+/// [`validation_fold`] weights them), its CPTs estimated as the model's.
+fn fold_network(
+    config: &PipelineConfig,
+    fold: &DiscreteData,
+    score: Score,
+) -> Result<Network, TrainError> {
+    let (parents, _) = learn_structure(config, fold, score)?;
+    let est = Estimator::Bdeu(config.bn.parameter_ess);
+    Ok(fit_parameters_with(
+        fold,
+        &parents,
+        est,
+        Rows::of(score),
+        "fold",
+    ))
 }
 
 /// The log-likelihood of the validation fold's `target` given its `evidence` (hard states):
@@ -721,9 +738,7 @@ pub fn held_out_conditional(
     evidence: &[usize],
 ) -> Result<f64, TrainError> {
     let (fold, validation) = validation_fold(config, data);
-    let (parents, _) = learn_structure(config, &fold, score)?;
-    let est = Estimator::Bdeu(config.bn.parameter_ess);
-    let net = fit_parameters_with(&fold, &parents, est, Rows::of(score), "fold");
+    let net = fold_network(config, &fold, score)?;
     let engine = Engine::new(&net);
     let lls: Vec<f64> = validation
         .par_iter()
@@ -847,12 +862,13 @@ mod tests {
     use super::*;
     use crate::bn::Variable;
 
-    /// The validation fold of `n` rows and the others, drawn as [`validation_fold`] draws them.
-    fn fold_rows(config: &PipelineConfig, n: usize) -> (Vec<usize>, Vec<usize>) {
-        let mut order: Vec<usize> = (0..n).collect();
-        order.shuffle(&mut StdRng::seed_from_u64(config.seed ^ 0x4845_4c44));
-        let held: Vec<usize> = order.iter().copied().step_by(5).collect();
-        let rest = (0..n).filter(|i| !held.contains(i)).collect();
+    /// The validation fold of `data` and the other rows, as [`validation_fold`] draws them;
+    /// the fold's rows are the ones it weights 0.
+    fn fold_rows(config: &PipelineConfig, data: &DiscreteData) -> (Vec<usize>, Vec<usize>) {
+        let (fold, held) = validation_fold(config, data);
+        let weights = fold.weights.expect("the fold's weights");
+        let rest = (0..data.n_rows()).filter(|&i| weights[i] > 0.0).collect();
+        assert!(held.iter().all(|&i| weights[i] == 0.0));
         (held, rest)
     }
 
@@ -881,7 +897,7 @@ mod tests {
         config.bn.parameter_ess = 2.0;
         let got =
             held_out_log_likelihoods(&config, &data, &[Score::Bic, Score::Bdeu(1.0)]).unwrap();
-        let (held, rest) = fold_rows(&config, n);
+        let (held, rest) = fold_rows(&config, &data);
         let want: f64 = held
             .iter()
             .map(|&row| {
@@ -938,7 +954,7 @@ mod tests {
         };
         let config = PipelineConfig::default();
         let got = held_out_conditional(&config, &data, Score::Bic, 0, &[1]).unwrap();
-        let (held, rest) = fold_rows(&config, n);
+        let (held, rest) = fold_rows(&config, &data);
         // BDeu posterior mean with ess 1 over q = 2 rows of r = 2: (n_jk + 1/4) / (n_j + 1/2)
         // (the edge's direction does not matter: p(a | b) comes out of the joint either way).
         let want: f64 = held
