@@ -6,6 +6,7 @@ use crate::bn::Network;
 use crate::bn::estimate::Rows;
 use crate::bn::inference::Engine;
 use crate::bn::jtree::{Evidence, InferenceError};
+use crate::bn::score::Score;
 use crate::dataset::{StreamKind, StreamSpec};
 use crate::gplvm::{Assignment, GplvmModel, Posterior};
 use crate::linalg::CholeskyError;
@@ -252,6 +253,16 @@ pub enum Pipeline {
     Trees,
 }
 
+/// The network a run learned over the streams' states, and how it learned it.
+pub(crate) struct LearnedNetwork {
+    pub network: Network,
+    /// How the structure was found ([`PipelineModel::search`]).
+    pub search: String,
+    /// The score it was learned with; its CPT rows are tied as [`Rows::of`] it.
+    pub score: Score,
+    pub pipeline: Pipeline,
+}
+
 /// A trained pipeline.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PipelineModel {
@@ -289,9 +300,7 @@ impl PipelineModel {
         config: PipelineConfig,
         streams: Vec<StreamSpec>,
         models: Vec<Option<StreamModel>>,
-        network: Network,
-        search: String,
-        rows: Rows,
+        learned: LearnedNetwork,
         train_rows: usize,
     ) -> Result<Self, String> {
         let mut m = PipelineModel {
@@ -300,11 +309,11 @@ impl PipelineModel {
             config,
             streams,
             models,
-            network,
-            search,
-            score: String::new(),
-            pipeline: Pipeline::default(),
-            rows,
+            network: learned.network,
+            search: learned.search,
+            score: learned.score.to_string(),
+            pipeline: learned.pipeline,
+            rows: Rows::of(learned.score),
             train_rows,
             checksum: String::new(),
             runtime: None,

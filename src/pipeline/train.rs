@@ -5,8 +5,8 @@ use super::config::{
     EvidenceMode, PipelineConfig, ScoreName, SearchName, StateRule, StreamOptions,
 };
 use super::model::{
-    AutoMCurve, AutoMPoint, MergedStates, Pipeline, PipelineModel, SeparationStats, StatesCurve,
-    StreamModel, TargetCurve,
+    AutoMCurve, AutoMPoint, LearnedNetwork, MergedStates, Pipeline, PipelineModel, SeparationStats,
+    StatesCurve, StreamModel, TargetCurve,
 };
 use super::states::{Level, StreamLevels, choose, merged_state_names, refine};
 use crate::bn::estimate::{
@@ -418,17 +418,25 @@ impl<'a> Session<'a> {
                 self.choose_states(&mut ms, j, refine.as_ref(), retrain.map(|r| r.1))?;
             }
             let discrete = discretise(data, &self.rows, &ms, config.bn.evidence);
-            let score = match (pipeline, config.bn.score) {
-                (Pipeline::Trees, _) | (_, ScoreName::BicTree) => Score::BicTree,
+            // The tables' score by the validation fold's log-likelihood; its fold network is
+            // kept for the weighing of the pipelines below.
+            let (score, fold_net) = match (pipeline, config.bn.score) {
+                (Pipeline::Trees, _) | (_, ScoreName::BicTree) => (Score::BicTree, None),
                 (Pipeline::Tables, ScoreName::Auto) => {
+                    let held = HeldOut::new(config, &discrete);
                     let candidates = score_candidates();
-                    let ll = held_out_log_likelihoods(config, &discrete, &candidates)?;
-                    candidates[argmax(&ll)]
+                    let mut nets = candidates
+                        .par_iter()
+                        .map(|&score| held.network(config, score))
+                        .collect::<Result<Vec<_>, _>>()?;
+                    let ll: Vec<f64> = nets.iter().map(|n| held.log_likelihood(n)).collect();
+                    let best = argmax(&ll);
+                    (candidates[best], Some(nets.swap_remove(best)))
                 }
-                (_, ScoreName::Bic) => Score::Bic,
-                (_, ScoreName::Bdeu) => Score::Bdeu(config.bn.ess),
+                (_, ScoreName::Bic) => (Score::Bic, None),
+                (_, ScoreName::Bdeu) => (Score::Bdeu(config.bn.ess), None),
             };
-            runs.push((pipeline, ms, discrete, score));
+            runs.push((pipeline, ms, discrete, score, fold_net));
         }
         if !self.check((self.events)(Event::Stage("network"))) {
             return Err(TrainError::Cancelled);
@@ -438,8 +446,14 @@ impl<'a> Session<'a> {
             (Some((target, evidence)), 2) => {
                 let ll: Vec<f64> = runs
                     .iter()
-                    .map(|(_, _, d, score)| {
-                        held_out_conditional(config, d, *score, *target, evidence)
+                    .map(|(_, _, d, score, fold_net)| {
+                        let held = HeldOut::new(config, d);
+                        match fold_net {
+                            Some(net) => held.conditional(net, *target, evidence),
+                            None => {
+                                held.conditional(&held.network(config, *score)?, *target, evidence)
+                            }
+                        }
                     })
                     .collect::<Result<_, _>>()?;
                 weighed = format!(
@@ -451,7 +465,7 @@ impl<'a> Session<'a> {
             }
             _ => 0,
         };
-        let (pipeline, models, discrete, score) = runs.swap_remove(chosen);
+        let (pipeline, models, discrete, score, _) = runs.swap_remove(chosen);
         let soft_used = discrete.soft.iter().any(Option::is_some);
         let (parents, _) = learn_structure(config, &discrete, score)?;
         let est = Estimator::Bdeu(config.bn.parameter_ess);
@@ -490,19 +504,19 @@ impl<'a> Session<'a> {
                 specs[target].name
             )
         }) + &weighed;
-        let mut model = PipelineModel::new(
+        PipelineModel::new(
             config.clone(),
             specs.clone(),
             models,
-            network,
-            search,
-            rows,
+            LearnedNetwork {
+                network,
+                search,
+                score,
+                pipeline,
+            },
             self.rows.len(),
         )
-        .map_err(TrainError::Parameters)?;
-        model.score = score.to_string();
-        model.pipeline = pipeline;
-        Ok(model)
+        .map_err(TrainError::Parameters)
     }
 
     /// Sets each merged stream's number of states by the joint criterion of
@@ -672,64 +686,81 @@ pub fn score_candidates() -> Vec<Score> {
         .collect()
 }
 
-/// The training rows without the validation fold (its rows weighted 0), and the fold: every
-/// fifth row in an order drawn from the run's seed.
-fn validation_fold(config: &PipelineConfig, data: &DiscreteData) -> (DiscreteData, Vec<usize>) {
-    let n = data.n_rows();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.shuffle(&mut StdRng::seed_from_u64(config.seed ^ 0x4845_4c44));
-    let validation: Vec<usize> = order.iter().copied().step_by(5).collect();
-    let mut weight = data.weights.clone().unwrap_or_else(|| vec![1.0; n]);
-    validation.iter().for_each(|&r| weight[r] = 0.0);
-    let fold = DiscreteData {
-        weights: Some(weight),
-        ..data.clone()
-    };
-    (fold, validation)
+/// A validation fold of the training rows — every fifth row in an order drawn from the run's
+/// seed — and the other rows it is predicted from: the held-out checks by which the run
+/// chooses its score, the numbers of states for the question and the pipeline.
+struct HeldOut<'a> {
+    data: &'a DiscreteData,
+    /// `data` with the validation rows weighted 0.
+    others: DiscreteData,
+    validation: Vec<usize>,
 }
 
-/// Per candidate score, the log-likelihood of a validation fold — every fifth training row in
-/// an order drawn from the run's seed — under the structure that score learns from the other
-/// rows, with CPTs estimated as the model's.
-pub fn held_out_log_likelihoods(
-    config: &PipelineConfig,
-    data: &DiscreteData,
-    candidates: &[Score],
-) -> Result<Vec<f64>, TrainError> {
-    let (fold, validation) = validation_fold(config, data);
-    candidates
-        .par_iter()
-        .map(|&score| {
-            Ok(log_likelihood(
-                &fold_network(config, &fold, score)?,
-                data,
-                &validation,
-            ))
-        })
-        .collect()
+impl<'a> HeldOut<'a> {
+    fn new(config: &PipelineConfig, data: &'a DiscreteData) -> Self {
+        let n = data.n_rows();
+        let mut order: Vec<usize> = (0..n).collect();
+        order.shuffle(&mut StdRng::seed_from_u64(config.seed ^ 0x4845_4c44));
+        let validation: Vec<usize> = order.iter().copied().step_by(5).collect();
+        let mut weight = data.weights.clone().unwrap_or_else(|| vec![1.0; n]);
+        validation.iter().for_each(|&r| weight[r] = 0.0);
+        let others = DiscreteData {
+            weights: Some(weight),
+            ..data.clone()
+        };
+        HeldOut {
+            data,
+            others,
+            validation,
+        }
+    }
+
+    /// The network `score` learns from the other rows, its CPTs estimated as the model's.
+    fn network(&self, config: &PipelineConfig, score: Score) -> Result<Network, TrainError> {
+        let (parents, _) = learn_structure(config, &self.others, score)?;
+        let est = Estimator::Bdeu(config.bn.parameter_ess);
+        Ok(fit_parameters_with(
+            &self.others,
+            &parents,
+            est,
+            Rows::of(score),
+            "fold",
+        ))
+    }
+
+    /// The validation rows' log-likelihood under `net`.
+    fn log_likelihood(&self, net: &Network) -> f64 {
+        log_likelihood(net, self.data, &self.validation)
+    }
+
+    /// Σ ln p(target | evidence) over the validation rows under `net` (hard states).
+    fn conditional(
+        &self,
+        net: &Network,
+        target: usize,
+        evidence: &[usize],
+    ) -> Result<f64, TrainError> {
+        let (data, engine) = (self.data, Engine::new(net));
+        let lls: Vec<f64> = self
+            .validation
+            .par_iter()
+            .map(|&r| {
+                let e: Vec<(usize, Evidence)> = evidence
+                    .iter()
+                    .map(|&s| (s, Evidence::Hard(data.columns[s][r] as usize)))
+                    .collect();
+                let p = engine
+                    .posterior(&e, target)
+                    .map_err(|e| TrainError::Search(e.to_string()))?;
+                Ok(p[data.columns[target][r] as usize].ln())
+            })
+            .collect::<Result<_, TrainError>>()?;
+        Ok(lls.iter().sum())
+    }
 }
 
-/// The network `score` learns from the training rows outside the validation fold (`fold`, as
-/// [`validation_fold`] weights them), its CPTs estimated as the model's.
-fn fold_network(
-    config: &PipelineConfig,
-    fold: &DiscreteData,
-    score: Score,
-) -> Result<Network, TrainError> {
-    let (parents, _) = learn_structure(config, fold, score)?;
-    let est = Estimator::Bdeu(config.bn.parameter_ess);
-    Ok(fit_parameters_with(
-        fold,
-        &parents,
-        est,
-        Rows::of(score),
-        "fold",
-    ))
-}
-
-/// The log-likelihood of the validation fold's `target` given its `evidence` (hard states):
-/// Σ ln p(target | evidence) under the network `score` learns from the other rows, its CPTs
-/// estimated as the model's — the fold and the rows of [`held_out_log_likelihoods`].
+/// The validation fold's Σ ln p(target | evidence) under the network `score` learns from the
+/// other rows ([`HeldOut`]).
 pub fn held_out_conditional(
     config: &PipelineConfig,
     data: &DiscreteData,
@@ -737,23 +768,8 @@ pub fn held_out_conditional(
     target: usize,
     evidence: &[usize],
 ) -> Result<f64, TrainError> {
-    let (fold, validation) = validation_fold(config, data);
-    let net = fold_network(config, &fold, score)?;
-    let engine = Engine::new(&net);
-    let lls: Vec<f64> = validation
-        .par_iter()
-        .map(|&r| {
-            let e: Vec<(usize, Evidence)> = evidence
-                .iter()
-                .map(|&s| (s, Evidence::Hard(data.columns[s][r] as usize)))
-                .collect();
-            let p = engine
-                .posterior(&e, target)
-                .map_err(|e| TrainError::Search(e.to_string()))?;
-            Ok(p[data.columns[target][r] as usize].ln())
-        })
-        .collect::<Result<_, TrainError>>()?;
-    Ok(lls.iter().sum())
+    let held = HeldOut::new(config, data);
+    held.conditional(&held.network(config, score)?, target, evidence)
 }
 
 /// Index of the largest value (the first of ties).
@@ -862,14 +878,16 @@ mod tests {
     use super::*;
     use crate::bn::Variable;
 
-    /// The validation fold of `data` and the other rows, as [`validation_fold`] draws them;
-    /// the fold's rows are the ones it weights 0.
+    /// The validation fold of `data` and the other rows, as [`HeldOut`] draws them; the
+    /// fold's rows are the ones it weights 0.
     fn fold_rows(config: &PipelineConfig, data: &DiscreteData) -> (Vec<usize>, Vec<usize>) {
-        let (fold, held) = validation_fold(config, data);
-        let weights = fold.weights.expect("the fold's weights");
+        let HeldOut {
+            others, validation, ..
+        } = HeldOut::new(config, data);
+        let weights = others.weights.expect("the fold's weights");
         let rest = (0..data.n_rows()).filter(|&i| weights[i] > 0.0).collect();
-        assert!(held.iter().all(|&i| weights[i] == 0.0));
-        (held, rest)
+        assert!(validation.iter().all(|&i| weights[i] == 0.0));
+        (validation, rest)
     }
 
     /// With no parents allowed every candidate learns the empty graph, so the held-out
@@ -895,8 +913,11 @@ mod tests {
         let mut config = PipelineConfig::default();
         config.bn.max_parents = 0;
         config.bn.parameter_ess = 2.0;
-        let got =
-            held_out_log_likelihoods(&config, &data, &[Score::Bic, Score::Bdeu(1.0)]).unwrap();
+        let held = HeldOut::new(&config, &data);
+        let got: Vec<f64> = [Score::Bic, Score::Bdeu(1.0)]
+            .iter()
+            .map(|&score| held.log_likelihood(&held.network(&config, score).unwrap()))
+            .collect();
         let (held, rest) = fold_rows(&config, &data);
         let want: f64 = held
             .iter()
