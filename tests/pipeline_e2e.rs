@@ -142,6 +142,32 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
         assert_eq!(c.counts.iter().flatten().sum::<usize>(), total);
         assert!(c.mean_log_likelihood.unwrap() < 0.0);
     }
+    // The network on its own training rows: each row's evidence streams at the states the
+    // model gave them (continuous ones from their fitted q(x)), its argmax against the label.
+    let train_rows = data.train_rows();
+    let (target, evidence) = model.config.evaluate.question(&model.streams).unwrap();
+    let train_states: Vec<Vec<usize>> = (0..model.streams.len())
+        .map(|s| match (&data.values[s], &model.models[s]) {
+            (latentbn::dataset::StreamValues::Discrete(v), _) => {
+                train_rows.iter().map(|&r| v[r] as usize).collect()
+            }
+            (_, Some(m)) => m.assign_training().hard,
+            (_, None) => unreachable!(),
+        })
+        .collect();
+    let mut in_sample = vec![vec![0usize; c.classes.len()]; c.classes.len()];
+    for i in 0..train_rows.len() {
+        let e: Vec<(usize, Evidence)> = evidence
+            .iter()
+            .map(|&s| (s, Evidence::Hard(train_states[s][i])))
+            .collect();
+        let p = model.posterior(&e, target).unwrap();
+        let best = (0..p.len()).fold(0, |b, k| if p[k] > p[b] { k } else { b });
+        in_sample[train_states[target][i]][best] += 1;
+    }
+    let training = c.training_rows.as_ref().unwrap();
+    assert_eq!(training.counts, in_sample);
+    assert!(training.mean_log_likelihood.unwrap() < 0.0);
     let ceiling = c.ceiling.as_ref().unwrap();
     assert_eq!(
         ceiling,
@@ -218,6 +244,7 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
         "ceiling_accuracy_per_task",
         "soft_evidence",
         "true_structure",
+        "training_rows",
         "variants",
         "affordance_shape_tv",
     ] {

@@ -86,6 +86,11 @@ pub struct Classification {
     /// The generator's true structure over the same states (CPTs fitted as the network's).
     #[serde(default)]
     pub true_structure: Option<Confusion>,
+    /// The learned network on its own training rows (their hard states): near the test rows'
+    /// figure, what limits Table I is the states and the families the network affords, not
+    /// overfitting; far above it, the network overfits.
+    #[serde(default)]
+    pub training_rows: Option<Confusion>,
     pub baseline: Confusion,
     pub baseline_name: String,
     /// The labeller's ceiling per class, when the data knows it.
@@ -368,6 +373,19 @@ fn classify(
     let true_structure = truth_net
         .map(|net| judge(&Engine::new(net), &hard))
         .transpose()?;
+    let training_rows = {
+        let in_sample: Vec<Vec<(usize, Evidence)>> = (0..train.n_rows())
+            .map(|r| {
+                evidence
+                    .iter()
+                    .map(|&s| (s, Evidence::Hard(train.columns[s][r] as usize)))
+                    .collect()
+            })
+            .collect();
+        let truth: Vec<usize> = train.columns[target].iter().map(|&k| k as usize).collect();
+        let p = posteriors(model.engine(), &in_sample, target)?;
+        Confusion::of_posteriors(&truth, &p, classes.len())
+    };
     let variants = variants(model, train)?
         .into_iter()
         .map(|(name, score, net)| {
@@ -401,6 +419,7 @@ fn classify(
         network,
         network_soft: Some(network_soft),
         true_structure,
+        training_rows: Some(training_rows),
         baseline: Confusion::of(&truth, &baseline, classes.len()),
         baseline_name: format!(
             "{}-nearest-neighbour vote on the raw evidence streams (continuous columns standardised on the training split, discrete streams one-hot)",

@@ -31,6 +31,7 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
         "mean_log_likelihood": c.and_then(|c| c.network.mean_log_likelihood),
         "soft_evidence": c.and_then(|c| c.network_soft.as_ref()).map(confusion_json),
         "true_structure": c.and_then(|c| c.true_structure.as_ref()).map(confusion_json),
+        "training_rows": c.and_then(|c| c.training_rows.as_ref()).map(confusion_json),
         "ceiling_accuracy_per_task": c.and_then(|c| c.ceiling.clone()),
         "variants": c.map(|c| c.variants.iter().map(|v| json!({
             "name": v.name, "score": v.score, "target_neighbours": v.target_neighbours,
@@ -165,15 +166,16 @@ fn where_lost(out: &mut String, c: &super::evaluate::Classification) {
     };
     let _ = writeln!(
         out,
-        "### Where the information goes\n\n| {} | network, hard evidence | network, soft evidence | true structure, same states | 5-NN | ceiling |\n|---|---|---|---|---|---|",
+        "### Where the information goes\n\nnetwork, training rows: the same network on the rows it was learned from (their hard states).\n\n| {} | network, hard evidence | network, soft evidence | network, training rows | true structure, same states | 5-NN | ceiling |\n|---|---|---|---|---|---|---|",
         c.target
     );
     for (i, name) in c.classes.iter().enumerate() {
         let _ = writeln!(
             out,
-            "| {name} | {} | {} | {} | {} | {} |",
+            "| {name} | {} | {} | {} | {} | {} | {} |",
             col(Some(&c.network), Some(i)),
             col(c.network_soft.as_ref(), Some(i)),
+            col(c.training_rows.as_ref(), Some(i)),
             col(c.true_structure.as_ref(), Some(i)),
             col(Some(&c.baseline), Some(i)),
             pct(c.ceiling.as_ref().map(|v| v[i])),
@@ -185,14 +187,16 @@ fn where_lost(out: &mut String, c: &super::evaluate::Classification) {
     };
     let _ = writeln!(
         out,
-        "| overall | {} | {} | {} | {} | |\n| mean ln p(true {}) | {} | {} | {} | | |\n",
+        "| overall | {} | {} | {} | {} | {} | |\n| mean ln p(true {}) | {} | {} | {} | {} | | |\n",
         col(Some(&c.network), None),
         col(c.network_soft.as_ref(), None),
+        col(c.training_rows.as_ref(), None),
         col(c.true_structure.as_ref(), None),
         col(Some(&c.baseline), None),
         c.target,
         ll(Some(&c.network)),
         ll(c.network_soft.as_ref()),
+        ll(c.training_rows.as_ref()),
         ll(c.true_structure.as_ref()),
     );
     if c.variants.is_empty() {
