@@ -302,24 +302,27 @@ fn bad_input_is_one_line_exit_2() {
     refused(&out, "bad.jsonl:2: unknown variable 'nope'");
 }
 
-/// `--score bic-tree`: the score `learn` reports is the written network's under `score`, and
-/// the written CPTs tie the rows of configurations that share a leaf — asia's `either` is
-/// "tub or lung", so its rows with tub = yes are one.
+/// `--score bic-tree` and `bdeu-tree`: the score `learn` reports is the written network's
+/// under `score`, and the written CPTs tie the rows of configurations that share a leaf —
+/// asia's `either` is "tub or lung", so its rows with tub = yes are one.
 #[test]
 fn learning_with_tree_cpts_ties_rows_and_reports_its_score() {
     let dir = scratch_dir("bn-tree");
-    let learned = dir.join("asia-tree.bif");
-    let v = asia_learn("bic-tree", &learned);
-    let rescored = asia_score("bic-tree", &learned);
-    assert!((rescored - v["score"].as_f64().unwrap()).abs() < 1e-9 * rescored.abs());
-    let net = latentbn::bn::bif::read_bif(&learned).unwrap();
-    net.validate().unwrap();
-    let tied = (0..net.vars.len()).any(|v| {
-        let r = net.vars[v].card();
-        let rows: Vec<&[f64]> = net.cpts[v].chunks(r).collect();
-        (1..rows.len()).any(|i| rows[..i].contains(&rows[i]))
-    });
-    assert!(tied, "no CPT with tied rows: {:?}", net.parents);
-    // Its trees pay for fewer parameters than its tables: its tree score is above its BIC.
-    assert!(rescored >= asia_score("bic", &learned));
+    for (tree, table) in [("bic-tree", "bic"), ("bdeu-tree", "bdeu")] {
+        let learned = dir.join(format!("asia-{tree}.bif"));
+        let v = asia_learn(tree, &learned);
+        let rescored = asia_score(tree, &learned);
+        assert!((rescored - v["score"].as_f64().unwrap()).abs() < 1e-9 * rescored.abs());
+        let net = latentbn::bn::bif::read_bif(&learned).unwrap();
+        net.validate().unwrap();
+        let tied = (0..net.vars.len()).any(|v| {
+            let r = net.vars[v].card();
+            let rows: Vec<&[f64]> = net.cpts[v].chunks(r).collect();
+            (1..rows.len()).any(|i| rows[..i].contains(&rows[i]))
+        });
+        assert!(tied, "{tree}: no CPT with tied rows: {:?}", net.parents);
+        // Its trees pay for fewer configurations than its tables: the tree score is above the
+        // table's.
+        assert!(rescored >= asia_score(table, &learned), "{tree}");
+    }
 }

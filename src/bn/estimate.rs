@@ -4,7 +4,7 @@
 use super::data::DiscreteData;
 use super::network::Network;
 use super::score::Score;
-use super::tree::{Tree, grow};
+use super::tree::{LeafScore, Tree, grow};
 use crate::bn::jtree::{Evidence, InferenceError, JunctionTree};
 
 /// How CPTs are estimated from counts.
@@ -18,7 +18,7 @@ pub enum Estimator {
 }
 
 /// How the rows of each family's CPT are tied.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Rows {
     /// One row per parent configuration.
@@ -27,6 +27,9 @@ pub enum Rows {
     /// One row per leaf of the family's BIC tree (`bn::tree`): the local structure that
     /// [`Score::BicTree`] learns, every configuration of a leaf estimated from the leaf's counts.
     Tree,
+    /// One row per leaf of the family's BDeu tree at this ess ([`Score::BdeuTree`]).
+    #[serde(rename = "bdeu-tree")]
+    BdeuTree(f64),
 }
 
 impl Rows {
@@ -34,7 +37,17 @@ impl Rows {
     pub fn of(score: Score) -> Self {
         match score {
             Score::BicTree => Rows::Tree,
+            Score::BdeuTree(ess) => Rows::BdeuTree(ess),
             _ => Rows::Table,
+        }
+    }
+
+    /// How the tree of each family is grown; `None` for tables.
+    pub fn leaf_score(self) -> Option<LeafScore> {
+        match self {
+            Rows::Table => None,
+            Rows::Tree => Some(LeafScore::Bic),
+            Rows::BdeuTree(ess) => Some(LeafScore::Bdeu(ess)),
         }
     }
 }
@@ -72,24 +85,25 @@ fn family_counts(data: &DiscreteData, parents: &[Vec<usize>]) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// Each family's BIC tree from its counts, when the rows are tied by trees.
+/// Each family's tree from its counts, when the rows are tied by trees.
 fn trees_of(
     data: &DiscreteData,
     parents: &[Vec<usize>],
     counts: &[Vec<f64>],
     rows: Rows,
 ) -> Option<Vec<Tree>> {
-    (rows == Rows::Tree).then(|| {
+    let leaf = rows.leaf_score()?;
+    Some(
         parents
             .iter()
             .zip(counts)
             .enumerate()
             .map(|(v, (ps, c))| {
                 let cards: Vec<usize> = ps.iter().map(|&p| data.vars[p].card()).collect();
-                grow(c, &cards, data.vars[v].card(), data.total_weight()).tree
+                grow(c, &cards, data.vars[v].card(), data.total_weight(), leaf).tree
             })
-            .collect()
-    })
+            .collect(),
+    )
 }
 
 /// Σ over `rows` of ln p(row) in `net`, from the hard columns of `data` (the network's
@@ -298,6 +312,18 @@ mod tests {
         let table = fit_parameters(&d, &parents, Estimator::Bdeu(3.0), "t");
         assert!(close(table.cpts[2][0], 30.375 / 40.75));
         assert!(Score::BicTree.family(&d, 2, &[0, 1]) > Score::Bic.family(&d, 2, &[0, 1]));
+        // The BDeu tree finds the same leaves, and is tied the same way.
+        let bdeu =
+            fit_parameters_with(&d, &parents, Estimator::Bdeu(3.0), Rows::BdeuTree(2.0), "t");
+        assert_eq!(bdeu.cpts, tied.cpts);
+        assert!(
+            Score::BdeuTree(2.0).family(&d, 2, &[0, 1]) > Score::Bdeu(2.0).family(&d, 2, &[0, 1])
+        );
+        // How a model file names the tying: "tree" (BIC) as before, and the BDeu tree's ess.
+        let json = serde_json::to_string(&[Rows::Table, Rows::Tree, Rows::BdeuTree(2.0)]).unwrap();
+        assert_eq!(json, r#"["table","tree",{"bdeu-tree":2.0}]"#);
+        let back: Vec<Rows> = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, [Rows::Table, Rows::Tree, Rows::BdeuTree(2.0)]);
     }
 
     #[test]

@@ -16,6 +16,7 @@
 //! Counts may be weighted (expected counts from soft evidence).
 
 use super::data::DiscreteData;
+use super::tree::LeafScore;
 use libm::lgamma;
 use std::fmt;
 
@@ -31,6 +32,9 @@ pub enum Score {
     /// BIC of the family's CPT as a decision tree over its parents' states (`bn::tree`): it
     /// pays for the leaves the data need, not for every parent configuration.
     BicTree,
+    /// BDeu of the family's CPT as a decision tree (`bn::tree`), with the given equivalent
+    /// sample size.
+    BdeuTree(f64),
 }
 
 impl fmt::Display for Score {
@@ -42,6 +46,7 @@ impl fmt::Display for Score {
             Score::Bdeu(e) => write!(f, "bdeu(ess={e})"),
             Score::K2 => write!(f, "k2"),
             Score::BicTree => write!(f, "bic-tree"),
+            Score::BdeuTree(e) => write!(f, "bdeu-tree(ess={e})"),
         }
     }
 }
@@ -91,8 +96,9 @@ impl Score {
                 }
                 s
             }
-            Score::BicTree => {
-                let g = super::tree::grow(counts, cards, r, n_total);
+            Score::BicTree | Score::BdeuTree(_) => {
+                let leaf = self.leaf_score().expect("a tree score");
+                let g = super::tree::grow(counts, cards, r, n_total, leaf);
                 if g.uses_every_parent {
                     g.score
                 } else {
@@ -111,6 +117,15 @@ impl Score {
                 }
                 s
             }
+        }
+    }
+
+    /// How a tree score scores its leaves; `None` for the table scores.
+    pub fn leaf_score(&self) -> Option<LeafScore> {
+        match *self {
+            Score::BicTree => Some(LeafScore::Bic),
+            Score::BdeuTree(ess) => Some(LeafScore::Bdeu(ess)),
+            _ => None,
         }
     }
 

@@ -1,6 +1,6 @@
 //! Local structure: a CPT whose rows are tied by a decision tree over the parents' states
 //! (Friedman & Goldszmidt 1996, *Learning Bayesian networks with local structure*; Chickering,
-//! Heckerman & Meek 1997), scored by BIC.
+//! Heckerman & Meek 1997), scored by BIC or by BDeu.
 //!
 //! A full table pays for every parent configuration: task | obcl, upos, dir with 6 × 3 × 8
 //! configurations and 4 tasks is 432 parameters, which BIC's ½ ln N each will not buy at a few
@@ -8,14 +8,25 @@
 //! "is parent p in state v?" — and keeps a distribution over the child at each leaf, so the
 //! family pays (r − 1) parameters per leaf and only where the data say the answer differs.
 //!
-//! The tree is grown greedily from the family's counts: at a node, the split of largest BIC
-//! gain, LL(yes) + LL(no) − LL(node) − ½ ln N (r − 1), is made when the gain is positive, and
-//! both sides are grown the same way; ties go to the first parent and the smallest state, so the
-//! tree is a function of the counts. The family's score is the leaves'
-//! Σ_leaves [Σ_k N_lk ln(N_lk / N_l) − ½ ln N (r − 1)]. A tree that never asks about one of its
-//! parents is the tree of the smaller family; such a family scores −∞, so that a search keeps
-//! the parents its trees use. The network's CPT rows of configurations that share a leaf are
-//! that leaf's estimate (`estimate::fit_parameters_with` with `Rows::Tree`).
+//! The tree is grown greedily from the family's counts: at a node, the split of largest gain,
+//! S(yes) + S(no) − S(node), is made when the gain is positive, and both sides are grown the
+//! same way; ties go to the first parent and the smallest state, so the tree is a function of
+//! the counts. The family's score is its leaves' Σ_l S(l), with a leaf's S by [`LeafScore`]:
+//!
+//! - BIC: Σ_k N_lk ln(N_lk / N_l) − ½ ln N (r − 1);
+//! - BDeu with equivalent sample size α (Chickering, Heckerman & Meek's Bayesian score of a
+//!   tree, the leaf a Dirichlet over the child whose weight is the α of the configurations it
+//!   holds, α_l = α c_l / q with c_l of the q configurations, observed or not):
+//!   lnΓ(α_l) − lnΓ(N_l + α_l) + Σ_k [lnΓ(N_lk + α_l / r) − lnΓ(α_l / r)]. A tree with one
+//!   leaf per configuration is the BDeu table; asymptotically a leaf costs ½ ln N_l per
+//!   parameter rather than BIC's ½ ln N, so a split deep in the tree, among few rows, is cheaper.
+//!
+//! A tree that never asks about one of its parents is the tree of the smaller family; such a
+//! family scores −∞, so that a search keeps the parents its trees use. The network's CPT rows
+//! of configurations that share a leaf are that leaf's estimate (`estimate::fit_parameters_with`
+//! with rows tied by the family's tree, `Rows::Tree` or `Rows::BdeuTree`).
+
+use libm::lgamma;
 
 /// One node of a tree: a leaf (its index), or the question "is parent `parent` in state
 /// `state`?" with the node to go to on yes and on no.
@@ -39,11 +50,19 @@ pub struct Tree {
     cards: Vec<usize>,
 }
 
-/// A grown tree and its BIC.
+/// How a leaf is scored (see the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LeafScore {
+    Bic,
+    /// BDeu with this equivalent sample size.
+    Bdeu(f64),
+}
+
+/// A grown tree and its score.
 #[derive(Clone, Debug)]
 pub struct Grown {
     pub tree: Tree,
-    /// Σ over leaves of the leaf's log-likelihood minus ½ ln N (r − 1).
+    /// Σ over leaves of the leaf's score.
     pub score: f64,
     /// Whether the tree asks about every parent.
     pub uses_every_parent: bool,
@@ -84,17 +103,18 @@ impl Tree {
     }
 }
 
-/// Grows the BIC tree of a family from its q×r counts (row = parent configuration, the first
-/// parent most significant), `cards` the parents' numbers of states, `n_total` the rows' total
-/// weight.
-pub fn grow(counts: &[f64], cards: &[usize], r: usize, n_total: f64) -> Grown {
-    let penalty = 0.5 * n_total.ln() * (r - 1) as f64;
+/// Grows the tree of a family by `leaf` from its q×r counts (row = parent configuration, the
+/// first parent most significant), `cards` the parents' numbers of states, `n_total` the rows'
+/// total weight.
+pub fn grow(counts: &[f64], cards: &[usize], r: usize, n_total: f64, leaf: LeafScore) -> Grown {
     let q: usize = cards.iter().product();
     debug_assert_eq!(counts.len(), q * r);
     let mut grower = Grower {
         counts,
         r,
-        penalty,
+        leaf,
+        penalty: 0.5 * n_total.ln() * (r - 1) as f64,
+        q: q as f64,
         used: vec![false; cards.len()],
         tree: Tree {
             nodes: Vec::new(),
@@ -105,7 +125,7 @@ pub fn grow(counts: &[f64], cards: &[usize], r: usize, n_total: f64) -> Grown {
     let seen: Vec<usize> = (0..q)
         .filter(|&c| counts[c * r..(c + 1) * r].iter().any(|&x| x > 0.0))
         .collect();
-    let score = grower.node(seen);
+    let score = grower.node(seen, cards.to_vec());
     Grown {
         tree: grower.tree,
         score,
@@ -117,15 +137,37 @@ pub fn grow(counts: &[f64], cards: &[usize], r: usize, n_total: f64) -> Grown {
 struct Grower<'a> {
     counts: &'a [f64],
     r: usize,
+    leaf: LeafScore,
+    /// BIC's ½ ln N (r − 1).
     penalty: f64,
+    /// The family's number of parent configurations.
+    q: f64,
     used: Vec<bool>,
     tree: Tree,
 }
 
 impl Grower<'_> {
-    /// Grows the subtree of the configurations `configs` (those with counts) and returns its
-    /// score; the subtree's root is the node pushed first.
-    fn node(&mut self, configs: Vec<usize>) -> f64 {
+    /// The score of a leaf with child counts `counts` over the configurations whose parents
+    /// range over `sizes[p]` states each.
+    fn leaf_score(&self, counts: &[f64], sizes: &[usize]) -> f64 {
+        match self.leaf {
+            LeafScore::Bic => log_likelihood(counts) - self.penalty,
+            LeafScore::Bdeu(ess) => {
+                let configs: usize = sizes.iter().product();
+                let a = ess * configs as f64 / self.q;
+                let ak = a / self.r as f64;
+                let n: f64 = counts.iter().sum();
+                let lg_ak = lgamma(ak);
+                lgamma(a) - lgamma(n + a)
+                    + counts.iter().map(|&c| lgamma(c + ak) - lg_ak).sum::<f64>()
+            }
+        }
+    }
+
+    /// Grows the subtree of the configurations `configs` (those with counts; their parents
+    /// range over `sizes[p]` states each) and returns its score; the subtree's root is the
+    /// node pushed first.
+    fn node(&mut self, configs: Vec<usize>, sizes: Vec<usize>) -> f64 {
         let r = self.r;
         let at = self.tree.nodes.len();
         self.tree.nodes.push(Node::Leaf(usize::MAX));
@@ -145,7 +187,14 @@ impl Grower<'_> {
                 }
             }
         }
-        let here = log_likelihood(&total);
+        let here = self.leaf_score(&total, &sizes);
+        // The sizes on each side of "is parent p in state v?": one state, or one fewer.
+        let sides = |p: usize| {
+            let (mut yes, mut no) = (sizes.clone(), sizes.clone());
+            yes[p] = 1;
+            no[p] -= 1;
+            (yes, no)
+        };
         let mut best: Option<(usize, usize, f64)> = None;
         let mut rest = vec![0.0; r];
         for (p, table) in by_state.iter().enumerate() {
@@ -157,7 +206,8 @@ impl Grower<'_> {
                 if n_yes <= 0.0 || n_no <= 1e-12 * (n_yes + n_no) {
                     continue;
                 }
-                let gain = log_likelihood(yes) + log_likelihood(&rest) - here - self.penalty;
+                let (s_yes, s_no) = sides(p);
+                let gain = self.leaf_score(yes, &s_yes) + self.leaf_score(&rest, &s_no) - here;
                 if gain > 0.0 && best.is_none_or(|b| gain > b.2) {
                     best = Some((p, v, gain));
                 }
@@ -167,17 +217,18 @@ impl Grower<'_> {
             None => {
                 self.tree.nodes[at] = Node::Leaf(self.tree.leaves);
                 self.tree.leaves += 1;
-                here - self.penalty
+                here
             }
             Some((parent, state, _)) => {
                 self.used[parent] = true;
                 let (yes, no): (Vec<usize>, Vec<usize>) = configs
                     .into_iter()
                     .partition(|&c| self.tree.state_of(c, parent) == state);
+                let (s_yes, s_no) = sides(parent);
                 let yes_at = self.tree.nodes.len();
-                let score_yes = self.node(yes);
+                let score_yes = self.node(yes, s_yes);
                 let no_at = self.tree.nodes.len();
-                let score_no = self.node(no);
+                let score_no = self.node(no, s_no);
                 self.tree.nodes[at] = Node::Split {
                     parent,
                     state,
@@ -215,7 +266,7 @@ mod tests {
         // configurations (a, b) = (0,0), (0,1), (1,0), (1,1); child with 2 states.
         let counts = [40.0, 40.0, 70.0, 10.0, 40.0, 40.0, 40.0, 40.0];
         let n: f64 = counts.iter().sum();
-        let g = grow(&counts, &[2, 2], 2, n);
+        let g = grow(&counts, &[2, 2], 2, n, LeafScore::Bic);
         assert_eq!(g.tree.leaves(), 3);
         assert!(g.uses_every_parent);
         let leaves: Vec<usize> = (0..4).map(|c| g.tree.leaf_of(c)).collect();
@@ -235,12 +286,12 @@ mod tests {
     #[test]
     fn an_independent_child_is_one_leaf() {
         let counts = [50.0, 50.0, 51.0, 49.0, 49.0, 51.0];
-        let g = grow(&counts, &[3], 2, 300.0);
+        let g = grow(&counts, &[3], 2, 300.0, LeafScore::Bic);
         assert_eq!(g.tree.leaves(), 1);
         assert!(!g.uses_every_parent);
         assert!((g.score - (log_likelihood(&[150.0, 150.0]) - 0.5 * 300f64.ln())).abs() < 1e-9);
         // No parents: the child's marginal.
-        let g = grow(&[30.0, 70.0], &[], 2, 100.0);
+        let g = grow(&[30.0, 70.0], &[], 2, 100.0, LeafScore::Bic);
         assert_eq!(g.tree.leaves(), 1);
         assert!(g.uses_every_parent);
     }
@@ -251,9 +302,37 @@ mod tests {
     fn a_full_dependence_is_the_table() {
         let counts = [90.0, 10.0, 10.0, 90.0, 50.0, 50.0];
         let n = 300.0;
-        let g = grow(&counts, &[3], 2, n);
+        let g = grow(&counts, &[3], 2, n, LeafScore::Bic);
         assert_eq!(g.tree.leaves(), 3);
         let table = crate::bn::score::Score::Bic.family_from_counts(&counts, &[3], 2, n);
         assert!((g.score - table).abs() < 1e-9, "{} {table}", g.score);
+        // By BDeu too: three leaves of one configuration each, α/q apiece — the BDeu table.
+        let g = grow(&counts, &[3], 2, n, LeafScore::Bdeu(6.0));
+        assert_eq!(g.tree.leaves(), 3);
+        let table = crate::bn::score::Score::Bdeu(6.0).family_from_counts(&counts, &[3], 2, n);
+        assert!((g.score - table).abs() < 1e-9, "{} {table}", g.score);
+    }
+
+    /// BDeu ties two configurations with the same distribution into one leaf whose Dirichlet
+    /// has their two shares of α, and splits the third off: the score by hand, and above the
+    /// BDeu table's.
+    #[test]
+    fn a_bdeu_leaf_holds_its_configurations_share_of_the_ess() {
+        // a ∈ {0, 1, 2}; a = 0 and a = 2 alike, a = 1 different.
+        let counts = [30.0, 10.0, 5.0, 35.0, 29.0, 11.0];
+        let (ess, n) = (3.0, 120.0);
+        let g = grow(&counts, &[3], 2, n, LeafScore::Bdeu(ess));
+        assert_eq!(g.tree.leaves(), 2);
+        assert_eq!(g.tree.leaf_of(0), g.tree.leaf_of(2));
+        assert_ne!(g.tree.leaf_of(0), g.tree.leaf_of(1));
+        // A leaf of c configurations: α_l = 3 c / 3 = c, α_lk = c / 2.
+        let leaf = |c: f64, a: f64, b: f64| {
+            lgamma(c) - lgamma(a + b + c) + lgamma(a + c / 2.0) + lgamma(b + c / 2.0)
+                - 2.0 * lgamma(c / 2.0)
+        };
+        let want = leaf(1.0, 5.0, 35.0) + leaf(2.0, 59.0, 21.0);
+        assert!((g.score - want).abs() < 1e-9, "{} {want}", g.score);
+        let table = crate::bn::score::Score::Bdeu(ess).family_from_counts(&counts, &[3], 2, n);
+        assert!(g.score > table, "{} {table}", g.score);
     }
 }

@@ -39,9 +39,11 @@ pub enum ScoreName {
     K2,
     Bdeu,
     Ll,
-    // BIC of CPTs as decision trees over the parents' states (`learn` ties the CPT rows by
-    // them); a doc comment here would make clap list every value with its own help line.
+    // BIC, and BDeu at --ess, of CPTs as decision trees over the parents' states (`learn`
+    // ties the CPT rows by them); a doc comment here would make clap list every value with its
+    // own help line.
     BicTree,
+    BdeuTree,
 }
 
 fn score_of(name: ScoreName, ess: f64) -> anyhow::Result<Score> {
@@ -55,6 +57,7 @@ fn score_of(name: ScoreName, ess: f64) -> anyhow::Result<Score> {
         ScoreName::Bdeu => Score::Bdeu(ess),
         ScoreName::Ll => Score::LogLikelihood,
         ScoreName::BicTree => Score::BicTree,
+        ScoreName::BdeuTree => Score::BdeuTree(ess),
     })
 }
 

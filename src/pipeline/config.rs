@@ -24,7 +24,7 @@
 //! refine = true        # then each evidence stream's K by the held-out fold's ln p(target | evidence)
 //! fit_means = true     # EM moves the mixture's means off the inducing points (false: eq. 8)
 //! [bn]
-//! score = "auto"       # "auto" (tables or trees by the target's held-out likelihood, below) | "bic" | "bdeu" | "bic-tree"
+//! score = "auto"       # "auto" (tables or trees by the target's held-out likelihood, below) | "bic" | "bdeu" | "bic-tree" | "bdeu-tree" (with ess)
 //! ess = 10.0           # BDeu's equivalent sample size (score)
 //! search = "auto"      # "auto" (exact up to 20 streams) | "exact" | "hill-climb"
 //! max_parents = 3
@@ -121,6 +121,9 @@ pub enum ScoreName {
     /// BIC of CPTs as decision trees over the parents' states (`bn::tree`).
     #[serde(rename = "bic-tree")]
     BicTree,
+    /// BDeu (at `ess`) of CPTs as decision trees over the parents' states.
+    #[serde(rename = "bdeu-tree")]
+    BdeuTree,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -464,6 +467,8 @@ mod tests {
         );
         assert!(!c.inducing_fixed("fcfg"));
         assert_eq!(c.bn, BnOptions::default());
+        let c = parse("[bn]\nscore = \"bdeu-tree\"\ness = 5.0\n").unwrap();
+        assert_eq!((c.bn.score, c.bn.ess), (ScoreName::BdeuTree, 5.0));
 
         let e = parse("[gplvm]\ninducing = \"many\"\n").unwrap_err();
         assert!(e.contains(".toml: line 2: invalid type"), "{e}");

@@ -433,6 +433,7 @@ impl<'a> Session<'a> {
                     let best = argmax(&ll);
                     (candidates[best], Some(nets.swap_remove(best)))
                 }
+                (_, ScoreName::BdeuTree) => (Score::BdeuTree(config.bn.ess), None),
                 (_, ScoreName::Bic) => (Score::Bic, None),
                 (_, ScoreName::Bdeu) => (Score::Bdeu(config.bn.ess), None),
             };
@@ -493,7 +494,7 @@ impl<'a> Session<'a> {
             config.bn.max_parents,
             if soft_used { "soft (EM)" } else { "hard" },
             config.bn.parameter_ess,
-            if rows == Rows::Tree {
+            if rows != Rows::Table {
                 ", rows tied by each family's tree"
             } else {
                 ""
@@ -627,6 +628,7 @@ impl<'a> Session<'a> {
             ScoreName::Auto | ScoreName::Bic => Score::Bic,
             ScoreName::Bdeu => Score::Bdeu(self.config.bn.ess),
             ScoreName::BicTree => Score::BicTree,
+            ScoreName::BdeuTree => Score::BdeuTree(self.config.bn.ess),
         }
     }
 
