@@ -147,13 +147,12 @@ struct Grower<'a> {
 }
 
 impl Grower<'_> {
-    /// The score of a leaf with child counts `counts` over the configurations whose parents
-    /// range over `sizes[p]` states each.
-    fn leaf_score(&self, counts: &[f64], sizes: &[usize]) -> f64 {
+    /// The score of a leaf with child counts `counts` over `configs` parent configurations
+    /// (observed or not).
+    fn leaf_score(&self, counts: &[f64], configs: usize) -> f64 {
         match self.leaf {
             LeafScore::Bic => log_likelihood(counts) - self.penalty,
             LeafScore::Bdeu(ess) => {
-                let configs: usize = sizes.iter().product();
                 let a = ess * configs as f64 / self.q;
                 let ak = a / self.r as f64;
                 let n: f64 = counts.iter().sum();
@@ -187,14 +186,8 @@ impl Grower<'_> {
                 }
             }
         }
-        let here = self.leaf_score(&total, &sizes);
-        // The sizes on each side of "is parent p in state v?": one state, or one fewer.
-        let sides = |p: usize| {
-            let (mut yes, mut no) = (sizes.clone(), sizes.clone());
-            yes[p] = 1;
-            no[p] -= 1;
-            (yes, no)
-        };
+        let here_configs: usize = sizes.iter().product();
+        let here = self.leaf_score(&total, here_configs);
         let mut best: Option<(usize, usize, f64)> = None;
         let mut rest = vec![0.0; r];
         for (p, table) in by_state.iter().enumerate() {
@@ -206,8 +199,11 @@ impl Grower<'_> {
                 if n_yes <= 0.0 || n_no <= 1e-12 * (n_yes + n_no) {
                     continue;
                 }
-                let (s_yes, s_no) = sides(p);
-                let gain = self.leaf_score(yes, &s_yes) + self.leaf_score(&rest, &s_no) - here;
+                // "Is parent p in state v?" keeps one of its sizes[p] states on the yes side.
+                let c_yes = here_configs / sizes[p];
+                let gain = self.leaf_score(yes, c_yes)
+                    + self.leaf_score(&rest, here_configs - c_yes)
+                    - here;
                 if gain > 0.0 && best.is_none_or(|b| gain > b.2) {
                     best = Some((p, v, gain));
                 }
@@ -224,7 +220,9 @@ impl Grower<'_> {
                 let (yes, no): (Vec<usize>, Vec<usize>) = configs
                     .into_iter()
                     .partition(|&c| self.tree.state_of(c, parent) == state);
-                let (s_yes, s_no) = sides(parent);
+                let (mut s_yes, mut s_no) = (sizes.clone(), sizes);
+                s_yes[parent] = 1;
+                s_no[parent] -= 1;
                 let yes_at = self.tree.nodes.len();
                 let score_yes = self.node(yes, s_yes);
                 let no_at = self.tree.nodes.len();
