@@ -11,6 +11,7 @@
 //! marks it (published networks have state names such as `>=7.5`); a state name may not start
 //! with `~`, and inside a soft cell may not contain `=` or `|`.
 
+use super::jtree::Evidence;
 use super::network::{Variable, state_lookup};
 use crate::grid::{Grid, GridError, Header, parse_grid, read_text};
 use std::path::Path;
@@ -146,6 +147,13 @@ impl DiscreteData {
     /// Number of rows.
     pub fn n_rows(&self) -> usize {
         self.columns.first().map_or(0, Vec::len)
+    }
+
+    /// Row `row` as hard evidence on the variables `vars` (each at its column's state).
+    pub fn hard_evidence(&self, row: usize, vars: &[usize]) -> Vec<(usize, Evidence)> {
+        vars.iter()
+            .map(|&v| (v, Evidence::Hard(self.columns[v][row] as usize)))
+            .collect()
     }
 
     /// Total weight (the sample size N of the scores).

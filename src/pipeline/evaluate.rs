@@ -375,16 +375,11 @@ fn classify(
         .transpose()?;
     let training_rows = {
         let in_sample: Vec<Vec<(usize, Evidence)>> = (0..train.n_rows())
-            .map(|r| {
-                evidence
-                    .iter()
-                    .map(|&s| (s, Evidence::Hard(train.columns[s][r] as usize)))
-                    .collect()
-            })
+            .map(|r| train.hard_evidence(r, &evidence))
             .collect();
-        let truth: Vec<usize> = train.columns[target].iter().map(|&k| k as usize).collect();
+        let labels: Vec<usize> = train.columns[target].iter().map(|&k| k as usize).collect();
         let p = posteriors(model.engine(), &in_sample, target)?;
-        Confusion::of_posteriors(&truth, &p, classes.len())
+        Confusion::of_posteriors(&labels, &p, classes.len())
     };
     let variants = variants(model, train)?
         .into_iter()

@@ -14,7 +14,6 @@ use crate::bn::estimate::{
 };
 use crate::bn::exact::{ExactOptions, MAX_VARS, exact_search};
 use crate::bn::inference::Engine;
-use crate::bn::jtree::Evidence;
 use crate::bn::score::Score;
 use crate::bn::search::{FamilyMemo, SearchOptions, Shared, hill_climb_shared};
 use crate::bn::{DiscreteData, Network, Variable};
@@ -28,6 +27,7 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
 use rayon::prelude::*;
+use std::cell::OnceCell;
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -418,13 +418,14 @@ impl<'a> Session<'a> {
                 self.choose_states(&mut ms, j, refine.as_ref(), retrain.map(|r| r.1))?;
             }
             let discrete = discretise(data, &self.rows, &ms, config.bn.evidence);
-            // The tables' score by the validation fold's log-likelihood; its fold network is
-            // kept for the weighing of the pipelines below.
+            let held = OnceCell::new();
+            let held = || held.get_or_init(|| HeldOut::new(config, &discrete));
+            // The tables' score by the validation fold's log-likelihood, keeping its fold
+            // network for the weighing of the pipelines.
             let (score, fold_net) = match (pipeline, config.bn.score) {
                 (Pipeline::Trees, _) | (_, ScoreName::BicTree) => (Score::BicTree, None),
                 (Pipeline::Tables, ScoreName::Auto) => {
-                    let held = HeldOut::new(config, &discrete);
-                    let candidates = score_candidates();
+                    let (candidates, held) = (score_candidates(), held());
                     let mut nets = candidates
                         .par_iter()
                         .map(|&score| held.network(config, score))
@@ -437,26 +438,25 @@ impl<'a> Session<'a> {
                 (_, ScoreName::Bic) => (Score::Bic, None),
                 (_, ScoreName::Bdeu) => (Score::Bdeu(config.bn.ess), None),
             };
-            runs.push((pipeline, ms, discrete, score, fold_net));
+            // What the pipelines are weighed by: the held-out ln p(target | evidence).
+            let weight = match (&question, pipelines.len()) {
+                (Some((target, evidence)), 2) => Some(match fold_net {
+                    Some(net) => held().conditional(&net, *target, evidence)?,
+                    None => {
+                        held().conditional(&held().network(config, score)?, *target, evidence)?
+                    }
+                }),
+                _ => None,
+            };
+            runs.push((pipeline, ms, discrete, score, weight));
         }
         if !self.check((self.events)(Event::Stage("network"))) {
             return Err(TrainError::Cancelled);
         }
         let mut weighed = String::new();
-        let chosen = match (&question, runs.len()) {
-            (Some((target, evidence)), 2) => {
-                let ll: Vec<f64> = runs
-                    .iter()
-                    .map(|(_, _, d, score, fold_net)| {
-                        let held = HeldOut::new(config, d);
-                        match fold_net {
-                            Some(net) => held.conditional(net, *target, evidence),
-                            None => {
-                                held.conditional(&held.network(config, *score)?, *target, evidence)
-                            }
-                        }
-                    })
-                    .collect::<Result<_, _>>()?;
+        let chosen = match (&question, runs.as_slice()) {
+            (Some((target, _)), [tables, trees]) => {
+                let ll = [tables.4, trees.4].map(|w| w.expect("weighed"));
                 weighed = format!(
                     "; tables or trees by held-out ln p({} | evidence): {:.1} / {:.1}",
                     specs[*target].name, ll[0], ll[1]
@@ -747,12 +747,8 @@ impl<'a> HeldOut<'a> {
             .validation
             .par_iter()
             .map(|&r| {
-                let e: Vec<(usize, Evidence)> = evidence
-                    .iter()
-                    .map(|&s| (s, Evidence::Hard(data.columns[s][r] as usize)))
-                    .collect();
                 let p = engine
-                    .posterior(&e, target)
+                    .posterior(&data.hard_evidence(r, evidence), target)
                     .map_err(|e| TrainError::Search(e.to_string()))?;
                 Ok(p[data.columns[target][r] as usize].ln())
             })
