@@ -284,7 +284,7 @@ pub struct PipelineModel {
     #[serde(default)]
     pub pipeline: Pipeline,
     /// How the network's CPT rows are tied: by each family's tree when the score was
-    /// `bic-tree` (the evaluation fits the generator's structure the same way).
+    /// `bic-tree` or `bdeu-tree` (the evaluation fits the generator's structure the same way).
     #[serde(default)]
     pub rows: Rows,
     pub train_rows: usize,
