@@ -86,6 +86,11 @@ pub struct Manifest {
     /// True structure, as (parent, child) stream names, when known.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub structure: Vec<(String, String)>,
+    /// The question the data is for: the discrete stream to predict and the groups whose
+    /// streams are its evidence. `run` and the explorer ask it unless the configuration's
+    /// `[evaluate]` names another.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub question: Option<Question>,
     /// The best accuracy any classifier of a discrete stream can reach against the labeller's
     /// own noise, when the generator knows it (the grasp world's tutor ceiling).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -95,6 +100,15 @@ pub struct Manifest {
     pub truth: Option<TruthFiles>,
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub notes: String,
+}
+
+/// A dataset's own question: `target` (a discrete stream) given the streams of
+/// `evidence_groups`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Question {
+    pub target: String,
+    pub evidence_groups: Vec<String>,
 }
 
 /// Where a dataset's truth is, relative to its directory.
@@ -586,7 +600,28 @@ fn validate_manifest(m: &Manifest, file: &str) -> Result<(), DatasetError> {
         }
     }
     if let Some(cycle) = find_cycle(m) {
-        return Err(bad(format!("structure: cycle through '{cycle}'")));
+        return Err(bad(format!("structure: cycle {cycle}")));
+    }
+    if let Some(q) = &m.question {
+        if !m
+            .streams
+            .iter()
+            .any(|s| s.name == q.target && s.kind == StreamKind::Discrete)
+        {
+            return Err(bad(format!(
+                "question: target '{}' is not a discrete stream",
+                q.target
+            )));
+        }
+        if let Some(g) = q
+            .evidence_groups
+            .iter()
+            .find(|g| !m.streams.iter().any(|s| &s.group == *g))
+        {
+            return Err(bad(format!(
+                "question: no stream is in evidence group '{g}'"
+            )));
+        }
     }
     if let Some(c) = &m.ceiling {
         let Some(t) = m
@@ -619,7 +654,7 @@ fn validate_manifest(m: &Manifest, file: &str) -> Result<(), DatasetError> {
     Ok(())
 }
 
-/// A stream on a directed cycle of the structure, if there is one.
+/// A directed cycle of the structure, if there is one, as `a → b → a`.
 fn find_cycle(m: &Manifest) -> Option<String> {
     let index: HashMap<&str, usize> = m
         .streams
@@ -644,9 +679,39 @@ fn find_cycle(m: &Manifest) -> Option<String> {
             }
         }
     }
-    (0..n)
-        .find(|&i| indegree[i] > 0)
-        .map(|i| m.streams[i].name.clone())
+    // What is left is on a cycle or downstream of one; each such stream has a parent left.
+    // Walking parents from any of them repeats a stream, and the walk between the two visits
+    // is a cycle.
+    let left = |i: usize| indegree[i] > 0;
+    let start = (0..n).find(|&i| left(i))?;
+    let parent_left = |c: usize| {
+        m.structure
+            .iter()
+            .map(|(p, ch)| (index[p.as_str()], index[ch.as_str()]))
+            .find(|&(p, ch)| ch == c && left(p))
+            .map(|(p, _)| p)
+            .expect("a stream left has a parent left")
+    };
+    let mut walk = vec![start];
+    let mut seen = vec![usize::MAX; n];
+    seen[start] = 0;
+    loop {
+        let p = parent_left(*walk.last().expect("non-empty"));
+        if seen[p] != usize::MAX {
+            // walk[seen[p]..] are children-to-parents; the cycle reads parents to children.
+            // told from the stream that comes first in the manifest.
+            let mut cycle: Vec<usize> = walk[seen[p]..].iter().rev().copied().collect();
+            let first = (0..cycle.len())
+                .min_by_key(|&i| cycle[i])
+                .expect("non-empty");
+            cycle.rotate_left(first);
+            cycle.push(cycle[0]);
+            let cycle: Vec<&str> = cycle.iter().map(|&i| m.streams[i].name.as_str()).collect();
+            return Some(cycle.join(" → "));
+        }
+        seen[p] = walk.len();
+        walk.push(p);
+    }
 }
 
 #[cfg(test)]
@@ -688,6 +753,7 @@ mod tests {
                 test: vec![1],
             },
             structure: vec![("pos".into(), "task".into())],
+            question: None,
             ceiling: None,
             truth: None,
             notes: String::new(),
@@ -782,7 +848,46 @@ mod tests {
             |m, _| *m = m.replace("\"structure\": [", "\"structure\": [[\"task\", \"pos\"],"),
             "cycle",
         );
-        assert!(e.contains("structure: cycle through"), "{e}");
+        assert!(e.contains("structure: cycle pos → task → pos"), "{e}");
+        let question = |q: &'static str| {
+            move |m: &mut String, _: &mut String| {
+                *m = m.replace(
+                    "\"structure\": [",
+                    &format!("\"question\": {q},\n\"structure\": ["),
+                )
+            }
+        };
+        let e = load_err(
+            question(r#"{"target": "pos", "evidence_groups": ["A"]}"#),
+            "question-target",
+        );
+        assert!(
+            e.contains("question: target 'pos' is not a discrete stream"),
+            "{e}"
+        );
+        let e = load_err(
+            question(r#"{"target": "task", "evidence_groups": ["Z"]}"#),
+            "question-group",
+        );
+        assert!(
+            e.contains("question: no stream is in evidence group 'Z'"),
+            "{e}"
+        );
+        // A stream downstream of a cycle is not named as on it.
+        let mut m = tiny().manifest;
+        let names = ["a", "b", "c", "d"];
+        m.streams = names
+            .iter()
+            .map(|n| StreamSpec {
+                name: n.to_string(),
+                columns: vec![n.to_string()],
+                ..m.streams[0].clone()
+            })
+            .collect();
+        m.structure = [("a", "b"), ("b", "c"), ("c", "b"), ("c", "d")]
+            .map(|(p, c)| (p.to_string(), c.to_string()))
+            .to_vec();
+        assert_eq!(find_cycle(&m).as_deref(), Some("b → c → b"));
         let e = load_err(|m, _| m.truncate(m.len() / 2), "truncated");
         assert!(e.contains("streams.json:") && e.contains("EOF"), "{e}");
     }

@@ -11,6 +11,7 @@ pub mod grasp;
 pub mod grid;
 pub mod linalg;
 pub mod mixture;
+pub mod naive;
 pub mod optim;
 pub mod pipeline;
 #[cfg(feature = "rerun")]

@@ -376,6 +376,7 @@ pub fn generate(c: &SyntheticConfig) -> Result<Dataset, String> {
             test,
         },
         structure,
+        question: None,
         ceiling: None,
         truth: Some(TruthFiles::default()),
         notes: format!(

@@ -412,3 +412,20 @@ fn without_a_display_the_explorer_points_to_the_headless_commands() {
         assert!(err.contains("latentbn run --out run"), "{err}");
     }
 }
+
+/// `latentbn app DIR` checks DIR before opening a window: a directory that is neither a
+/// dataset nor a run, or a dataset with a problem, is one line and exit 2.
+#[test]
+fn the_explorer_refuses_a_directory_it_cannot_open() {
+    let dir = crate::common::scratch("app-dir");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = bin().args(["app", "--fresh"]).arg(&dir).output().unwrap();
+    refused(
+        &out,
+        "neither a dataset directory (streams.json) nor a run directory (model.json)",
+    );
+    std::fs::write(dir.join("streams.json"), "{\"format\": 1}").unwrap();
+    let out = bin().args(["app", "--fresh"]).arg(&dir).output().unwrap();
+    refused(&out, "streams.json:1:");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -246,9 +246,9 @@ fn bad_input_is_one_line_exit_2_and_no_output() {
     );
     fit_fails(
         "constant",
-        "a,b\n1,2\n1,1\n1,5\n",
+        "a,b\n1,2\n1,2\n1,2\n",
         &["--inducing", "2"],
-        "column 'a' is constant",
+        "every column is constant on the training rows (the first, 'a', is 1)",
     );
     fit_fails(
         "q0",

@@ -18,6 +18,7 @@ mod mixture_sklearn;
 mod pipeline_e2e;
 mod prop_bn;
 mod prop_gplvm;
+mod real_data;
 #[cfg(feature = "rerun")]
 mod rerun_log;
 mod stress;

@@ -11,6 +11,7 @@
 //! | `settings` | what persists between runs |
 //! | `job` | the training jobs and the prepared run ([`Trained`]) |
 //! | `streams` | the streams panel: Q, M, prior, iterations; retrain one stream |
+//! | `question` | the question panel: the target Table I predicts and its evidence groups |
 //! | `latent` | the latent view: zoom, pan, hover, colour by, with/without prior |
 //! | `network` | the graph with posterior bars and evidence |
 //! | `results` | Table I, Fig. 2 and its 3D orbit view |
@@ -20,6 +21,7 @@ pub mod files;
 pub mod job;
 pub mod latent;
 pub mod network;
+pub mod question;
 pub mod results;
 pub mod settings;
 pub mod streams;
@@ -101,7 +103,21 @@ pub struct Explorer {
 impl Explorer {
     /// Starts training at once with `settings` (the built-in grasp world by default).
     pub fn new(settings: Settings) -> Explorer {
-        let mut e = Explorer {
+        let mut e = Explorer::idle(settings);
+        e.retrain();
+        e
+    }
+
+    /// Starts by loading a run directory (from `latentbn run` or the explorer's save) instead
+    /// of training.
+    pub fn with_run(settings: Settings, dir: std::path::PathBuf) -> Explorer {
+        let mut e = Explorer::idle(settings);
+        e.load_run(dir);
+        e
+    }
+
+    fn idle(settings: Settings) -> Explorer {
+        Explorer {
             settings,
             status: Status::Ready,
             trained: None,
@@ -120,9 +136,7 @@ impl Explorer {
             network: Default::default(),
             affordance: Default::default(),
             stream_filter: String::new(),
-        };
-        e.retrain();
-        e
+        }
     }
 
     /// Starts a background job producing a run (cancelling the one running; the new job
@@ -335,6 +349,20 @@ impl Explorer {
             .is_none_or(|s| !continuous.contains(&s))
         {
             self.settings.stream = continuous.first().map(|s| s.to_string());
+        }
+        // Colour by a stream the data has: the one chosen, else the question's target, else
+        // the first discrete stream.
+        let specs = &t.model.streams;
+        let has = |name: &str| specs.iter().any(|s| s.name == name);
+        if self.settings.colour_by.as_deref().is_some_and(|c| !has(c)) {
+            self.settings.colour_by = (t.model.config.evaluate.target.clone())
+                .filter(|c| has(c))
+                .or_else(|| {
+                    specs
+                        .iter()
+                        .find(|s| s.kind == crate::dataset::StreamKind::Discrete)
+                        .map(|s| s.name.clone())
+                });
         }
         let same_streams = self.trained.as_ref().is_some_and(|old| {
             old.model
@@ -715,6 +743,18 @@ impl Explorer {
                     })
                     .response
                     .on_hover_text("Colour the points by their state in another stream");
+            }
+        }
+        if let Some(t) = self.trained.clone() {
+            ui.separator();
+            ui.heading("Question");
+            if question::ui(ui, &mut self.settings.config, &t) && !self.training() {
+                let retrain = ui
+                    .button("retrain")
+                    .on_hover_text("Train again with this question (Ctrl+R)");
+                if retrain.clicked() {
+                    self.retrain();
+                }
             }
         }
         ui.separator();

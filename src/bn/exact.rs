@@ -12,7 +12,7 @@
 
 use super::data::DiscreteData;
 use super::score::Score;
-use super::search::SearchError;
+use super::search::{FamilyMemo, SearchError, Shared};
 use rayon::prelude::*;
 
 /// Largest number of variables exact search accepts.
@@ -43,6 +43,18 @@ pub fn exact_search(
     data: &DiscreteData,
     opts: &ExactOptions,
 ) -> Result<(Vec<Vec<usize>>, f64), ExactError> {
+    exact_search_shared(data, opts, None).map(|(p, s, _)| (p, s))
+}
+
+/// [`exact_search`] reading family scores from `shared` (those of the same columns at the
+/// same versions, from earlier searches over data that differ in some columns) and returning
+/// the ones it computed: a search after one column changed scores only the families that
+/// hold it.
+pub fn exact_search_shared(
+    data: &DiscreteData,
+    opts: &ExactOptions,
+    shared: Option<Shared<'_>>,
+) -> Result<(Vec<Vec<usize>>, f64, FamilyMemo), ExactError> {
     let n = data.vars.len();
     if n > MAX_VARS {
         return Err(ExactError::TooMany(n));
@@ -55,9 +67,10 @@ pub fn exact_search(
     let full = 1usize << n;
     // For v, candidate sets are masks over the other n−1 variables, packed to n−1 bits.
     let others = |v: usize| -> Vec<usize> { (0..n).filter(|&u| u != v).collect() };
-    let bps: Vec<(Vec<f64>, Vec<u32>)> = (0..n)
+    let bps: Vec<(Vec<f64>, Vec<u32>, FamilyMemo)> = (0..n)
         .into_par_iter()
         .map(|v| {
+            let mut fresh = FamilyMemo::default();
             let oth = others(v);
             let m = oth.len();
             let forbidden: u32 = oth
@@ -79,7 +92,16 @@ pub fn exact_search(
                 {
                     let ps: Vec<usize> =
                         (0..m).filter(|i| c >> i & 1 == 1).map(|i| oth[i]).collect();
-                    best[c as usize] = opts.score.family(data, v, &ps);
+                    best[c as usize] = match shared.and_then(|s| s.memo.get(v, &ps, s.versions)) {
+                        Some(held) => held,
+                        None => {
+                            let f = opts.score.family(data, v, &ps);
+                            if let Some(s) = shared {
+                                fresh.insert(v, &ps, s.versions, f);
+                            }
+                            f
+                        }
+                    };
                     arg[c as usize] = c;
                 }
                 for i in 0..m {
@@ -92,6 +114,14 @@ pub fn exact_search(
                     }
                 }
             }
+            (best, arg, fresh)
+        })
+        .collect();
+    let mut fresh = FamilyMemo::default();
+    let bps: Vec<(Vec<f64>, Vec<u32>)> = bps
+        .into_iter()
+        .map(|(best, arg, f)| {
+            fresh.absorb(f);
             (best, arg)
         })
         .collect();
@@ -132,7 +162,7 @@ pub fn exact_search(
             .collect();
         w = rest;
     }
-    Ok((parents, best[full - 1]))
+    Ok((parents, best[full - 1], fresh))
 }
 
 #[cfg(test)]
@@ -223,6 +253,45 @@ mod tests {
                 assert!(s >= hc.score - 1e-9);
             }
         }
+    }
+
+    /// A search reading an earlier search's family scores, on data where one column changed
+    /// (its version bumped), finds what a fresh search finds, and scores only the families
+    /// that hold the changed column.
+    #[test]
+    fn a_shared_memo_changes_nothing_but_the_work() {
+        let (a, b) = (random_data(3, 5, 300), random_data(4, 5, 300));
+        let mut changed = a.clone();
+        changed.columns[2] = b.columns[2].clone();
+        changed.vars[2] = b.vars[2].clone();
+        let opts = ExactOptions {
+            score: Score::BicTree,
+            max_parents: 2,
+            blacklist: vec![],
+            whitelist: vec![],
+        };
+        let (v0, v1) = ([0u32; 5], [0, 0, 1, 0, 0]);
+        let empty = FamilyMemo::default();
+        let start = Shared {
+            memo: &empty,
+            versions: &v0,
+        };
+        let (_, _, memo) = exact_search_shared(&a, &opts, Some(start)).unwrap();
+        // 5 children × (1 + 4 + 6) parent sets of at most two.
+        assert_eq!(memo.len(), 55);
+        let (p, sc, fresh) = exact_search_shared(
+            &changed,
+            &opts,
+            Some(Shared {
+                memo: &memo,
+                versions: &v1,
+            }),
+        )
+        .unwrap();
+        let (p0, s0) = exact_search(&changed, &opts).unwrap();
+        assert_eq!((p, sc), (p0, s0));
+        // Families holding column 2: its own 11, and 4 children × (1 + 3) sets naming it.
+        assert_eq!(fresh.len(), 11 + 16);
     }
 
     #[test]

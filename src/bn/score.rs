@@ -52,6 +52,29 @@ impl fmt::Display for Score {
 }
 
 impl Score {
+    /// The score its [`Display`](fmt::Display) form names (`bic`, `bdeu(ess=10)`, …), as a
+    /// model file records it.
+    pub fn from_display(text: &str) -> Option<Score> {
+        let ess = |rest: &str| {
+            rest.strip_prefix("(ess=")?
+                .strip_suffix(')')?
+                .parse::<f64>()
+                .ok()
+                .filter(|e| e.is_finite() && *e > 0.0)
+        };
+        Some(match text {
+            "ll" => Score::LogLikelihood,
+            "bic" => Score::Bic,
+            "aic" => Score::Aic,
+            "k2" => Score::K2,
+            "bic-tree" => Score::BicTree,
+            t => match t.strip_prefix("bdeu-tree") {
+                Some(rest) => Score::BdeuTree(ess(rest)?),
+                None => Score::Bdeu(ess(t.strip_prefix("bdeu")?)?),
+            },
+        })
+    }
+
     /// The score of one family from its q×r counts table (row = parent configuration, the
     /// first of the parents, whose numbers of states are `cards`, most significant).
     pub fn family_from_counts(
@@ -154,6 +177,32 @@ impl Score {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_score_reads_back_from_its_display() {
+        for s in [
+            Score::LogLikelihood,
+            Score::Bic,
+            Score::Aic,
+            Score::Bdeu(0.5),
+            Score::Bdeu(50.0),
+            Score::K2,
+            Score::BicTree,
+            Score::BdeuTree(10.0),
+        ] {
+            assert_eq!(Score::from_display(&s.to_string()), Some(s));
+        }
+        for bad in [
+            "",
+            "bdeu",
+            "bdeu(ess=0)",
+            "bdeu(ess=x)",
+            "bic-trees",
+            "bdeu-tree(ess=1",
+        ] {
+            assert_eq!(Score::from_display(bad), None, "{bad}");
+        }
+    }
 
     #[test]
     fn hand_computed_family_scores() {

@@ -157,6 +157,30 @@ impl FamilyMemo {
             .collect()
     }
 
+    /// The score of a family (parents sorted) at these column versions, when held.
+    pub(super) fn get(
+        &self,
+        child: usize,
+        sorted_parents: &[usize],
+        versions: &[u32],
+    ) -> Option<f64> {
+        self.map
+            .get(&Self::key(child, sorted_parents, versions))
+            .copied()
+    }
+
+    /// Holds a family's score (parents sorted) at these column versions.
+    pub(super) fn insert(
+        &mut self,
+        child: usize,
+        sorted_parents: &[usize],
+        versions: &[u32],
+        score: f64,
+    ) {
+        self.map
+            .insert(Self::key(child, sorted_parents, versions), score);
+    }
+
     /// Family scores held.
     pub fn len(&self) -> usize {
         self.map.len()

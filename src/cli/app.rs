@@ -8,6 +8,10 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug, Default)]
 pub struct AppArgs {
+    /// A dataset directory (streams.json + CSV) to train on, or a run directory (model.json,
+    /// from `latentbn run` or the explorer's save) to open; default: the stored settings' data.
+    #[arg(value_name = "DIR")]
+    dir: Option<PathBuf>,
     /// Start from the default settings (the built-in grasp world) instead of the stored ones.
     #[arg(long)]
     fresh: bool,
@@ -65,10 +69,38 @@ fn check_display() -> anyhow::Result<()> {
     Ok(())
 }
 
+/// What `latentbn app DIR` opens.
+enum Start {
+    Train,
+    Run(PathBuf),
+}
+
+/// Reads DIR: a run directory (model.json) is opened as it is; a dataset directory becomes the
+/// data trained on (the per-stream options of other data dropped). Anything else is refused.
+fn start_with(dir: Option<PathBuf>, settings: &mut Settings) -> anyhow::Result<Start> {
+    let Some(dir) = dir else {
+        return Ok(Start::Train);
+    };
+    if dir.join("model.json").is_file() {
+        return Ok(Start::Run(dir));
+    }
+    if dir.join(latentbn::dataset::MANIFEST).is_file() {
+        // Checked now: a problem is one line here, not a failed job in the window.
+        latentbn::dataset::Dataset::load(&dir)?;
+        settings.source = latentbn::app::Source::Directory(dir);
+        settings.stream = None;
+        settings.config.streams.clear();
+        return Ok(Start::Train);
+    }
+    anyhow::bail!(
+        "{}: neither a dataset directory (streams.json) nor a run directory (model.json)",
+        dir.display()
+    )
+}
+
 pub fn run(a: AppArgs) -> anyhow::Result<()> {
-    check_display()?;
-    let path = a.settings.unwrap_or_else(Settings::default_path);
-    let settings = if a.fresh {
+    let path = a.settings.clone().unwrap_or_else(Settings::default_path);
+    let mut settings = if a.fresh {
         Settings::default()
     } else {
         let (s, problem) = Settings::load(&path);
@@ -77,6 +109,8 @@ pub fn run(a: AppArgs) -> anyhow::Result<()> {
         }
         s
     };
+    let start = start_with(a.dir, &mut settings)?;
+    check_display()?;
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("latentbn")
@@ -88,7 +122,10 @@ pub fn run(a: AppArgs) -> anyhow::Result<()> {
         "latentbn",
         options,
         Box::new(move |cc| {
-            let mut explorer = Explorer::new(settings);
+            let mut explorer = match start {
+                Start::Train => Explorer::new(settings),
+                Start::Run(dir) => Explorer::with_run(settings, dir),
+            };
             // A software adapter (lavapipe, llvmpipe) draws each frame on the CPU cores that
             // train: progress is then redrawn once a second.
             let software = cc

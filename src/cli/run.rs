@@ -26,8 +26,9 @@ pub struct RunArgs {
     /// Output: model.json, report.md/.json, evaluation.json, states.csv, figures/.
     #[arg(long, value_name = "RUNDIR")]
     out: PathBuf,
-    /// Run configuration (TOML, every key optional; see the README).
-    #[arg(long, value_name = "FILE.toml", conflicts_with = "preset")]
+    /// Run configuration (TOML, every key optional; see the README); with --preset, its keys
+    /// override the preset's.
+    #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
     /// paper: the paper's method (ψ1 states, M = 10, hard evidence, BIC).
     #[arg(long, value_enum)]
@@ -82,6 +83,7 @@ pub struct InferArgs {
 
 pub fn run(a: RunArgs) -> anyhow::Result<()> {
     let mut config = match (&a.config, a.preset) {
+        (Some(p), Some(Preset::Paper)) => PipelineConfig::load_over(p, &PipelineConfig::paper())?,
         (Some(p), _) => PipelineConfig::load(p)?,
         (None, Some(Preset::Paper)) => PipelineConfig::paper(),
         (None, _) => PipelineConfig::default(),

@@ -56,10 +56,13 @@ fn shown_dims(p: &Params) -> [usize; 2] {
     [order[0], *order.get(1).unwrap_or(&order[0])]
 }
 
-/// The means' and inducing points' range in the shown dimensions, padded 7.5 % (GPy).
+/// The rows' range in the shown dimensions, padded 7.5 % (GPy's `plot_latent`); inducing
+/// points only when there are no rows. An inducing point beyond the rows is drawn at the
+/// frame's edge (it stands for no row; framing on it would shrink the data).
 fn default_window(points: &[[f64; 2]], inducing: &[[f64; 2]]) -> Window {
+    let framed = if points.is_empty() { inducing } else { points };
     let range = |d: usize| {
-        let all = points.iter().chain(inducing).map(|v| v[d]);
+        let all = framed.iter().map(|v| v[d]);
         let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
             (a.min(v), b.max(v))
         });
@@ -144,6 +147,15 @@ impl LatentView {
             log_variance: Vec::new(),
             texture: Uploaded::default(),
         }
+    }
+
+    /// Whether each inducing point lies outside the view's window.
+    pub fn beyond(&self) -> Vec<bool> {
+        let inside = |v: f64, (lo, hi): (f64, f64)| (lo..=hi).contains(&v);
+        self.inducing
+            .iter()
+            .map(|u| !(inside(u[0], self.x) && inside(u[1], self.y)))
+            .collect()
     }
 
     /// The data's window (what a reset zoom shows).
@@ -245,8 +257,18 @@ pub fn paint_window(
         };
         inside.circle_filled(axes.to_screen(v[0], v[1]), 1.8, colour);
     }
-    for u in &view.inducing {
-        cross(&inside, axes.to_screen(u[0], u[1]), 5.0, CROSS);
+    // Crosses beyond the frame sit on its edge, smaller and paler.
+    let beyond = view.beyond();
+    for (u, out) in view.inducing.iter().zip(&beyond) {
+        let at = axes.to_screen(
+            u[0].clamp(view.x.0, view.x.1),
+            u[1].clamp(view.y.0, view.y.1),
+        );
+        if *out {
+            cross(&inside, at, 3.5, mix(CROSS, PAPER, 0.45));
+        } else {
+            cross(&inside, at, 5.0, CROSS);
+        }
     }
     axes.draw(
         p,
@@ -269,10 +291,16 @@ pub fn paint_window(
             .collect();
         legend(p, pos2(bar.right() + 34.0, axes.rect.top()), &entries);
     }
+    let outside = beyond.iter().filter(|&&b| b).count();
     let note = format!(
-        "{} points · {} inducing points (red crosses)",
+        "{} points · {} inducing points (red crosses){}",
         view.points.len(),
-        view.inducing.len()
+        view.inducing.len(),
+        if outside > 0 {
+            format!("; {outside} beyond the rows, pale at the frame's edge")
+        } else {
+            String::new()
+        }
     );
     p.text(
         pos2(axes.rect.center().x, axes.rect.bottom() + 42.0),
@@ -325,6 +353,11 @@ pub fn inducing_on_screen(rect: Rect, view: &LatentView) -> Vec<egui::Pos2> {
     let axes = axes(rect, view, (view.x, view.y));
     view.inducing
         .iter()
-        .map(|u| axes.to_screen(u[0], u[1]))
+        .map(|u| {
+            axes.to_screen(
+                u[0].clamp(view.x.0, view.x.1),
+                u[1].clamp(view.y.0, view.y.1),
+            )
+        })
         .collect()
 }

@@ -176,7 +176,8 @@ impl<'a> Run<'a> {
     ) -> Result<latent::LatentView, FigureError> {
         let (gplvm, title) = self.latent_model(stream, with_prior)?;
         let view = latent::LatentView::new(gplvm, &title, 100).map_err(FigureError::Missing)?;
-        let target = self.model.stream(&self.model.config.evaluate.target).ok();
+        let target =
+            (self.model.config.evaluate.target.as_deref()).and_then(|t| self.model.stream(t).ok());
         Ok(match (self.data, target) {
             (Some((data, _)), Some(t)) => match &data.values[t] {
                 StreamValues::Discrete(v) => {

@@ -80,6 +80,24 @@ pub fn min_separation(z: MatRef<'_, f64>, lengthscales: &[f64]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// Inducing points with no latent mean `x` (rows × Q) within one lengthscale:
+/// min_n √(Σ_q ((z_mq − x_nq)/ℓ_q)²) > 1. Such a point stands for no row — a cross a user
+/// tuning M by eye should not count as a cluster centre.
+pub fn away_from_rows(z: MatRef<'_, f64>, x: MatRef<'_, f64>, lengthscales: &[f64]) -> usize {
+    (0..z.nrows())
+        .filter(|&m| {
+            (0..x.nrows()).all(|n| {
+                let d2: f64 = lengthscales
+                    .iter()
+                    .enumerate()
+                    .map(|(k, l)| ((z[(m, k)] - x[(n, k)]) / l).powi(2))
+                    .sum();
+                d2 > 1.0
+            })
+        })
+        .count()
+}
+
 /// Mean pairwise distance between inducing points in lengthscales (NaN for M < 2).
 pub fn mean_separation(z: MatRef<'_, f64>, lengthscales: &[f64]) -> f64 {
     let d = pairwise_separations(z, lengthscales);

@@ -66,15 +66,30 @@ pub struct FitSummary {
     pub fitted_rows: Option<usize>,
 }
 
+/// A raw column constant on the training rows, set aside by the fit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConstantColumn {
+    /// Its position among the model's raw columns.
+    pub index: usize,
+    pub value: f64,
+}
+
 /// A trained model of one stream.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct GplvmModel {
     pub format: String,
     pub version: u32,
+    /// The names of the raw columns the model reads (new rows have these, in this order).
     pub columns: Vec<String>,
     pub options: TrainOptions,
+    /// Raw columns constant on the training rows: set aside (the GP models the others, as
+    /// scikit-learn's scaler keeps such a column at scale 1 and it carries no information),
+    /// each with its value, which predictions give back.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub set_aside: Vec<ConstantColumn>,
     pub standardisation: Option<Standardisation>,
-    /// The values the model was fitted to (standardised when `standardisation` is set), N×D.
+    /// The values the model was fitted to (standardised when `standardisation` is set), N×D
+    /// over the columns not set aside.
     #[serde(with = "crate::serde_mat")]
     pub y: Mat<f64>,
     #[serde(flatten)]
@@ -95,8 +110,8 @@ pub enum TrainError {
     ZeroInducing,
     #[error("{m} inducing points need at least {m} data rows, but there are {n}")]
     TooFewRows { n: usize, m: usize },
-    #[error("column '{column}' is constant (every value is {value}); remove it")]
-    ConstantColumn { column: String, value: f64 },
+    #[error("every column is constant on the training rows (the first, '{column}', is {value})")]
+    Constant { column: String, value: f64 },
     #[error("separation prior: {0}")]
     BadPrior(String),
     #[error("a fit on {fit_rows} rows cannot have {m} inducing points")]
@@ -146,15 +161,27 @@ impl GplvmModel {
                 p.beta, p.width
             )));
         }
-        for j in 0..d {
-            let first = values[(0, j)];
-            if values.col(j).iter().all(|&v| v == first) {
-                return Err(TrainError::ConstantColumn {
-                    column: columns[j].clone(),
-                    value: first,
-                });
-            }
+        let set_aside: Vec<ConstantColumn> = (0..d)
+            .filter_map(|j| {
+                let first = values[(0, j)];
+                values
+                    .col(j)
+                    .iter()
+                    .all(|&v| v == first)
+                    .then_some(ConstantColumn {
+                        index: j,
+                        value: first,
+                    })
+            })
+            .collect();
+        if set_aside.len() == d {
+            return Err(TrainError::Constant {
+                column: columns[0].clone(),
+                value: values[(0, 0)],
+            });
         }
+        let values = kept_columns(values, &set_aside);
+        let values = values.as_ref();
         let standardisation = opts.standardise.then(|| Standardisation::of(values));
         let y = match &standardisation {
             Some(s) => s.apply(values),
@@ -192,6 +219,7 @@ impl GplvmModel {
             version: VERSION,
             columns,
             options: opts.clone(),
+            set_aside,
             standardisation,
             y,
             params,
@@ -249,12 +277,39 @@ impl GplvmModel {
     /// q(x*) = N(mean, diag var) of new raw rows (in the data's units), fitted with the model
     /// fixed as GPy's `infer_newX`: the latent means and variances (each N×Q).
     pub fn infer_new(&self, raw: MatRef<'_, f64>) -> Result<(Mat<f64>, Mat<f64>), CholeskyError> {
+        let raw = kept_columns(raw, &self.set_aside);
         let y = match &self.standardisation {
-            Some(s) => s.apply(raw),
-            None => raw.to_owned(),
+            Some(s) => s.apply(raw.as_ref()),
+            None => raw,
         };
         let post = self.posterior()?;
         Ok(post.infer(y.as_ref(), self.y.as_ref(), &self.params, PLACE_ITERS))
+    }
+
+    /// The GP's predictions (`mean`, N×D over the modelled columns, and one variance per row,
+    /// both in the model's standardised space) in the raw columns' units: every raw column,
+    /// those set aside at their value with variance 0.
+    pub fn to_raw_units(&self, mean: MatRef<'_, f64>, variance: &[f64]) -> (Mat<f64>, Mat<f64>) {
+        let (n, d) = (mean.nrows(), self.columns.len());
+        let (mut out_mean, mut out_var) = (Mat::zeros(n, d), Mat::zeros(n, d));
+        let modelled = (0..d).filter(|j| self.set_aside.iter().all(|c| c.index != *j));
+        for (k, j) in modelled.enumerate() {
+            let (shift, scale) = self
+                .standardisation
+                .as_ref()
+                .map_or((0.0, 1.0), |s| (s.mean[k], s.sd[k]));
+            for i in 0..n {
+                out_mean[(i, j)] = mean[(i, k)] * scale + shift;
+                out_var[(i, j)] = variance[i] * scale * scale;
+            }
+        }
+        for c in &self.set_aside {
+            out_mean
+                .col_mut(c.index)
+                .iter_mut()
+                .for_each(|v| *v = c.value);
+        }
+        (out_mean, out_var)
     }
 
     /// Smallest distance between two inducing points in lengthscale units.
@@ -298,9 +353,12 @@ impl crate::sealed::Sealed for GplvmModel {
         if n != self.params.n() {
             return Err(format!("y has {n} rows but x_mean has {}", self.params.n()));
         }
-        if d != self.columns.len() {
+        if d + self.set_aside.len() != self.columns.len()
+            || self.set_aside.iter().any(|c| c.index >= self.columns.len())
+        {
             return Err(format!(
-                "y has {d} columns but {} names",
+                "y has {d} columns and {} set aside, but {} names",
+                self.set_aside.len(),
                 self.columns.len()
             ));
         }
@@ -335,6 +393,14 @@ impl Standardisation {
             (values[(i, j)] - self.mean[j]) / self.sd[j]
         })
     }
+}
+
+/// The columns of `m` not set aside, in order.
+fn kept_columns(m: MatRef<'_, f64>, set_aside: &[ConstantColumn]) -> Mat<f64> {
+    let kept: Vec<usize> = (0..m.ncols())
+        .filter(|j| set_aside.iter().all(|c| c.index != *j))
+        .collect();
+    Mat::from_fn(m.nrows(), kept.len(), |i, j| m[(i, kept[j])])
 }
 
 /// The given rows of `m`, in that order.
@@ -413,6 +479,55 @@ mod tests {
         let (a, b) = (model.assign_training(), back.assign_training());
         assert_eq!(a.hard, b.hard);
         assert_eq!(a.soft, b.soft);
+    }
+
+    /// A column constant on the training rows is set aside: the fit is the fit without it,
+    /// new rows are read with it, and predictions give it back at its value.
+    #[test]
+    fn a_constant_column_is_set_aside_and_given_back() {
+        let values = Mat::from_fn(30, 2, |i, j| ((i * 7 + j * 3) as f64 * 0.37).sin());
+        let with = Mat::from_fn(30, 3, |i, j| match j {
+            0 => values[(i, 0)],
+            1 => 4.5,
+            _ => values[(i, 1)],
+        });
+        let opts = TrainOptions {
+            latent_dim: 2,
+            inducing: 5,
+            max_iters: 30,
+            seed: 1,
+            prior: None,
+            standardise: true,
+            fit_rows: None,
+        };
+        let go = |_: &Progress<'_>| ControlFlow::Continue(());
+        let plain =
+            GplvmModel::train(vec!["a".into(), "c".into()], values.as_ref(), &opts, go).unwrap();
+        let cols = vec!["a".into(), "k".into(), "c".into()];
+        let model = GplvmModel::train(cols, with.as_ref(), &opts, go).unwrap();
+        assert_eq!(
+            model.set_aside,
+            vec![ConstantColumn {
+                index: 1,
+                value: 4.5
+            }]
+        );
+        assert_eq!(model.params, plain.params);
+        assert_eq!(model.y, plain.y);
+        let fresh = Mat::from_fn(3, 3, |i, j| with[(i + 5, j)] + 0.01 * j as f64);
+        let fresh_plain = Mat::from_fn(3, 2, |i, j| fresh[(i, [0, 2][j])]);
+        assert_eq!(
+            model.infer_new(fresh.as_ref()).unwrap(),
+            plain.infer_new(fresh_plain.as_ref()).unwrap()
+        );
+        let (mean, var) = model.to_raw_units(model.y.as_ref().subrows(0, 2), &[0.25, 1.0]);
+        assert_eq!((mean[(0, 1)], var[(1, 1)]), (4.5, 0.0));
+        assert!((mean[(1, 2)] - with[(1, 2)]).abs() < 1e-12);
+        let sd = plain.standardisation.as_ref().unwrap().sd[1];
+        assert!((var[(0, 2)] - 0.25 * sd * sd).abs() < 1e-12);
+        let all = Mat::from_fn(10, 2, |_, _| 7.0);
+        let e = GplvmModel::train(vec!["a".into(), "b".into()], all.as_ref(), &opts, go);
+        assert!(matches!(e, Err(TrainError::Constant { .. })));
     }
 
     /// A fit on a subset: its bound is over the drawn rows, every row gets its q(x), and the

@@ -11,7 +11,8 @@ use super::objects::{Object, ObjectClass, catalogue};
 use super::planner::{Grasp, attempt};
 use super::tutor::{Task, label, region, task_distribution};
 use crate::dataset::{
-    Ceiling, Dataset, DatasetError, FORMAT, Manifest, ObjectEntry, Split, StreamValues, VERSION,
+    Ceiling, Dataset, DatasetError, FORMAT, Manifest, ObjectEntry, Question, Split, StreamValues,
+    VERSION,
 };
 use crate::fsutil::write_atomic;
 use rand::SeedableRng;
@@ -220,6 +221,10 @@ fn assemble(config: &WorldConfig, objects: &[Object], grasps: &[LabelledGrasp]) 
             .iter()
             .map(|(p, c)| (p.to_string(), c.to_string()))
             .collect(),
+        question: Some(Question {
+            target: "task".into(),
+            evidence_groups: vec!["A".into(), "O".into()],
+        }),
         ceiling: Some({
             let (per_task, overall) = tutor_ceiling(objects, grasps);
             Ceiling {

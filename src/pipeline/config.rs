@@ -22,6 +22,7 @@
 //! count = 8            # K of every stream when not automatic
 //! sweeps = 2           # rounds of the choice over all streams
 //! refine = true        # then each evidence stream's K by the held-out fold's ln p(target | evidence)
+//! refine_folds = 1     # of five folds, summed (5: five-fold cross-validation)
 //! fit_means = true     # EM moves the mixture's means off the inducing points (false: eq. 8)
 //! [bn]
 //! score = "auto"       # "auto" (tables or trees by the target's held-out likelihood, below) | "bic" | "bdeu" | "bic-tree" | "bdeu-tree" (with ess)
@@ -36,15 +37,16 @@
 //! iters = 300
 //! used_fraction = 0.9
 //! [evaluate]
-//! target = "task"
+//! target = "task"     # default: the dataset's question (streams.json)
 //! evidence_groups = ["A", "O"]
 //! position = "upos"
 //! neighbours = 5
 //! samples = 400
 //! sphere_points = 256
+//! discretisers = true  # the paper's, equal-frequency and k-means states under the same search
 //! ```
 
-use crate::dataset::{StreamKind, StreamSpec};
+use crate::dataset::{Manifest, StreamKind, StreamSpec};
 use crate::gplvm::SeparationPrior;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -169,6 +171,9 @@ pub struct StatesOptions {
     /// validation fold's Σ ln p(target | evidence), when the evaluation's target is a stream
     /// (`pipeline::states::refine`).
     pub refine: bool,
+    /// Folds of the five the refinement's held-out ln p(target | evidence) is summed over
+    /// (1: one validation fifth; 5: five-fold cross-validation).
+    pub refine_folds: usize,
     /// Let EM move the latent mixture's means off the inducing points (eq. 8 holds them there).
     pub fit_means: bool,
 }
@@ -182,6 +187,7 @@ impl Default for StatesOptions {
             count: 8,
             sweeps: 2,
             refine: true,
+            refine_folds: 1,
             fit_means: true,
         }
     }
@@ -237,10 +243,11 @@ impl Default for AutoMOptions {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EvaluateOptions {
-    /// The discrete stream classified (Table I).
-    pub target: String,
-    /// Groups whose streams are the classification's evidence.
-    pub evidence_groups: Vec<String>,
+    /// The discrete stream classified (Table I); unset, the dataset's own question's
+    /// (`streams.json`, [`crate::dataset::Question`]).
+    pub target: Option<String>,
+    /// Groups whose streams are the classification's evidence; unset, the dataset's question's.
+    pub evidence_groups: Option<Vec<String>>,
     /// The continuous stream whose likelihood is mapped on the sphere (Fig. 2).
     pub position: String,
     /// k of the k-nearest-neighbour baseline.
@@ -249,31 +256,70 @@ pub struct EvaluateOptions {
     pub samples: usize,
     /// Directions on the sphere (a Fibonacci lattice).
     pub sphere_points: usize,
+    /// Put the paper's and two naive discretisations through the same search beside the
+    /// model's (`pipeline::discretisers`).
+    pub discretisers: bool,
 }
 
 impl EvaluateOptions {
     /// The question the run is evaluated on, as stream indices: the target, when it is a
     /// discrete stream of `specs`, and its evidence (every other stream of the evidence groups).
     pub fn question(&self, specs: &[StreamSpec]) -> Option<(usize, Vec<usize>)> {
+        let name = self.target.as_deref()?;
+        let groups = self.evidence_groups.as_deref().unwrap_or_default();
         let target = specs
             .iter()
-            .position(|s| s.name == self.target && s.kind == StreamKind::Discrete)?;
+            .position(|s| s.name == name && s.kind == StreamKind::Discrete)?;
         let evidence = (0..specs.len())
-            .filter(|&s| s != target && self.evidence_groups.contains(&specs[s].group))
+            .filter(|&s| s != target && groups.contains(&specs[s].group))
             .collect();
         Some((target, evidence))
+    }
+
+    /// The options with the target and evidence groups the configuration leaves unset taken
+    /// from the dataset's own question (`streams.json`); evidence groups still unset are every
+    /// group but the target's.
+    pub fn for_data(&self, manifest: &Manifest) -> EvaluateOptions {
+        let asked = manifest.question.as_ref();
+        let target = self
+            .target
+            .clone()
+            .or_else(|| asked.map(|q| q.target.clone()));
+        let evidence_groups = self.evidence_groups.clone().or_else(|| {
+            let target = target.as_deref()?;
+            // The question's groups where it asks for this target, else all the others.
+            match asked.filter(|q| q.target == target) {
+                Some(q) => Some(q.evidence_groups.clone()),
+                None => {
+                    let own = manifest.streams.iter().find(|s| s.name == target)?;
+                    let mut groups: Vec<String> = Vec::new();
+                    for s in &manifest.streams {
+                        if s.group != own.group && !groups.contains(&s.group) {
+                            groups.push(s.group.clone());
+                        }
+                    }
+                    Some(groups)
+                }
+            }
+        });
+        EvaluateOptions {
+            target,
+            evidence_groups,
+            ..self.clone()
+        }
     }
 }
 
 impl Default for EvaluateOptions {
     fn default() -> Self {
         EvaluateOptions {
-            target: "task".into(),
-            evidence_groups: vec!["A".into(), "O".into()],
+            target: None,
+            evidence_groups: None,
             position: "upos".into(),
             neighbours: 5,
             samples: 400,
             sphere_points: 256,
+            discretisers: true,
         }
     }
 }
@@ -308,12 +354,19 @@ pub enum ConfigError {
 impl PipelineConfig {
     /// Reads a TOML file (missing keys take their defaults).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        Self::load_over(path, &PipelineConfig::default())
+    }
+
+    /// Reads a TOML file over `base` (a preset): the keys the file sets replace the base's,
+    /// table by table; the others keep the base's values.
+    pub fn load_over(path: &Path, base: &PipelineConfig) -> Result<Self, ConfigError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
             file: file.clone(),
             source,
         })?;
-        let config: PipelineConfig = toml::from_str(&text).map_err(|e| {
+        // Parsed on its own first: its errors name the file's lines.
+        let alone: PipelineConfig = toml::from_str(&text).map_err(|e| {
             let place = e
                 .span()
                 .map(|s| format!("line {}: ", text[..s.start].matches('\n').count() + 1))
@@ -323,6 +376,19 @@ impl PipelineConfig {
                 message: format!("{place}{}", e.message()),
             }
         })?;
+        let config = if *base == PipelineConfig::default() {
+            alone
+        } else {
+            let table: toml::Table = toml::from_str(&text).expect("parsed above");
+            let mut merged = toml::Value::try_from(base).expect("a configuration serialises");
+            overlay(&mut merged, toml::Value::Table(table));
+            merged
+                .try_into()
+                .map_err(|e: toml::de::Error| ConfigError::Parse {
+                    file: file.clone(),
+                    message: e.message().to_string(),
+                })?
+        };
         config.validate().map_err(|e| ConfigError::Parse {
             file,
             message: e.to_string(),
@@ -421,6 +487,9 @@ impl PipelineConfig {
         if st.count < 1 || st.candidates.iter().any(|&k| k < 1) {
             return bad("states.count and states.candidates must be at least 1".into());
         }
+        if !(1..=5).contains(&st.refine_folds) {
+            return bad("states.refine_folds must be 1 to 5 (folds of five)".into());
+        }
         if st.automatic && st.rule == StateRule::Merged && st.candidates.is_empty() {
             return bad("states.candidates is empty".into());
         }
@@ -439,6 +508,23 @@ impl PipelineConfig {
             return bad("evaluate: neighbours and samples must be >= 1, sphere_points >= 4".into());
         }
         Ok(())
+    }
+}
+
+/// `top`'s keys written over `base`, tables merged key by key.
+fn overlay(base: &mut toml::Value, top: toml::Value) {
+    match (base, top) {
+        (toml::Value::Table(b), toml::Value::Table(t)) => {
+            for (k, v) in t {
+                match b.get_mut(&k) {
+                    Some(slot) => overlay(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
     }
 }
 
@@ -514,5 +600,92 @@ mod tests {
             (p.states.rule, p.gplvm.inducing, p.bn.score),
             (StateRule::Inducing, 10, ScoreName::Bic)
         );
+    }
+
+    /// A file over a preset: its keys win, the preset keeps the rest, and its errors still
+    /// name the file's line.
+    #[test]
+    fn a_file_composes_with_a_preset() {
+        let dir = std::env::temp_dir().join(format!("latentbn-over-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("over.toml");
+        std::fs::write(
+            &path,
+            "[evaluate]\ntarget = \"digit\"\n[gplvm]\nlatent = 3\n",
+        )
+        .unwrap();
+        let c = PipelineConfig::load_over(&path, &PipelineConfig::paper()).unwrap();
+        assert_eq!(c.evaluate.target.as_deref(), Some("digit"));
+        assert_eq!((c.gplvm.latent, c.gplvm.inducing), (3, 10));
+        assert_eq!(
+            (c.states.rule, c.states.automatic, c.bn.score),
+            (StateRule::Inducing, false, ScoreName::Bic)
+        );
+        let plain = PipelineConfig::load(&path).unwrap();
+        assert_eq!(
+            (plain.gplvm.inducing, plain.states.rule),
+            (16, StateRule::Merged)
+        );
+        std::fs::write(&path, "[gplvm]\nlatent = \"two\"\n").unwrap();
+        let e = PipelineConfig::load_over(&path, &PipelineConfig::paper()).unwrap_err();
+        assert!(e.to_string().contains("over.toml: line 2"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The question: the file's, else the dataset's, and evidence groups default to every
+    /// group but the target's.
+    #[test]
+    fn the_question_comes_from_the_data_unless_configured() {
+        use crate::dataset::{Question, Split, StreamKind};
+        let spec = |name: &str, group: &str, kind| StreamSpec {
+            name: name.into(),
+            group: group.into(),
+            kind,
+            columns: vec![name.into()],
+            states: if kind == StreamKind::Discrete {
+                vec!["a".into(), "b".into()]
+            } else {
+                vec![]
+            },
+            description: String::new(),
+        };
+        let mut m = Manifest {
+            format: crate::dataset::FORMAT.into(),
+            version: crate::dataset::VERSION,
+            csv: "d.csv".into(),
+            streams: vec![
+                spec("x", "V", StreamKind::Continuous),
+                spec("y", "W", StreamKind::Continuous),
+                spec("label", "T", StreamKind::Discrete),
+                spec("other", "T", StreamKind::Discrete),
+            ],
+            objects: vec![],
+            object_column: None,
+            split: Split {
+                seed: 0,
+                test_fraction: 0.0,
+                test: vec![],
+            },
+            structure: vec![],
+            question: Some(Question {
+                target: "label".into(),
+                evidence_groups: vec!["V".into()],
+            }),
+            ceiling: None,
+            truth: None,
+            notes: String::new(),
+        };
+        let e = EvaluateOptions::default();
+        assert_eq!(e.question(&m.streams), None);
+        let r = e.for_data(&m);
+        assert_eq!(r.question(&m.streams), Some((2, vec![0])));
+        let own = EvaluateOptions {
+            target: Some("other".into()),
+            ..EvaluateOptions::default()
+        };
+        // Another target than the data's: every group but its own.
+        assert_eq!(own.for_data(&m).question(&m.streams), Some((3, vec![0, 1])));
+        m.question = None;
+        assert_eq!(e.for_data(&m).question(&m.streams), None);
     }
 }

@@ -3,6 +3,7 @@
 //! inducing-point separation with and without the prior (Fig. 1), and the learned structure.
 
 use super::config::{EvidenceMode, ScoreName};
+use super::discretisers::{DiscretiserResult, Inputs, compare};
 use super::model::{PipelineModel, QueryError, SeparationStats};
 use super::recovery::{Recovery, recovery};
 use super::train::{argmax, discretise, learn_structure, rows_of, score_candidates};
@@ -37,7 +38,7 @@ pub struct Confusion {
 
 impl Confusion {
     /// Argmax classification of posteriors (`posteriors[i]` over the classes of row i).
-    fn of_posteriors(truth: &[usize], posteriors: &[Vec<f64>], classes: usize) -> Self {
+    pub(super) fn of_posteriors(truth: &[usize], posteriors: &[Vec<f64>], classes: usize) -> Self {
         let predicted: Vec<usize> = posteriors.iter().map(|p| argmax(p)).collect();
         let ll = truth
             .iter()
@@ -194,6 +195,9 @@ pub struct StreamSummary {
     pub target_information: Option<f64>,
     #[serde(default)]
     pub target_edge_cost: Option<f64>,
+    /// Columns constant on the training rows, which the GP-LVM set aside.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub set_aside: Vec<String>,
 }
 
 /// The learned structure, and its distance to the true one when the data has it.
@@ -228,6 +232,10 @@ pub struct Evaluation {
     /// Against the data's truth, when it has one (a generated world).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recovery: Option<Recovery>,
+    /// The model's discretisation beside the paper's and two naive ones under the same search
+    /// (`evaluate.discretisers`; [`super::discretisers`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub discretisers: Vec<DiscretiserResult>,
 }
 
 /// Evaluates a trained model on its dataset.
@@ -240,6 +248,17 @@ pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, Que
         .transpose()?;
     let test_states = test_rows.as_deref().map(|st| discrete_states(model, st));
     let truth = true_network(model, data, &train);
+    let discretisers = match &test_rows {
+        Some(test) if model.config.evaluate.discretisers => {
+            let inputs = Inputs {
+                train: &train,
+                test,
+                truth: truth.as_ref().map(|t| t.parents.as_slice()),
+            };
+            compare(model, data, &inputs)?
+        }
+        _ => Vec::new(),
+    };
     let test_rows = test_rows.as_deref().zip(test_states.as_ref());
     Ok(Evaluation {
         classification: classify(model, data, &train, test_rows, truth.as_ref())?,
@@ -247,6 +266,7 @@ pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, Que
         streams: streams(model, &train),
         structure: structure(model, data, test_states.as_ref(), truth.as_ref()),
         recovery: recovery(model, data, &train)?,
+        discretisers,
     })
 }
 
@@ -273,10 +293,12 @@ pub fn row_evidence(
 
 /// One stream's states on some rows: its index, each row's hard state, and for a continuous
 /// stream the state weights (rows × states).
-struct StreamStates {
-    stream: usize,
-    hard: Vec<usize>,
-    weights: Option<Mat<f64>>,
+pub(super) struct StreamStates {
+    pub stream: usize,
+    pub hard: Vec<usize>,
+    pub weights: Option<Mat<f64>>,
+    /// A continuous stream's q(x*) = N(mean, diag var) (rows × Q each).
+    pub latent: Option<(Mat<f64>, Mat<f64>)>,
 }
 
 /// The states of `rows` on each of `streams`, each continuous stream mapped through its
@@ -295,13 +317,20 @@ fn row_states(
                     stream: s,
                     hard: rows.iter().map(|&r| v[r] as usize).collect(),
                     weights: None,
+                    latent: None,
                 },
                 StreamValues::Continuous(_) => {
-                    let a = model.assign(s, rows_of(data, s, rows).as_ref())?;
+                    let m = model.continuous(s)?;
+                    let (mean, var) = m
+                        .gplvm
+                        .infer_new(rows_of(data, s, rows).as_ref())
+                        .map_err(|_| QueryError::Posterior(model.streams[s].name.clone()))?;
+                    let a = m.assign_latent(mean.as_ref(), var.as_ref());
                     StreamStates {
                         stream: s,
                         hard: a.hard,
                         weights: Some(a.soft),
+                        latent: Some((mean, var)),
                     }
                 }
             })
@@ -310,7 +339,10 @@ fn row_states(
 }
 
 /// The evidence of `n` rows on the streams of `states` (see [`RowEvidence`]).
-fn evidence_of<'a>(states: impl IntoIterator<Item = &'a StreamStates>, n: usize) -> RowEvidence {
+pub(super) fn evidence_of<'a>(
+    states: impl IntoIterator<Item = &'a StreamStates>,
+    n: usize,
+) -> RowEvidence {
     let mut hard: Vec<Vec<(usize, Evidence)>> = vec![Vec::new(); n];
     let mut soft = hard.clone();
     for st in states {
@@ -329,7 +361,7 @@ fn evidence_of<'a>(states: impl IntoIterator<Item = &'a StreamStates>, n: usize)
 }
 
 /// The posteriors of `target` given each row's evidence, in the network of `engine`.
-fn posteriors(
+pub(super) fn posteriors(
     engine: &Engine,
     evidence: &[Vec<(usize, Evidence)>],
     target: usize,
@@ -405,10 +437,10 @@ fn classify(
         .manifest
         .ceiling
         .as_ref()
-        .filter(|c| c.target == opts.target)
+        .filter(|c| opts.target.as_deref() == Some(c.target.as_str()))
         .map(|c| c.accuracy_per_state.clone());
     Ok(Some(Classification {
-        target: opts.target.clone(),
+        target: specs[target].name.clone(),
         evidence: evidence.iter().map(|&s| specs[s].name.clone()).collect(),
         test_rows: test.len(),
         network,
@@ -581,8 +613,8 @@ pub fn sphere_directions(n: usize) -> Vec<[f64; 3]> {
 fn affordance(model: &PipelineModel, data: &Dataset) -> Result<Option<Affordance>, QueryError> {
     let opts = &model.config.evaluate;
     let m = &data.manifest;
-    let (Ok(target), Ok(position), Some(row_objects)) = (
-        model.stream(&opts.target),
+    let (Some(target), Ok(position), Some(row_objects)) = (
+        opts.target.as_deref().and_then(|t| model.stream(t).ok()),
         model.stream(&opts.position),
         &data.row_objects,
     ) else {
@@ -716,7 +748,12 @@ fn direction_density(points: &Mat<f64>, centre: &[f64], directions: &[[f64; 3]])
 }
 
 fn streams(model: &PipelineModel, train: &DiscreteData) -> Vec<StreamSummary> {
-    let target = model.stream(&model.config.evaluate.target).ok();
+    let target = model
+        .config
+        .evaluate
+        .target
+        .as_deref()
+        .and_then(|t| model.stream(t).ok());
     model
         .streams
         .iter()
@@ -742,6 +779,9 @@ fn streams(model: &PipelineModel, train: &DiscreteData) -> Vec<StreamSummary> {
                 target_curve: m.states.as_ref().and_then(|st| st.target_curve.clone()),
                 target_information: info.map(|i| i.0),
                 target_edge_cost: info.map(|i| i.1),
+                set_aside: (m.gplvm.set_aside.iter())
+                    .map(|c| s.columns[c.index].clone())
+                    .collect(),
             })
         })
         .collect()

@@ -3,6 +3,7 @@
 //! and answers taken back to the continuous domain through a latent mixture and the GP.
 
 pub mod config;
+pub mod discretisers;
 pub mod evaluate;
 pub mod model;
 pub mod recovery;

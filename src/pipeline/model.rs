@@ -35,6 +35,10 @@ pub struct SeparationStats {
     pub mean_separation: f64,
     /// Mean over training rows of the largest soft-assignment weight (1: crisp states).
     pub mean_max_responsibility: f64,
+    /// Inducing points more than one lengthscale from every training row's latent mean
+    /// ([`crate::gplvm::assign::away_from_rows`]).
+    #[serde(default)]
+    pub away_from_rows: usize,
 }
 
 impl SeparationStats {
@@ -55,6 +59,11 @@ impl SeparationStats {
             min_separation: model.min_separation(),
             mean_separation: model.mean_separation(),
             mean_max_responsibility: crisp / n as f64,
+            away_from_rows: crate::gplvm::assign::away_from_rows(
+                model.params.z.as_ref(),
+                model.params.x_mean.as_ref(),
+                &model.params.lengthscales,
+            ),
         }
     }
 }
@@ -452,13 +461,7 @@ impl PipelineModel {
             .as_ref()
             .expect("continuous streams have posteriors");
         let pred = post.predict(latent.as_ref(), true);
-        let d = pred.mean.ncols();
-        let (shift, scale) = match &m.gplvm.standardisation {
-            Some(s) => (s.mean.clone(), s.sd.clone()),
-            None => (vec![0.0; d], vec![1.0; d]),
-        };
-        let mean = Mat::from_fn(count, d, |i, j| pred.mean[(i, j)] * scale[j] + shift[j]);
-        let variance = Mat::from_fn(count, d, |i, j| pred.variance[i] * scale[j] * scale[j]);
+        let (mean, variance) = m.gplvm.to_raw_units(pred.mean.as_ref(), &pred.variance);
         Ok(Decoded {
             latent,
             mean,

@@ -1,6 +1,7 @@
 //! The run's report: `report.json` (the numbers, machine-readable) and `report.md` (the same,
 //! for a reader), from an [`Evaluation`].
 
+use super::discretisers::DiscretiserResult;
 use super::evaluate::{Confusion, Evaluation};
 use super::recovery::Recovery;
 use serde_json::{Value, json};
@@ -15,6 +16,7 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
             "m": s.m, "q": s.q, "elbo": s.elbo, "states_used": s.states_used,
             "min_separation": s.min_separation, "mean_separation": s.mean_separation,
             "mean_max_responsibility": s.mean_max_responsibility,
+            "away_from_rows": s.away_from_rows,
         })
     };
     json!({
@@ -66,6 +68,7 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
             "target_curve": s.target_curve,
             "target_information": s.target_information,
             "target_edge_cost": s.target_edge_cost,
+            "set_aside": s.set_aside,
         }))).collect::<serde_json::Map<_, _>>(),
         "edges": e.structure.edges,
         "true_edges": e.structure.true_edges,
@@ -73,6 +76,7 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
         "structure_test_log_likelihood": e.structure.test_log_likelihood,
         "search": e.structure.search,
         "recovery": e.recovery,
+        "discretisers": e.discretisers,
         "seconds": seconds.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
     })
 }
@@ -120,6 +124,34 @@ SHD {}; skeleton precision {:.2}, recall {:.2}. \
             out,
             "| {name} | {:.3} | {} | {} |",
             s.ari, s.states_true, s.states_chosen
+        );
+    }
+    out.push('\n');
+}
+
+/// The discretisers side by side: what each one's states give the same search.
+fn discretisers_section(out: &mut String, rows: &[DiscretiserResult]) {
+    let _ = writeln!(
+        out,
+        "## Discretisers under the same search\n\nEach continuous stream cut by each rule (K chosen as the model's), the network learned with the model's score over those states; test rows. Density: mean ln p_net(states) + Σ ln N(y | state) with per-state diagonal Gaussians over the standardised columns, the same for every rule.\n\n| discretiser | states K | edges | SHD | skeleton precision / recall / F1 | accuracy | mean ln p(target \\| evidence) | density |\n|---|---|---|---|---|---|---|---|"
+    );
+    let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("—".into(), f);
+    for r in rows {
+        let ks: Vec<String> = r.states.iter().map(|(n, k)| format!("{n} {k}")).collect();
+        let skeleton = match (r.skeleton_precision, r.skeleton_recall, r.skeleton_f1) {
+            (Some(p), Some(q), Some(f)) => format!("{p:.2} / {q:.2} / {f:.2}"),
+            _ => "—".into(),
+        };
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {} | {skeleton} | {} | {} | {:.3} |",
+            r.name,
+            ks.join(", "),
+            r.edges,
+            r.shd.map_or("—".into(), |d| d.to_string()),
+            opt(r.accuracy, &|a| format!("{:.1} %", 100.0 * a)),
+            opt(r.target_log_likelihood, &|l| format!("{l:.3}")),
+            r.test_density
         );
     }
     out.push('\n');
@@ -285,19 +317,23 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
     }
     let _ = writeln!(
         out,
-        "## Fig. 1: inducing points with and without the separation prior\n\n| stream | M | Q | states used | min sep. | mean sep. | mean max resp. | without prior: states used | min sep. | mean sep. | mean max resp. | automatic M (M: states used) |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "## Fig. 1: inducing points with and without the separation prior\n\naway from rows: inducing points more than one lengthscale from every training row.\n\n| stream | M | Q | states used | away from rows | min sep. | mean sep. | mean max resp. | without prior: states used | away from rows | min sep. | mean sep. | mean max resp. | automatic M (M: states used) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for s in &e.streams {
         let w = &s.with_prior;
-        let wo = s
-            .without_prior
-            .as_ref()
-            .map_or("| – | – | – | –".to_string(), |o| {
-                format!(
-                    "| {} | {:.3} | {:.3} | {:.3}",
-                    o.states_used, o.min_separation, o.mean_separation, o.mean_max_responsibility
-                )
-            });
+        let wo =
+            s.without_prior
+                .as_ref()
+                .map_or("| – | – | – | – | –".to_string(), |o| {
+                    format!(
+                        "| {} | {} | {:.3} | {:.3} | {:.3}",
+                        o.states_used,
+                        o.away_from_rows,
+                        o.min_separation,
+                        o.mean_separation,
+                        o.mean_max_responsibility
+                    )
+                });
         let auto = s.auto_m.as_ref().map_or("–".to_string(), |a| {
             let pts: Vec<String> = a
                 .points
@@ -308,11 +344,12 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
         });
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {:.3} | {:.3} | {:.3} {wo} | {auto} |",
+            "| {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} {wo} | {auto} |",
             s.name,
             w.m,
             w.q,
             w.states_used,
+            w.away_from_rows,
             w.min_separation,
             w.mean_separation,
             w.mean_max_responsibility
@@ -341,6 +378,19 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
             out,
             "| {} | {} | {} | {} | {:.3} | {info} | {curve} | {target} |",
             s.name, s.state_rule, s.with_prior.m, s.states, s.states_mean_max_weight
+        );
+    }
+    let aside: Vec<String> = e
+        .streams
+        .iter()
+        .filter(|s| !s.set_aside.is_empty())
+        .map(|s| format!("{} ({})", s.name, s.set_aside.join(", ")))
+        .collect();
+    if !aside.is_empty() {
+        let _ = writeln!(
+            out,
+            "\nColumns constant on the training rows, set aside by their stream's GP-LVM (they carry no information; predictions give them back at their value): {}.",
+            aside.join("; ")
         );
     }
     let st = &e.structure;
@@ -372,6 +422,9 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
             },
             (h.learned - h.truth).abs()
         );
+    }
+    if !e.discretisers.is_empty() {
+        discretisers_section(&mut out, &e.discretisers);
     }
     if let Some(r) = &e.recovery {
         recovery_section(&mut out, r);

@@ -12,7 +12,7 @@ use super::states::{Level, StreamLevels, choose, merged_state_names, refine};
 use crate::bn::estimate::{
     Estimator, Rows, fit_parameters_em, fit_parameters_with, log_likelihood,
 };
-use crate::bn::exact::{ExactOptions, MAX_VARS, exact_search};
+use crate::bn::exact::{ExactOptions, MAX_VARS, exact_search_shared};
 use crate::bn::inference::Engine;
 use crate::bn::score::Score;
 use crate::bn::search::{FamilyMemo, SearchOptions, Shared, hill_climb_shared};
@@ -179,7 +179,9 @@ pub fn retrain_stream(
 /// cancelled (any event answered with `Break`, from any thread).
 struct Session<'a> {
     data: &'a Dataset,
-    config: &'a PipelineConfig,
+    /// The run's configuration, its question resolved against the data's
+    /// ([`super::config::EvaluateOptions::for_data`]): what the model keeps.
+    config: PipelineConfig,
     events: &'a (dyn Fn(Event<'_>) -> ControlFlow<()> + Sync),
     rows: Vec<usize>,
     cancelled: AtomicBool,
@@ -207,7 +209,10 @@ impl<'a> Session<'a> {
         }
         let session = Session {
             data,
-            config,
+            config: PipelineConfig {
+                evaluate: config.evaluate.for_data(&data.manifest),
+                ..config.clone()
+            },
             events,
             rows,
             cancelled: AtomicBool::new(false),
@@ -237,12 +242,15 @@ impl<'a> Session<'a> {
     /// Stream `s`'s GP-LVM (after the automatic choice of M when asked), its comparison fit
     /// without the prior and its latent mixture.
     fn stream(&self, s: usize) -> Result<StreamModel, TrainError> {
-        let (data, config, events) = (self.data, self.config, self.events);
+        let (data, config, events) = (self.data, &self.config, self.events);
         let spec = &data.manifest.streams[s];
         let name = spec.name.as_str();
         let y = rows_of(data, s, &self.rows);
         let seed = config.seed.wrapping_add(s as u64);
         let mut opts = config.stream(name);
+        // A latent space of no more dimensions than the stream has columns (Q ≤ D): a
+        // one-column stream's states are cuts of a line, not of a plane it cannot fill.
+        opts.latent = opts.latent.min(spec.columns.len());
         let auto_m = if config.auto_m.enabled && !config.inducing_fixed(name) {
             let curve = self.choose_m(&opts, name, &spec.columns, &y, seed)?;
             opts.inducing = curve.chosen;
@@ -329,7 +337,7 @@ impl<'a> Session<'a> {
         y: &Mat<f64>,
         seed: u64,
     ) -> Result<AutoMCurve, TrainError> {
-        let config = self.config;
+        let config = &self.config;
         let mut candidates: Vec<usize> = config
             .auto_m
             .candidates
@@ -392,7 +400,7 @@ impl<'a> Session<'a> {
         models: Vec<Option<StreamModel>>,
         retrain: Option<(Pipeline, usize)>,
     ) -> Result<PipelineModel, TrainError> {
-        let (data, config) = (self.data, self.config);
+        let (data, config) = (self.data, &self.config);
         let specs = &data.manifest.streams;
         let automatic = config.states.rule == StateRule::Merged && config.states.automatic;
         let weighable = automatic && config.bn.score == ScoreName::Auto;
@@ -533,7 +541,7 @@ impl<'a> Session<'a> {
         question: Option<&(usize, Vec<usize>)>,
         only: Option<usize>,
     ) -> Result<(), TrainError> {
-        let config = self.config;
+        let config = &self.config;
         let base = discretise(self.data, &self.rows, models, EvidenceMode::Hard);
         let streams: Vec<StreamLevels> = models
             .iter()
@@ -633,7 +641,7 @@ impl<'a> Session<'a> {
     }
 
     fn exact(&self) -> bool {
-        exact_search_for(self.config, self.data.manifest.streams.len())
+        exact_search_for(&self.config, self.data.manifest.streams.len())
     }
 }
 
@@ -647,8 +655,7 @@ pub fn learn_structure(
     learn_structure_shared(config, discrete, score, None).map(|(p, s, _)| (p, s))
 }
 
-/// [`learn_structure`] reading and returning family scores through `shared` (the hill
-/// climb's; the exact search computes its own).
+/// [`learn_structure`] reading and returning family scores through `shared`.
 pub fn learn_structure_shared(
     config: &PipelineConfig,
     discrete: &DiscreteData,
@@ -662,9 +669,7 @@ pub fn learn_structure_shared(
             blacklist: Vec::new(),
             whitelist: Vec::new(),
         };
-        exact_search(discrete, &opts)
-            .map(|(p, s)| (p, s, FamilyMemo::default()))
-            .map_err(|e| TrainError::Search(e.to_string()))
+        exact_search_shared(discrete, &opts, shared).map_err(|e| TrainError::Search(e.to_string()))
     } else {
         let mut opts = SearchOptions::new(score);
         opts.max_parents = Some(config.bn.max_parents);
@@ -700,10 +705,15 @@ struct HeldOut<'a> {
 
 impl<'a> HeldOut<'a> {
     fn new(config: &PipelineConfig, data: &'a DiscreteData) -> Self {
+        Self::fold(config, data, 0)
+    }
+
+    /// The `fold`-th fifth of the order (fold 0 is [`HeldOut::new`]'s).
+    fn fold(config: &PipelineConfig, data: &'a DiscreteData, fold: usize) -> Self {
         let n = data.n_rows();
         let mut order: Vec<usize> = (0..n).collect();
         order.shuffle(&mut StdRng::seed_from_u64(config.seed ^ 0x4845_4c44));
-        let validation: Vec<usize> = order.iter().copied().step_by(5).collect();
+        let validation: Vec<usize> = order.iter().copied().skip(fold).step_by(5).collect();
         let mut weight = data.weights.clone().unwrap_or_else(|| vec![1.0; n]);
         validation.iter().for_each(|&r| weight[r] = 0.0);
         let others = DiscreteData {
@@ -757,8 +767,10 @@ impl<'a> HeldOut<'a> {
     }
 }
 
-/// The validation fold's Σ ln p(target | evidence) under the network `score` learns from the
-/// other rows ([`HeldOut`]).
+/// Σ ln p(target | evidence) over the validation rows under the network `score` learns from
+/// the other rows ([`HeldOut`]): over the first `states.refine_folds` of the five folds, each
+/// row of a fold predicted by the network learned without that fold (all five: five-fold
+/// cross-validation, every training row once).
 pub fn held_out_conditional(
     config: &PipelineConfig,
     data: &DiscreteData,
@@ -766,8 +778,14 @@ pub fn held_out_conditional(
     target: usize,
     evidence: &[usize],
 ) -> Result<f64, TrainError> {
-    let held = HeldOut::new(config, data);
-    held.conditional(&held.network(config, score)?, target, evidence)
+    let folds: Vec<f64> = (0..config.states.refine_folds.clamp(1, 5))
+        .into_par_iter()
+        .map(|f| {
+            let held = HeldOut::fold(config, data, f);
+            held.conditional(&held.network(config, score)?, target, evidence)
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(folds.iter().sum())
 }
 
 /// Index of the largest value (the first of ties).
@@ -1000,5 +1018,32 @@ mod tests {
         .unwrap();
         assert!((got - want).abs() < 1e-9 * want.abs(), "{got} {want}");
         assert!(got > marginal + 5.0, "{got} {marginal}");
+
+        // Five folds: they partition the rows, and the cross-validated sum is the sum of each
+        // fold's conditional under the network learned without it.
+        let mut five = config.clone();
+        five.states.refine_folds = 5;
+        let mut seen = vec![0; n];
+        let mut by_fold = 0.0;
+        for f in 0..5 {
+            let held = HeldOut::fold(&config, &data, f);
+            held.validation.iter().for_each(|&r| seen[r] += 1);
+            let w = held.others.weights.as_ref().unwrap();
+            assert!(held.validation.iter().all(|&r| w[r] == 0.0));
+            assert_eq!(
+                w.iter().filter(|&&x| x == 0.0).count(),
+                held.validation.len()
+            );
+            by_fold += held
+                .conditional(&held.network(&config, Score::Bic).unwrap(), 0, &[1])
+                .unwrap();
+        }
+        assert!(seen.iter().all(|&c| c == 1));
+        let cv = held_out_conditional(&five, &data, Score::Bic, 0, &[1]).unwrap();
+        assert!((cv - by_fold).abs() < 1e-9 * cv.abs(), "{cv} {by_fold}");
+        assert_eq!(
+            HeldOut::fold(&config, &data, 0).validation,
+            HeldOut::new(&config, &data).validation
+        );
     }
 }

@@ -1,0 +1,446 @@
+//! The model's discretisation beside three others, each put through the same search: the
+//! paper's (one state per inducing point, by ψ1, from the same GP-LVMs) and two naive ones —
+//! equal-frequency bins and k-means on the standardised stream ([`crate::naive`]). This is the
+//! measurement behind the paper's claim that its discretisation serves structure learning
+//! better than a generic one.
+//!
+//! Every discretiser's numbers of states are chosen by the model's own machinery: the naive
+//! ones by the criterion J of [`super::states`] over `states.candidates` (or `states.count`
+//! when K is not automatic) and, when the run has a question, the evidence streams' K by the
+//! held-out ln p(target | evidence) ([`super::states::refine`]); the paper's rule has M states.
+//! A naive level's emission term in J is its own density model: Σ_n ln p(y_n | s_n) under a
+//! diagonal Gaussian per state over the standardised columns ([`StateGaussians`]), less
+//! ½ ln N per free parameter — with the network's share of each state, the classification
+//! likelihood of a Gaussian mixture, as BIC counts it. The structure and the CPTs are then
+//! learned with the score the model's network was learned with and estimated as its CPTs are.
+//!
+//! Each is judged on the test rows (their states by each discretiser's own mapping: the
+//! naive bins' cuts and centres, the GP-LVM's q(x*)): edges; SHD between CPDAGs and skeleton
+//! precision, recall and F1 against a declared structure; the target's accuracy and mean
+//! ln p(target | evidence) when there is a question; and one criterion comparable across
+//! discretisers in the continuous space, the test rows' mean
+//!
+//!   ln p_net(s) + Σ_continuous streams ln N(y | μ_s, diag σ²_s)
+//!
+//! with each discretiser's states s, its network, and per-state Gaussians fitted on the
+//! training rows over the same standardised columns for every discretiser — the held-out
+//! density of a row under "network times each state's emission".
+
+use super::config::PipelineConfig;
+use super::evaluate::{Confusion, StreamStates, evidence_of, posteriors};
+use super::model::{PipelineModel, QueryError};
+use super::recovery::skeleton_precision_recall;
+use super::states::{Level, StreamLevels, choose, merged_state_names, refine, with_levels};
+use super::train::{held_out_conditional, learn_structure, learn_structure_shared, rows_of};
+use crate::bn::cpdag::shd;
+use crate::bn::estimate::{Estimator, Rows, fit_parameters_with, log_likelihood};
+use crate::bn::inference::Engine;
+use crate::bn::score::Score;
+use crate::bn::search::Shared;
+use crate::bn::{DiscreteData, Network, Variable};
+use crate::dataset::Dataset;
+use crate::naive::{NaiveBins, NaiveRule, StateGaussians};
+use faer::Mat;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// One discretiser's states, network and scores on the test rows.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DiscretiserResult {
+    pub name: String,
+    /// Each continuous stream's number of states.
+    pub states: Vec<(String, usize)>,
+    pub edges: usize,
+    /// Against the data's declared structure, when it has one.
+    pub shd: Option<usize>,
+    pub skeleton_precision: Option<f64>,
+    pub skeleton_recall: Option<f64>,
+    pub skeleton_f1: Option<f64>,
+    /// The question's target on the test rows (hard evidence), when there is one.
+    pub accuracy: Option<f64>,
+    pub target_log_likelihood: Option<f64>,
+    /// Mean over the test rows of ln p_net(s) + Σ ln N(y | s) (module doc).
+    pub test_density: f64,
+}
+
+/// What the comparison needs of the evaluation: the model's training states, the test rows'
+/// states by the model (with their q(x*)), and the declared structure's parents.
+pub(super) struct Inputs<'a> {
+    pub train: &'a DiscreteData,
+    pub test: &'a [StreamStates],
+    pub truth: Option<&'a [Vec<usize>]>,
+}
+
+/// The four discretisers side by side (the model's first); empty without test rows.
+pub(super) fn compare(
+    model: &PipelineModel,
+    data: &Dataset,
+    inputs: &Inputs<'_>,
+) -> Result<Vec<DiscretiserResult>, QueryError> {
+    if inputs.test.is_empty() || inputs.test[0].hard.is_empty() {
+        return Ok(Vec::new());
+    }
+    let score = Score::from_display(&model.score).unwrap_or(Score::Bic);
+    let train_rows = data.train_rows();
+    let test_rows = &data.manifest.split.test;
+    let continuous: Vec<usize> = (0..model.streams.len())
+        .filter(|&s| model.is_continuous(s))
+        .collect();
+    let raw_train: Vec<Mat<f64>> = continuous
+        .iter()
+        .map(|&s| rows_of(data, s, &train_rows))
+        .collect();
+    let raw_test: Vec<Mat<f64>> = continuous
+        .iter()
+        .map(|&s| rows_of(data, s, test_rows))
+        .collect();
+    let judge = Judge {
+        model,
+        inputs,
+        continuous: &continuous,
+        raw_train: &raw_train,
+        raw_test: &raw_test,
+    };
+    let model_test = states_data(
+        inputs.train,
+        inputs.test.iter().map(|st| hard_u32(&st.hard)),
+    );
+    let mut out = vec![judge.result(
+        "the model's (GP-LVM states)",
+        inputs.train,
+        &model_test,
+        &model.network,
+    )?];
+
+    // The paper's rule: one state per inducing point by ψ1, training rows from their q(x),
+    // test rows from the same q(x*) as the model's states.
+    let mut psi_train = inputs.train.clone();
+    let mut psi_test = model_test.clone();
+    for &s in &continuous {
+        let m = model.continuous(s)?;
+        let mth = m.gplvm.params.m();
+        psi_train.vars[s] = Variable {
+            name: psi_train.vars[s].name.clone(),
+            states: merged_state_names(mth),
+        };
+        psi_train.columns[s] = hard_u32(&m.gplvm.assign_training().hard);
+        let (mean, var) = inputs.test[s]
+            .latent
+            .as_ref()
+            .expect("a continuous stream's q(x*)");
+        let a = crate::gplvm::assign(&crate::gplvm::Params {
+            x_mean: mean.clone(),
+            x_var: var.clone(),
+            ..m.gplvm.params.clone()
+        });
+        psi_test.vars[s] = psi_train.vars[s].clone();
+        psi_test.columns[s] = hard_u32(&a.hard);
+    }
+    let net = judge.network(&psi_train, score)?;
+    out.push(judge.result(
+        "the paper's (ψ1, one state per inducing point)",
+        &psi_train,
+        &psi_test,
+        &net,
+    )?);
+
+    for rule in [NaiveRule::Quantile, NaiveRule::Kmeans] {
+        let (train, test) = judge.naive(rule, score)?;
+        let net = judge.network(&train, score)?;
+        out.push(judge.result(rule.name(), &train, &test, &net)?);
+    }
+    Ok(out)
+}
+
+struct Judge<'a> {
+    model: &'a PipelineModel,
+    inputs: &'a Inputs<'a>,
+    /// The continuous streams, and their raw training and test rows (aligned).
+    continuous: &'a [usize],
+    raw_train: &'a [Mat<f64>],
+    raw_test: &'a [Mat<f64>],
+}
+
+impl Judge<'_> {
+    fn config(&self) -> &PipelineConfig {
+        &self.model.config
+    }
+
+    /// The network `score` learns over `train`, its CPTs estimated as the model's.
+    fn network(&self, train: &DiscreteData, score: Score) -> Result<Network, QueryError> {
+        let (parents, _) = learn_structure(self.config(), train, score)
+            .map_err(|e| QueryError::Search(e.to_string()))?;
+        let est = Estimator::Bdeu(self.config().bn.parameter_ess);
+        Ok(fit_parameters_with(
+            train,
+            &parents,
+            est,
+            Rows::of(score),
+            "discretiser",
+        ))
+    }
+
+    /// A naive discretiser's training and test states, each stream's K chosen as the model's.
+    fn naive(
+        &self,
+        rule: NaiveRule,
+        score: Score,
+    ) -> Result<(DiscreteData, DiscreteData), QueryError> {
+        let config = self.config();
+        let fail = |e: super::train::TrainError| QueryError::Search(e.to_string());
+        let n = self.inputs.train.n_rows();
+        let automatic = config.states.automatic;
+        // Per stream, the candidate bins (by increasing K, distinct).
+        let bins: Vec<Vec<NaiveBins>> = self
+            .continuous
+            .par_iter()
+            .zip(self.raw_train)
+            .map(|(&s, y)| {
+                let name = &self.model.streams[s].name;
+                let ks: Vec<usize> = match config.states_fixed(name) {
+                    Some(k) => vec![k],
+                    None if automatic => config.states.candidates.clone(),
+                    None => vec![config.states.count],
+                };
+                let seed = config.seed.wrapping_add(s as u64);
+                let mut out: Vec<NaiveBins> = Vec::new();
+                for k in ks {
+                    let b = NaiveBins::fit(rule, y.as_ref(), k, seed);
+                    if out.iter().all(|o| o.k() != b.k()) {
+                        out.push(b);
+                    }
+                }
+                out.sort_by_key(NaiveBins::k);
+                out
+            })
+            .collect();
+        let streams: Vec<StreamLevels> = self
+            .continuous
+            .iter()
+            .zip(self.raw_train)
+            .zip(&bins)
+            .map(|((&s, y), bins)| {
+                let levels: Vec<Level> = bins
+                    .iter()
+                    .map(|b| {
+                        let hard = b.assign(y.as_ref());
+                        let g = StateGaussians::fit(y.as_ref(), &hard, b.k());
+                        let fit: f64 = g.log_density(y.as_ref(), &hard).iter().sum();
+                        Level {
+                            k: b.k(),
+                            emission: fit - 0.5 * (n as f64).ln() * g.parameters() as f64,
+                            mean_max_weight: 1.0,
+                            hard,
+                        }
+                    })
+                    .collect();
+                let start = (levels.len() - 1) / 2;
+                StreamLevels {
+                    var: s,
+                    levels,
+                    start,
+                }
+            })
+            .collect();
+        let search = |d: &DiscreteData, shared: Shared<'_>| {
+            learn_structure_shared(config, d, score, Some(shared)).map(|(_, sc, fresh)| (sc, fresh))
+        };
+        let never = || false;
+        let mut at: Vec<usize> = if automatic {
+            choose(
+                self.inputs.train,
+                &streams,
+                config.states.sweeps,
+                &search,
+                &never,
+            )
+            .map_err(fail)?
+            .into_iter()
+            .map(|(i, _)| i)
+            .collect()
+        } else {
+            vec![0; streams.len()]
+        };
+        if let Some((target, evidence)) = config
+            .evaluate
+            .question(&self.model.streams)
+            .filter(|_| automatic && config.states.refine)
+        {
+            let which: Vec<bool> = streams
+                .iter()
+                .map(|st| evidence.contains(&st.var))
+                .collect();
+            let criterion =
+                |d: &DiscreteData| held_out_conditional(config, d, score, target, &evidence);
+            refine(
+                self.inputs.train,
+                &streams,
+                &mut at,
+                &which,
+                &criterion,
+                &never,
+            )
+            .map_err(fail)?;
+        }
+        let train = with_levels(self.inputs.train, &streams, &at);
+        let mut test = states_data(&train, self.inputs.test.iter().map(|st| hard_u32(&st.hard)));
+        for (i, &s) in self.continuous.iter().enumerate() {
+            test.columns[s] = bins[i]
+                .iter()
+                .find(|b| b.k() == streams[i].levels[at[i]].k)
+                .expect("the chosen level's bins")
+                .assign(self.raw_test[i].as_ref());
+        }
+        Ok((train, test))
+    }
+
+    /// A discretiser's scores from its training and test states and its network.
+    fn result(
+        &self,
+        name: &str,
+        train: &DiscreteData,
+        test: &DiscreteData,
+        net: &Network,
+    ) -> Result<DiscretiserResult, QueryError> {
+        let model = self.model;
+        let (shd, precision, recall) = match self.inputs.truth {
+            Some(t) => {
+                let (p, r) = skeleton_precision_recall(&net.parents, t);
+                (Some(shd(&net.parents, t)), Some(p), Some(r))
+            }
+            None => (None, None, None),
+        };
+        let (accuracy, target_log_likelihood) = match model.config.evaluate.question(&model.streams)
+        {
+            Some((target, evidence)) => {
+                let st: Vec<StreamStates> = evidence
+                    .iter()
+                    .map(|&s| StreamStates {
+                        stream: s,
+                        hard: test.columns[s].iter().map(|&k| k as usize).collect(),
+                        weights: None,
+                        latent: None,
+                    })
+                    .collect();
+                let e = evidence_of(&st, test.n_rows()).hard;
+                let p = posteriors(&Engine::new(net), &e, target)?;
+                let truth: Vec<usize> = test.columns[target].iter().map(|&k| k as usize).collect();
+                let c = Confusion::of_posteriors(&truth, &p, net.vars[target].card());
+                (Some(c.accuracy), c.mean_log_likelihood)
+            }
+            None => (None, None),
+        };
+        let rows: Vec<usize> = (0..test.n_rows()).collect();
+        let mut density = log_likelihood(net, test, &rows);
+        for (i, &s) in self.continuous.iter().enumerate() {
+            let k = train.vars[s].card();
+            let g = StateGaussians::fit(self.raw_train[i].as_ref(), &train.columns[s], k);
+            density += g
+                .log_density(self.raw_test[i].as_ref(), &test.columns[s])
+                .iter()
+                .sum::<f64>();
+        }
+        Ok(DiscretiserResult {
+            name: name.into(),
+            states: self
+                .continuous
+                .iter()
+                .map(|&s| (model.streams[s].name.clone(), train.vars[s].card()))
+                .collect(),
+            edges: net.parents.iter().map(Vec::len).sum(),
+            shd,
+            skeleton_precision: precision,
+            skeleton_recall: recall,
+            skeleton_f1: precision.zip(recall).map(|(p, r)| {
+                if p + r > 0.0 {
+                    2.0 * p * r / (p + r)
+                } else {
+                    0.0
+                }
+            }),
+            accuracy,
+            target_log_likelihood,
+            test_density: density / rows.len().max(1) as f64,
+        })
+    }
+}
+
+fn hard_u32(hard: &[usize]) -> Vec<u32> {
+    hard.iter().map(|&k| k as u32).collect()
+}
+
+/// Discrete data over `like`'s variables with the given columns (stream order).
+fn states_data(like: &DiscreteData, columns: impl Iterator<Item = Vec<u32>>) -> DiscreteData {
+    let columns: Vec<Vec<u32>> = columns.collect();
+    DiscreteData {
+        vars: like.vars.clone(),
+        soft: vec![None; columns.len()],
+        columns,
+        weights: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The comparison's J for a naive level is the Gaussian mixture's classification BIC:
+    /// two well-separated clusters in one column, beside a discrete copy of the cluster,
+    /// get two states from J — whatever the candidates above — and the network links them.
+    #[test]
+    fn naive_levels_choose_the_clusters() {
+        let n = 400;
+        let y = Mat::from_fn(n, 1, |i, _| {
+            (i % 2) as f64 * 8.0 + ((i * 37) % 100) as f64 / 100.0
+        });
+        let c: Vec<u32> = (0..n).map(|i| (i % 2) as u32).collect();
+        let base = DiscreteData {
+            vars: vec![
+                Variable {
+                    name: "x".into(),
+                    states: merged_state_names(1),
+                },
+                Variable {
+                    name: "c".into(),
+                    states: vec!["a".into(), "b".into()],
+                },
+            ],
+            columns: vec![vec![0; n], c.clone()],
+            weights: None,
+            soft: vec![None, None],
+        };
+        let levels: Vec<Level> = [1, 2, 3, 4, 6]
+            .iter()
+            .map(|&k| {
+                let b = NaiveBins::fit(NaiveRule::Kmeans, y.as_ref(), k, 0);
+                let hard = b.assign(y.as_ref());
+                let g = StateGaussians::fit(y.as_ref(), &hard, b.k());
+                let fit: f64 = g.log_density(y.as_ref(), &hard).iter().sum();
+                Level {
+                    k: b.k(),
+                    emission: fit - 0.5 * (n as f64).ln() * g.parameters() as f64,
+                    mean_max_weight: 1.0,
+                    hard,
+                }
+            })
+            .collect();
+        let streams = [StreamLevels {
+            var: 0,
+            levels,
+            start: 2,
+        }];
+        let config = PipelineConfig::default();
+        let search = |d: &DiscreteData, shared: Shared<'_>| {
+            learn_structure_shared(&config, d, Score::Bic, Some(shared)).map(|(_, s, f)| (s, f))
+        };
+        let chosen = choose(&base, &streams, 2, &search, &|| false).unwrap();
+        assert_eq!(chosen[0].1.chosen, 2, "{:?}", chosen[0].1);
+        let data = with_levels(&base, &streams, &[chosen[0].0]);
+        assert_eq!(
+            crate::pipeline::recovery::adjusted_rand_index(&data.columns[0], &c),
+            1.0
+        );
+        let (parents, _) = learn_structure(&config, &data, Score::Bic).unwrap();
+        assert_eq!(parents.iter().map(Vec::len).sum::<usize>(), 1);
+    }
+}

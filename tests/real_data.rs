@@ -1,0 +1,89 @@
+//! Small samples of two real data sets (tests/fixtures/real/, made by bench/real/make_real.py):
+//! 300 cells of the Sachs flow cytometry with its consensus network, and 300 digits of the UCI
+//! multiple-features set in two views with its own question in streams.json. The pipeline
+//! runs on each as a user's data, and the discretisers' table agrees with the evaluation's
+//! own numbers where they measure the same thing.
+
+use crate::common::fixture;
+use latentbn::dataset::Dataset;
+use latentbn::pipeline::{PipelineConfig, evaluate, train};
+use std::ops::ControlFlow;
+
+/// Short fits: the test is of the plumbing and the agreement, not of the numbers' quality.
+const QUICK: &str = "[gplvm]\ninducing = 6\niters = 60\ncompare_without_prior = false\n[states]\ncandidates = [2, 3, 4]\ncount = 3\n[evaluate]\nsamples = 20\nsphere_points = 16\n";
+
+fn quick() -> PipelineConfig {
+    let dir = std::env::temp_dir().join(format!("latentbn-real-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("quick.toml");
+    std::fs::write(&path, QUICK).unwrap();
+    PipelineConfig::load(&path).unwrap()
+}
+
+#[test]
+fn sachs_sample_beside_the_naive_discretisers() {
+    let data = Dataset::load(&fixture("real/sachs")).unwrap();
+    assert_eq!((data.rows, data.manifest.structure.len()), (300, 17));
+    let model = train(&data, &quick(), &|_| ControlFlow::Continue(())).unwrap();
+    let e = evaluate(&model, &data).unwrap();
+    assert!(e.classification.is_none(), "the data asks no question");
+    let names: Vec<&str> = e.discretisers.iter().map(|d| d.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "the model's (GP-LVM states)",
+            "the paper's (ψ1, one state per inducing point)",
+            "equal-frequency bins",
+            "k-means"
+        ]
+    );
+    let ours = &e.discretisers[0];
+    assert_eq!(ours.shd, e.structure.shd);
+    assert_eq!(ours.edges, e.structure.edges.len());
+    for d in &e.discretisers {
+        assert_eq!(d.states.len(), 11, "{}", d.name);
+        let (p, r, f) = (
+            d.skeleton_precision.unwrap(),
+            d.skeleton_recall.unwrap(),
+            d.skeleton_f1.unwrap(),
+        );
+        assert!((0.0..=1.0).contains(&p) && (0.0..=1.0).contains(&r));
+        assert!(f <= p.max(r) + 1e-12 && f >= p.min(r) - 1e-12, "{}", d.name);
+        assert!(d.test_density.is_finite(), "{}", d.name);
+        assert!(d.accuracy.is_none());
+    }
+    // The paper's rule has M states per stream; the naive ones a candidate K each.
+    assert!(e.discretisers[1].states.iter().all(|(_, k)| *k == 6));
+    for d in &e.discretisers[2..] {
+        assert!(d.states.iter().all(|(_, k)| (2..=4).contains(k)), "{d:?}");
+    }
+}
+
+#[test]
+fn digits_sample_answers_its_own_question() {
+    let data = Dataset::load(&fixture("real/mfeat")).unwrap();
+    let q = data.manifest.question.as_ref().unwrap();
+    assert_eq!(
+        (q.target.as_str(), q.evidence_groups.as_slice()),
+        ("digit", &["V".to_string()][..])
+    );
+    let model = train(&data, &quick(), &|_| ControlFlow::Continue(())).unwrap();
+    assert_eq!(model.config.evaluate.target.as_deref(), Some("digit"));
+    let e = evaluate(&model, &data).unwrap();
+    let c = e
+        .classification
+        .as_ref()
+        .expect("Table I for the data's question");
+    assert_eq!(c.target, "digit");
+    assert_eq!(c.evidence, ["pix", "mor"]);
+    assert_eq!(c.classes.len(), 10);
+    // The discretisers' first row is the model's network on the model's states: Table I's.
+    let ours = &e.discretisers[0];
+    assert_eq!(ours.accuracy, Some(c.network.accuracy));
+    assert_eq!(ours.target_log_likelihood, c.network.mean_log_likelihood);
+    for d in &e.discretisers {
+        let a = d.accuracy.unwrap();
+        assert!((0.0..=1.0).contains(&a) && d.target_log_likelihood.unwrap() < 0.0);
+        assert!(d.shd.is_none());
+    }
+}
