@@ -202,6 +202,25 @@ pub enum DatasetError {
     Grid(#[from] grid::GridError),
 }
 
+impl Manifest {
+    /// The groups of the streams other than `stream`'s own group, in manifest order: a
+    /// target's evidence groups when the data's question does not name them.
+    pub fn other_groups(&self, stream: &str) -> Vec<String> {
+        let own = self
+            .streams
+            .iter()
+            .find(|s| s.name == stream)
+            .map(|s| &s.group);
+        let mut groups: Vec<String> = Vec::new();
+        for s in &self.streams {
+            if Some(&s.group) != own && !groups.contains(&s.group) {
+                groups.push(s.group.clone());
+            }
+        }
+        groups
+    }
+}
+
 impl Dataset {
     /// Index of a stream by name.
     pub fn stream(&self, name: &str) -> Option<usize> {

@@ -22,7 +22,7 @@ def main():
         with open(os.path.join(d, "report.json")) as f:
             r = json.load(f)
         run = os.path.basename(os.path.normpath(d))
-        secs = sum(v for k, v in r["seconds"].items() if not k.startswith("train_"))
+        secs = r["seconds"]["total"]
         for x in r.get("discretisers") or []:
             ks = sorted(k for _, k in x["states"])
             rows.append(

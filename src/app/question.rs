@@ -34,16 +34,7 @@ pub fn ui(ui: &mut egui::Ui, config: &mut PipelineConfig, t: &Trained) -> bool {
         .response
         .on_hover_text("The discrete stream Table I predicts from the evidence groups");
     if let Some(name) = &target {
-        let own = specs
-            .iter()
-            .find(|s| &s.name == name)
-            .map(|s| s.group.clone());
-        let mut groups: Vec<String> = Vec::new();
-        for s in specs {
-            if Some(&s.group) != own.as_ref() && !groups.contains(&s.group) {
-                groups.push(s.group.clone());
-            }
-        }
+        let groups = t.data.manifest.other_groups(name);
         let mut evidence = asked.evidence_groups.clone().unwrap_or_default();
         ui.horizontal_wrapped(|ui| {
             ui.label("evidence:");

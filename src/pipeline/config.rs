@@ -288,19 +288,10 @@ impl EvaluateOptions {
         let evidence_groups = self.evidence_groups.clone().or_else(|| {
             let target = target.as_deref()?;
             // The question's groups where it asks for this target, else all the others.
-            match asked.filter(|q| q.target == target) {
-                Some(q) => Some(q.evidence_groups.clone()),
-                None => {
-                    let own = manifest.streams.iter().find(|s| s.name == target)?;
-                    let mut groups: Vec<String> = Vec::new();
-                    for s in &manifest.streams {
-                        if s.group != own.group && !groups.contains(&s.group) {
-                            groups.push(s.group.clone());
-                        }
-                    }
-                    Some(groups)
-                }
-            }
+            Some(match asked.filter(|q| q.target == target) {
+                Some(q) => q.evidence_groups.clone(),
+                None => manifest.other_groups(target),
+            })
         });
         EvaluateOptions {
             target,

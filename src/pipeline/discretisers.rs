@@ -27,7 +27,7 @@
 //! density of a row under "network times each state's emission".
 
 use super::config::PipelineConfig;
-use super::evaluate::{Confusion, StreamStates, evidence_of, posteriors};
+use super::evaluate::{Confusion, StreamStates, posteriors};
 use super::model::{PipelineModel, QueryError};
 use super::recovery::skeleton_precision_recall;
 use super::states::{Level, StreamLevels, choose, merged_state_names, refine, with_levels};
@@ -40,7 +40,7 @@ use crate::bn::search::Shared;
 use crate::bn::{DiscreteData, Network, Variable};
 use crate::dataset::Dataset;
 use crate::naive::{NaiveBins, NaiveRule, StateGaussians};
-use faer::Mat;
+use faer::{Mat, MatRef};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -188,7 +188,6 @@ impl Judge<'_> {
     ) -> Result<(DiscreteData, DiscreteData), QueryError> {
         let config = self.config();
         let fail = |e: super::train::TrainError| QueryError::Search(e.to_string());
-        let n = self.inputs.train.n_rows();
         let automatic = config.states.automatic;
         // Per stream, the candidate bins (by increasing K, distinct).
         let bins: Vec<Vec<NaiveBins>> = self
@@ -220,21 +219,11 @@ impl Judge<'_> {
             .zip(self.raw_train)
             .zip(&bins)
             .map(|((&s, y), bins)| {
-                let levels: Vec<Level> = bins
-                    .iter()
-                    .map(|b| {
-                        let hard = b.assign(y.as_ref());
-                        let g = StateGaussians::fit(y.as_ref(), &hard, b.k());
-                        let fit: f64 = g.log_density(y.as_ref(), &hard).iter().sum();
-                        Level {
-                            k: b.k(),
-                            emission: fit - 0.5 * (n as f64).ln() * g.parameters() as f64,
-                            mean_max_weight: 1.0,
-                            hard,
-                        }
-                    })
-                    .collect();
-                let start = (levels.len() - 1) / 2;
+                let levels: Vec<Level> = bins.iter().map(|b| naive_level(b, y.as_ref())).collect();
+                // Where the model's choice starts: `states.count`, or the nearest K the rule has.
+                let start = (0..levels.len())
+                    .min_by_key(|&i| levels[i].k.abs_diff(config.states.count))
+                    .expect("a level");
                 StreamLevels {
                     var: s,
                     levels,
@@ -313,16 +302,9 @@ impl Judge<'_> {
         let (accuracy, target_log_likelihood) = match model.config.evaluate.question(&model.streams)
         {
             Some((target, evidence)) => {
-                let st: Vec<StreamStates> = evidence
-                    .iter()
-                    .map(|&s| StreamStates {
-                        stream: s,
-                        hard: test.columns[s].iter().map(|&k| k as usize).collect(),
-                        weights: None,
-                        latent: None,
-                    })
+                let e: Vec<_> = (0..test.n_rows())
+                    .map(|r| test.hard_evidence(r, &evidence))
                     .collect();
-                let e = evidence_of(&st, test.n_rows()).hard;
                 let p = posteriors(&Engine::new(net), &e, target)?;
                 let truth: Vec<usize> = test.columns[target].iter().map(|&k| k as usize).collect();
                 let c = Confusion::of_posteriors(&truth, &p, net.vars[target].card());
@@ -362,6 +344,20 @@ impl Judge<'_> {
             target_log_likelihood,
             test_density: density / rows.len().max(1) as f64,
         })
+    }
+}
+
+/// A naive discretiser's level for J: its states of the rows `y` and its emission term, the
+/// states' Gaussians' Σ_n ln p(y_n | s_n) less ½ ln N per parameter (module doc).
+fn naive_level(bins: &NaiveBins, y: MatRef<'_, f64>) -> Level {
+    let hard = bins.assign(y);
+    let g = StateGaussians::fit(y, &hard, bins.k());
+    let fit: f64 = g.log_density(y, &hard).iter().sum();
+    Level {
+        k: bins.k(),
+        emission: fit - 0.5 * (y.nrows() as f64).ln() * g.parameters() as f64,
+        mean_max_weight: 1.0,
+        hard,
     }
 }
 
@@ -412,16 +408,10 @@ mod tests {
         let levels: Vec<Level> = [1, 2, 3, 4, 6]
             .iter()
             .map(|&k| {
-                let b = NaiveBins::fit(NaiveRule::Kmeans, y.as_ref(), k, 0);
-                let hard = b.assign(y.as_ref());
-                let g = StateGaussians::fit(y.as_ref(), &hard, b.k());
-                let fit: f64 = g.log_density(y.as_ref(), &hard).iter().sum();
-                Level {
-                    k: b.k(),
-                    emission: fit - 0.5 * (n as f64).ln() * g.parameters() as f64,
-                    mean_max_weight: 1.0,
-                    hard,
-                }
+                naive_level(
+                    &NaiveBins::fit(NaiveRule::Kmeans, y.as_ref(), k, 0),
+                    y.as_ref(),
+                )
             })
             .collect();
         let streams = [StreamLevels {

@@ -339,10 +339,7 @@ fn row_states(
 }
 
 /// The evidence of `n` rows on the streams of `states` (see [`RowEvidence`]).
-pub(super) fn evidence_of<'a>(
-    states: impl IntoIterator<Item = &'a StreamStates>,
-    n: usize,
-) -> RowEvidence {
+fn evidence_of<'a>(states: impl IntoIterator<Item = &'a StreamStates>, n: usize) -> RowEvidence {
     let mut hard: Vec<Vec<(usize, Evidence)>> = vec![Vec::new(); n];
     let mut soft = hard.clone();
     for st in states {
