@@ -87,3 +87,21 @@ fn digits_sample_answers_its_own_question() {
         assert!(d.shd.is_none());
     }
 }
+
+/// A configured target the data lack is refused before any fit, naming it; so is an evidence
+/// group no stream is in.
+#[test]
+fn a_question_the_data_cannot_answer_is_refused() {
+    let data = Dataset::load(&fixture("real/sachs")).unwrap();
+    let mut config = quick();
+    config.evaluate.target = Some("digit".into());
+    let e = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "config: [evaluate] target 'digit' is not a discrete stream of the data"
+    );
+    config.evaluate.target = None;
+    config.evaluate.evidence_groups = Some(vec!["P".into(), "Q".into()]);
+    let e = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap_err();
+    assert!(e.to_string().contains("evidence group 'Q'"), "{e}");
+}

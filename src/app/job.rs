@@ -212,7 +212,14 @@ pub fn train_all(
     config: &PipelineConfig,
 ) -> Result<Trained, String> {
     let (data, dir) = load_source(ctx, source, workdir)?;
-    let model = train(&data, config, &forward(ctx)).map_err(|e| e.to_string())?;
+    // A question set for other data (stored settings, another dataset opened) gives way to
+    // this data's own.
+    let mut config = config.clone();
+    if config.evaluate.question(&data.manifest.streams).is_none() {
+        config.evaluate.target = None;
+        config.evaluate.evidence_groups = None;
+    }
+    let model = train(&data, &config, &forward(ctx)).map_err(|e| e.to_string())?;
     Trained::new(ctx, model, data, dir)
 }
 

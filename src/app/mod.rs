@@ -200,6 +200,8 @@ impl Explorer {
         self.settings.source = source;
         self.settings.stream = None;
         self.settings.config.streams.clear();
+        self.settings.config.evaluate.target = None;
+        self.settings.config.evaluate.evidence_groups = None;
         self.retrain();
     }
 

@@ -36,7 +36,9 @@ pub struct RunArgs {
     /// Do not write the figures (RUNDIR/figures/*.png).
     #[arg(long)]
     no_figures: bool,
-    /// Skip Fig. 1's fits without the prior (gplvm.compare_without_prior = false): half the time.
+    /// Skip the comparisons: Fig. 1's fits without the prior (gplvm.compare_without_prior =
+    /// false, half the training) and the other discretisers' searches (evaluate.discretisers =
+    /// false).
     #[arg(long)]
     no_comparison: bool,
     #[command(flatten)]
@@ -90,6 +92,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     };
     if a.no_comparison {
         config.gplvm.compare_without_prior = false;
+        config.evaluate.discretisers = false;
     }
     let mut seconds = Vec::new();
     let mut clock = Instant::now();

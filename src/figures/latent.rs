@@ -7,7 +7,7 @@ use crate::gplvm::{GplvmModel, Params, Posterior};
 use egui::{
     Align2, Color32, ColorImage, Painter, Pos2, Rect, TextureHandle, TextureOptions, pos2, vec2,
 };
-use faer::Mat;
+use faer::{Mat, MatRef};
 use std::sync::OnceLock;
 
 /// A latent window: the ranges of the two dimensions shown.
@@ -108,7 +108,9 @@ impl LatentView {
             for c in 0..grid {
                 let i = r * grid + c;
                 at[(i, dims[0])] = x.0 + (c as f64 + 0.5) / grid as f64 * (x.1 - x.0);
-                at[(i, dims[1])] = y.1 - (r as f64 + 0.5) / grid as f64 * (y.1 - y.0);
+                if q > 1 {
+                    at[(i, dims[1])] = y.1 - (r as f64 + 0.5) / grid as f64 * (y.1 - y.0);
+                }
             }
         }
         let pred = post.predict(at.as_ref(), false);
@@ -128,11 +130,20 @@ impl LatentView {
     /// (the explorer's moving latent space).
     pub fn live(p: &Params, title: &str) -> LatentView {
         let dims = shown_dims(p);
+        // One latent dimension: the rows are spread over [−1, 1] on the vertical axis (a
+        // low-discrepancy sequence by row, no meaning) so that they do not hide each other, the
+        // inducing points at 0 and the background varying along the latent axis alone.
+        let second = |m: MatRef<'_, f64>, i: usize, spread: f64| {
+            if p.q() == 1 { spread } else { m[(i, dims[1])] }
+        };
         let points: Vec<[f64; 2]> = (0..p.n())
-            .map(|i| [p.x_mean[(i, dims[0])], p.x_mean[(i, dims[1])]])
+            .map(|i| {
+                let spread = 2.0 * (i as f64 * 0.618_033_988_749_895).fract() - 1.0;
+                [p.x_mean[(i, dims[0])], second(p.x_mean.as_ref(), i, spread)]
+            })
             .collect();
         let inducing: Vec<[f64; 2]> = (0..p.m())
-            .map(|k| [p.z[(k, dims[0])], p.z[(k, dims[1])]])
+            .map(|k| [p.z[(k, dims[0])], second(p.z.as_ref(), k, 0.0)])
             .collect();
         let (x, y) = default_window(&points, &inducing);
         LatentView {
@@ -270,11 +281,16 @@ pub fn paint_window(
             cross(&inside, at, 5.0, CROSS);
         }
     }
+    let vertical = if view.dims[0] == view.dims[1] {
+        "rows spread apart (one latent dimension)".to_string()
+    } else {
+        format!("latent dimension {}", view.dims[1] + 1)
+    };
     axes.draw(
         p,
         &view.title,
         &format!("latent dimension {}", view.dims[0] + 1),
-        &format!("latent dimension {}", view.dims[1] + 1),
+        &vertical,
     );
     let bar = Rect::from_min_size(
         pos2(axes.rect.right() + 14.0, axes.rect.top()),

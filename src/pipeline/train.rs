@@ -83,6 +83,10 @@ pub enum TrainError {
     Parameters(String),
     #[error("the training split is empty")]
     NoTrainingRows,
+    #[error("config: [evaluate] target '{0}' is not a discrete stream of the data")]
+    UnknownTarget(String),
+    #[error("config: [evaluate] evidence group '{0}' has no stream in the data")]
+    UnknownGroup(String),
     #[error("no continuous stream is called '{0}'")]
     UnknownStream(String),
     #[error("the model was trained on other streams than the data has")]
@@ -206,6 +210,19 @@ impl<'a> Session<'a> {
         let rows = data.train_rows();
         if rows.is_empty() {
             return Err(TrainError::NoTrainingRows);
+        }
+        let e = &config.evaluate;
+        if let Some(t) = e.target.as_deref().filter(|t| {
+            !specs
+                .iter()
+                .any(|s| &s.name == t && s.kind == StreamKind::Discrete)
+        }) {
+            return Err(TrainError::UnknownTarget(t.into()));
+        }
+        if let Some(g) =
+            (e.evidence_groups.iter().flatten()).find(|g| !specs.iter().any(|s| &s.group == *g))
+        {
+            return Err(TrainError::UnknownGroup(g.clone()));
         }
         let session = Session {
             data,
