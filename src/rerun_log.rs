@@ -32,7 +32,17 @@ impl Sink {
             [mode, file] if mode == "save" => Ok(Sink::Save(PathBuf::from(file))),
             [mode] if mode == "spawn" => Ok(Sink::Spawn),
             [mode] if mode == "connect" => Ok(Sink::Connect(None)),
-            [mode, addr] if mode == "connect" => Ok(Sink::Connect(Some(addr.clone()))),
+            [mode, addr] if mode == "connect" => {
+                let scheme =
+                    addr.starts_with("rerun+http://") || addr.starts_with("rerun+https://");
+                if scheme && addr.ends_with("/proxy") {
+                    Ok(Sink::Connect(Some(addr.clone())))
+                } else {
+                    Err(format!(
+                        "--rerun connect {addr}: the address is a viewer's gRPC URL, rerun+http://HOST:PORT/proxy (the default: rerun+http://127.0.0.1:9876/proxy)"
+                    ))
+                }
+            }
             _ => Err(format!(
                 "--rerun {}: expected 'save FILE.rrd', 'spawn' or 'connect [ADDR]'",
                 words.join(" ")

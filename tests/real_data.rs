@@ -105,3 +105,60 @@ fn a_question_the_data_cannot_answer_is_refused() {
     let e = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap_err();
     assert!(e.to_string().contains("evidence group 'Q'"), "{e}");
 }
+
+/// The command line on a user's data: without a graphics adapter `run` says so before any
+/// training (and `--no-figures` needs none); a rerun viewer that is away is one warning line,
+/// and the run's files are all written.
+#[test]
+fn run_without_an_adapter_or_a_viewer() {
+    use crate::common::{bin, refused, scratch};
+    let dir = scratch("real-cli");
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("quick.toml");
+    std::fs::write(&config, QUICK).unwrap();
+    let data = fixture("real/sachs");
+    let out = dir.join("run");
+    let started = std::time::Instant::now();
+    let o = bin()
+        .args(["run", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(&out)
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .output()
+        .unwrap();
+    let err = refused(&o, "no graphics adapter");
+    assert!(err.contains("--no-figures"), "{err}");
+    assert!(started.elapsed().as_secs_f64() < 5.0);
+    assert!(!out.exists(), "nothing written before the check");
+    let o = bin()
+        .args(["run", "--no-figures", "--config"])
+        .arg(&config)
+        .arg("--data")
+        .arg(&data)
+        .arg("--out")
+        .arg(&out)
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .args(["--rerun", "connect", "rerun+http://127.0.0.1:9/proxy"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    if cfg!(feature = "rerun") {
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(
+            err.starts_with("warning: ") && err.contains("files are written"),
+            "{err}"
+        );
+    }
+    for f in [
+        "model.json",
+        "report.md",
+        "report.json",
+        "evaluation.json",
+        "states.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -81,6 +81,13 @@ fn run_saves_an_rrd_and_bad_sinks_are_refused() {
     expect_paths(&entity_paths(msgs));
 
     assert_eq!(Sink::parse(&["spawn".into()]), Ok(Sink::Spawn));
+    let url = "rerun+http://127.0.0.1:9/proxy";
+    assert_eq!(
+        Sink::parse(&["connect".into(), url.into()]),
+        Ok(Sink::Connect(Some(url.into())))
+    );
+    let e = Sink::parse(&["connect".into(), "127.0.0.1:9".into()]).unwrap_err();
+    assert!(e.contains("rerun+http://HOST:PORT/proxy"), "{e}");
     let r = bin()
         .args(["run", "--out"])
         .arg(dir.join("run2"))

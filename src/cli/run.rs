@@ -101,6 +101,15 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         clock = Instant::now();
     };
     let logger = a.rerun.open()?;
+    // The figures' graphics adapter is found before any training (a second at most), so a
+    // machine without one says so at once; the text results never need it.
+    let mut headless = if a.no_figures {
+        None
+    } else {
+        Some(latentbn::figures::headless::Headless::new().map_err(|e| {
+            anyhow::anyhow!("{e}; or pass --no-figures (the reports need no graphics)")
+        })?)
+    };
     // A user's data is checked before anything is written.
     let given = a.data.as_deref().map(Dataset::load).transpose()?;
     std::fs::create_dir_all(&a.out)
@@ -159,58 +168,67 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         .with_context(|| format!("{}: cannot write", model_path.display()))?;
     let evaluation = evaluate(&model, &data)?;
     lap("evaluate", &mut seconds);
-    let figures = if a.no_figures {
-        Vec::new()
-    } else {
-        let run = latentbn::figures::Run {
-            model: &model,
-            evaluation: &evaluation,
-            data: Some((&data, data_dir.as_path())),
-        };
-        let mut h = latentbn::figures::headless::Headless::new()?;
-        latentbn::figures::export_all(&mut h, &run, &a.out.join("figures"))?
-    };
-    if !figures.is_empty() {
-        lap("figures", &mut seconds);
-    }
-    #[cfg(feature = "rerun")]
-    if let Some(log) = &logger {
-        let run = latentbn::figures::Run {
-            model: &model,
-            evaluation: &evaluation,
-            data: Some((&data, data_dir.as_path())),
-        };
-        log.run(&run)?;
-        log.flush()?;
-        lap("rerun", &mut seconds);
-    }
-    #[cfg(not(feature = "rerun"))]
-    let _ = logger;
-    let total: f64 = seconds.iter().map(|s| s.1).sum();
-    seconds.push(("total".into(), total));
-    // Training's stages, after the total they are part of.
-    let stages = stages.into_inner().expect("not poisoned");
-    for (i, (name, began)) in stages.iter().enumerate() {
-        let ended = stages.get(i + 1).map_or(trained, |s| s.1);
-        seconds.push((format!("train_{name}"), (ended - *began).as_secs_f64()));
-    }
     let write = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
         let p = a.out.join(name);
         latentbn::fsutil::write_atomic(&p, bytes)
             .with_context(|| format!("{}: cannot write", p.display()))
     };
-    let report = report_json(&evaluation, &seconds);
+    // The reports are written before the figures and the rerun log, and again with their
+    // times after them: a figure or a logging sink that fails loses nothing else.
+    let stages = stages.into_inner().expect("not poisoned");
+    let reports = |seconds: &[(String, f64)]| -> anyhow::Result<serde_json::Value> {
+        let mut seconds = seconds.to_vec();
+        let total: f64 = seconds.iter().map(|s| s.1).sum();
+        seconds.push(("total".into(), total));
+        // Training's stages, after the total they are part of.
+        for (i, (name, began)) in stages.iter().enumerate() {
+            let ended = stages.get(i + 1).map_or(trained, |s| s.1);
+            seconds.push((format!("train_{name}"), (ended - *began).as_secs_f64()));
+        }
+        let report = report_json(&evaluation, &seconds);
+        write(
+            "report.json",
+            serde_json::to_string_pretty(&report)?.as_bytes(),
+        )?;
+        write(
+            "report.md",
+            report_markdown(&evaluation, &seconds).as_bytes(),
+        )?;
+        Ok(report)
+    };
     write("evaluation.json", &serde_json::to_vec(&evaluation)?)?;
     let states = discretise(&data, &data.train_rows(), &model.models, EvidenceMode::Hard);
     write("states.csv", states.to_csv().as_bytes())?;
-    write(
-        "report.json",
-        serde_json::to_string_pretty(&report)?.as_bytes(),
-    )?;
-    write(
-        "report.md",
-        report_markdown(&evaluation, &seconds).as_bytes(),
-    )?;
+    let mut report = reports(&seconds)?;
+    let run = latentbn::figures::Run {
+        model: &model,
+        evaluation: &evaluation,
+        data: Some((&data, data_dir.as_path())),
+    };
+    if let Some(h) = headless.as_mut() {
+        latentbn::figures::export_all(h, &run, &a.out.join("figures")).with_context(|| {
+            format!(
+                "figures (the model and the reports are written in {})",
+                a.out.display()
+            )
+        })?;
+        lap("figures", &mut seconds);
+        report = reports(&seconds)?;
+    }
+    #[cfg(feature = "rerun")]
+    if let Some(log) = &logger {
+        // A viewer that is away is a warning, not a lost run.
+        match log.run(&run).and_then(|()| log.flush()) {
+            Ok(()) => {
+                lap("rerun", &mut seconds);
+                report = reports(&seconds)?;
+            }
+            Err(e) => eprintln!("warning: {e:#}; the run's files are written"),
+        }
+    }
+    #[cfg(not(feature = "rerun"))]
+    let _ = logger;
+    let total = report["seconds"]["total"].as_f64().unwrap_or_default();
     if a.json {
         print_json(&report);
     } else {
