@@ -34,7 +34,8 @@ fn sachs_sample_beside_the_naive_discretisers() {
             "the model's (GP-LVM states)",
             "the paper's (ψ1, one state per inducing point)",
             "equal-frequency bins",
-            "k-means"
+            "k-means",
+            "k-means on the latent means"
         ]
     );
     let ours = &e.discretisers[0];
@@ -55,6 +56,7 @@ fn sachs_sample_beside_the_naive_discretisers() {
     // The paper's rule has M states per stream; the naive ones a candidate K each.
     assert!(e.discretisers[1].states.iter().all(|(_, k)| *k == 6));
     for d in &e.discretisers[2..] {
+        // (the latent k-means too: its candidates are the naive rules')
         assert!(d.states.iter().all(|(_, k)| (2..=4).contains(k)), "{d:?}");
     }
 }

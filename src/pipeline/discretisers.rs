@@ -1,6 +1,8 @@
-//! The model's discretisation beside three others, each put through the same search: the
-//! paper's (one state per inducing point, by ψ1, from the same GP-LVMs) and two naive ones —
-//! equal-frequency bins and k-means on the standardised stream ([`crate::naive`]). This is the
+//! The model's discretisation beside four others, each put through the same search: the
+//! paper's (one state per inducing point, by ψ1, from the same GP-LVMs), two naive ones —
+//! equal-frequency bins and k-means on the standardised stream ([`crate::naive`]) — and
+//! k-means on the GP-LVMs' latent means, which tells what the latent space keeps from what
+//! the states' rule makes of it. This is the
 //! measurement behind the paper's claim that its discretisation serves structure learning
 //! better than a generic one.
 //!
@@ -71,7 +73,7 @@ pub(super) struct Inputs<'a> {
     pub truth: Option<&'a [Vec<usize>]>,
 }
 
-/// The four discretisers side by side (the model's first); empty without test rows.
+/// The five discretisers side by side (the model's first); empty without test rows.
 pub(super) fn compare(
     model: &PipelineModel,
     data: &Dataset,
@@ -145,10 +147,24 @@ pub(super) fn compare(
     )?);
 
     for rule in [NaiveRule::Quantile, NaiveRule::Kmeans] {
-        let (train, test) = judge.naive(rule, score)?;
+        let (train, test) = judge.naive(rule, score, &raw_train, &raw_test)?;
         let net = judge.network(&train, score)?;
         out.push(judge.result(rule.name(), &train, &test, &net)?);
     }
+    // k-means on the GP-LVMs' latent means (training rows' q(x), test rows' q(x*)): what the
+    // latent space keeps of a stream, cut without the mixture — it tells a loss in the latent
+    // space from a loss in the states' rule.
+    let latent_train: Vec<Mat<f64>> = continuous
+        .iter()
+        .map(|&s| Ok(model.continuous(s)?.gplvm.params.x_mean.clone()))
+        .collect::<Result<_, QueryError>>()?;
+    let latent_test: Vec<Mat<f64>> = continuous
+        .iter()
+        .map(|&s| inputs.test[s].latent.as_ref().expect("q(x*)").0.clone())
+        .collect();
+    let (train, test) = judge.naive(NaiveRule::Kmeans, score, &latent_train, &latent_test)?;
+    let net = judge.network(&train, score)?;
+    out.push(judge.result("k-means on the latent means", &train, &test, &net)?);
     Ok(out)
 }
 
@@ -180,11 +196,15 @@ impl Judge<'_> {
         ))
     }
 
-    /// A naive discretiser's training and test states, each stream's K chosen as the model's.
+    /// A naive discretiser's training and test states of the continuous streams' rows
+    /// `train_rows` and `test_rows` (aligned with `continuous`), each stream's K chosen as the
+    /// model's.
     fn naive(
         &self,
         rule: NaiveRule,
         score: Score,
+        train_rows: &[Mat<f64>],
+        test_rows: &[Mat<f64>],
     ) -> Result<(DiscreteData, DiscreteData), QueryError> {
         let config = self.config();
         let fail = |e: super::train::TrainError| QueryError::Search(e.to_string());
@@ -193,7 +213,7 @@ impl Judge<'_> {
         let bins: Vec<Vec<NaiveBins>> = self
             .continuous
             .par_iter()
-            .zip(self.raw_train)
+            .zip(train_rows)
             .map(|(&s, y)| {
                 let name = &self.model.streams[s].name;
                 let ks: Vec<usize> = match config.states_fixed(name) {
@@ -216,7 +236,7 @@ impl Judge<'_> {
         let streams: Vec<StreamLevels> = self
             .continuous
             .iter()
-            .zip(self.raw_train)
+            .zip(train_rows)
             .zip(&bins)
             .map(|((&s, y), bins)| {
                 let levels: Vec<Level> = bins.iter().map(|b| naive_level(b, y.as_ref())).collect();
@@ -278,7 +298,7 @@ impl Judge<'_> {
                 .iter()
                 .find(|b| b.k() == streams[i].levels[at[i]].k)
                 .expect("the chosen level's bins")
-                .assign(self.raw_test[i].as_ref());
+                .assign(test_rows[i].as_ref());
         }
         Ok((train, test))
     }
