@@ -876,22 +876,21 @@ mod tests {
                 )
             }
         };
-        let e = load_err(
-            question(r#"{"target": "pos", "evidence_groups": ["A"]}"#),
-            "question-target",
-        );
-        assert!(
-            e.contains("question: target 'pos' is not a discrete stream"),
-            "{e}"
-        );
-        let e = load_err(
-            question(r#"{"target": "task", "evidence_groups": ["Z"]}"#),
-            "question-group",
-        );
-        assert!(
-            e.contains("question: no stream is in evidence group 'Z'"),
-            "{e}"
-        );
+        for (q, name, want) in [
+            (
+                r#"{"target": "pos", "evidence_groups": ["A"]}"#,
+                "question-target",
+                "question: target 'pos' is not a discrete stream",
+            ),
+            (
+                r#"{"target": "task", "evidence_groups": ["Z"]}"#,
+                "question-group",
+                "question: no stream is in evidence group 'Z'",
+            ),
+        ] {
+            let e = load_err(question(q), name);
+            assert!(e.contains(want), "{e}");
+        }
         // A stream downstream of a cycle is not named as on it.
         let mut m = tiny().manifest;
         let names = ["a", "b", "c", "d"];
