@@ -168,7 +168,7 @@ fn exp_poly<const FMA: bool>(x: f64) -> f64 {
     if x < -700.0 { 0.0 } else { p * scale }
 }
 
-/// xs[i] ← [`exp_nonpositive`](xs[i] + shift[i]), with AVX-512 or AVX2 where the processor has
+/// `xs[i] ← exp_nonpositive(xs[i] + shift[i])` ([`exp_nonpositive`]), with AVX-512 or AVX2 where the processor has
 /// them.
 pub fn exp_shifted_in_place(xs: &mut [f64], shift: &[f64]) {
     #[inline(always)]

@@ -317,7 +317,7 @@ impl DiscreteData {
         Self::parse_csv_with_states(&text, &file, vars)
     }
 
-    /// Weighted counts N[j][k] of `child` state k under parent configuration j, the first parent
+    /// Weighted counts `N[j][k]` of `child` state k under parent configuration j, the first parent
     /// most significant, as a flat q×r table (row j). Every configuration is present, observed
     /// or not.
     pub fn family_counts(&self, child: usize, parents: &[usize]) -> Vec<f64> {

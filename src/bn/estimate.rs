@@ -187,7 +187,7 @@ pub struct EmFit {
 }
 
 /// EM for the CPTs of a fixed DAG when some columns hold soft evidence: each soft cell is
-/// virtual (likelihood) evidence on its variable — a GP-LVM soft assignment r_nk ∝ ψ1[n,k] is a
+/// virtual (likelihood) evidence on its variable — a GP-LVM soft assignment r_nk ∝ `ψ1[n,k]` is a
 /// likelihood of the observation under each state — and hard cells are hard evidence.
 ///
 /// Start: the CPTs of [`fit_parameters`] (expected counts with the soft members independent).

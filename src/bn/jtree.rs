@@ -73,7 +73,7 @@ pub enum InferenceError {
 /// Most bytes a compiled junction tree may take with one query's working tables (2 GiB): per
 /// clique entry its potential, its calibrated prior and a query's copy (f64 each), and a u32
 /// index into a smaller table for each tree edge at the clique and each CPT assigned to it
-/// (see [`tree_bytes`]). munin, the largest of pgmpy's example networks (largest clique 10⁶
+/// (see `tree_bytes`). munin, the largest of pgmpy's example networks (largest clique 10⁶
 /// entries), compiles in about 0.5 GB. A denser network is refused with
 /// [`InferenceError::TreeTooLarge`] instead of exhausting memory, and
 /// [`crate::bn::inference::Engine`] answers it query by query.
@@ -714,7 +714,7 @@ impl JunctionTree {
     /// query depends on (barren variables and evidence the target is separated from left out;
     /// `bn::elimination`). Costs are counted in table entries: the subtree's clique tables
     /// against the CPT entries elimination reads, the tables it multiplies and
-    /// [`TABLE_SETUP`] per table. On networks with a large clique that most queries cross
+    /// `TABLE_SETUP` per table. On networks with a large clique that most queries cross
     /// (andes) elimination wins; on small trees (alarm) the subtree pass mostly does. Evidence
     /// the target is separated from is not propagated, so an impossible combination of it goes
     /// unnoticed on the elimination path.

@@ -1,6 +1,6 @@
 //! Discretisation: each data point's state is an inducing point (paper Section II).
 //!
-//! The soft assignment of point n is r_nk ∝ ψ1[n,k], the expected kernel similarity between
+//! The soft assignment of point n is r_nk ∝ `ψ1[n,k]`, the expected kernel similarity between
 //! q(x_n) and inducing point k; the hard state is argmax_k r_nk. Alongside come the two numbers a
 //! researcher tunes M by: how many inducing points own at least one point, and how far apart the
 //! closest two are in lengthscale units.

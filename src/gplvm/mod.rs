@@ -2,7 +2,7 @@
 //!
 //! Each continuous stream is embedded in a Q-dimensional latent space by a Bayesian GP-LVM
 //! (Titsias & Lawrence 2010) with an ARD RBF kernel and M inducing inputs; the inducing inputs,
-//! pushed apart by the prior of eq. 6 ([`prior`]), are the stream's discrete states ([`assign`]).
+//! pushed apart by the prior of eq. 6 ([`prior`]), are the stream's discrete states ([`assign()`]).
 
 pub mod assign;
 pub mod bound;

@@ -2,19 +2,19 @@
 //! derivatives (Titsias & Lawrence 2010, eqs. 14–15; GPy's `rbf_psi_comp`).
 //!
 //! ψ0 = N σ_f²,
-//! ψ1[n,m] = σ_f² Π_q (1 + S_nq/ℓ_q²)^-½ exp(−½ (μ_nq − z_mq)² / (S_nq + ℓ_q²)),
+//! `ψ1[n,m]` = σ_f² Π_q (1 + S_nq/ℓ_q²)^-½ exp(−½ (μ_nq − z_mq)² / (S_nq + ℓ_q²)),
 //! ψ2 = Σ_n ψ2_n, ψ2_n[m,m'] = σ_f⁴ Π_q (1 + 2S_nq/ℓ_q²)^-½
 //!        exp(−(z_mq − z_m'q)²/(4ℓ_q²) − (μ_nq − z̄_q)²/(2S_nq + ℓ_q²)),  z̄ = (z_m + z_m')/2.
 //!
-//! Both ψ1 and ψ2_n have the same shape: log ψ[n,p] = a_n + b_p − κ Σ_q w_nq (μ_nq − c_pq)² with
+//! Both ψ1 and ψ2_n have the same shape: `log ψ[n,p]` = a_n + b_p − κ Σ_q w_nq (μ_nq − c_pq)² with
 //! w = 1/(αS + ℓ²), a_n = −½ Σ_q log(1 + αS_nq/ℓ_q²), centres c_p (the inducing points for ψ1,
 //! the midpoints of pairs of inducing points for ψ2). Expanding the square turns the exponent and
 //! every derivative into a handful of matrix products over (rows × centres), which is where the
-//! time goes; [`Expansion`] implements that once for both statistics.
+//! time goes; `Expansion` implements that once for both statistics.
 //!
 //! Rows are processed in chunks in parallel, and ψ2 is accumulated over them without ever storing
 //! an N×M×M array: per chunk only a (rows × M(M+1)/2) block exists, kept between the forward and
-//! backward pass when the whole set fits [`CACHE_ENTRIES`] and recomputed otherwise.
+//! backward pass when the whole set fits `CACHE_ENTRIES` and recomputed otherwise.
 
 use crate::linalg::{exp_shifted_in_place, gemm, sum};
 use faer::{Accum, Mat, MatRef};

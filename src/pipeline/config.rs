@@ -218,7 +218,7 @@ impl Default for BnOptions {
     }
 }
 
-/// Choosing M per stream automatically (see [`super::auto_m`]).
+/// Choosing M per stream automatically (`auto_m`: the largest M whose inducing points are nearly all states in use).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AutoMOptions {

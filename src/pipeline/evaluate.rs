@@ -97,7 +97,7 @@ pub struct Classification {
     /// The labeller's ceiling per class, when the data knows it.
     #[serde(default)]
     pub ceiling: Option<Vec<f64>>,
-    /// Networks over the same states learned with other scores (see [`variants`]).
+    /// Networks over the same states learned with other scores (see `variants`).
     #[serde(default)]
     pub variants: Vec<Variant>,
 }
@@ -190,7 +190,7 @@ pub struct StreamSummary {
     #[serde(default)]
     pub target_curve: Option<super::model::TargetCurve>,
     /// N·I(target; this stream's states | the target's other parents), nats
-    /// ([`target_information`]), and BIC's charge for the edge.
+    /// (`target_information`), and BIC's charge for the edge.
     #[serde(default)]
     pub target_information: Option<f64>,
     #[serde(default)]

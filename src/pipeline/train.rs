@@ -785,7 +785,7 @@ impl<'a> HeldOut<'a> {
 }
 
 /// Σ ln p(target | evidence) over the validation rows under the network `score` learns from
-/// the other rows ([`HeldOut`]): over the first `states.refine_folds` of the five folds, each
+/// the other rows (`HeldOut`): over the first `states.refine_folds` of the five folds, each
 /// row of a fold predicted by the network learned without that fold (all five: five-fold
 /// cross-validation, every training row once).
 pub fn held_out_conditional(
