@@ -3,16 +3,16 @@
 //!
 //! Each continuous stream of a [`dataset`] gets its own Bayesian GP-LVM ([`gplvm`]) whose
 //! inducing points, pushed apart by a separation prior, carry a latent [`mixture`]; groups of
-//! its components are the stream's discrete [`states`]. A discrete network over all streams is
-//! learned and queried exactly ([`bn`]), and answers go back to the continuous domain through
-//! the mixture and the GP. [`pipeline`] joins the steps (train, evaluate, report); [`figures`]
+//! its components are the stream's discrete states ([`grouping`]). A discrete network over all
+//! streams is learned and queried exactly ([`bn`]), and answers go back to the continuous
+//! domain through the mixture and the GP. [`pipeline`] joins the steps (train, evaluate, report); [`figures`]
 //! draws the results; [`app`] is the explorer; the command line is a thin shell over these.
 //!
 //! | module | what it is for |
 //! |---|---|
 //! | [`dataset`] | the dataset directory (`streams.json` + CSV), checked on load |
 //! | [`gplvm`] | the Bayesian GP-LVM: ψ statistics, bound, prior, fit, q(x*) of new rows |
-//! | [`mixture`], [`states`] | the latent mixture (eqs. 8–9) and its merged components as states |
+//! | [`mixture`], [`grouping`] | the latent mixture (eqs. 8–9) and its merged components as states |
 //! | [`naive`] | equal-frequency and k-means discretisers, the baselines |
 //! | [`bn`] | discrete networks: scores, structure search, parameters, junction tree, queries |
 //! | [`pipeline`] | the method end to end: configuration, training, the model, evaluation, reports |
@@ -56,6 +56,7 @@ pub mod fsutil;
 pub mod gplvm;
 pub mod grasp;
 pub mod grid;
+pub mod grouping;
 pub mod linalg;
 pub mod mixture;
 pub mod naive;
@@ -65,6 +66,5 @@ pub mod pipeline;
 pub mod rerun_log;
 pub mod sealed;
 pub mod serde_mat;
-pub mod states;
 pub mod synthetic;
 pub mod table;

@@ -11,7 +11,7 @@
 //! lowers the score is ever taken.
 //!
 //! Searches on data sets that differ only in some columns (the states' criterion of
-//! `pipeline::states` runs one per candidate discretisation of each stream) share their family
+//! `pipeline::state_count` runs one per candidate discretisation of each stream) share their family
 //! scores through a [`FamilyMemo`]: a family is scored once per version of its members' columns.
 //!
 //! Whitelisted edges follow bnlearn: they are required — present from the start and never

@@ -148,7 +148,7 @@ pub enum EvidenceMode {
 #[serde(rename_all = "lowercase")]
 pub enum StateRule {
     /// Groups of the latent mixture's components, weights from their responsibilities
-    /// ([`crate::states`]).
+    /// ([`crate::grouping`]).
     Merged,
     /// One state per inducing point, weights from ψ1 (the paper's discretisation).
     Inducing,
@@ -159,7 +159,7 @@ pub enum StateRule {
 #[serde(deny_unknown_fields, default)]
 pub struct StatesOptions {
     pub rule: StateRule,
-    /// Choose each stream's K by the joint criterion of `pipeline::states`.
+    /// Choose each stream's K by the joint criterion of `pipeline::state_count`.
     pub automatic: bool,
     /// The K tried (those above a stream's M are left out).
     pub candidates: Vec<usize>,
@@ -169,7 +169,7 @@ pub struct StatesOptions {
     pub sweeps: usize,
     /// After J, set each continuous evidence stream's K (one pass, in stream order) by the
     /// validation fold's Σ ln p(target | evidence), when the evaluation's target is a stream
-    /// (`pipeline::states::refine`).
+    /// (`pipeline::state_count::refine`).
     pub refine: bool,
     /// Folds of the five the refinement's held-out ln p(target | evidence) is summed over
     /// (1: one validation fifth; 5: five-fold cross-validation).

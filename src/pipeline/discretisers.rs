@@ -7,9 +7,9 @@
 //! better than a generic one.
 //!
 //! Every discretiser's numbers of states are chosen by the model's own machinery: the naive
-//! ones by the criterion J of [`super::states`] over `states.candidates` (or `states.count`
+//! ones by the criterion J of [`super::state_count`] over `states.candidates` (or `states.count`
 //! when K is not automatic) and, when the run has a question, the evidence streams' K by the
-//! held-out ln p(target | evidence) ([`super::states::refine`]); the paper's rule has M states.
+//! held-out ln p(target | evidence) ([`super::state_count::refine`]); the paper's rule has M states.
 //! A naive level's emission term in J is its own density model: Σ_n ln p(y_n | s_n) under a
 //! diagonal Gaussian per state over the standardised columns ([`StateGaussians`]), less
 //! ½ ln N per free parameter — with the network's share of each state, the classification
@@ -32,7 +32,7 @@ use super::config::PipelineConfig;
 use super::evaluate::{Confusion, StreamStates, posteriors};
 use super::model::{PipelineModel, QueryError};
 use super::recovery::skeleton_precision_recall;
-use super::states::{Level, StreamLevels, choose, merged_state_names, refine, with_levels};
+use super::state_count::{Level, StreamLevels, choose, merged_state_names, refine, with_levels};
 use super::train::{held_out_conditional, learn_structure, learn_structure_shared, rows_of};
 use crate::bn::cpdag::shd;
 use crate::bn::estimate::{Estimator, Rows, fit_parameters_with, log_likelihood};

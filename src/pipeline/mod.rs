@@ -9,7 +9,7 @@ pub mod model;
 pub mod recovery;
 pub mod report;
 pub mod rundir;
-pub mod states;
+pub mod state_count;
 pub mod train;
 pub mod worker;
 

@@ -9,9 +9,9 @@ use crate::bn::jtree::{Evidence, InferenceError};
 use crate::bn::score::Score;
 use crate::dataset::{StreamKind, StreamSpec};
 use crate::gplvm::{Assignment, GplvmModel, Posterior};
+use crate::grouping::{Grouping, Hierarchy};
 use crate::linalg::CholeskyError;
 use crate::mixture::Mixture;
-use crate::states::{Grouping, Hierarchy};
 use faer::{Mat, MatRef};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -88,7 +88,7 @@ pub struct AutoMCurve {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StatesPoint {
     pub k: usize,
-    /// The joint criterion (`pipeline::states`): the network's score plus the streams'
+    /// The joint criterion (`pipeline::state_count`): the network's score plus the streams'
     /// emission terms; larger is better.
     pub criterion: f64,
     /// The network's part: the score of the best structure over the states.
@@ -116,7 +116,7 @@ pub struct TargetPoint {
     pub log_likelihood: f64,
 }
 
-/// How an evidence stream's K was set for the question after J (`pipeline::states::refine`).
+/// How an evidence stream's K was set for the question after J (`pipeline::state_count::refine`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TargetCurve {
     /// The question's target stream.
@@ -125,7 +125,7 @@ pub struct TargetCurve {
     pub points: Vec<TargetPoint>,
 }
 
-/// The network's states of a stream as merged mixture components (see [`crate::states`]).
+/// The network's states of a stream as merged mixture components (see [`crate::grouping`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MergedStates {
     pub hierarchy: Hierarchy,

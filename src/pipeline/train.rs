@@ -8,7 +8,7 @@ use super::model::{
     AutoMCurve, AutoMPoint, LearnedNetwork, MergedStates, Pipeline, PipelineModel, SeparationStats,
     StatesCurve, StreamModel, TargetCurve,
 };
-use super::states::{Level, StreamLevels, choose, merged_state_names, refine};
+use super::state_count::{Level, StreamLevels, choose, merged_state_names, refine};
 use crate::bn::estimate::{
     Estimator, Rows, fit_parameters_em, fit_parameters_with, log_likelihood,
 };
@@ -20,8 +20,8 @@ use crate::bn::{DiscreteData, Network, Variable};
 use crate::dataset::{Dataset, StreamKind, StreamValues};
 use crate::gplvm::model::TrainOptions;
 use crate::gplvm::{GplvmModel, Params, Progress, SeparationPrior};
+use crate::grouping::Hierarchy;
 use crate::mixture::{Mixture, MixtureOptions};
-use crate::states::Hierarchy;
 use faer::Mat;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -546,9 +546,9 @@ impl<'a> Session<'a> {
     }
 
     /// Sets each merged stream's number of states by the joint criterion of
-    /// [`super::states`] over `states.candidates` (a stream whose K is fixed keeps it), then,
+    /// [`super::state_count`] over `states.candidates` (a stream whose K is fixed keeps it), then,
     /// given a question (target, evidence), each evidence stream's by the validation fold's
-    /// Σ ln p(target | evidence) ([`super::states::refine`]). With `only` (a retrain), only
+    /// Σ ln p(target | evidence) ([`super::state_count::refine`]). With `only` (a retrain), only
     /// that stream's K is chosen; the others keep theirs and the curves they were chosen from,
     /// or take the K the configuration fixes.
     fn choose_states(

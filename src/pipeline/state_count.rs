@@ -3,7 +3,7 @@
 //!
 //! The model is the network over the discrete states times, per continuous stream, an
 //! emission of its latent points given the state: the sub-mixture of the state's components
-//! (`crate::states`). Its complete-data log-likelihood with hard states s_n is
+//! (`crate::grouping`). Its complete-data log-likelihood with hard states s_n is
 //!
 //!   Σ_n log p_net(s_n) + Σ_streams Σ_n log p(x_n | s_n),
 //!   log p(x_n | s) = log p(x_n) + log w_n(s) − log Λ_s,
@@ -47,7 +47,7 @@ use super::model::{StatesCurve, StatesPoint, TargetPoint};
 use super::train::TrainError;
 use crate::bn::search::{FamilyMemo, Shared};
 use crate::bn::{DiscreteData, Variable};
-use crate::states::Grouping;
+use crate::grouping::Grouping;
 use faer::MatRef;
 use rayon::prelude::*;
 
@@ -308,7 +308,7 @@ mod tests {
             if j / 2 == cluster { 0.5 } else { 0.0 }
         });
         let means = Mat::from_fn(4, 1, |j, _| [0.0, 0.1, 10.0, 10.1][j]);
-        let h = crate::states::Hierarchy::build(&[0.25; 4], means.as_ref(), &vec![vec![1.0]; 4]);
+        let h = crate::grouping::Hierarchy::build(&[0.25; 4], means.as_ref(), &vec![vec![1.0]; 4]);
         assert_eq!(h.level(2).of_component, vec![0, 0, 1, 1]);
         let levels: Vec<Level> = (1..=4)
             .map(|k| Level::of(h.level(k), resp.as_ref()))

@@ -14,7 +14,7 @@
 //! into its nearest neighbour at almost no cost; heavy, well-separated clusters stay apart to the end,
 //! so every level is a partition into compact groups of comparable weight. Every number of
 //! states from M down to 1 is a level of the one hierarchy, so choosing K
-//! (`pipeline::states`) costs no refit. Eq. 9 goes back through the groups: a distribution μ
+//! (`pipeline::state_count`) costs no refit. Eq. 9 goes back through the groups: a distribution μ
 //! over the states is the mixture weight μ_s λ_j / Λ_s on each component j of state s (Λ_s the
 //! state's total λ), so the conditional mixture keeps the shapes eq. 8 learned.
 
