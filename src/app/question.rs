@@ -18,7 +18,10 @@ pub fn ui(ui: &mut egui::Ui, config: &mut PipelineConfig, t: &Trained) -> bool {
     egui::ComboBox::from_label("target")
         .selected_text(target.clone().unwrap_or_else(|| "none".into()))
         .show_ui(ui, |ui| {
-            if ui.selectable_label(target.is_none(), "none").clicked() {
+            // Data with a question of its own always ask one (unset falls back to it).
+            if t.data.manifest.question.is_none()
+                && ui.selectable_label(target.is_none(), "none").clicked()
+            {
                 config.evaluate.target = None;
                 config.evaluate.evidence_groups = None;
             }
