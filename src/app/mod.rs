@@ -357,9 +357,8 @@ impl Explorer {
         let specs = &t.model.streams;
         let has = |name: &str| specs.iter().any(|s| s.name == name);
         if self.settings.colour_by.as_deref().is_some_and(|c| !has(c)) {
-            self.settings.colour_by = (t.model.config.evaluate.target.clone())
-                .filter(|c| has(c))
-                .or_else(|| {
+            self.settings.colour_by =
+                (t.model.target().map(|v| specs[v].name.clone())).or_else(|| {
                     specs
                         .iter()
                         .find(|s| s.kind == crate::dataset::StreamKind::Discrete)

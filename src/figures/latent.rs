@@ -160,6 +160,17 @@ impl LatentView {
         }
     }
 
+    /// Where each inducing point is drawn: its place, clamped to the view's window (a point
+    /// beyond the rows sits on the frame's edge).
+    fn inducing_in_frame(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
+        self.inducing.iter().map(|u| {
+            [
+                u[0].clamp(self.x.0, self.x.1),
+                u[1].clamp(self.y.0, self.y.1),
+            ]
+        })
+    }
+
     /// Whether each inducing point lies outside the view's window.
     pub fn beyond(&self) -> Vec<bool> {
         let inside = |v: f64, (lo, hi): (f64, f64)| (lo..=hi).contains(&v);
@@ -270,11 +281,8 @@ pub fn paint_window(
     }
     // Crosses beyond the frame sit on its edge, smaller and paler.
     let beyond = view.beyond();
-    for (u, out) in view.inducing.iter().zip(&beyond) {
-        let at = axes.to_screen(
-            u[0].clamp(view.x.0, view.x.1),
-            u[1].clamp(view.y.0, view.y.1),
-        );
+    for (u, out) in view.inducing_in_frame().zip(&beyond) {
+        let at = axes.to_screen(u[0], u[1]);
         if *out {
             cross(&inside, at, 3.5, mix(CROSS, PAPER, 0.45));
         } else {
@@ -367,13 +375,7 @@ fn variance_bar(p: &Painter, bar: Rect) {
 /// Where the inducing points land on screen for a figure painted into `rect` (for checks).
 pub fn inducing_on_screen(rect: Rect, view: &LatentView) -> Vec<egui::Pos2> {
     let axes = axes(rect, view, (view.x, view.y));
-    view.inducing
-        .iter()
-        .map(|u| {
-            axes.to_screen(
-                u[0].clamp(view.x.0, view.x.1),
-                u[1].clamp(view.y.0, view.y.1),
-            )
-        })
+    view.inducing_in_frame()
+        .map(|u| axes.to_screen(u[0], u[1]))
         .collect()
 }

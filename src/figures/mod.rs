@@ -176,9 +176,7 @@ impl<'a> Run<'a> {
     ) -> Result<latent::LatentView, FigureError> {
         let (gplvm, title) = self.latent_model(stream, with_prior)?;
         let view = latent::LatentView::new(gplvm, &title, 100).map_err(FigureError::Missing)?;
-        let target =
-            (self.model.config.evaluate.target.as_deref()).and_then(|t| self.model.stream(t).ok());
-        Ok(match (self.data, target) {
+        Ok(match (self.data, self.model.target()) {
             (Some((data, _)), Some(t)) => match &data.values[t] {
                 StreamValues::Discrete(v) => {
                     let cats = data.train_rows().iter().map(|&r| v[r]).collect();

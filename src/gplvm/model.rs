@@ -267,11 +267,17 @@ impl GplvmModel {
     /// assigned as the training rows are.
     pub fn assign_new(&self, raw: MatRef<'_, f64>) -> Result<Assignment, CholeskyError> {
         let (mean, var) = self.infer_new(raw)?;
-        Ok(assign(&Params {
-            x_mean: mean,
-            x_var: var,
+        Ok(self.assign_latent(mean.as_ref(), var.as_ref()))
+    }
+
+    /// The ψ1 states of latent points q(x) = N(mean, diag var) (N×Q each) under this model's
+    /// inducing points and kernel, as the training rows are assigned.
+    pub fn assign_latent(&self, mean: MatRef<'_, f64>, var: MatRef<'_, f64>) -> Assignment {
+        assign(&Params {
+            x_mean: mean.to_owned(),
+            x_var: var.to_owned(),
             ..self.params.clone()
-        }))
+        })
     }
 
     /// q(x*) = N(mean, diag var) of new raw rows (in the data's units), fitted with the model
@@ -292,8 +298,7 @@ impl GplvmModel {
     pub fn to_raw_units(&self, mean: MatRef<'_, f64>, variance: &[f64]) -> (Mat<f64>, Mat<f64>) {
         let (n, d) = (mean.nrows(), self.columns.len());
         let (mut out_mean, mut out_var) = (Mat::zeros(n, d), Mat::zeros(n, d));
-        let modelled = (0..d).filter(|j| self.set_aside.iter().all(|c| c.index != *j));
-        for (k, j) in modelled.enumerate() {
+        for (k, j) in kept(d, &self.set_aside).into_iter().enumerate() {
             let (shift, scale) = self
                 .standardisation
                 .as_ref()
@@ -395,11 +400,16 @@ impl Standardisation {
     }
 }
 
+/// The indices of `d` raw columns not set aside, in order.
+fn kept(d: usize, set_aside: &[ConstantColumn]) -> Vec<usize> {
+    (0..d)
+        .filter(|j| set_aside.iter().all(|c| c.index != *j))
+        .collect()
+}
+
 /// The columns of `m` not set aside, in order.
 fn kept_columns(m: MatRef<'_, f64>, set_aside: &[ConstantColumn]) -> Mat<f64> {
-    let kept: Vec<usize> = (0..m.ncols())
-        .filter(|j| set_aside.iter().all(|c| c.index != *j))
-        .collect();
+    let kept = kept(m.ncols(), set_aside);
     Mat::from_fn(m.nrows(), kept.len(), |i, j| m[(i, kept[j])])
 }
 

@@ -130,11 +130,7 @@ pub(super) fn compare(
             .latent
             .as_ref()
             .expect("a continuous stream's q(x*)");
-        let a = crate::gplvm::assign(&crate::gplvm::Params {
-            x_mean: mean.clone(),
-            x_var: var.clone(),
-            ..m.gplvm.params.clone()
-        });
+        let a = m.gplvm.assign_latent(mean.as_ref(), var.as_ref());
         psi_test.vars[s] = psi_train.vars[s].clone();
         psi_test.columns[s] = hard_u32(&a.hard);
     }

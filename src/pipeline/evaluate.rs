@@ -320,12 +320,10 @@ fn row_states(
                     latent: None,
                 },
                 StreamValues::Continuous(_) => {
-                    let m = model.continuous(s)?;
-                    let (mean, var) = m
-                        .gplvm
-                        .infer_new(rows_of(data, s, rows).as_ref())
-                        .map_err(|_| QueryError::Posterior(model.streams[s].name.clone()))?;
-                    let a = m.assign_latent(mean.as_ref(), var.as_ref());
+                    let (mean, var) = model.place(s, rows_of(data, s, rows).as_ref())?;
+                    let a = model
+                        .continuous(s)?
+                        .assign_latent(mean.as_ref(), var.as_ref());
                     StreamStates {
                         stream: s,
                         hard: a.hard,
@@ -611,7 +609,7 @@ fn affordance(model: &PipelineModel, data: &Dataset) -> Result<Option<Affordance
     let opts = &model.config.evaluate;
     let m = &data.manifest;
     let (Some(target), Ok(position), Some(row_objects)) = (
-        opts.target.as_deref().and_then(|t| model.stream(t).ok()),
+        model.target(),
         model.stream(&opts.position),
         &data.row_objects,
     ) else {
@@ -745,12 +743,7 @@ fn direction_density(points: &Mat<f64>, centre: &[f64], directions: &[[f64; 3]])
 }
 
 fn streams(model: &PipelineModel, train: &DiscreteData) -> Vec<StreamSummary> {
-    let target = model
-        .config
-        .evaluate
-        .target
-        .as_deref()
-        .and_then(|t| model.stream(t).ok());
+    let target = model.target();
     model
         .streams
         .iter()

@@ -10,7 +10,6 @@ use crate::bn::score::Score;
 use crate::dataset::{StreamKind, StreamSpec};
 use crate::gplvm::{Assignment, GplvmModel, Posterior};
 use crate::grouping::{Grouping, Hierarchy};
-use crate::linalg::CholeskyError;
 use crate::mixture::Mixture;
 use faer::{Mat, MatRef};
 use rand::Rng;
@@ -174,11 +173,7 @@ impl StreamModel {
     /// Training rows, test rows and the explorer's hover all go through here.
     pub fn assign_latent(&self, mean: MatRef<'_, f64>, var: MatRef<'_, f64>) -> Assignment {
         match &self.states {
-            None => crate::gplvm::assign(&crate::gplvm::Params {
-                x_mean: mean.to_owned(),
-                x_var: var.to_owned(),
-                ..self.gplvm.params.clone()
-            }),
+            None => self.gplvm.assign_latent(mean, var),
             Some(s) => {
                 let resp = self.mixture.responsibilities(mean, var);
                 Assignment::from_weights(s.hierarchy.level(s.k).weights(resp.as_ref()))
@@ -190,12 +185,6 @@ impl StreamModel {
     pub fn assign_training(&self) -> Assignment {
         let p = &self.gplvm.params;
         self.assign_latent(p.x_mean.as_ref(), p.x_var.as_ref())
-    }
-
-    /// States of new raw rows (the stream's units), through q(x*).
-    pub fn assign_raw(&self, raw: MatRef<'_, f64>) -> Result<Assignment, CholeskyError> {
-        let (mean, var) = self.gplvm.infer_new(raw)?;
-        Ok(self.assign_latent(mean.as_ref(), var.as_ref()))
     }
 
     /// The latent mixture's component weights for a distribution `mu` over the states
@@ -415,8 +404,19 @@ impl PipelineModel {
             })
     }
 
-    /// States of raw observations (rows, in the stream's units) of a continuous stream.
-    pub fn assign(&self, stream: usize, raw: MatRef<'_, f64>) -> Result<Assignment, QueryError> {
+    /// The stream the model's question predicts (`[evaluate] target`, resolved at training),
+    /// when it has one.
+    pub fn target(&self) -> Option<usize> {
+        (self.config.evaluate.target.as_deref()).and_then(|t| self.stream(t).ok())
+    }
+
+    /// q(x*) = N(mean, diag var) of raw observations (rows, in the stream's units) of a
+    /// continuous stream, with the GP-LVM fixed.
+    pub fn place(
+        &self,
+        stream: usize,
+        raw: MatRef<'_, f64>,
+    ) -> Result<(Mat<f64>, Mat<f64>), QueryError> {
         let m = self.continuous(stream)?;
         let d = self.streams[stream].columns.len();
         if raw.ncols() != d {
@@ -426,8 +426,17 @@ impl PipelineModel {
                 found: raw.ncols(),
             });
         }
-        m.assign_raw(raw)
+        m.gplvm
+            .infer_new(raw)
             .map_err(|_| QueryError::Posterior(self.streams[stream].name.clone()))
+    }
+
+    /// States of raw observations (rows, in the stream's units) of a continuous stream.
+    pub fn assign(&self, stream: usize, raw: MatRef<'_, f64>) -> Result<Assignment, QueryError> {
+        let (mean, var) = self.place(stream, raw)?;
+        Ok(self
+            .continuous(stream)?
+            .assign_latent(mean.as_ref(), var.as_ref()))
     }
 
     /// The posterior over the states of `target` given the evidence.
