@@ -1,20 +1,30 @@
 //! Serde adapter that stores a dense matrix as a list of rows, the layout of NumPy's
-//! `tolist()`, so model files can be read and written from Python (GPy) as well.
+//! `tolist()`, so model files can be read and written from Python (GPy) as well. A NaN (a
+//! missing cell) is written as `null`, which JSON has and NaN not.
 
 use faer::Mat;
 use serde::{Deserialize, Deserializer, Serialize, Serializer, de::Error};
 
 /// Serialises `m` as `[[row 0], [row 1], …]`.
 pub fn serialize<S: Serializer>(m: &Mat<f64>, s: S) -> Result<S::Ok, S::Error> {
-    let rows: Vec<Vec<f64>> = (0..m.nrows())
-        .map(|i| m.row(i).iter().copied().collect())
+    let rows: Vec<Vec<Option<f64>>> = (0..m.nrows())
+        .map(|i| {
+            m.row(i)
+                .iter()
+                .map(|v| (!v.is_nan()).then_some(*v))
+                .collect()
+        })
         .collect();
     rows.serialize(s)
 }
 
-/// Reads a list of equally long rows.
+/// Reads a list of equally long rows (`null`: NaN).
 pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Mat<f64>, D::Error> {
-    let rows = Vec::<Vec<f64>>::deserialize(d)?;
+    let rows = Vec::<Vec<Option<f64>>>::deserialize(d)?;
+    let rows: Vec<Vec<f64>> = rows
+        .into_iter()
+        .map(|r| r.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+        .collect();
     from_rows(&rows).map_err(D::Error::custom)
 }
 

@@ -13,8 +13,11 @@
 //! pushed through the ψ statistics ([`super::psi`]) and the kernel ([`super::kernel`]).
 
 use super::kernel::{rbf, rbf_self_backward};
+use super::missing::{Missing, zero_filled};
 use super::params::Params;
-use super::psi::{PsiInputs, PsiStats, psi_backward, psi_stats};
+use super::psi::{
+    PsiInputs, PsiStats, RowWeights, pack_weights, psi_backward, psi_stats, psi2_rows, unpack_sum,
+};
 pub(super) use crate::linalg::mul;
 use crate::linalg::{
     CholeskyError, frobenius_dot, jitchol, log_diag_sum, lower_inverse, solve_lower,
@@ -24,25 +27,61 @@ use faer::{Mat, MatRef};
 /// Constant jitter on Kmm and floor on the noise variance, as GPy's `VarDTC.const_jitter`.
 pub const CONST_JITTER: f64 = 1e-8;
 
-/// Observed data Y (N×D) with its precomputed trace tr(YᵀY).
+/// Observed data Y (N×D): NaN marks a missing cell ([`super::missing`]). Held with the
+/// missing cells at 0 and each column group's tr(YᵀY).
 pub struct Observations {
     y: Mat<f64>,
-    tr_yy: f64,
+    missing: Missing,
+    tr_yy: Vec<f64>,
 }
 
 impl Observations {
     pub fn new(y: Mat<f64>) -> Self {
-        let tr_yy = frobenius_dot(y.as_ref(), y.as_ref());
-        Self { y, tr_yy }
+        let missing = Missing::of(y.as_ref());
+        let y = if missing.any() {
+            zero_filled(y.as_ref())
+        } else {
+            y
+        };
+        let tr_yy = missing
+            .groups
+            .iter()
+            .map(|g| sum_of_squares(y.as_ref(), &g.cols))
+            .collect();
+        Self { y, missing, tr_yy }
     }
+    /// Y with its missing cells at 0.
     pub fn y(&self) -> MatRef<'_, f64> {
         self.y.as_ref()
+    }
+    /// Y with its missing cells NaN, as given.
+    pub fn with_missing(&self) -> Mat<f64> {
+        let mut y = self.y.clone();
+        for (&i, cols) in self.missing.rows.iter().zip(&self.missing.row_cols) {
+            cols.iter().for_each(|&j| y[(i, j)] = f64::NAN);
+        }
+        y
+    }
+    pub fn missing(&self) -> &Missing {
+        &self.missing
     }
     pub fn n(&self) -> usize {
         self.y.nrows()
     }
     pub fn d(&self) -> usize {
         self.y.ncols()
+    }
+}
+
+/// Σ of the squared entries of the columns `cols` of `m` (all of them: the Frobenius product,
+/// as the bound of complete data computes it).
+fn sum_of_squares(m: MatRef<'_, f64>, cols: &[usize]) -> f64 {
+    if cols.len() == m.ncols() {
+        frobenius_dot(m, m)
+    } else {
+        cols.iter()
+            .map(|&j| frobenius_dot(m.subcols(j, 1), m.subcols(j, 1)))
+            .sum()
     }
 }
 
@@ -103,25 +142,38 @@ pub(super) fn add_neg_kl_gradient(
     }
 }
 
+/// The collapsed bound's matrices for one column group ([`super::missing::ColumnGroup`]):
+/// those of eq. 13 over the rows where its columns are observed.
+pub(super) struct GroupTerms {
+    /// Observed rows N_g and columns D_g.
+    pub rows: f64,
+    pub cols: f64,
+    /// ψ2 over the observed rows.
+    pub psi2: Mat<f64>,
+    pub lb: Mat<f64>,
+    /// R = LB⁻¹ Lm⁻¹, so that G = (Kmm + βψ2)⁻¹ = RᵀR.
+    pub r: Mat<f64>,
+    pub tr_a: f64,
+}
+
 /// The quantities of the collapsed bound shared by its value, its gradient and the posterior.
 pub(super) struct Collapsed {
     pub st: PsiStats,
     pub kmm_raw: Mat<f64>,
     pub lm_inv: Mat<f64>,
-    pub lb: Mat<f64>,
-    /// R = LB⁻¹ Lm⁻¹, so that G = (Kmm + βψ2)⁻¹ = RᵀR.
-    pub r: Mat<f64>,
-    /// c = β R ψ1ᵀ Y (M×D).
+    /// Per column group of the observations.
+    pub groups: Vec<GroupTerms>,
+    /// c = β R ψ1ᵀ Y (M×D), each column with its group's R.
     pub c: Mat<f64>,
     pub beta: f64,
-    pub tr_a: f64,
 }
 
 impl Collapsed {
     pub fn new(obs: &Observations, p: &Params) -> Result<Self, CholeskyError> {
         let m = p.m();
         let beta = 1.0 / p.noise_variance.max(CONST_JITTER);
-        let st = psi_stats(&psi_inputs(p));
+        let inp = psi_inputs(p);
+        let st = psi_stats(&inp);
         let kmm_raw = rbf(
             p.z.as_ref(),
             p.z.as_ref(),
@@ -134,42 +186,75 @@ impl Collapsed {
         }
         let (lm, _) = jitchol(kmm.as_ref(), "Kmm")?;
         let lm_inv = lower_inverse(lm.as_ref());
-        let a = mul(
-            mul(lm_inv.as_ref(), st.psi2.as_ref()).as_ref(),
-            lm_inv.transpose(),
-        ) * beta;
-        let tr_a: f64 = (0..m).map(|i| a[(i, i)]).sum();
-        let mut b = a;
-        for i in 0..m {
-            b[(i, i)] += 1.0;
-        }
-        let (lb, _) = jitchol(b.as_ref(), "B = I + A")?;
-        let mut r = lm_inv.clone();
-        solve_lower(lb.as_ref(), r.as_mut());
+        let missing = obs.missing();
+        let packed = missing.any().then(|| psi2_rows(&inp, &missing.rows));
         let f = mul(st.psi1.transpose(), obs.y());
-        let c = mul(r.as_ref(), f.as_ref()) * beta;
+        let mut c = Mat::<f64>::zeros(m, obs.d());
+        let mut groups = Vec::with_capacity(missing.groups.len());
+        for g in &missing.groups {
+            let psi2 = match &packed {
+                Some(pk) if !g.missing_at.is_empty() => {
+                    &st.psi2 - unpack_sum(pk.as_ref(), &g.missing_at, m)
+                }
+                _ => st.psi2.clone(),
+            };
+            let a = mul(
+                mul(lm_inv.as_ref(), psi2.as_ref()).as_ref(),
+                lm_inv.transpose(),
+            ) * beta;
+            let tr_a: f64 = (0..m).map(|i| a[(i, i)]).sum();
+            let mut b = a;
+            for i in 0..m {
+                b[(i, i)] += 1.0;
+            }
+            let (lb, _) = jitchol(b.as_ref(), "B = I + A")?;
+            let mut r = lm_inv.clone();
+            solve_lower(lb.as_ref(), r.as_mut());
+            let fg = Mat::from_fn(m, g.cols.len(), |i, t| f[(i, g.cols[t])]);
+            let cg = mul(r.as_ref(), fg.as_ref()) * beta;
+            for (t, &j) in g.cols.iter().enumerate() {
+                c.col_mut(j).copy_from(cg.col(t));
+            }
+            groups.push(GroupTerms {
+                rows: (obs.n() - g.missing_rows.len()) as f64,
+                cols: g.cols.len() as f64,
+                psi2,
+                lb,
+                r,
+                tr_a,
+            });
+        }
         Ok(Self {
             st,
             kmm_raw,
             lm_inv,
-            lb,
-            r,
+            groups,
             c,
             beta,
-            tr_a,
         })
     }
 
-    /// H_β = Rᵀc = β G ψ1ᵀY (M×D): the posterior mean weights.
-    pub fn mean_weights(&self) -> Mat<f64> {
-        mul(self.r.transpose(), self.c.as_ref())
+    /// H_β = Rᵀc = β G ψ1ᵀY (M×D): the posterior mean weights, each column with its group's G.
+    pub fn mean_weights(&self, obs: &Observations) -> Mat<f64> {
+        let mut h = Mat::<f64>::zeros(self.c.nrows(), self.c.ncols());
+        for (g, terms) in obs.missing().groups.iter().zip(&self.groups) {
+            let cg = Mat::from_fn(self.c.nrows(), g.cols.len(), |i, t| self.c[(i, g.cols[t])]);
+            let hg = mul(terms.r.transpose(), cg.as_ref());
+            for (t, &j) in g.cols.iter().enumerate() {
+                h.col_mut(j).copy_from(hg.col(t));
+            }
+        }
+        h
     }
 
-    /// (K⁻¹ − G, K⁻¹) with G = RᵀR.
-    pub fn precision_gap(&self) -> (Mat<f64>, Mat<f64>) {
-        let kinv = mul(self.lm_inv.transpose(), self.lm_inv.as_ref());
-        let ginv = mul(self.r.transpose(), self.r.as_ref());
-        (&kinv - &ginv, kinv)
+    /// K⁻¹.
+    pub fn kmm_inverse(&self) -> Mat<f64> {
+        mul(self.lm_inv.transpose(), self.lm_inv.as_ref())
+    }
+
+    /// K⁻¹ − G for a group, G = RᵀR.
+    pub fn precision_gap(&self, kinv: &Mat<f64>, group: &GroupTerms) -> Mat<f64> {
+        kinv - mul(group.r.transpose(), group.r.as_ref())
     }
 }
 
@@ -189,15 +274,22 @@ fn evaluate(
     p: &Params,
     want_grad: bool,
 ) -> Result<(Bound, Option<Params>), CholeskyError> {
-    let (n, d) = (obs.n() as f64, obs.d() as f64);
     let mut col = Collapsed::new(obs, p)?;
-    let (beta, st) = (col.beta, &col.st);
-    let data_fit = frobenius_dot(col.c.as_ref(), col.c.as_ref());
-    let likelihood = -0.5 * n * d * ((2.0 * std::f64::consts::PI).ln() - beta.ln())
-        - 0.5 * beta * obs.tr_yy
-        - 0.5 * d * (beta * st.psi0 - col.tr_a)
-        - d * log_diag_sum(col.lb.as_ref())
-        + 0.5 * data_fit;
+    let beta = col.beta;
+    let missing = obs.missing();
+    let log_2pi_beta = (2.0 * std::f64::consts::PI).ln() - beta.ln();
+    let mut likelihood = 0.0;
+    let mut data_fits = Vec::with_capacity(col.groups.len());
+    for ((g, t), &tr_yy) in missing.groups.iter().zip(&col.groups).zip(&obs.tr_yy) {
+        let data_fit = sum_of_squares(col.c.as_ref(), &g.cols);
+        let psi0 = t.rows * p.kernel_variance;
+        likelihood += -0.5 * t.rows * t.cols * log_2pi_beta
+            - 0.5 * beta * tr_yy
+            - 0.5 * t.cols * (beta * psi0 - t.tr_a)
+            - t.cols * log_diag_sum(t.lb.as_ref())
+            + 0.5 * data_fit;
+        data_fits.push(data_fit);
+    }
     let value = Bound {
         likelihood,
         kl: kl_divergence(p.x_mean.as_ref(), p.x_var.as_ref()),
@@ -206,19 +298,48 @@ fn evaluate(
         return Ok((value, None));
     }
 
-    let hb = col.mean_weights();
-    let hh = mul(hb.as_ref(), hb.transpose());
-    let (diff, kinv) = col.precision_gap();
-    let dpsi0 = -0.5 * d * beta;
+    let m = p.m();
+    let hb = col.mean_weights(obs);
+    let kinv = col.kmm_inverse();
     let dpsi1 = mul(obs.y(), hb.transpose()) * beta;
-    let dpsi2 = &diff * (0.5 * d * beta) - &hh * (0.5 * beta);
-    let kpk = mul(mul(kinv.as_ref(), st.psi2.as_ref()).as_ref(), kinv.as_ref());
-    let dkmm = &diff * (0.5 * d) - &kpk * (0.5 * d * beta) - &hh * 0.5;
-    let psi2_hb = mul(st.psi2.as_ref(), hb.as_ref());
-    let dbeta = 0.5 * n * d / beta - 0.5 * obs.tr_yy - 0.5 * d * st.psi0
-        + 0.5 * d * frobenius_dot(diff.as_ref(), st.psi2.as_ref())
-        + data_fit / beta
-        - 0.5 * frobenius_dot(psi2_hb.as_ref(), hb.as_ref());
+    let mut dpsi0 = 0.0;
+    let mut dpsi2 = Mat::<f64>::zeros(m, m);
+    let mut dkmm = Mat::<f64>::zeros(m, m);
+    let mut dbeta = 0.0;
+    let mut extra: Vec<Vec<f64>> = vec![vec![0.0; m * (m + 1) / 2]; missing.rows.len()];
+    for (((g, t), &tr_yy), &data_fit) in missing
+        .groups
+        .iter()
+        .zip(&col.groups)
+        .zip(&obs.tr_yy)
+        .zip(&data_fits)
+    {
+        let (nr, dc) = (t.rows, t.cols);
+        let hg = Mat::from_fn(m, g.cols.len(), |i, s| hb[(i, g.cols[s])]);
+        let hh = mul(hg.as_ref(), hg.transpose());
+        let diff = col.precision_gap(&kinv, t);
+        let dpsi2_g = &diff * (0.5 * dc * beta) - &hh * (0.5 * beta);
+        let kpk = mul(mul(kinv.as_ref(), t.psi2.as_ref()).as_ref(), kinv.as_ref());
+        dkmm += &diff * (0.5 * dc) - &kpk * (0.5 * dc * beta) - &hh * 0.5;
+        let psi2_hb = mul(t.psi2.as_ref(), hg.as_ref());
+        dbeta += 0.5 * nr * dc / beta - 0.5 * tr_yy - 0.5 * dc * (nr * p.kernel_variance)
+            + 0.5 * dc * frobenius_dot(diff.as_ref(), t.psi2.as_ref())
+            + data_fit / beta
+            - 0.5 * frobenius_dot(psi2_hb.as_ref(), hg.as_ref());
+        dpsi0 += -0.5 * dc * beta * nr;
+        // A missing row's ψ2_n is not in this group's ψ2: it takes the group's weight back.
+        if !g.missing_at.is_empty() {
+            let w = pack_weights(dpsi2_g.as_ref());
+            for &at in &g.missing_at {
+                extra[at].iter_mut().zip(&w).for_each(|(e, w)| *e -= w);
+            }
+        }
+        dpsi2 += dpsi2_g;
+    }
+    let per_row = RowWeights {
+        rows: missing.rows.clone(),
+        extra,
+    };
 
     let g = psi_backward(
         &psi_inputs(p),
@@ -226,6 +347,7 @@ fn evaluate(
         dpsi0,
         dpsi1.as_ref(),
         dpsi2.as_ref(),
+        missing.any().then_some(&per_row),
     );
     let (dz_k, dv_k, dell_k) = rbf_self_backward(
         p.z.as_ref(),
@@ -371,6 +493,89 @@ pub(crate) mod tests {
                 "noise_variance",
             );
         }
+    }
+
+    /// `problem` with a few cells missing: two in one column, one elsewhere, a whole row of a
+    /// column pair, and one row with nothing observed.
+    fn with_missing(n: usize, d: usize, q: usize, m: usize, seed: u64) -> (Observations, Params) {
+        let (obs, p) = problem(n, d, q, m, seed);
+        let mut y = obs.y().to_owned();
+        for &(i, j) in &[(1, 0), (3, 0), (2, 1), (4, 0), (4, 1), (n - 1, d - 1)] {
+            y[(i, j)] = f64::NAN;
+        }
+        (0..d).for_each(|j| y[(5, j)] = f64::NAN);
+        (Observations::new(y), p)
+    }
+
+    /// With missing cells the bound is, column by column, the complete-data bound over the
+    /// rows where that column is observed (its q(x) and the shared Z, θ, σ²), with the KL of
+    /// every row counted once.
+    #[test]
+    fn missing_cells_give_each_column_the_bound_of_its_observed_rows() {
+        let (obs, p) = with_missing(11, 3, 2, 4, 3);
+        let y = obs.with_missing();
+        let mut likelihood = 0.0;
+        for j in 0..y.ncols() {
+            let rows: Vec<usize> = (0..y.nrows()).filter(|&i| !y[(i, j)].is_nan()).collect();
+            let yj = Mat::from_fn(rows.len(), 1, |i, _| y[(rows[i], j)]);
+            let sub = Params {
+                x_mean: Mat::from_fn(rows.len(), p.q(), |i, k| p.x_mean[(rows[i], k)]),
+                x_var: Mat::from_fn(rows.len(), p.q(), |i, k| p.x_var[(rows[i], k)]),
+                ..p.clone()
+            };
+            likelihood += bound(&Observations::new(yj), &sub).unwrap().likelihood;
+        }
+        let b = bound(&obs, &p).unwrap();
+        assert!(
+            (b.likelihood - likelihood).abs() < 1e-10 * likelihood.abs(),
+            "{} vs {likelihood}",
+            b.likelihood
+        );
+        assert_eq!(b.kl, kl_divergence(p.x_mean.as_ref(), p.x_var.as_ref()));
+        assert_eq!(obs.missing().cells(), 9);
+    }
+
+    #[test]
+    fn gradients_with_missing_cells_match_finite_differences() {
+        let (obs, p) = with_missing(9, 3, 2, 4, 7);
+        let (_, g) = bound_and_gradient(&obs, &p).unwrap();
+        for i in 0..p.n() {
+            for k in 0..p.q() {
+                let x0 = p.x_mean[(i, k)];
+                close(
+                    g.x_mean[(i, k)],
+                    fd(&obs, &p, |p, x| p.x_mean[(i, k)] = x, x0),
+                    "x_mean",
+                );
+                let x0 = p.x_var[(i, k)];
+                close(
+                    g.x_var[(i, k)],
+                    fd(&obs, &p, |p, x| p.x_var[(i, k)] = x, x0),
+                    "x_var",
+                );
+            }
+        }
+        for j in 0..p.m() {
+            for k in 0..p.q() {
+                let x0 = p.z[(j, k)];
+                close(g.z[(j, k)], fd(&obs, &p, |p, x| p.z[(j, k)] = x, x0), "z");
+            }
+        }
+        close(
+            g.lengthscales[1],
+            fd(&obs, &p, |p, x| p.lengthscales[1] = x, p.lengthscales[1]),
+            "ell",
+        );
+        close(
+            g.kernel_variance,
+            fd(&obs, &p, |p, x| p.kernel_variance = x, p.kernel_variance),
+            "kernel_variance",
+        );
+        close(
+            g.noise_variance,
+            fd(&obs, &p, |p, x| p.noise_variance = x, p.noise_variance),
+            "noise_variance",
+        );
     }
 
     #[test]

@@ -16,7 +16,18 @@ use rand_distr::StandardNormal;
 /// GPy's PCA initialisation for Q latent dimensions and M inducing points (M ≤ N).
 pub fn pca_init(y: MatRef<'_, f64>, q: usize, m: usize, rng: &mut impl Rng) -> Params {
     let (n, d) = (y.nrows(), y.ncols());
-    let ys = Mat::from_fn(n, d, |i, j| y[(i, j)]);
+    // A missing cell (NaN) starts the projection at its column's observed mean: for the
+    // starting point only, the fit's bound skips it.
+    let col_mean: Vec<f64> = (0..d)
+        .map(|j| {
+            let seen = || y.col(j).iter().copied().filter(|v| !v.is_nan());
+            seen().sum::<f64>() / seen().count().max(1) as f64
+        })
+        .collect();
+    let ys = Mat::from_fn(n, d, |i, j| {
+        let v = y[(i, j)];
+        if v.is_nan() { col_mean[j] } else { v }
+    });
     let ys = standardise_columns(ys);
     let cov = ys.transpose() * &ys * (1.0 / n as f64);
     let evd = cov

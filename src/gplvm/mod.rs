@@ -9,6 +9,7 @@ pub mod bound;
 pub mod fit;
 pub mod init;
 pub mod kernel;
+pub mod missing;
 pub mod model;
 pub mod params;
 pub mod posterior;

@@ -112,6 +112,8 @@ pub enum TrainError {
     TooFewRows { n: usize, m: usize },
     #[error("every column is constant on the training rows (the first, '{column}', is {value})")]
     Constant { column: String, value: f64 },
+    #[error("column '{column}' has no observed value on the training rows")]
+    Unobserved { column: String },
     #[error("separation prior: {0}")]
     BadPrior(String),
     #[error("a fit on {fit_rows} rows cannot have {m} inducing points")]
@@ -161,23 +163,26 @@ impl GplvmModel {
                 p.beta, p.width
             )));
         }
+        if let Some(j) = (0..d).find(|&j| values.col(j).iter().all(|v| v.is_nan())) {
+            return Err(TrainError::Unobserved {
+                column: columns[j].clone(),
+            });
+        }
+        // Constant over the observed cells (NaN: missing).
         let set_aside: Vec<ConstantColumn> = (0..d)
             .filter_map(|j| {
-                let first = values[(0, j)];
-                values
-                    .col(j)
-                    .iter()
-                    .all(|&v| v == first)
-                    .then_some(ConstantColumn {
-                        index: j,
-                        value: first,
-                    })
+                let mut seen = values.col(j).iter().copied().filter(|v| !v.is_nan());
+                let first = seen.next()?;
+                seen.all(|v| v == first).then_some(ConstantColumn {
+                    index: j,
+                    value: first,
+                })
             })
             .collect();
         if set_aside.len() == d {
             return Err(TrainError::Constant {
                 column: columns[0].clone(),
-                value: values[(0, 0)],
+                value: set_aside[0].value,
             });
         }
         let values = kept_columns(values, &set_aside);
@@ -379,20 +384,22 @@ impl crate::sealed::Sealed for GplvmModel {
 }
 
 impl Standardisation {
-    /// Each column's mean and population standard deviation.
+    /// Each column's mean and population standard deviation over its observed cells (NaN:
+    /// missing), as scikit-learn's scaler.
     pub fn of(values: MatRef<'_, f64>) -> Self {
-        let n = values.nrows() as f64;
         let (mut mean, mut sd) = (Vec::new(), Vec::new());
         for j in 0..values.ncols() {
-            let m = values.col(j).iter().sum::<f64>() / n;
-            let v = values.col(j).iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
+            let seen = || values.col(j).iter().copied().filter(|v| !v.is_nan());
+            let n = seen().count().max(1) as f64;
+            let m = seen().sum::<f64>() / n;
+            let v = seen().map(|x| (x - m).powi(2)).sum::<f64>() / n;
             mean.push(m);
             sd.push(v.sqrt());
         }
         Self { mean, sd }
     }
 
-    /// (values − mean) / sd, column by column.
+    /// (values − mean) / sd, column by column (a missing cell stays missing).
     pub fn apply(&self, values: MatRef<'_, f64>) -> Mat<f64> {
         Mat::from_fn(values.nrows(), values.ncols(), |i, j| {
             (values[(i, j)] - self.mean[j]) / self.sd[j]
@@ -439,7 +446,12 @@ fn place_rest(
     let rest: Vec<usize> = (0..n).filter(|&r| !in_fit[r]).collect();
     let y_rest = rows_of(y, &rest);
     let post = Posterior::new(fitted, &p)?;
-    let (mean, var) = post.infer(y_rest.as_ref(), fitted.y(), &p, PLACE_ITERS);
+    let (mean, var) = post.infer(
+        y_rest.as_ref(),
+        fitted.with_missing().as_ref(),
+        &p,
+        PLACE_ITERS,
+    );
     // Each row's q(x) from where it was fitted or placed.
     let (mut x_mean, mut x_var) = (Mat::zeros(n, q), Mat::zeros(n, q));
     for (from_mean, from_var, at) in [(&p.x_mean, &p.x_var, rows), (&mean, &var, &rest[..])] {

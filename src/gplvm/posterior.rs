@@ -11,8 +11,11 @@
 
 use super::bound::{Collapsed, Observations, add_neg_kl_gradient, kl_divergence, mul};
 use super::kernel::rbf;
+use super::missing::{Missing, zero_filled};
 use super::params::Params;
-use super::psi::{PsiInputs, psi_backward, psi_stats};
+use super::psi::{
+    PsiInputs, RowWeights, pack_weights, psi_backward, psi_stats, psi2_rows, unpack_sum,
+};
 use crate::linalg::{CholeskyError, frobenius_dot};
 use crate::optim::{LbfgsOptions, minimize};
 use faer::{Mat, MatRef};
@@ -28,11 +31,16 @@ pub struct Posterior {
     beta: f64,
     /// α (M×D).
     alpha: Mat<f64>,
-    /// W = K⁻¹ − (K + βψ2)⁻¹ (M×M).
-    w: Mat<f64>,
+    /// W = K⁻¹ − (K + βψ2)⁻¹ (M×M) per column group of the training data (one when nothing
+    /// is missing), with each column's group.
+    w_groups: Vec<Mat<f64>>,
+    col_group: Vec<usize>,
+    /// Σ_d W_d over the columns (M×M).
+    w_sum: Mat<f64>,
 }
 
-/// Predictive mean (n×D) and variance (n, shared by all outputs).
+/// Predictive mean (n×D) and variance (n, the mean over the outputs: they share it unless
+/// the training data have missing cells).
 pub struct Prediction {
     pub mean: Mat<f64>,
     pub variance: Vec<f64>,
@@ -41,14 +49,27 @@ pub struct Prediction {
 impl Posterior {
     pub fn new(obs: &Observations, p: &Params) -> Result<Self, CholeskyError> {
         let col = Collapsed::new(obs, p)?;
+        let kinv = col.kmm_inverse();
+        let m = p.m();
+        let mut col_group = vec![0; obs.d()];
+        let mut w_sum = Mat::<f64>::zeros(m, m);
+        let mut w_groups = Vec::with_capacity(col.groups.len());
+        for (k, (g, t)) in obs.missing().groups.iter().zip(&col.groups).enumerate() {
+            g.cols.iter().for_each(|&j| col_group[j] = k);
+            let w = col.precision_gap(&kinv, t);
+            w_sum += &w * t.cols;
+            w_groups.push(w);
+        }
         Ok(Self {
             z: p.z.clone(),
             kernel_variance: p.kernel_variance,
             lengthscales: p.lengthscales.clone(),
             noise_variance: p.noise_variance,
             beta: col.beta,
-            alpha: col.mean_weights(),
-            w: col.precision_gap().0,
+            alpha: col.mean_weights(obs),
+            w_groups,
+            col_group,
+            w_sum,
         })
     }
 
@@ -56,7 +77,8 @@ impl Posterior {
     pub fn predict(&self, x: MatRef<'_, f64>, with_noise: bool) -> Prediction {
         let ks = rbf(x, self.z.as_ref(), self.kernel_variance, &self.lengthscales);
         let mean = mul(ks.as_ref(), self.alpha.as_ref());
-        let kw = mul(ks.as_ref(), self.w.as_ref());
+        let w_mean = &self.w_sum * (1.0 / self.alpha.ncols().max(1) as f64);
+        let kw = mul(ks.as_ref(), w_mean.as_ref());
         let noise = if with_noise { self.noise_variance } else { 0.0 };
         let variance = (0..x.nrows())
             .map(|i| {
@@ -67,15 +89,19 @@ impl Posterior {
         Prediction { mean, variance }
     }
 
-    /// The per-point bound summed over the rows of `y` at q(x*) = N(mean, diag var), and its
-    /// gradient with respect to `mean` and `var`.
+    /// The per-point bound summed over the rows of `y` (NaN: a missing cell, whose column
+    /// drops out of its row's bound) at q(x*) = N(mean, diag var), and its gradient with
+    /// respect to `mean` and `var`.
     pub fn new_point_bound(
         &self,
         y: MatRef<'_, f64>,
         mean: MatRef<'_, f64>,
         var: MatRef<'_, f64>,
     ) -> (f64, Mat<f64>, Mat<f64>) {
-        let (n, d) = (y.nrows() as f64, y.ncols() as f64);
+        let missing = Missing::of(y);
+        let y = zero_filled(y);
+        let m = self.z.nrows();
+        let cells = missing.observed_cells() as f64;
         let beta = self.beta;
         let inp = PsiInputs {
             mean,
@@ -86,22 +112,46 @@ impl Posterior {
         };
         let mut st = psi_stats(&inp);
         let aat = mul(self.alpha.as_ref(), self.alpha.transpose());
-        let ya = mul(y, self.alpha.transpose());
+        let ya = mul(y.as_ref(), self.alpha.transpose());
         let kl = kl_divergence(mean, var);
-        let value = -0.5 * n * d * (2.0 * std::f64::consts::PI / beta).ln()
-            - 0.5 * beta * frobenius_dot(y, y)
+        let mut value = -0.5 * cells * (2.0 * std::f64::consts::PI / beta).ln()
+            - 0.5 * beta * frobenius_dot(y.as_ref(), y.as_ref())
             + beta * frobenius_dot(ya.as_ref(), st.psi1.as_ref())
             - 0.5 * beta * frobenius_dot(aat.as_ref(), st.psi2.as_ref())
-            - 0.5 * beta * d * (st.psi0 - frobenius_dot(self.w.as_ref(), st.psi2.as_ref()))
+            - 0.5
+                * beta
+                * (cells * self.kernel_variance
+                    - frobenius_dot(self.w_sum.as_ref(), st.psi2.as_ref()))
             - kl;
+        // A row's missing columns give back their ααᵀ and W terms: ½β⟨α_dα_dᵀ − W_d, ψ2_n⟩.
+        let mut extra = Vec::with_capacity(missing.rows.len());
+        if missing.any() {
+            let packed = psi2_rows(&inp, &missing.rows);
+            for (t, cols) in missing.row_cols.iter().enumerate() {
+                let mut x = Mat::<f64>::zeros(m, m);
+                for &j in cols {
+                    let a = self.alpha.col(j);
+                    let w = &self.w_groups[self.col_group[j]];
+                    x += Mat::from_fn(m, m, |i, k| a[i] * a[k] - w[(i, k)]);
+                }
+                let x = x * (0.5 * beta);
+                value += frobenius_dot(x.as_ref(), unpack_sum(packed.as_ref(), &[t], m).as_ref());
+                extra.push(pack_weights(x.as_ref()));
+            }
+        }
         let dpsi1 = &ya * beta;
-        let dpsi2 = &self.w * (0.5 * beta * d) - &aat * (0.5 * beta);
+        let dpsi2 = &self.w_sum * (0.5 * beta) - &aat * (0.5 * beta);
+        let per_row = RowWeights {
+            rows: missing.rows.clone(),
+            extra,
+        };
         let g = psi_backward(
             &inp,
             &mut st,
-            -0.5 * beta * d,
+            -0.5 * beta * cells,
             dpsi1.as_ref(),
             dpsi2.as_ref(),
+            missing.any().then_some(&per_row),
         );
         let (mut dm, mut ds) = (g.mean, g.var);
         add_neg_kl_gradient(mean, var, &mut dm, &mut ds);
@@ -157,10 +207,22 @@ impl Posterior {
     }
 }
 
+/// The mean squared difference of row `i` of `a` and row `j` of `b` over the columns both
+/// observe (NaN: missing), ∞ when they share none.
 fn sq_dist(a: MatRef<'_, f64>, i: usize, b: MatRef<'_, f64>, j: usize) -> f64 {
-    (0..a.ncols())
-        .map(|k| (a[(i, k)] - b[(j, k)]).powi(2))
-        .sum()
+    let (mut sum, mut count) = (0.0, 0usize);
+    for k in 0..a.ncols() {
+        let d = a[(i, k)] - b[(j, k)];
+        if !d.is_nan() {
+            sum += d * d;
+            count += 1;
+        }
+    }
+    if count == 0 {
+        f64::INFINITY
+    } else {
+        sum / count as f64
+    }
 }
 
 #[cfg(test)]
@@ -204,6 +266,65 @@ mod tests {
         }
     }
 
+    /// A new row's missing cell drops its column: the bound equals that of the posterior of
+    /// the other columns (the same α and W when the training data are complete), and its
+    /// gradient matches finite differences.
+    #[test]
+    fn a_new_rows_missing_cells_drop_their_columns() {
+        let (obs, p) = problem(10, 3, 2, 4, 21);
+        let post = Posterior::new(&obs, &p).unwrap();
+        let mean = Mat::from_fn(1, 2, |_, k| 0.2 - 0.3 * k as f64);
+        let var = Mat::from_fn(1, 2, |_, k| 0.1 + 0.05 * k as f64);
+        let y = faer::mat![[0.3, f64::NAN, -0.4]];
+        let (v, dm, ds) = post.new_point_bound(y.as_ref(), mean.as_ref(), var.as_ref());
+        let keep = [0, 2];
+        let sub_obs = Observations::new(Mat::from_fn(10, 2, |i, j| obs.y()[(i, keep[j])]));
+        let sub = Posterior::new(&sub_obs, &p).unwrap();
+        let y_sub = faer::mat![[0.3, -0.4]];
+        let (v_sub, dm_sub, ds_sub) =
+            sub.new_point_bound(y_sub.as_ref(), mean.as_ref(), var.as_ref());
+        assert!((v - v_sub).abs() < 1e-10 * v.abs(), "{v} vs {v_sub}");
+        for k in 0..2 {
+            assert!((dm[(0, k)] - dm_sub[(0, k)]).abs() < 1e-9);
+            assert!((ds[(0, k)] - ds_sub[(0, k)]).abs() < 1e-9);
+        }
+        // With missing cells in the training data too.
+        let mut yt = obs.y().to_owned();
+        yt[(2, 0)] = f64::NAN;
+        yt[(7, 2)] = f64::NAN;
+        let post = Posterior::new(&Observations::new(yt), &p).unwrap();
+        let y2 = faer::mat![[0.3, f64::NAN, -0.4], [f64::NAN, 0.5, 0.1]];
+        let mean2 = Mat::from_fn(2, 2, |i, k| 0.2 * i as f64 - 0.3 * k as f64);
+        let var2 = Mat::from_fn(2, 2, |i, k| 0.1 + 0.05 * (i + k) as f64);
+        let (_, dm, ds) = post.new_point_bound(y2.as_ref(), mean2.as_ref(), var2.as_ref());
+        let f = |m: &Mat<f64>, s: &Mat<f64>| {
+            post.new_point_bound(y2.as_ref(), m.as_ref(), s.as_ref()).0
+        };
+        let h = 1e-6;
+        for i in 0..2 {
+            for k in 0..2 {
+                let (mut a, mut b) = (mean2.clone(), mean2.clone());
+                a[(i, k)] += h;
+                b[(i, k)] -= h;
+                let fd = (f(&a, &var2) - f(&b, &var2)) / (2.0 * h);
+                assert!(
+                    (fd - dm[(i, k)]).abs() < 1e-6 * fd.abs().max(1.0),
+                    "mean {fd} {}",
+                    dm[(i, k)]
+                );
+                let (mut a, mut b) = (var2.clone(), var2.clone());
+                a[(i, k)] += h;
+                b[(i, k)] -= h;
+                let fd = (f(&mean2, &a) - f(&mean2, &b)) / (2.0 * h);
+                assert!(
+                    (fd - ds[(i, k)]).abs() < 1e-6 * fd.abs().max(1.0),
+                    "var {fd} {}",
+                    ds[(i, k)]
+                );
+            }
+        }
+    }
+
     #[test]
     fn the_per_point_bound_at_the_training_data_is_the_collapsed_bound_plus_kl_of_q_u() {
         // The collapsed bound is the uncollapsed one at the optimal q(u) = N(Kα, KGK):
@@ -213,19 +334,20 @@ mod tests {
         let post = Posterior::new(&obs, &p).unwrap();
         let (v, _, _) = post.new_point_bound(obs.y(), p.x_mean.as_ref(), p.x_var.as_ref());
         let col = Collapsed::new(&obs, &p).unwrap();
-        let (gap, kinv) = col.precision_gap();
+        let kinv = col.kmm_inverse();
+        let gap = col.precision_gap(&kinv, &col.groups[0]);
         let g = &kinv - &gap;
         let mut k = col.kmm_raw.clone();
         for i in 0..p.m() {
             k[(i, i)] += crate::gplvm::bound::CONST_JITTER;
         }
-        let alpha = col.mean_weights();
+        let alpha = col.mean_weights(&obs);
         let ka = mul(k.as_ref(), alpha.as_ref());
         let d = obs.d() as f64;
         let kl_u = 0.5
             * d
             * (frobenius_dot(g.as_ref(), k.as_ref()) - p.m() as f64
-                + 2.0 * crate::linalg::log_diag_sum(col.lb.as_ref()))
+                + 2.0 * crate::linalg::log_diag_sum(col.groups[0].lb.as_ref()))
             + 0.5 * frobenius_dot(alpha.as_ref(), ka.as_ref());
         let l = crate::gplvm::bound(&obs, &p).unwrap().elbo();
         assert!((v - kl_u - l).abs() < 1e-9 * l.abs(), "{v} − {kl_u} vs {l}");

@@ -402,30 +402,81 @@ pub fn psi_stats(inp: &PsiInputs<'_>) -> PsiStats {
     }
 }
 
-/// Gradient of an objective through the ψ statistics, given ∂/∂ψ0 (per row, the same for all
-/// rows), ∂/∂ψ1 (N×M) and ∂/∂ψ2 (M×M, symmetric). Consumes the cached ψ2_n blocks of `stats`.
-pub fn psi_backward(
-    inp: &PsiInputs<'_>,
-    stats: &mut PsiStats,
-    dpsi0: f64,
-    dpsi1: MatRef<'_, f64>,
-    dpsi2: MatRef<'_, f64>,
-) -> PsiGrad {
-    let (n, q, m) = (inp.mean.nrows(), inp.mean.ncols(), inp.z.nrows());
-    let pairs = pairs(m);
-    let e1 = psi1_expansion(inp);
+/// ψ2_n of the given rows, one packed row each (len × M(M+1)/2, pairs m ≤ m' in row-major
+/// order): what a row with missing cells takes out of ψ2 for the columns it lacks.
+pub fn psi2_rows(inp: &PsiInputs<'_>, rows: &[usize]) -> Mat<f64> {
+    let pairs = pairs(inp.z.nrows());
     let e2 = psi2_expansion(inp, &pairs);
-    // ∂/∂ψ2 on packed pairs: off-diagonal entries stand for both (m,m') and (m',m).
-    let w2: Vec<f64> = pairs
-        .iter()
-        .map(|&(i, j)| {
+    let q = inp.mean.ncols();
+    let mut out = Mat::<f64>::zeros(rows.len(), pairs.len());
+    let parts: Vec<Mat<f64>> = chunk_ranges(rows.len())
+        .into_par_iter()
+        .map(|(start, len)| {
+            let at = &rows[start..start + len];
+            let mean = Mat::from_fn(len, q, |i, k| inp.mean[(at[i], k)]);
+            let var = Mat::from_fn(len, q, |i, k| inp.var[(at[i], k)]);
+            e2.eval(&e2.rows(mean.as_ref(), var.as_ref(), inp.lengthscales))
+                .0
+        })
+        .collect();
+    for ((start, len), block) in chunk_ranges(rows.len()).into_iter().zip(parts) {
+        out.subrows_mut(start, len).copy_from(&block);
+        spare(block);
+    }
+    out
+}
+
+/// The sum of the packed ψ2_n rows `at` of `packed` (from [`psi2_rows`]) as a symmetric M×M.
+pub fn unpack_sum(packed: MatRef<'_, f64>, at: &[usize], m: usize) -> Mat<f64> {
+    let mut out = Mat::<f64>::zeros(m, m);
+    for (p, (i, j)) in pairs(m).into_iter().enumerate() {
+        let v: f64 = at.iter().map(|&r| packed[(r, p)]).sum();
+        out[(i, j)] = v;
+        out[(j, i)] = v;
+    }
+    out
+}
+
+/// ∂/∂ψ2 (M×M, symmetric) as weights on the packed pairs: an off-diagonal entry stands for
+/// both (m,m') and (m',m).
+pub fn pack_weights(dpsi2: MatRef<'_, f64>) -> Vec<f64> {
+    pairs(dpsi2.nrows())
+        .into_iter()
+        .map(|(i, j)| {
             if i == j {
                 dpsi2[(i, i)]
             } else {
                 dpsi2[(i, j)] + dpsi2[(j, i)]
             }
         })
-        .collect();
+        .collect()
+}
+
+/// Rows whose ∂/∂ψ2_n differs from the shared ∂/∂ψ2: rows with missing cells, whose ψ2_n is
+/// in the bound of their observed columns only.
+pub struct RowWeights {
+    /// Increasing row indices.
+    pub rows: Vec<usize>,
+    /// Per row, what is added to the shared weights ([`pack_weights`] layout).
+    pub extra: Vec<Vec<f64>>,
+}
+
+/// Gradient of an objective through the ψ statistics, given ∂/∂ψ0 summed over the rows,
+/// ∂/∂ψ1 (N×M), ∂/∂ψ2 (M×M, symmetric, shared by every row) and the rows where ∂/∂ψ2_n
+/// differs. Consumes the cached ψ2_n blocks of `stats`.
+pub fn psi_backward(
+    inp: &PsiInputs<'_>,
+    stats: &mut PsiStats,
+    dpsi0_total: f64,
+    dpsi1: MatRef<'_, f64>,
+    dpsi2: MatRef<'_, f64>,
+    per_row: Option<&RowWeights>,
+) -> PsiGrad {
+    let (n, q, m) = (inp.mean.nrows(), inp.mean.ncols(), inp.z.nrows());
+    let pairs = pairs(m);
+    let e1 = psi1_expansion(inp);
+    let e2 = psi2_expansion(inp, &pairs);
+    let w2 = pack_weights(dpsi2);
     let ranges = chunk_ranges(n);
     let blocks: Vec<Option<ChunkCache>> = match stats.cache.take() {
         Some(b) => b.into_iter().map(Some).collect(),
@@ -449,8 +500,27 @@ pub fn psi_backward(
             let p1 = stats.psi1.subrows(start, len);
             let g1 = Mat::from_fn(len, m, |i, j| dpsi1[(start + i, j)] * p1[(i, j)]);
             let grad1 = e1.backward(&rows1, g1.as_ref(), None, mean, inp.lengthscales);
-            let psi2n = psi2n.unwrap_or_else(|| e2.eval(&rows2).0);
-            let grad2 = e2.backward(&rows2, psi2n.as_ref(), Some(&w2), mean, inp.lengthscales);
+            let mut psi2n = psi2n.unwrap_or_else(|| e2.eval(&rows2).0);
+            let own: Vec<(usize, &[f64])> = per_row.map_or_else(Vec::new, |w| {
+                let lo = w.rows.partition_point(|&r| r < start);
+                let hi = w.rows.partition_point(|&r| r < start + len);
+                (lo..hi)
+                    .map(|t| (w.rows[t] - start, &w.extra[t][..]))
+                    .collect()
+            });
+            let grad2 = if own.is_empty() {
+                e2.backward(&rows2, psi2n.as_ref(), Some(&w2), mean, inp.lengthscales)
+            } else {
+                // Rows of their own: the weights go into the block, row by row.
+                let mut extra_of: Vec<Option<&[f64]>> = vec![None; len];
+                own.into_iter().for_each(|(i, e)| extra_of[i] = Some(e));
+                for (p, &w) in w2.iter().enumerate() {
+                    for (i, e) in extra_of.iter().enumerate() {
+                        psi2n[(i, p)] *= w + e.map_or(0.0, |e| e[p]);
+                    }
+                }
+                e2.backward(&rows2, psi2n.as_ref(), None, mean, inp.lengthscales)
+            };
             spare(psi2n);
             (grad1, grad2)
         })
@@ -460,7 +530,7 @@ pub fn psi_backward(
         mean: Mat::zeros(n, q),
         var: Mat::zeros(n, q),
         z: Mat::zeros(m, q),
-        kernel_variance: n as f64 * dpsi0,
+        kernel_variance: dpsi0_total,
         lengthscales: vec![0.0; q],
     };
     let v = inp.kernel_variance;
