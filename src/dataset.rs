@@ -10,6 +10,11 @@
 //! [`crate::synthetic`]) also names its truth files: each row's true state of every stream, and
 //! the true network over those states. Loading validates everything and reports the first
 //! problem as one line naming the file (and line or column).
+//!
+//! A cell may be missing: empty, `NA`, `N/A` or `NaN` (as R and pandas write them; for a
+//! discrete stream only when that is not one of its states). Nothing is imputed: a continuous
+//! stream's GP-LVM takes each row's observed columns ([`crate::gplvm::missing`]), and a stream
+//! missing on a row is unobserved there in the network.
 
 use crate::bn::Network;
 use crate::bn::bif::{parse_bif, to_bif};
@@ -151,10 +156,26 @@ pub struct Ceiling {
 /// The values of one stream, one row per data row.
 #[derive(Clone, Debug, PartialEq)]
 pub enum StreamValues {
-    /// Row-major, `columns.len()` values per row.
+    /// Row-major, `columns.len()` values per row; NaN is a missing cell.
     Continuous(Vec<f64>),
-    /// State index per row.
+    /// State index per row; [`MISSING`] is a missing cell.
     Discrete(Vec<u32>),
+}
+
+/// The state index of a missing discrete cell.
+pub const MISSING: u32 = u32::MAX;
+
+/// The cell texts that mean "missing".
+const MISSING_MARKS: [&str; 4] = ["", "NA", "N/A", "NaN"];
+
+impl StreamValues {
+    /// The number of missing cells.
+    pub fn missing_cells(&self) -> usize {
+        match self {
+            StreamValues::Continuous(v) => v.iter().filter(|x| x.is_nan()).count(),
+            StreamValues::Discrete(v) => v.iter().filter(|&&k| k == MISSING).count(),
+        }
+    }
 }
 
 /// A loaded, validated dataset.
@@ -227,6 +248,18 @@ impl Dataset {
         self.manifest.streams.iter().position(|s| s.name == name)
     }
 
+    /// Whether stream `stream` is observed on row `row`: any of a continuous stream's cells,
+    /// a discrete stream's cell.
+    pub fn observed(&self, stream: usize, row: usize) -> bool {
+        match &self.values[stream] {
+            StreamValues::Discrete(v) => v[row] != MISSING,
+            StreamValues::Continuous(v) => {
+                let d = self.manifest.streams[stream].columns.len();
+                v[row * d..(row + 1) * d].iter().any(|x| !x.is_nan())
+            }
+        }
+    }
+
     /// Training rows (those not in the test split), increasing.
     pub fn train_rows(&self) -> Vec<usize> {
         let test: HashSet<usize> = self.manifest.split.test.iter().copied().collect();
@@ -285,6 +318,7 @@ impl Dataset {
                             let cell = &cells[i];
                             match cell.parse::<f64>() {
                                 Ok(v) if v.is_finite() => data.push(v),
+                                _ if MISSING_MARKS.contains(cell) => data.push(f64::NAN),
                                 _ => {
                                     return Err(DatasetError::Row {
                                         file: csv_file.clone(),
@@ -304,6 +338,10 @@ impl Dataset {
                     let mut data = Vec::with_capacity(rows);
                     for (line, cells) in &grid.rows {
                         let cell = &cells[idx[0]];
+                        if !states.contains_key(*cell) && MISSING_MARKS.contains(cell) {
+                            data.push(MISSING);
+                            continue;
+                        }
                         let Some(&k) = states.get(*cell) else {
                             return Err(DatasetError::Row {
                                 file: csv_file.clone(),
@@ -426,12 +464,16 @@ impl Dataset {
                         let d = s.columns.len();
                         for x in &data[r * d..(r + 1) * d] {
                             sep(&mut out);
-                            let _ = write!(out, "{x}");
+                            if !x.is_nan() {
+                                let _ = write!(out, "{x}");
+                            }
                         }
                     }
                     StreamValues::Discrete(data) => {
                         sep(&mut out);
-                        out.push_str(&s.states[data[r] as usize]);
+                        if data[r] != MISSING {
+                            out.push_str(&s.states[data[r] as usize]);
+                        }
                     }
                 }
             }
@@ -796,6 +838,46 @@ mod tests {
         d
     }
 
+    /// Blank, `NA`, `N/A` and `NaN` are missing cells; `NA` stays a state of a discrete stream
+    /// that has it. Saving writes them blank, and they read back missing.
+    #[test]
+    fn missing_cells_are_read_and_written_as_missing() {
+        let d = scratch("blanks");
+        let mut data = tiny();
+        data.save(&d).unwrap();
+        let csv = d.join(&data.manifest.csv);
+        let text = std::fs::read_to_string(&csv).unwrap();
+        let text = text.replacen("-2.5", "NA", 1).replacen("7.25", "", 1);
+        std::fs::write(&csv, &text).unwrap();
+        let back = Dataset::load(&d).unwrap();
+        let StreamValues::Continuous(v) = &back.values[0] else {
+            panic!()
+        };
+        assert!(v[1].is_nan() && v[4].is_nan() && v[0] == 0.1);
+        assert_eq!(back.values[0].missing_cells(), 2);
+        assert!(back.observed(0, 0));
+        // A discrete cell: N/A is missing; `NA` is a state where the stream has one.
+        let states = data.manifest.streams[1].states.clone();
+        let lines: Vec<String> = text.lines().map(str::to_string).collect();
+        let mut rows = lines.clone();
+        rows[2] = rows[2].replace(&format!(",{}", states[0]), ",N/A");
+        std::fs::write(&csv, rows.join("\n") + "\n").unwrap();
+        let back = Dataset::load(&d).unwrap();
+        assert_eq!(back.values[1], StreamValues::Discrete(vec![1, MISSING, 1]));
+        assert!(!back.observed(1, 1));
+        back.save(&d).unwrap();
+        // (NaN ≠ NaN: compared as written)
+        assert_eq!(
+            format!("{:?}", Dataset::load(&d).unwrap().values),
+            format!("{:?}", back.values)
+        );
+        data.manifest.streams[1].states[0] = "NA".into();
+        data.save(&d).unwrap();
+        let again = Dataset::load(&d).unwrap();
+        assert_eq!(again.values[1], StreamValues::Discrete(vec![1, 0, 1]));
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
     #[test]
     fn save_then_load_is_the_identity() {
         let d = scratch("roundtrip");
@@ -836,9 +918,9 @@ mod tests {
             e.contains("streams.json:") && e.contains("unknown variant `ordinal`"),
             "{e}"
         );
-        let e = load_err(|_, c| *c = c.replace("-2.5", "NaN"), "nan");
+        let e = load_err(|_, c| *c = c.replace("-2.5", "inf"), "inf");
         assert!(
-            e.contains("data.csv:2: column 'pos_y': 'NaN' is not a finite number"),
+            e.contains("data.csv:2: column 'pos_y': 'inf' is not a finite number"),
             "{e}"
         );
         let e = load_err(

@@ -164,3 +164,111 @@ fn run_without_an_adapter_or_a_viewer() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 28's missing cells on the digits sample: 2 % of the cells blank or `NA` (continuous
+/// and the discrete target), the `mor` view missing altogether on a few rows and the digit on
+/// a few test rows, written as a user's CSV and read back. The run keeps every row, the report
+/// counts the gaps, rows without the target are not judged, and the network still classifies.
+#[test]
+fn missing_cells_keep_every_row() {
+    use crate::common::scratch;
+    use latentbn::dataset::{MISSING, StreamValues};
+    use rand::{Rng, SeedableRng};
+    let full = Dataset::load(&fixture("real/mfeat")).unwrap();
+    let mut data = full.clone();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+    for v in &mut data.values {
+        match v {
+            StreamValues::Continuous(x) => x.iter_mut().for_each(|c| {
+                if rng.random::<f64>() < 0.02 {
+                    *c = f64::NAN
+                }
+            }),
+            StreamValues::Discrete(x) => x.iter_mut().for_each(|c| {
+                if rng.random::<f64>() < 0.02 {
+                    *c = MISSING
+                }
+            }),
+        }
+    }
+    let mor = data.stream("mor").unwrap();
+    let d = data.manifest.streams[mor].columns.len();
+    let train_rows = data.train_rows();
+    if let StreamValues::Continuous(x) = &mut data.values[mor] {
+        for &r in &train_rows[..4] {
+            x[r * d..(r + 1) * d].fill(f64::NAN);
+        }
+    }
+    let digit = data.stream("digit").unwrap();
+    let test = data.manifest.split.test.clone();
+    if let StreamValues::Discrete(x) = &mut data.values[digit] {
+        test[..3].iter().for_each(|&r| x[r] = MISSING);
+    }
+    // Through the CSV: missing cells are written blank and read back as missing.
+    let dir = scratch("real-missing");
+    data.save(&dir).unwrap();
+    let text = std::fs::read_to_string(dir.join(&data.manifest.csv)).unwrap();
+    let mut csv = String::new();
+    for (i, line) in text.lines().enumerate() {
+        // Half the blanks as `NA`, the way R writes them.
+        let cells: Vec<&str> = line.split(',').collect();
+        let cells: Vec<&str> = (cells.iter().enumerate())
+            .map(|(j, c)| {
+                if c.is_empty() && (i + j) % 2 == 0 {
+                    "NA"
+                } else {
+                    c
+                }
+            })
+            .collect();
+        csv.push_str(&cells.join(","));
+        csv.push('\n');
+    }
+    std::fs::write(dir.join(&data.manifest.csv), csv).unwrap();
+    let back = Dataset::load(&dir).unwrap();
+    let missing: Vec<usize> = back.values.iter().map(|v| v.missing_cells()).collect();
+    assert_eq!(
+        missing,
+        data.values
+            .iter()
+            .map(|v| v.missing_cells())
+            .collect::<Vec<_>>()
+    );
+    assert!(missing.iter().sum::<usize>() > 0);
+
+    let judged_test = (test.iter()).filter(|&&r| back.observed(digit, r)).count();
+    let model = train(&back, &quick(), &|_| ControlFlow::Continue(())).unwrap();
+    let e = evaluate(&model, &back).unwrap();
+    for s in [back.stream("pix").unwrap(), mor] {
+        let m = model.models[s].as_ref().unwrap();
+        assert_eq!(
+            m.gplvm.params.n(),
+            train_rows.len(),
+            "every training row kept"
+        );
+        assert!(m.gplvm.params.x_mean.col(0).iter().all(|v| v.is_finite()));
+    }
+    let counted: Vec<(String, usize)> = e
+        .missing
+        .iter()
+        .map(|m| (m.stream.clone(), m.cells))
+        .collect();
+    let expected: Vec<(String, usize)> = (back.manifest.streams.iter().zip(&missing))
+        .filter(|(_, n)| **n > 0)
+        .map(|(s, n)| (s.name.clone(), *n))
+        .collect();
+    assert_eq!(counted, expected);
+    let mor_gaps = e.missing.iter().find(|m| m.stream == "mor").unwrap();
+    assert!(mor_gaps.unobserved_rows >= 4);
+    assert!(
+        e.discretisers.is_empty(),
+        "the naive rules need complete rows"
+    );
+    let c = e.classification.as_ref().unwrap();
+    assert_eq!(c.test_rows, judged_test);
+    // Far above chance (10 %). The issue's criterion, at most 3 points below the complete
+    // data, is measured on the 2 000 digits (bench/real/missing.sh): on this 300-row sample
+    // with 60-iteration fits one seed's accuracy moves by ±5 points.
+    assert!(c.network.accuracy > 0.5, "{}", c.network.accuracy);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -149,10 +149,61 @@ impl DiscreteData {
         self.columns.first().map_or(0, Vec::len)
     }
 
-    /// Row `row` as hard evidence on the variables `vars` (each at its column's state).
+    /// Row `row` as hard evidence on the variables `vars` (each at its column's state), those
+    /// unobserved on the row left out.
     pub fn hard_evidence(&self, row: usize, vars: &[usize]) -> Vec<(usize, Evidence)> {
         vars.iter()
+            .filter(|&&v| !self.unobserved(v, row))
             .map(|&v| (v, Evidence::Hard(self.columns[v][row] as usize)))
+            .collect()
+    }
+
+    /// Whether variable `v` is unobserved on row `row`: a soft cell with equal weight on
+    /// every state (a missing cell; no evidence).
+    pub fn unobserved(&self, v: usize, row: usize) -> bool {
+        self.soft[v].as_ref().is_some_and(|w| {
+            let r = self.vars[v].card();
+            let cell = &w[row * r..(row + 1) * r];
+            cell.iter().all(|&x| x == cell[0])
+        })
+    }
+
+    /// Makes variable `v` unobserved on the rows where `observed` is false (missing cells):
+    /// its column becomes soft evidence, uniform there and the column's state elsewhere
+    /// (an existing soft column keeps its other rows). Nothing changes when every row is
+    /// observed.
+    pub fn mark_unobserved(&mut self, v: usize, observed: &[bool]) {
+        if observed.iter().all(|&o| o) {
+            return;
+        }
+        let r = self.vars[v].card();
+        let column = &mut self.columns[v];
+        let weights = self.soft[v].get_or_insert_with(|| {
+            let mut w = vec![0.0; column.len() * r];
+            for (i, &k) in column.iter().enumerate() {
+                if (k as usize) < r {
+                    w[i * r + k as usize] = 1.0;
+                }
+            }
+            w
+        });
+        for (i, _) in observed.iter().enumerate().filter(|(_, o)| !**o) {
+            weights[i * r..(i + 1) * r].fill(1.0 / r as f64);
+            column[i] = 0;
+        }
+    }
+
+    /// The rows on which every variable is observed.
+    pub fn complete_rows(&self) -> Vec<usize> {
+        (0..self.n_rows())
+            .filter(|&r| (0..self.vars.len()).all(|v| !self.unobserved(v, r)))
+            .collect()
+    }
+
+    /// The rows among `rows` where `v` is observed.
+    pub fn observed_rows(&self, v: usize, rows: impl IntoIterator<Item = usize>) -> Vec<usize> {
+        rows.into_iter()
+            .filter(|&r| !self.unobserved(v, r))
             .collect()
     }
 

@@ -60,7 +60,8 @@ pub struct InferArgs {
     /// A run directory written by `latentbn run` (or its model.json).
     #[arg(long, value_name = "RUNDIR")]
     model: PathBuf,
-    /// STREAM=STATE,… ; a continuous stream also as a vector: upos=0.3:0.0:0.9 (object heights).
+    /// STREAM=STATE,… ; a continuous stream also as a vector: upos=0.3:0.0:0.9 (object heights),
+    /// NA for a coordinate not observed (upos=0.3:NA:0.9).
     #[arg(long, value_name = "SPEC", default_value = "")]
     evidence: String,
     /// The stream asked about.

@@ -274,6 +274,8 @@ pub fn paint_window(
     }
     for (i, v) in view.points.iter().enumerate() {
         let colour = match &view.colour_by {
+            // A row whose colouring stream is missing is drawn grey.
+            Some((cats, _)) if cats[i] == crate::dataset::MISSING => mix(INK, PAPER, 0.6),
             Some((cats, _)) => CATEGORY[cats[i] as usize % CATEGORY.len()],
             None => INK,
         };

@@ -444,6 +444,51 @@ pub(crate) mod tests {
         );
     }
 
+    /// Every coordinate of the analytic gradient against finite differences.
+    fn check_every_gradient(obs: &Observations, p: &Params) {
+        let (_, g) = bound_and_gradient(obs, p).unwrap();
+        for i in 0..p.n() {
+            for k in 0..p.q() {
+                let x0 = p.x_mean[(i, k)];
+                close(
+                    g.x_mean[(i, k)],
+                    fd(obs, p, |p, x| p.x_mean[(i, k)] = x, x0),
+                    "x_mean",
+                );
+                let x0 = p.x_var[(i, k)];
+                close(
+                    g.x_var[(i, k)],
+                    fd(obs, p, |p, x| p.x_var[(i, k)] = x, x0),
+                    "x_var",
+                );
+            }
+        }
+        for j in 0..p.m() {
+            for k in 0..p.q() {
+                let x0 = p.z[(j, k)];
+                close(g.z[(j, k)], fd(obs, p, |p, x| p.z[(j, k)] = x, x0), "z");
+            }
+        }
+        for k in 0..p.q() {
+            let x0 = p.lengthscales[k];
+            close(
+                g.lengthscales[k],
+                fd(obs, p, |p, x| p.lengthscales[k] = x, x0),
+                "ell",
+            );
+        }
+        close(
+            g.kernel_variance,
+            fd(obs, p, |p, x| p.kernel_variance = x, p.kernel_variance),
+            "kernel_variance",
+        );
+        close(
+            g.noise_variance,
+            fd(obs, p, |p, x| p.noise_variance = x, p.noise_variance),
+            "noise_variance",
+        );
+    }
+
     #[test]
     fn every_gradient_matches_central_finite_differences() {
         for (seed, (n, d, q, m)) in [(5, 3, 2, 4), (12, 4, 3, 6), (9, 2, 1, 3)]
@@ -451,47 +496,7 @@ pub(crate) mod tests {
             .enumerate()
         {
             let (obs, p) = problem(n, d, q, m, seed as u64);
-            let (_, g) = bound_and_gradient(&obs, &p).unwrap();
-            for i in 0..n {
-                for k in 0..q {
-                    let x0 = p.x_mean[(i, k)];
-                    close(
-                        g.x_mean[(i, k)],
-                        fd(&obs, &p, |p, x| p.x_mean[(i, k)] = x, x0),
-                        "x_mean",
-                    );
-                    let x0 = p.x_var[(i, k)];
-                    close(
-                        g.x_var[(i, k)],
-                        fd(&obs, &p, |p, x| p.x_var[(i, k)] = x, x0),
-                        "x_var",
-                    );
-                }
-            }
-            for j in 0..m {
-                for k in 0..q {
-                    let x0 = p.z[(j, k)];
-                    close(g.z[(j, k)], fd(&obs, &p, |p, x| p.z[(j, k)] = x, x0), "z");
-                }
-            }
-            for k in 0..q {
-                let x0 = p.lengthscales[k];
-                close(
-                    g.lengthscales[k],
-                    fd(&obs, &p, |p, x| p.lengthscales[k] = x, x0),
-                    "ell",
-                );
-            }
-            close(
-                g.kernel_variance,
-                fd(&obs, &p, |p, x| p.kernel_variance = x, p.kernel_variance),
-                "kernel_variance",
-            );
-            close(
-                g.noise_variance,
-                fd(&obs, &p, |p, x| p.noise_variance = x, p.noise_variance),
-                "noise_variance",
-            );
+            check_every_gradient(&obs, &p);
         }
     }
 
@@ -538,44 +543,7 @@ pub(crate) mod tests {
     #[test]
     fn gradients_with_missing_cells_match_finite_differences() {
         let (obs, p) = with_missing(9, 3, 2, 4, 7);
-        let (_, g) = bound_and_gradient(&obs, &p).unwrap();
-        for i in 0..p.n() {
-            for k in 0..p.q() {
-                let x0 = p.x_mean[(i, k)];
-                close(
-                    g.x_mean[(i, k)],
-                    fd(&obs, &p, |p, x| p.x_mean[(i, k)] = x, x0),
-                    "x_mean",
-                );
-                let x0 = p.x_var[(i, k)];
-                close(
-                    g.x_var[(i, k)],
-                    fd(&obs, &p, |p, x| p.x_var[(i, k)] = x, x0),
-                    "x_var",
-                );
-            }
-        }
-        for j in 0..p.m() {
-            for k in 0..p.q() {
-                let x0 = p.z[(j, k)];
-                close(g.z[(j, k)], fd(&obs, &p, |p, x| p.z[(j, k)] = x, x0), "z");
-            }
-        }
-        close(
-            g.lengthscales[1],
-            fd(&obs, &p, |p, x| p.lengthscales[1] = x, p.lengthscales[1]),
-            "ell",
-        );
-        close(
-            g.kernel_variance,
-            fd(&obs, &p, |p, x| p.kernel_variance = x, p.kernel_variance),
-            "kernel_variance",
-        );
-        close(
-            g.noise_variance,
-            fd(&obs, &p, |p, x| p.noise_variance = x, p.noise_variance),
-            "noise_variance",
-        );
+        check_every_gradient(&obs, &p);
     }
 
     #[test]

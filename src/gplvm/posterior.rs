@@ -230,24 +230,22 @@ mod tests {
     use super::*;
     use crate::gplvm::bound::tests::problem;
 
-    #[test]
-    fn new_point_gradient_matches_finite_differences() {
-        let (obs, p) = problem(10, 3, 2, 4, 21);
-        let post = Posterior::new(&obs, &p).unwrap();
-        let y = Mat::from_fn(2, 3, |i, j| 0.3 * (i + j) as f64 - 0.4);
-        let mean = Mat::from_fn(2, 2, |i, k| 0.2 * i as f64 - 0.3 * k as f64);
-        let var = Mat::from_fn(2, 2, |i, k| 0.1 + 0.05 * (i + k) as f64);
-        let (_, dm, ds) = post.new_point_bound(y.as_ref(), mean.as_ref(), var.as_ref());
+    /// The new-point bound's gradient against central differences, every coordinate.
+    fn check_new_point_gradient(
+        post: &Posterior,
+        y: MatRef<'_, f64>,
+        mean: &Mat<f64>,
+        var: &Mat<f64>,
+    ) {
+        let (_, dm, ds) = post.new_point_bound(y, mean.as_ref(), var.as_ref());
+        let f = |m: &Mat<f64>, s: &Mat<f64>| post.new_point_bound(y, m.as_ref(), s.as_ref()).0;
         let h = 1e-6;
-        for i in 0..2 {
-            for k in 0..2 {
-                let f = |m: &Mat<f64>, s: &Mat<f64>| {
-                    post.new_point_bound(y.as_ref(), m.as_ref(), s.as_ref()).0
-                };
+        for i in 0..mean.nrows() {
+            for k in 0..mean.ncols() {
                 let (mut a, mut b) = (mean.clone(), mean.clone());
                 a[(i, k)] += h;
                 b[(i, k)] -= h;
-                let fd = (f(&a, &var) - f(&b, &var)) / (2.0 * h);
+                let fd = (f(&a, var) - f(&b, var)) / (2.0 * h);
                 assert!(
                     (fd - dm[(i, k)]).abs() < 1e-6 * fd.abs().max(1.0),
                     "mean {fd} {}",
@@ -256,7 +254,7 @@ mod tests {
                 let (mut a, mut b) = (var.clone(), var.clone());
                 a[(i, k)] += h;
                 b[(i, k)] -= h;
-                let fd = (f(&mean, &a) - f(&mean, &b)) / (2.0 * h);
+                let fd = (f(mean, &a) - f(mean, &b)) / (2.0 * h);
                 assert!(
                     (fd - ds[(i, k)]).abs() < 1e-6 * fd.abs().max(1.0),
                     "var {fd} {}",
@@ -264,6 +262,16 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn new_point_gradient_matches_finite_differences() {
+        let (obs, p) = problem(10, 3, 2, 4, 21);
+        let post = Posterior::new(&obs, &p).unwrap();
+        let y = Mat::from_fn(2, 3, |i, j| 0.3 * (i + j) as f64 - 0.4);
+        let mean = Mat::from_fn(2, 2, |i, k| 0.2 * i as f64 - 0.3 * k as f64);
+        let var = Mat::from_fn(2, 2, |i, k| 0.1 + 0.05 * (i + k) as f64);
+        check_new_point_gradient(&post, y.as_ref(), &mean, &var);
     }
 
     /// A new row's missing cell drops its column: the bound equals that of the posterior of
@@ -296,33 +304,7 @@ mod tests {
         let y2 = faer::mat![[0.3, f64::NAN, -0.4], [f64::NAN, 0.5, 0.1]];
         let mean2 = Mat::from_fn(2, 2, |i, k| 0.2 * i as f64 - 0.3 * k as f64);
         let var2 = Mat::from_fn(2, 2, |i, k| 0.1 + 0.05 * (i + k) as f64);
-        let (_, dm, ds) = post.new_point_bound(y2.as_ref(), mean2.as_ref(), var2.as_ref());
-        let f = |m: &Mat<f64>, s: &Mat<f64>| {
-            post.new_point_bound(y2.as_ref(), m.as_ref(), s.as_ref()).0
-        };
-        let h = 1e-6;
-        for i in 0..2 {
-            for k in 0..2 {
-                let (mut a, mut b) = (mean2.clone(), mean2.clone());
-                a[(i, k)] += h;
-                b[(i, k)] -= h;
-                let fd = (f(&a, &var2) - f(&b, &var2)) / (2.0 * h);
-                assert!(
-                    (fd - dm[(i, k)]).abs() < 1e-6 * fd.abs().max(1.0),
-                    "mean {fd} {}",
-                    dm[(i, k)]
-                );
-                let (mut a, mut b) = (var2.clone(), var2.clone());
-                a[(i, k)] += h;
-                b[(i, k)] -= h;
-                let fd = (f(&mean2, &a) - f(&mean2, &b)) / (2.0 * h);
-                assert!(
-                    (fd - ds[(i, k)]).abs() < 1e-6 * fd.abs().max(1.0),
-                    "var {fd} {}",
-                    ds[(i, k)]
-                );
-            }
-        }
+        check_new_point_gradient(&post, y2.as_ref(), &mean2, &var2);
     }
 
     #[test]

@@ -13,7 +13,7 @@ use crate::bn::inference::Engine;
 use crate::bn::jtree::Evidence;
 use crate::bn::score::Score;
 use crate::bn::{DiscreteData, Network};
-use crate::dataset::{Dataset, StreamValues};
+use crate::dataset::{Dataset, MISSING, StreamValues};
 use faer::Mat;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -236,6 +236,33 @@ pub struct Evaluation {
     /// (`evaluate.discretisers`; [`super::discretisers`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub discretisers: Vec<DiscretiserResult>,
+    /// The streams with missing cells, over every row of the data.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missing: Vec<MissingCells>,
+}
+
+/// A stream's missing cells: kept, never imputed (see [`crate::dataset`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MissingCells {
+    pub stream: String,
+    pub cells: usize,
+    /// Rows where the stream is missing altogether (unobserved in the network there).
+    pub unobserved_rows: usize,
+}
+
+/// The streams of `data` with missing cells.
+fn missing_cells(data: &Dataset) -> Vec<MissingCells> {
+    (data.manifest.streams.iter().zip(&data.values))
+        .enumerate()
+        .filter_map(|(s, (spec, v))| {
+            let cells = v.missing_cells();
+            (cells > 0).then(|| MissingCells {
+                stream: spec.name.clone(),
+                cells,
+                unobserved_rows: (0..data.rows).filter(|&r| !data.observed(s, r)).count(),
+            })
+        })
+        .collect()
 }
 
 /// Evaluates a trained model on its dataset.
@@ -248,8 +275,10 @@ pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, Que
         .transpose()?;
     let test_states = test_rows.as_deref().map(|st| discrete_states(model, st));
     let truth = true_network(model, data, &train);
+    let missing = missing_cells(data);
+    // The naive rules (bins, k-means) need complete rows: with missing cells they are not run.
     let discretisers = match &test_rows {
-        Some(test) if model.config.evaluate.discretisers => {
+        Some(test) if model.config.evaluate.discretisers && missing.is_empty() => {
             let inputs = Inputs {
                 train: &train,
                 test,
@@ -267,6 +296,7 @@ pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, Que
         structure: structure(model, data, test_states.as_ref(), truth.as_ref()),
         recovery: recovery(model, data, &train)?,
         discretisers,
+        missing,
     })
 }
 
@@ -296,6 +326,8 @@ pub fn row_evidence(
 pub(super) struct StreamStates {
     pub stream: usize,
     pub hard: Vec<usize>,
+    /// Per row, whether the stream is observed there (a missing stream gives no evidence).
+    pub observed: Vec<bool>,
     pub weights: Option<Mat<f64>>,
     /// A continuous stream's q(x*) = N(mean, diag var) (rows × Q each).
     pub latent: Option<(Mat<f64>, Mat<f64>)>,
@@ -315,7 +347,11 @@ fn row_states(
             Ok(match &data.values[s] {
                 StreamValues::Discrete(v) => StreamStates {
                     stream: s,
-                    hard: rows.iter().map(|&r| v[r] as usize).collect(),
+                    hard: rows
+                        .iter()
+                        .map(|&r| (v[r] != MISSING) as usize * v[r] as usize)
+                        .collect(),
+                    observed: rows.iter().map(|&r| v[r] != MISSING).collect(),
                     weights: None,
                     latent: None,
                 },
@@ -327,6 +363,7 @@ fn row_states(
                     StreamStates {
                         stream: s,
                         hard: a.hard,
+                        observed: rows.iter().map(|&r| data.observed(s, r)).collect(),
                         weights: Some(a.soft),
                         latent: Some((mean, var)),
                     }
@@ -342,6 +379,9 @@ fn evidence_of<'a>(states: impl IntoIterator<Item = &'a StreamStates>, n: usize)
     let mut soft = hard.clone();
     for st in states {
         for (i, (h, w)) in hard.iter_mut().zip(&mut soft).enumerate() {
+            if !st.observed[i] {
+                continue;
+            }
             h.push((st.stream, Evidence::Hard(st.hard[i])));
             w.push((
                 st.stream,
@@ -385,12 +425,20 @@ fn classify(
     let StreamValues::Discrete(labels) = &data.values[target] else {
         unreachable!()
     };
-    let truth: Vec<usize> = test.iter().map(|&r| labels[r] as usize).collect();
+    // The rows whose target is missing cannot be judged.
+    let judged: Vec<usize> = (0..test.len())
+        .filter(|&i| labels[test[i]] != MISSING)
+        .collect();
+    let truth: Vec<usize> = judged.iter().map(|&i| labels[test[i]] as usize).collect();
     let classes = specs[target].states.clone();
     let RowEvidence { hard, soft } = evidence_of(
         test_rows.iter().filter(|st| evidence.contains(&st.stream)),
         test.len(),
     );
+    let pick = |e: Vec<Vec<(usize, Evidence)>>| -> Vec<Vec<(usize, Evidence)>> {
+        judged.iter().map(|&i| e[i].clone()).collect()
+    };
+    let (hard, soft) = (pick(hard), pick(soft));
     let judge = |engine: &Engine, e: &[Vec<(usize, Evidence)>]| -> Result<Confusion, QueryError> {
         let p = posteriors(engine, e, target)?;
         Ok(Confusion::of_posteriors(&truth, &p, classes.len()))
@@ -401,10 +449,15 @@ fn classify(
         .map(|net| judge(&Engine::new(net), &hard))
         .transpose()?;
     let training_rows = {
-        let in_sample: Vec<Vec<(usize, Evidence)>> = (0..train.n_rows())
-            .map(|r| train.hard_evidence(r, &evidence))
+        let judged = train.observed_rows(target, 0..train.n_rows());
+        let in_sample: Vec<Vec<(usize, Evidence)>> = judged
+            .iter()
+            .map(|&r| train.hard_evidence(r, &evidence))
             .collect();
-        let labels: Vec<usize> = train.columns[target].iter().map(|&k| k as usize).collect();
+        let labels: Vec<usize> = judged
+            .iter()
+            .map(|&r| train.columns[target][r] as usize)
+            .collect();
         let p = posteriors(model.engine(), &in_sample, target)?;
         Confusion::of_posteriors(&labels, &p, classes.len())
     };
@@ -427,7 +480,10 @@ fn classify(
             })
         })
         .collect::<Result<_, QueryError>>()?;
-    let baseline = nearest_neighbours(data, &evidence, target, opts.neighbours);
+    let baseline: Vec<usize> = {
+        let all = nearest_neighbours(data, &evidence, target, opts.neighbours);
+        judged.iter().map(|&i| all[i]).collect()
+    };
     let ceiling = data
         .manifest
         .ceiling
@@ -437,7 +493,7 @@ fn classify(
     Ok(Some(Classification {
         target: specs[target].name.clone(),
         evidence: evidence.iter().map(|&s| specs[s].name.clone()).collect(),
-        test_rows: test.len(),
+        test_rows: judged.len(),
         network,
         network_soft: Some(network_soft),
         true_structure,
@@ -535,13 +591,10 @@ fn nearest_neighbours(data: &Dataset, evidence: &[usize], target: usize, k: usiz
                     let all = rows_of(data, s, &train);
                     let x = rows_of(data, s, rows);
                     for j in 0..x.ncols() {
-                        let n = all.nrows() as f64;
-                        let mean = (0..all.nrows()).map(|i| all[(i, j)]).sum::<f64>() / n;
-                        let sd = ((0..all.nrows())
-                            .map(|i| (all[(i, j)] - mean).powi(2))
-                            .sum::<f64>()
-                            / n)
-                            .sqrt();
+                        let seen = || all.col(j).iter().copied().filter(|v| !v.is_nan());
+                        let n = seen().count().max(1) as f64;
+                        let mean = seen().sum::<f64>() / n;
+                        let sd = (seen().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
                         let sd = if sd > 0.0 { sd } else { 1.0 };
                         for (i, f) in out.iter_mut().enumerate() {
                             f.push((x[(i, j)] - mean) / sd);
@@ -551,30 +604,36 @@ fn nearest_neighbours(data: &Dataset, evidence: &[usize], target: usize, k: usiz
                 StreamValues::Discrete(v) => {
                     let card = data.manifest.streams[s].states.len();
                     for (f, &r) in out.iter_mut().zip(rows) {
-                        f.extend((0..card).map(|c| if v[r] as usize == c { 1.0 } else { 0.0 }));
+                        f.extend((0..card).map(|c| match v[r] {
+                            MISSING => f64::NAN,
+                            k if k as usize == c => 1.0,
+                            _ => 0.0,
+                        }));
                     }
                 }
             }
         }
         out
     };
-    let (ftrain, ftest) = (features(&train), features(test));
     let StreamValues::Discrete(labels) = &data.values[target] else {
         unreachable!()
     };
+    // Neighbours are training rows with a label; a missing feature (NaN) drops out of a
+    // distance, which is the mean over the features both rows have.
+    let labelled: Vec<usize> = train
+        .iter()
+        .copied()
+        .filter(|&r| labels[r] != MISSING)
+        .collect();
+    let (ftrain, ftest) = (features(&labelled), features(test));
     let classes = data.manifest.streams[target].states.len();
     ftest
         .par_iter()
         .map(|x| {
             let mut d: Vec<(f64, usize)> = ftrain
                 .iter()
-                .zip(&train)
-                .map(|(f, &r)| {
-                    (
-                        f.iter().zip(x).map(|(a, b)| (a - b) * (a - b)).sum(),
-                        labels[r] as usize,
-                    )
-                })
+                .zip(&labelled)
+                .map(|(f, &r)| (mean_square_gap(f, x), labels[r] as usize))
                 .collect();
             let k = k.min(d.len());
             d.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
@@ -590,6 +649,26 @@ fn nearest_neighbours(data: &Dataset, evidence: &[usize], target: usize, k: usiz
                 .1
         })
         .collect()
+}
+
+/// The mean of (a − b)² over the entries both have (not NaN), ∞ when they share none; the
+/// sum of squares when nothing is missing, up to the constant factor.
+fn mean_square_gap(a: &[f64], b: &[f64]) -> f64 {
+    let (mut sum, mut count) = (0.0, 0usize);
+    for (x, y) in a.iter().zip(b) {
+        let d = x - y;
+        if !d.is_nan() {
+            sum += d * d;
+            count += 1;
+        }
+    }
+    if count == 0 {
+        f64::INFINITY
+    } else if count == a.len() {
+        sum
+    } else {
+        sum * a.len() as f64 / count as f64
+    }
 }
 
 /// `n` nearly uniform unit directions (a Fibonacci lattice).
@@ -830,16 +909,16 @@ fn structure(
     }
 }
 
-/// Mean ln p(row) over every row of `states`.
+/// Mean ln p(row) over the rows of `states` that observe every stream.
 fn mean_log_likelihood(net: &Network, states: &DiscreteData) -> f64 {
-    let rows: Vec<usize> = (0..states.n_rows()).collect();
-    log_likelihood(net, states, &rows) / rows.len() as f64
+    let rows = states.complete_rows();
+    log_likelihood(net, states, &rows) / rows.len().max(1) as f64
 }
 
 /// The hard states of every stream (`states` in stream order) as discrete data over the
 /// network's variables.
 fn discrete_states(model: &PipelineModel, states: &[StreamStates]) -> DiscreteData {
-    DiscreteData {
+    let mut out = DiscreteData {
         vars: model.network.vars.clone(),
         columns: states
             .iter()
@@ -847,7 +926,11 @@ fn discrete_states(model: &PipelineModel, states: &[StreamStates]) -> DiscreteDa
             .collect(),
         weights: None,
         soft: vec![None; states.len()],
+    };
+    for st in states {
+        out.mark_unobserved(st.stream, &st.observed);
     }
+    out
 }
 
 #[cfg(test)]

@@ -526,10 +526,17 @@ impl PipelineModel {
                 if let Ok(k) = self.state(s, value) {
                     return Ok((s, Evidence::Hard(k)));
                 }
-                let numbers: Option<Vec<f64>> =
-                    value.split(':').map(|x| x.trim().parse().ok()).collect();
+                // A continuous vector's `NA` (or empty) entry is a missing cell; at least one
+                // must be observed.
+                let numbers: Option<Vec<f64>> = value
+                    .split(':')
+                    .map(|x| match x.trim() {
+                        "" | "NA" | "N/A" => Some(f64::NAN),
+                        x => x.parse().ok().filter(|v: &f64| v.is_finite()),
+                    })
+                    .collect();
                 match numbers {
-                    Some(v) if self.is_continuous(s) && v.iter().all(|x: &f64| x.is_finite()) => {
+                    Some(v) if self.is_continuous(s) && v.iter().any(|x| !x.is_nan()) => {
                         let row = Mat::from_fn(1, v.len(), |_, j| v[j]);
                         Ok((s, Evidence::Hard(self.assign(s, row.as_ref())?.hard[0])))
                     }

@@ -77,6 +77,7 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
         "search": e.structure.search,
         "recovery": e.recovery,
         "discretisers": e.discretisers,
+        "missing": e.missing,
         "seconds": seconds.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
     })
 }
@@ -391,6 +392,24 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
             out,
             "\nColumns constant on the training rows, set aside by their stream's GP-LVM (they carry no information; predictions give them back at their value): {}.",
             aside.join("; ")
+        );
+    }
+    if !e.missing.is_empty() {
+        let listed: Vec<String> = e
+            .missing
+            .iter()
+            .map(|m| {
+                format!(
+                    "{} {} cells ({} rows without any)",
+                    m.stream, m.cells, m.unobserved_rows
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            "
+Missing cells, kept and not imputed: {}. A continuous stream's GP-LVM bound takes each row's observed columns; a stream missing on a row is unobserved there in the network (its CPTs by EM) and in the evidence; rows without the target are not judged. The naive discretisers need complete rows and are not compared.",
+            listed.join("; ")
         );
     }
     let st = &e.structure;

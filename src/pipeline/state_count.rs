@@ -282,6 +282,20 @@ pub fn with_levels(
             states: merged_state_names(level.k),
         };
         data.columns[st.var] = level.hard.clone();
+        if let Some(w) = &base.soft[st.var] {
+            // Rows unobserved in the base stay unobserved; the others take their level's state.
+            let r0 = base.vars[st.var].card();
+            let mut soft = vec![0.0; w.len() / r0 * level.k];
+            for (row, &k) in level.hard.iter().enumerate() {
+                let cell = &mut soft[row * level.k..(row + 1) * level.k];
+                if base.unobserved(st.var, row) {
+                    cell.fill(1.0 / level.k as f64);
+                } else {
+                    cell[k as usize] = 1.0;
+                }
+            }
+            data.soft[st.var] = Some(soft);
+        }
     }
     data
 }

@@ -303,8 +303,16 @@ impl<'a> Session<'a> {
         let without_prior = without_prior_model
             .as_ref()
             .map(|m| SeparationStats::of(m, &m.assign_training()));
+        // The mixture is over the rows that observe the stream (one that does not sits at
+        // the prior's mean, standing for nothing).
+        let seen: Vec<usize> = (0..y.nrows())
+            .filter(|&i| y.row(i).iter().any(|v| !v.is_nan()))
+            .collect();
+        let seen_means = Mat::from_fn(seen.len(), gplvm.params.q(), |i, k| {
+            gplvm.params.x_mean[(seen[i], k)]
+        });
         let mixture = Mixture::fit(
-            gplvm.params.x_mean.as_ref(),
+            seen_means.as_ref(),
             gplvm.params.z.as_ref(),
             &MixtureOptions {
                 fit_means: config.states.fit_means,
@@ -770,8 +778,8 @@ impl<'a> HeldOut<'a> {
         evidence: &[usize],
     ) -> Result<f64, TrainError> {
         let (data, engine) = (self.data, Engine::new(net));
-        let lls: Vec<f64> = self
-            .validation
+        let lls: Vec<f64> = data
+            .observed_rows(target, self.validation.iter().copied())
             .par_iter()
             .map(|&r| {
                 let p = engine
@@ -898,12 +906,19 @@ pub fn discretise(
             }
         }
     }
-    DiscreteData {
+    let mut out = DiscreteData {
         vars,
         columns,
         weights: None,
         soft,
+    };
+    // A stream missing on a row (a discrete cell, every cell of a continuous stream) is
+    // unobserved there: the network's EM fits around it.
+    for s in 0..data.values.len() {
+        let observed: Vec<bool> = rows.iter().map(|&r| data.observed(s, r)).collect();
+        out.mark_unobserved(s, &observed);
     }
+    out
 }
 
 #[cfg(test)]
