@@ -23,6 +23,7 @@
 //! sweeps = 2           # rounds of the choice over all streams
 //! refine = true        # then each evidence stream's K by the held-out fold's ln p(target | evidence)
 //! refine_folds = 1     # of five folds, summed (5: five-fold cross-validation)
+//! emission = "mixture" # J's emission of a merged state: "mixture" (its components) | "gaussian" (one Gaussian of the latent means)
 //! fit_means = true     # EM moves the mixture's means off the inducing points (false: eq. 8)
 //! [bn]
 //! score = "auto"       # "auto" (tables or trees by the target's held-out likelihood, below) | "bic" | "bdeu" | "bic-tree" | "bdeu-tree" (with ess)
@@ -154,6 +155,18 @@ pub enum StateRule {
     Inducing,
 }
 
+/// The emission p(x | s) of a merged state in the criterion J ([`super::state_count`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Emission {
+    /// The state's sub-mixture of the latent mixture's components: ln p(x) does not depend
+    /// on K, and J sees the states' blur.
+    Mixture,
+    /// One diagonal Gaussian per state over the stream's latent means, as the naive rules'
+    /// emission over their columns.
+    Gaussian,
+}
+
 /// The network's states of the continuous streams.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -176,6 +189,8 @@ pub struct StatesOptions {
     pub refine_folds: usize,
     /// Let EM move the latent mixture's means off the inducing points (eq. 8 holds them there).
     pub fit_means: bool,
+    /// J's emission of a merged state.
+    pub emission: Emission,
 }
 
 impl Default for StatesOptions {
@@ -189,6 +204,7 @@ impl Default for StatesOptions {
             refine: true,
             refine_folds: 1,
             fit_means: true,
+            emission: Emission::Mixture,
         }
     }
 }

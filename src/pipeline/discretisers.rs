@@ -366,15 +366,7 @@ impl Judge<'_> {
 /// A naive discretiser's level for J: its states of the rows `y` and its emission term, the
 /// states' Gaussians' Σ_n ln p(y_n | s_n) less ½ ln N per parameter (module doc).
 fn naive_level(bins: &NaiveBins, y: MatRef<'_, f64>) -> Level {
-    let hard = bins.assign(y);
-    let g = StateGaussians::fit(y, &hard, bins.k());
-    let fit: f64 = g.log_density(y, &hard).iter().sum();
-    Level {
-        k: bins.k(),
-        emission: fit - 0.5 * (y.nrows() as f64).ln() * g.parameters() as f64,
-        mean_max_weight: 1.0,
-        hard,
-    }
+    Level::gaussian(bins.k(), bins.assign(y), y, 1.0)
 }
 
 fn hard_u32(hard: &[usize]) -> Vec<u32> {

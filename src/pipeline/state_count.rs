@@ -30,6 +30,13 @@
 //! version being its stream's level): a candidate of one stream rescores only the families that
 //! hold that stream.
 //!
+//! With `states.emission = "gaussian"` a merged state's emission is instead one diagonal
+//! Gaussian over the stream's latent means (the naive rules' emission, over the latent space
+//! rather than the columns): J = score(best network | states) + Σ_streams [Σ_n ln N(x_n |
+//! μ_s, σ²_s) − ½ ln N · 2QK]. Finer states then describe the latent points better, and J
+//! weighs that against what the network pays for them; under the sub-mixture ln p(x) is the
+//! same at every K, and only a stream the network uses is given states beyond its blur.
+//!
 //! J describes all the data; it does not know which questions the network will be asked. A
 //! stream whose states tell the target little per parameter (the hand's orientation telling a
 //! rim grasp, for dish-washing) gets the K that describes the whole network best, and its
@@ -43,11 +50,13 @@
 //! evidence keep J's K: at question time they are summed out, and their states are there to
 //! describe the data.
 
+use super::config::Emission;
 use super::model::{StatesCurve, StatesPoint, TargetPoint};
 use super::train::TrainError;
 use crate::bn::search::{FamilyMemo, Shared};
 use crate::bn::{DiscreteData, Variable};
 use crate::grouping::Grouping;
+use crate::naive::StateGaussians;
 use faer::MatRef;
 use rayon::prelude::*;
 
@@ -67,7 +76,41 @@ pub struct Level {
 }
 
 impl Level {
-    /// The level of `grouping` for rows with component responsibilities `resp` (N×M).
+    /// A level of states `hard` (one of `k` per row of `y`) whose emission is one diagonal
+    /// Gaussian per state over the columns of `y` ([`StateGaussians`]): Σ_n ln p(y_n | s_n)
+    /// less ½ ln N per free parameter — the naive rules' emission over a stream's columns, and
+    /// the merged states' over its latent means with [`Emission::Gaussian`].
+    pub fn gaussian(k: usize, hard: Vec<u32>, y: MatRef<'_, f64>, mean_max_weight: f64) -> Self {
+        let g = StateGaussians::fit(y, &hard, k);
+        let fit: f64 = g.log_density(y, &hard).iter().sum();
+        Level {
+            k,
+            emission: fit - 0.5 * (y.nrows() as f64).ln() * g.parameters() as f64,
+            mean_max_weight,
+            hard,
+        }
+    }
+
+    /// The level of `grouping` for rows with component responsibilities `resp` (N×M) and
+    /// latent means `latent` (N×Q), with the emission `emission`.
+    pub fn merged(
+        grouping: &Grouping,
+        resp: MatRef<'_, f64>,
+        latent: MatRef<'_, f64>,
+        emission: Emission,
+    ) -> Self {
+        match emission {
+            Emission::Mixture => Self::of(grouping, resp),
+            Emission::Gaussian => {
+                let a = crate::gplvm::Assignment::from_weights(grouping.weights(resp));
+                let hard = a.hard.iter().map(|&s| s as u32).collect();
+                Self::gaussian(grouping.k, hard, latent, a.mean_max_weight())
+            }
+        }
+    }
+
+    /// The level of `grouping` for rows with component responsibilities `resp` (N×M), its
+    /// emission the states' sub-mixtures ([`Emission::Mixture`]).
     pub fn of(grouping: &Grouping, resp: MatRef<'_, f64>) -> Self {
         let a = crate::gplvm::Assignment::from_weights(grouping.weights(resp));
         let n = a.hard.len();
@@ -381,6 +424,60 @@ mod tests {
         let emission = n as f64 * 2f64.ln() - 0.5 * ln_n * 2.0;
         let network = -(n as f64) * 2f64.ln() - 0.5 * ln_n * 3.0;
         assert!((j[1] - (network + emission)).abs() < 1e-9, "{}", j[1]);
+    }
+
+    /// The rule of [`Emission::Gaussian`], written before it was measured: a stream alone
+    /// (nothing else to tell) whose latent means are four clusters, each two components,
+    /// gets the four clusters as its states — the states describe the data. The mixture's
+    /// emission cannot tell one state from four there (J is flat: ln p(x) does not depend
+    /// on K, and the clusters do not blur), and eight (halves of a cluster) cost more.
+    #[test]
+    fn a_gaussian_emission_keeps_the_clusters_of_a_stream_alone() {
+        let n = 400;
+        let latent = Mat::from_fn(n, 1, |i, _| 10.0 * (i % 4) as f64 + (i as f64).sin());
+        let resp = Mat::from_fn(n, 8, |i, j| if j / 2 == i % 4 { 0.5 } else { 0.0 });
+        let means = Mat::from_fn(8, 1, |j, _| 10.0 * (j / 2) as f64 + 0.1 * (j % 2) as f64);
+        let h = crate::grouping::Hierarchy::build(&[0.125; 8], means.as_ref(), &vec![vec![1.0]; 8]);
+        let base = DiscreteData {
+            vars: vec![Variable {
+                name: "x".into(),
+                states: vec!["s0".into()],
+            }],
+            columns: vec![vec![0; n]],
+            weights: None,
+            soft: vec![None],
+        };
+        let search = |d: &DiscreteData, _: Shared<'_>| -> Result<_, TrainError> {
+            let opts = crate::bn::exact::ExactOptions {
+                score: Score::Bic,
+                max_parents: 1,
+                blacklist: vec![],
+                whitelist: vec![],
+            };
+            crate::bn::exact::exact_search(d, &opts)
+                .map(|r| (r.1, FamilyMemo::default()))
+                .map_err(|e| TrainError::Search(e.to_string()))
+        };
+        let curve = |emission: Emission| {
+            let levels: Vec<Level> = [1, 2, 4, 8]
+                .iter()
+                .map(|&k| Level::merged(h.level(k), resp.as_ref(), latent.as_ref(), emission))
+                .collect();
+            let streams = [StreamLevels {
+                var: 0,
+                levels,
+                start: 0,
+            }];
+            choose(&base, &streams, 2, &search, &|| false).unwrap()[0]
+                .1
+                .clone()
+        };
+        let gaussian = curve(Emission::Gaussian);
+        assert_eq!(gaussian.chosen, 4, "{gaussian:?}");
+        let mixture = curve(Emission::Mixture);
+        let j: Vec<f64> = mixture.points.iter().map(|p| p.criterion).collect();
+        assert!((j[0] - j[2]).abs() < 1e-6 * j[0].abs().max(1.0), "{j:?}");
+        assert!(j[3] < j[2], "{j:?}");
     }
 
     fn level(k: usize, hard: Vec<u32>) -> Level {

@@ -601,7 +601,14 @@ impl<'a> Session<'a> {
                 ks.dedup();
                 let levels: Vec<Level> = ks
                     .iter()
-                    .map(|&k| Level::of(merged.hierarchy.level(k), resp.as_ref()))
+                    .map(|&k| {
+                        Level::merged(
+                            merged.hierarchy.level(k),
+                            resp.as_ref(),
+                            p.x_mean.as_ref(),
+                            config.states.emission,
+                        )
+                    })
                     .collect();
                 let start = ks.iter().position(|&k| k == from).expect("the start");
                 Some(StreamLevels {
