@@ -381,6 +381,29 @@ fn run_and_infer_from_the_command_line() {
         .output()
         .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    // A coordinate not observed (NA) leaves the vector's other coordinates as evidence;
+    // one with none observed is refused.
+    let ask = |upos: &str| {
+        bin()
+            .args(["infer", "--json", "--model"])
+            .arg(&out)
+            .args([
+                "--evidence",
+                &format!("obcl=hammer,upos={upos}"),
+                "--target",
+                "task",
+            ])
+            .output()
+            .unwrap()
+    };
+    let r = ask("0.0:NA:0.1");
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let p: f64 = (v["posterior"].as_object().unwrap().values())
+        .map(|x| x.as_f64().unwrap())
+        .sum();
+    assert!((p - 1.0).abs() < 1e-9, "{v}");
+    assert_eq!(ask("NA:NA:NA").status.code(), Some(2));
 
     let r2 = dir.join("r2");
     let bad = [

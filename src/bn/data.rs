@@ -193,9 +193,9 @@ impl DiscreteData {
         }
     }
 
-    /// The rows on which every variable is observed.
-    pub fn complete_rows(&self) -> Vec<usize> {
-        (0..self.n_rows())
+    /// The rows among `rows` on which every variable is observed.
+    pub fn complete_rows(&self, rows: impl IntoIterator<Item = usize>) -> Vec<usize> {
+        rows.into_iter()
             .filter(|&r| (0..self.vars.len()).all(|v| !self.unobserved(v, r)))
             .collect()
     }

@@ -911,7 +911,7 @@ fn structure(
 
 /// Mean ln p(row) over the rows of `states` that observe every stream.
 fn mean_log_likelihood(net: &Network, states: &DiscreteData) -> f64 {
-    let rows = states.complete_rows();
+    let rows = states.complete_rows(0..states.n_rows());
     log_likelihood(net, states, &rows) / rows.len().max(1) as f64
 }
 

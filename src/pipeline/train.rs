@@ -772,9 +772,11 @@ impl<'a> HeldOut<'a> {
         ))
     }
 
-    /// The validation rows' log-likelihood under `net`.
+    /// The validation rows' log-likelihood under `net`, over the rows that observe every
+    /// stream (hard columns; a missing cell has none).
     fn log_likelihood(&self, net: &Network) -> f64 {
-        log_likelihood(net, self.data, &self.validation)
+        let complete = self.data.complete_rows(self.validation.iter().copied());
+        log_likelihood(net, self.data, &complete)
     }
 
     /// Σ ln p(target | evidence) over the validation rows under `net` (hard states).
