@@ -5,7 +5,7 @@
 //!
 //! The data are standardised as `latentbn gplvm fit` does. Prints one JSON line.
 
-use latentbn::gplvm::model::Standardisation;
+use latentbn::gplvm::standardise::Standardisation;
 use latentbn::gplvm::{FitOptions, Observations, Params, bound, fit};
 use latentbn::table::read_numeric;
 use std::ops::ControlFlow;

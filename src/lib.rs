@@ -14,6 +14,7 @@
 //! | [`gplvm`] | the Bayesian GP-LVM: ψ statistics, bound, prior, fit, q(x*) of new rows |
 //! | [`mixture`], [`grouping`] | the latent mixture (eqs. 8–9) and its merged components as states |
 //! | [`naive`] | equal-frequency and k-means discretisers, the baselines |
+//! | [`nearest`] | exact k-nearest rows (a vantage-point tree): warm starts, the 5-NN |
 //! | [`bn`] | discrete networks: scores, structure search, parameters, junction tree, queries |
 //! | [`pipeline`] | the method end to end: configuration, training, the model, evaluation, reports |
 //! | [`grasp`], [`synthetic`] | the built-in grasp world; worlds whose truth is known |
@@ -60,6 +61,7 @@ pub mod grouping;
 pub mod linalg;
 pub mod mixture;
 pub mod naive;
+pub mod nearest;
 pub mod optim;
 pub mod pipeline;
 #[cfg(feature = "rerun")]

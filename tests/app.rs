@@ -193,7 +193,7 @@ fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_
     let states = t.model.network.vars[task].card();
     h.state_mut().network.evidence.insert(
         task,
-        latentbn::bn::jtree::Evidence::Virtual(vec![0.0; states]),
+        latentbn::bn::evidence::Evidence::Virtual(vec![0.0; states]),
     );
     h.state_mut().network.selected = Some(task);
     let e = h.state_mut().posteriors().unwrap();
@@ -315,7 +315,7 @@ fn save_load_and_export_from_the_file_menu() {
     let task = after.model.stream("task").unwrap();
     let obcl = after.model.stream("obcl").unwrap();
     let glass = after.model.state(obcl, "glass").unwrap();
-    let ev = [(obcl, latentbn::bn::jtree::Evidence::Hard(glass))];
+    let ev = [(obcl, latentbn::bn::evidence::Evidence::Hard(glass))];
     assert_eq!(
         before.model.posterior(&ev, task).unwrap(),
         after.model.posterior(&ev, task).unwrap()

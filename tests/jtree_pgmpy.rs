@@ -2,7 +2,8 @@
 //! with and without hard evidence, and P(evidence) with them, (fixtures by tests/fixtures/bn/make_fixtures.py).
 
 use latentbn::bn::bif::read_bif;
-use latentbn::bn::jtree::{Evidence, JunctionTree};
+use latentbn::bn::evidence::Evidence;
+use latentbn::bn::jtree::JunctionTree;
 use serde_json::Value;
 
 #[test]

@@ -8,6 +8,7 @@ mod app;
 mod bn_pgmpy;
 mod cli_bn;
 mod cli_gplvm;
+mod docs;
 mod figures;
 mod gplvm_gpy;
 mod gplvm_oil;

@@ -3,7 +3,7 @@
 //! calls them, and their one-line errors.
 
 use crate::common::{bin, refused, scratch, small_config, small_run, small_world};
-use latentbn::bn::jtree::Evidence;
+use latentbn::bn::evidence::Evidence;
 use latentbn::pipeline::report::report_json;
 use latentbn::pipeline::{PipelineModel, evaluate};
 use rand::SeedableRng;
@@ -112,7 +112,7 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
                 test.iter().map(|&r| v[r] as usize).collect()
             }
             latentbn::dataset::StreamValues::Continuous(_) => {
-                let rows = latentbn::pipeline::train::rows_of(&data, s, test);
+                let rows = latentbn::pipeline::discrete::rows_of(&data, s, test);
                 model.assign(s, rows.as_ref()).unwrap().hard
             }
         })

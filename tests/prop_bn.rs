@@ -3,8 +3,9 @@
 //! its promises (acyclic, constraints respected, exact ≥ hill climbing).
 
 use latentbn::bn::bif::{parse_bif, to_bif};
+use latentbn::bn::evidence::Evidence;
 use latentbn::bn::exact::{ExactOptions, exact_search};
-use latentbn::bn::jtree::{Evidence, JunctionTree};
+use latentbn::bn::jtree::JunctionTree;
 use latentbn::bn::network::topological_order;
 use latentbn::bn::score::Score;
 use latentbn::bn::search::{SearchOptions, hill_climb};

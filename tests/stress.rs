@@ -4,7 +4,8 @@
 use faer::Mat;
 use latentbn::bn::DiscreteData;
 use latentbn::bn::estimate::{Estimator, fit_parameters};
-use latentbn::bn::jtree::{Evidence, JunctionTree};
+use latentbn::bn::evidence::Evidence;
+use latentbn::bn::jtree::JunctionTree;
 use latentbn::bn::score::Score;
 use latentbn::bn::search::{SearchOptions, hill_climb};
 use latentbn::gplvm::model::TrainOptions;

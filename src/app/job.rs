@@ -12,7 +12,7 @@ use crate::figures::render3d::Renderer3d;
 use crate::grasp::generate_cancellable;
 use crate::grasp::mesh::Mesh;
 use crate::pipeline::config::EvidenceMode;
-use crate::pipeline::train::discretise;
+use crate::pipeline::discrete::discretise;
 use crate::pipeline::worker::Context;
 use crate::pipeline::{
     Evaluation, Event, PipelineConfig, PipelineModel, RunDir, evaluate, retrain_stream, train,

@@ -8,6 +8,7 @@
 //!
 //! | module | what |
 //! |---|---|
+//! | `frame` | one frame: the menu, status bar, streams panel, central view, shortcuts |
 //! | `settings` | what persists between runs |
 //! | `job` | the training jobs and the prepared run ([`Trained`]) |
 //! | `streams` | the streams panel: Q, M, prior, iterations; retrain one stream |
@@ -18,6 +19,7 @@
 //! | `files` | path dialogs, save, export, rerun |
 
 pub mod files;
+mod frame;
 pub mod job;
 pub mod latent;
 pub mod network;
@@ -32,8 +34,7 @@ pub use settings::{Settings, Source, View};
 use crate::figures::Figure;
 use crate::figures::latent::LatentView;
 use crate::pipeline::worker::{Report, Worker};
-use egui::{Key, KeyboardShortcut, Modifiers};
-use files::{Answer, Dialog, Purpose};
+use files::{Dialog, Purpose};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -57,14 +58,6 @@ const ERROR: egui::Color32 = egui::Color32::from_rgb(200, 30, 30);
 
 /// How often the UI redraws while a job runs (on a GPU; see [`Explorer::refresh`]).
 pub const REFRESH: Duration = Duration::from_millis(250);
-
-const OPEN: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
-const LOAD: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::L);
-const SAVE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
-const EXPORT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::E);
-const RETRAIN: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::R);
-const QUIT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Q);
-const CANCEL: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::Escape);
 
 /// The explorer: data, training, views.
 pub struct Explorer {
@@ -389,66 +382,6 @@ impl Explorer {
         }
     }
 
-    /// Draws one frame into `ui`.
-    pub fn ui(&mut self, ui: &mut egui::Ui) {
-        self.poll();
-        if self.training() || self.side_job.is_some() {
-            ui.ctx().request_repaint_after(self.refresh);
-        }
-        self.shortcuts(ui.ctx());
-        egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
-        egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
-        egui::Panel::left("streams")
-            .default_size(260.0)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
-            });
-        if self.settings.view == View::Network
-            && let Some(t) = self.trained.clone()
-        {
-            egui::Panel::right("evidence")
-                .default_size(240.0)
-                .show(ui, |ui| {
-                    egui::ScrollArea::vertical()
-                        .show(ui, |ui| self.network.side(ui, &t, self.generation));
-                });
-        }
-        egui::CentralPanel::default().show(ui, |ui| self.central(ui));
-        if let Some(d) = &mut self.dialog {
-            match d.ui(ui.ctx()) {
-                Answer::Open => {}
-                Answer::Closed => self.dialog = None,
-                Answer::Chosen(purpose, path) => {
-                    self.dialog = None;
-                    self.chosen(purpose, path);
-                }
-            }
-        }
-    }
-
-    fn shortcuts(&mut self, ctx: &egui::Context) {
-        if self.dialog.is_some() {
-            return;
-        }
-        let pressed = |s: &KeyboardShortcut| ctx.input_mut(|i| i.consume_shortcut(s));
-        if pressed(&OPEN) {
-            self.ask(Purpose::OpenData);
-        } else if pressed(&LOAD) {
-            self.ask(Purpose::LoadRun);
-        } else if pressed(&SAVE) {
-            self.ask(Purpose::SaveRun);
-        } else if pressed(&EXPORT) {
-            self.ask(Purpose::ExportAll);
-        } else if pressed(&QUIT) {
-            // As closing the window: the host's exit path stores settings and stops the jobs.
-            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-        } else if pressed(&RETRAIN) && !self.training() {
-            self.retrain();
-        } else if pressed(&CANCEL) && self.training() {
-            self.cancel();
-        }
-    }
-
     /// Opens the path dialog for `purpose`, starting from the folder last used.
     pub fn ask(&mut self, purpose: Purpose) {
         let start = match purpose {
@@ -492,336 +425,6 @@ impl Explorer {
             View::Network => Figure::Bn,
             View::Confusion => Figure::Confusion,
             View::Affordance => Figure::Affordance,
-        }
-    }
-
-    fn menu_bar(&mut self, ui: &mut egui::Ui) {
-        egui::MenuBar::new().ui(ui, |ui| {
-            let ctx = ui.ctx().clone();
-            let has_run = self.trained.is_some();
-            let files_free = !self.busy_with_files();
-            ui.menu_button("File", |ui| {
-                let item =
-                    |ui: &mut egui::Ui, text: &str, s: &KeyboardShortcut, tip: &str, on: bool| {
-                        ui.add_enabled(
-                            on,
-                            egui::Button::new(text).shortcut_text(ctx.format_shortcut(s)),
-                        )
-                        .on_hover_text(tip)
-                        .clicked()
-                    };
-                if item(
-                    ui,
-                    "Open data…",
-                    &OPEN,
-                    "Train on a dataset directory (streams.json + CSV)",
-                    true,
-                ) {
-                    self.ask(Purpose::OpenData);
-                }
-                if ui
-                    .button("Built-in grasp world")
-                    .on_hover_text("Train on the synthetic grasp world again")
-                    .clicked()
-                {
-                    self.switch_data(Source::World(Default::default()));
-                }
-                if item(
-                    ui,
-                    "Load run…",
-                    &LOAD,
-                    "Open a run directory written by `latentbn run` or Save run",
-                    true,
-                ) {
-                    self.ask(Purpose::LoadRun);
-                }
-                if item(
-                    ui,
-                    "Save run…",
-                    &SAVE,
-                    "Write model.json and evaluation.json into a directory",
-                    has_run && files_free,
-                ) {
-                    self.ask(Purpose::SaveRun);
-                }
-                ui.separator();
-                if ui
-                    .add_enabled(has_run && files_free, egui::Button::new("Export figure…"))
-                    .on_hover_text("The figure in view as PNG")
-                    .clicked()
-                {
-                    self.ask(Purpose::ExportFigure);
-                }
-                if item(
-                    ui,
-                    "Export all figures…",
-                    &EXPORT,
-                    "Every figure as PNG, as `latentbn run` writes them",
-                    has_run && files_free,
-                ) {
-                    self.ask(Purpose::ExportAll);
-                }
-                ui.separator();
-                if item(
-                    ui,
-                    "Quit",
-                    &QUIT,
-                    "Close the window (training is stopped)",
-                    true,
-                ) {
-                    ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
-                }
-            });
-            ui.menu_button("Train", |ui| {
-                if ui
-                    .add_enabled(
-                        !self.training(),
-                        egui::Button::new("Retrain all")
-                            .shortcut_text(ctx.format_shortcut(&RETRAIN)),
-                    )
-                    .on_hover_text(
-                        "Train every stream and the network again with the current settings",
-                    )
-                    .clicked()
-                {
-                    self.retrain();
-                }
-                if ui
-                    .add_enabled(
-                        self.training(),
-                        egui::Button::new("Cancel").shortcut_text(ctx.format_shortcut(&CANCEL)),
-                    )
-                    .on_hover_text("Stop training (within a second)")
-                    .clicked()
-                {
-                    self.cancel();
-                }
-            });
-            ui.separator();
-            let rerun = cfg!(feature = "rerun");
-            ui.add_enabled(
-                rerun,
-                egui::Checkbox::new(&mut self.settings.rerun, "log to rerun"),
-            )
-            .on_hover_text(if rerun {
-                "Log each finished run to the rerun viewer"
-            } else {
-                "This build has no rerun logging (the `rerun` feature is off)"
-            })
-            .on_disabled_hover_text("This build has no rerun logging (the `rerun` feature is off)");
-            if self.settings.rerun {
-                ui.add(
-                    egui::TextEdit::singleline(&mut self.settings.rerun_sink).desired_width(140.0),
-                )
-                .on_hover_text("spawn | save FILE.rrd | connect [ADDR]");
-                if ui
-                    .add_enabled(has_run && files_free, egui::Button::new("Log now"))
-                    .on_hover_text("Log the current run")
-                    .clicked()
-                {
-                    let sink = self.settings.rerun_sink.clone();
-                    self.side(move |t| files::log_rerun(t, &sink));
-                }
-            }
-        });
-    }
-
-    fn status_bar(&mut self, ui: &mut egui::Ui) {
-        ui.horizontal(|ui| {
-            match &self.status {
-                Status::Training {
-                    stage,
-                    detail,
-                    fraction,
-                } => {
-                    // A still bar, not a spinner: a spinner asks for a new frame every frame,
-                    // which in software rendering takes a core away from training.
-                    ui.add(egui::ProgressBar::new(*fraction).desired_width(80.0))
-                        .on_hover_text("How far the latest fit is");
-                    let text = match detail {
-                        Some(d) => format!("training: {stage} · {d}"),
-                        None => format!("training: {stage}"),
-                    };
-                    ui.label(text);
-                    if ui
-                        .button("Cancel")
-                        .on_hover_text("Stop training (within a second; Escape)")
-                        .clicked()
-                    {
-                        self.cancel();
-                    }
-                }
-                Status::Ready => {
-                    let ready = ui.label("ready");
-                    if let Some(d) = self.took {
-                        ready.on_hover_text(format!("the last job took {:.1} s", d.as_secs_f64()));
-                    }
-                }
-                Status::Cancelled => {
-                    ui.label("cancelled");
-                }
-                Status::Failed(m) => {
-                    ui.colored_label(ERROR, format!("training failed: {m}"));
-                }
-            }
-            if !self.training()
-                && ui
-                    .button("Retrain")
-                    .on_hover_text("Train everything again with the current settings (Ctrl+R)")
-                    .clicked()
-            {
-                self.retrain();
-            }
-            if let Some((m, failed)) = &self.message {
-                ui.separator();
-                if *failed {
-                    ui.colored_label(ERROR, m);
-                } else {
-                    ui.label(m);
-                }
-            }
-            if let Some(t) = &self.trained {
-                ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                    ui.label(format!(
-                        "{} · {} training rows",
-                        t.data_dir.display(),
-                        t.model.train_rows
-                    ));
-                });
-            }
-        });
-    }
-
-    fn side_panel(&mut self, ui: &mut egui::Ui) {
-        ui.heading("View");
-        for (v, name, tip) in [
-            (
-                View::Latent,
-                "Latent space",
-                "A stream's latent space (Fig. 1)",
-            ),
-            (
-                View::Network,
-                "Network",
-                "The learned network; set evidence on its nodes",
-            ),
-            (
-                View::Confusion,
-                "Table I",
-                "Task classification: network and baseline",
-            ),
-            (
-                View::Affordance,
-                "Affordances",
-                "Fig. 2: grasp likelihood per object and task",
-            ),
-        ] {
-            ui.selectable_value(&mut self.settings.view, v, name)
-                .on_hover_text(tip);
-        }
-        if self.settings.view == View::Latent {
-            ui.checkbox(&mut self.settings.compare, "with / without prior")
-                .on_hover_text(
-                    "The stream fitted with and without the separation prior, side by side",
-                );
-            if let Some(t) = &self.trained {
-                let current = self
-                    .settings
-                    .colour_by
-                    .clone()
-                    .unwrap_or_else(|| "none".into());
-                egui::ComboBox::from_label("colour by")
-                    .selected_text(current)
-                    .show_ui(ui, |ui| {
-                        ui.selectable_value(&mut self.settings.colour_by, None, "none");
-                        for v in &t.states.vars {
-                            ui.selectable_value(
-                                &mut self.settings.colour_by,
-                                Some(v.name.clone()),
-                                &v.name,
-                            );
-                        }
-                    })
-                    .response
-                    .on_hover_text("Colour the points by their state in another stream");
-            }
-        }
-        if let Some(t) = self.trained.clone() {
-            ui.separator();
-            ui.heading("Question");
-            if question::ui(ui, &mut self.settings.config, &t) && !self.training() {
-                let retrain = ui
-                    .button("retrain")
-                    .on_hover_text("Train again with this question (Ctrl+R)");
-                if retrain.clicked() {
-                    self.retrain();
-                }
-            }
-        }
-        ui.separator();
-        ui.heading("Streams");
-        let busy = self.training();
-        let action = streams::ui(
-            ui,
-            &mut self.settings.config,
-            self.trained.as_deref(),
-            self.settings.stream.as_deref(),
-            &mut self.stream_filter,
-            busy,
-        );
-        match action {
-            streams::Action::None => {}
-            streams::Action::Select(s) => {
-                self.settings.stream = Some(s);
-                self.settings.view = View::Latent;
-            }
-            streams::Action::Retrain(s) => self.retrain_stream(&s),
-        }
-    }
-
-    fn central(&mut self, ui: &mut egui::Ui) {
-        // While training, the shown stream's moving latent space (or the one in training).
-        if self.settings.view == View::Latent && self.training() {
-            let live = self
-                .settings
-                .stream
-                .as_deref()
-                .and_then(|s| self.live_view(s))
-                .or_else(|| self.live_stream.as_deref().and_then(|s| self.live_view(s)));
-            if let Some(view) = live {
-                latent::live(ui, view);
-                return;
-            }
-        }
-        let Some(t) = self.trained.clone() else {
-            ui.centered_and_justified(|ui| {
-                ui.label("The latent spaces appear as training goes.");
-            });
-            return;
-        };
-        match self.settings.view {
-            View::Latent => {
-                let Some(s) = self
-                    .settings
-                    .stream
-                    .as_deref()
-                    .and_then(|n| t.model.stream(n).ok())
-                else {
-                    return;
-                };
-                let colour = self.settings.colour_by.clone();
-                self.latent.ui(
-                    ui,
-                    &t,
-                    self.generation,
-                    s,
-                    colour.as_deref(),
-                    self.settings.compare,
-                );
-            }
-            View::Network => self.network.ui(ui, &t, self.generation),
-            View::Confusion => results::confusion_ui(ui, &t),
-            View::Affordance => self.affordance.ui(ui, &t),
         }
     }
 }

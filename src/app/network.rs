@@ -3,7 +3,7 @@
 //! nothing. The posteriors come from one junction-tree propagation per change of evidence.
 
 use super::job::Trained;
-use crate::bn::jtree::Evidence;
+use crate::bn::evidence::Evidence;
 use crate::figures::graph::{self, GraphView};
 use egui::{Sense, Ui, WidgetInfo};
 use std::collections::BTreeMap;

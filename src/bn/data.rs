@@ -11,7 +11,7 @@
 //! marks it (published networks have state names such as `>=7.5`); a state name may not start
 //! with `~`, and inside a soft cell may not contain `=` or `|`.
 
-use super::jtree::Evidence;
+use super::evidence::Evidence;
 use super::network::{Variable, state_lookup};
 use crate::grid::{Grid, GridError, Header, parse_grid, read_text};
 use std::path::Path;

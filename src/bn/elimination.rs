@@ -18,7 +18,7 @@
 //! anything is multiplied, so the caller can choose between it and the junction tree.
 
 use crate::bn::Network;
-use crate::bn::jtree::{Evidence, InferenceError};
+use crate::bn::evidence::{Evidence, InferenceError};
 use crate::bn::layout::{Offsets, strides};
 use std::borrow::Cow;
 

@@ -5,7 +5,8 @@ use super::data::DiscreteData;
 use super::network::Network;
 use super::score::Score;
 use super::tree::{LeafScore, Tree, grow};
-use crate::bn::jtree::{Evidence, InferenceError, JunctionTree};
+use crate::bn::evidence::{Evidence, InferenceError};
+use crate::bn::jtree::JunctionTree;
 
 /// How CPTs are estimated from counts.
 #[derive(Clone, Copy, Debug, PartialEq)]

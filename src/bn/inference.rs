@@ -12,9 +12,8 @@
 
 use crate::bn::Network;
 use crate::bn::elimination::{Plan, ancestral_set};
-use crate::bn::jtree::{
-    Evidence, InferenceError, JunctionTree, MAX_ELIMINATION_ENTRIES, MAX_TREE_BYTES, check_evidence,
-};
+use crate::bn::evidence::{Evidence, InferenceError};
+use crate::bn::jtree::{JunctionTree, MAX_ELIMINATION_ENTRIES, MAX_TREE_BYTES, check_evidence};
 use rayon::prelude::*;
 
 /// How a network's queries are answered.

@@ -18,57 +18,12 @@
 
 use crate::bn::Network;
 use crate::bn::elimination::{Plan, ancestral_set};
+use crate::bn::evidence::{Evidence, InferenceError};
 use crate::bn::layout::{Offsets, strides};
 use rayon::prelude::*;
 
-/// One piece of evidence on a variable.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Evidence {
-    /// The variable is in this state.
-    Hard(usize),
-    /// Likelihood λ(x) of an unseen observation (need not sum to 1).
-    Virtual(Vec<f64>),
-    /// The posterior of the variable must be this distribution (Jeffrey's rule).
-    Marginal(Vec<f64>),
-}
-
 /// Per-variable likelihood vectors: hard and virtual evidence as the tree absorbs it.
 type Likelihoods = Vec<(usize, Vec<f64>)>;
-
-/// Why a query has no answer.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum InferenceError {
-    #[error("the evidence has probability 0")]
-    Impossible,
-    #[error("fixed-marginal evidence on '{0}' is impossible together with the other evidence")]
-    MarginalUnreachable(String),
-    #[error("fixed-marginal evidence did not converge in {0} rounds")]
-    NoConvergence(usize),
-    #[error("evidence on '{var}': {message}")]
-    BadEvidence { var: String, message: String },
-    #[error(
-        "exact inference on this network's junction tree needs {:.2} GiB (tables of \
-         {entries:.3e} entries, largest clique {largest:.3e}, with their index maps), more \
-         than the {:.2} GiB allowed",
-        bytes / GIB,
-        limit / GIB
-    )]
-    TreeTooLarge {
-        entries: f64,
-        largest: f64,
-        bytes: f64,
-        limit: f64,
-    },
-    #[error(
-        "exact inference of this query needs elimination tables of {entries:.3e} entries \
-         (largest {largest:.3e}), more than the {limit:.3e} allowed"
-    )]
-    TooLarge {
-        entries: f64,
-        largest: f64,
-        limit: f64,
-    },
-}
 
 /// Most bytes a compiled junction tree may take with one query's working tables (2 GiB): per
 /// clique entry its potential, its calibrated prior and a query's copy (f64 each), and a u32
@@ -189,8 +144,6 @@ pub struct Beliefs {
     tables: Tables,
     log_evidence: f64,
 }
-
-const GIB: f64 = (1u64 << 30) as f64;
 
 /// The bytes of a compiled tree with one query's working tables, from its cliques' entries
 /// (`sizes`), the tree edges at each clique and the CPTs assigned to each: an entry holds three

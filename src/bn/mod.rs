@@ -9,6 +9,7 @@ pub mod cpdag;
 pub mod data;
 pub mod elimination;
 pub mod estimate;
+pub mod evidence;
 pub mod exact;
 pub mod inference;
 pub mod jtree;

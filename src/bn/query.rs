@@ -4,8 +4,8 @@
 //! JSON objects `{"X": {"state": p, …}, …}`.
 
 use crate::bn::Network;
+use crate::bn::evidence::{Evidence, InferenceError};
 use crate::bn::inference::Engine;
-use crate::bn::jtree::{Evidence, InferenceError};
 use serde::Deserialize;
 use serde_json::{Map, Value, json};
 use std::collections::BTreeMap;

@@ -1,6 +1,6 @@
 //! `latentbn gplvm …`: fit a model to a CSV, evaluate the bound, discretise.
 
-use super::{print_json, progress_bar};
+use super::{Progress, print_json};
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use latentbn::gplvm::model::TrainOptions;
@@ -123,16 +123,16 @@ fn fit(a: FitArgs) -> anyhow::Result<()> {
         fit_rows: a.fit_rows,
     };
     let (n, d) = (table.values.nrows(), table.values.ncols());
-    let bar = progress_bar(a.iters as u64, a.json);
+    let bar = Progress::new("GP-LVM", a.iters as u64, a.json);
     let start = Instant::now();
     let model = GplvmModel::train(table.columns, table.values.as_ref(), &opts, |p| {
         bar.set_position(p.iter as u64);
-        bar.set_message(format!("bound {:.3}", p.elbo));
+        bar.message(format!("bound {:.3}", p.elbo));
         ControlFlow::Continue(())
     })
     .with_context(|| format!("{}", a.csv.display()))?;
     let seconds = start.elapsed().as_secs_f64();
-    bar.finish_and_clear();
+    bar.finish();
     model
         .save(&a.out)
         .with_context(|| format!("{}: cannot write the model", a.out.display()))?;

@@ -1,6 +1,6 @@
 //! `latentbn grasp …`: the synthetic grasp world.
 
-use super::{print_json, progress_bar};
+use super::{Progress, print_json};
 use clap::{Args, Subcommand};
 use latentbn::dataset::StreamValues;
 use latentbn::grasp::tutor::Task;
@@ -51,10 +51,9 @@ fn generate_cmd(a: GenerateArgs) -> anyhow::Result<()> {
         test_fraction: a.test_fraction,
     };
     let started = Instant::now();
-    let bar = progress_bar((6 * config.models_per_class) as u64, a.json);
-    bar.set_message("objects");
+    let bar = Progress::new("objects", (6 * config.models_per_class) as u64, a.json);
     let world = generate(&config, &|done, _| bar.set_position(done as u64))?;
-    bar.finish_and_clear();
+    bar.finish();
     world.save(&a.out)?;
     let seconds = started.elapsed().as_secs_f64();
     let d = &world.dataset;

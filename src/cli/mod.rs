@@ -12,6 +12,8 @@ mod streams;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 /// Bayesian networks over high-dimensional observation streams, discretised by sparse
 /// variational GP-LVMs.
@@ -108,18 +110,108 @@ impl RerunArgs {
     }
 }
 
-/// A progress bar on stderr, shown only when stdout is a terminal and `--json` was not given.
-pub fn progress_bar(len: u64, json: bool) -> ProgressBar {
-    let bar = ProgressBar::new(len);
-    if json || !std::io::stdout().is_terminal() {
-        bar.set_draw_target(ProgressDrawTarget::hidden());
-    }
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} {msg}")
+/// Progress of long work: a bar on stderr when stdout is a terminal (indicatif), and with
+/// `--json` one JSON line on stderr per step instead — `{"stage", "done", "total",
+/// "elapsed_s", "eta_s", "message"}`, at most one a second besides each stage's start and end —
+/// so that a script (or the explorer) can follow a long run while stdout keeps the result.
+pub struct Progress {
+    bar: ProgressBar,
+    json: bool,
+    state: Mutex<Lines>,
+}
+
+/// What the JSON lines carry between steps.
+struct Lines {
+    stage: String,
+    message: String,
+    started: Instant,
+    last: Option<Instant>,
+}
+
+impl Progress {
+    /// Progress of `stage`, `total` steps long.
+    pub fn new(stage: &str, total: u64, json: bool) -> Progress {
+        let bar = ProgressBar::new(total);
+        if json || !std::io::stdout().is_terminal() {
+            bar.set_draw_target(ProgressDrawTarget::hidden());
+        }
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:30}] {pos}/{len} {msg} (ETA {eta})",
+            )
             .expect("valid template")
             .progress_chars("=> "),
-    );
-    bar
+        );
+        bar.set_message(stage.to_string());
+        let progress = Progress {
+            bar,
+            json,
+            state: Mutex::new(Lines {
+                stage: stage.into(),
+                message: String::new(),
+                started: Instant::now(),
+                last: None,
+            }),
+        };
+        progress.line(true);
+        progress
+    }
+
+    /// A new stage of the same work (its steps go on counting).
+    pub fn stage(&self, stage: &str) {
+        self.bar.set_message(stage.to_string());
+        let mut s = self.state.lock().expect("not poisoned");
+        s.stage = stage.into();
+        s.message.clear();
+        drop(s);
+        self.line(true);
+    }
+
+    /// What the current step is doing (the bar's message; the next JSON line's).
+    pub fn message(&self, message: String) {
+        self.bar.set_message(message.clone());
+        self.state.lock().expect("not poisoned").message = message;
+    }
+
+    /// `done` steps of the total are done.
+    pub fn set_position(&self, done: u64) {
+        self.bar.set_position(done);
+        self.line(done >= self.bar.length().unwrap_or(0));
+    }
+
+    /// The work is over: the bar cleared, a last JSON line.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+        self.line(true);
+    }
+
+    /// One JSON line on stderr when `--json` was given: now when `force`, else at most one a
+    /// second.
+    fn line(&self, force: bool) {
+        if !self.json {
+            return;
+        }
+        let mut s = self.state.lock().expect("not poisoned");
+        let now = Instant::now();
+        if !force && s.last.is_some_and(|t| now - t < Duration::from_secs(1)) {
+            return;
+        }
+        s.last = Some(now);
+        let (done, total) = (self.bar.position(), self.bar.length().unwrap_or(0));
+        let elapsed = (now - s.started).as_secs_f64();
+        let eta = (done > 0).then(|| elapsed / done as f64 * total.saturating_sub(done) as f64);
+        eprintln!(
+            "{}",
+            serde_json::json!({
+                "stage": s.stage,
+                "done": done,
+                "total": total,
+                "elapsed_s": (elapsed * 10.0).round() / 10.0,
+                "eta_s": eta.map(|e| (e * 10.0).round() / 10.0),
+                "message": s.message,
+            })
+        );
+    }
 }
 
 /// Prints a JSON value on one line of stdout.

@@ -1,15 +1,15 @@
 //! `latentbn run` (the whole method on a dataset, the built-in grasp world by default) and
 //! `latentbn infer` (questions to a trained run).
 
-use super::{print_json, progress_bar};
+use super::{Progress, print_json};
 use anyhow::Context;
 use clap::Args;
 use latentbn::bn::query::parse_hard;
 use latentbn::dataset::Dataset;
 use latentbn::grasp::{WorldConfig, generate};
 use latentbn::pipeline::config::EvidenceMode;
+use latentbn::pipeline::discrete::discretise;
 use latentbn::pipeline::report::{report_json, report_markdown};
-use latentbn::pipeline::train::discretise;
 use latentbn::pipeline::{Event, PipelineConfig, PipelineModel, evaluate, train};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -26,7 +26,7 @@ pub struct RunArgs {
     /// Output: model.json, report.md/.json, evaluation.json, states.csv, figures/.
     #[arg(long, value_name = "RUNDIR")]
     out: PathBuf,
-    /// Run configuration (TOML, every key optional; see the README); with --preset, its keys
+    /// Run configuration (TOML, every key optional; docs/method.md, *Configuration*); with --preset, its keys
     /// override the preset's.
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
@@ -43,7 +43,8 @@ pub struct RunArgs {
     no_comparison: bool,
     #[command(flatten)]
     rerun: super::RerunArgs,
-    /// Print the report as one JSON object instead of a summary.
+    /// Print the report as one JSON object instead of a summary, and progress as JSON lines
+    /// on stderr.
     #[arg(long)]
     json: bool,
 }
@@ -119,13 +120,12 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         Some(d) => (d, a.data.clone().expect("given")),
         None => {
             let dir = a.out.join("data");
-            let bar = progress_bar(48, a.json);
-            bar.set_message("grasp world");
+            let bar = Progress::new("grasp world", 48, a.json);
             generate(&WorldConfig::default(), &|done, _| {
                 bar.set_position(done as u64)
             })?
             .save(&dir)?;
-            bar.finish_and_clear();
+            bar.finish();
             lap("generate", &mut seconds);
             (Dataset::load(&dir)?, dir)
         }
@@ -136,38 +136,39 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         .iter()
         .filter(|s| s.kind == latentbn::dataset::StreamKind::Continuous)
         .count();
-    let bar = progress_bar(continuous as u64, a.json);
-    bar.set_message("GP-LVMs");
+    let bar = Progress::new("streams", continuous as u64, a.json);
     // When each of training's stages began, for the breakdown of its time.
     let stages = std::sync::Mutex::new(Vec::<(String, Instant)>::new());
     let model = train(&data, &config, &|e| {
         match e {
             Event::Stage(name) => {
-                bar.set_message(name.to_string());
+                bar.stage(name);
                 let mut stages = stages.lock().expect("not poisoned");
                 stages.push((name.to_string(), Instant::now()));
             }
             Event::StreamDone { stream, done, .. } => {
                 bar.set_position(done as u64);
-                bar.set_message(format!("{stream} done"));
+                bar.message(format!("{stream} done"));
             }
             Event::Iteration {
                 stream, iter, elbo, ..
             } if iter % 50 == 0 => {
-                bar.set_message(format!("{stream}: iteration {iter}, bound {elbo:.1}"));
+                bar.message(format!("{stream}: iteration {iter}, bound {elbo:.1}"));
             }
             Event::Iteration { .. } | Event::Candidate { .. } => {}
         }
         ControlFlow::Continue(())
     })?;
-    bar.finish_and_clear();
+    bar.finish();
     let trained = Instant::now();
     lap("train", &mut seconds);
     let model_path = a.out.join("model.json");
     model
         .save(&model_path)
         .with_context(|| format!("{}: cannot write", model_path.display()))?;
+    let bar = Progress::new("evaluate", 1, a.json);
     let evaluation = evaluate(&model, &data)?;
+    bar.finish();
     lap("evaluate", &mut seconds);
     let write = |name: &str, bytes: &[u8]| -> anyhow::Result<()> {
         let p = a.out.join(name);

@@ -6,8 +6,8 @@
 //! inputs a random subset of the means; lengthscales 1/fracs with fracs the PCA eigenvalue
 //! fractions scaled so the largest is 1; σ_f² = 1 and σ² = 1.
 
-use super::model::Standardisation;
 use super::params::Params;
+use super::standardise::Standardisation;
 use faer::{Mat, MatRef, Side};
 use rand::Rng;
 use rand::seq::SliceRandom;

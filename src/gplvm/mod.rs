@@ -15,6 +15,7 @@ pub mod params;
 pub mod posterior;
 pub mod prior;
 pub mod psi;
+pub mod standardise;
 
 pub use assign::{Assignment, assign, mean_separation, min_separation};
 pub use bound::{Bound, Observations, bound, bound_and_gradient};

@@ -11,6 +11,7 @@ use super::init::pca_init;
 use super::params::Params;
 use super::posterior::Posterior;
 use super::prior::SeparationPrior;
+use super::standardise::Standardisation;
 use crate::linalg::CholeskyError;
 use crate::optim::Stop;
 use faer::{Mat, MatRef};
@@ -41,13 +42,6 @@ pub struct TrainOptions {
     /// few dozen numbers that a few thousand rows pin down.
     #[serde(default)]
     pub fit_rows: Option<usize>,
-}
-
-/// Per-column shift and scale applied before fitting: y_model = (y − mean) / sd.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Standardisation {
-    pub mean: Vec<f64>,
-    pub sd: Vec<f64>,
 }
 
 /// Summary of the fit stored with the model.
@@ -288,13 +282,19 @@ impl GplvmModel {
     /// q(x*) = N(mean, diag var) of new raw rows (in the data's units), fitted with the model
     /// fixed as GPy's `infer_newX`: the latent means and variances (each N×Q).
     pub fn infer_new(&self, raw: MatRef<'_, f64>) -> Result<(Mat<f64>, Mat<f64>), CholeskyError> {
-        let raw = kept_columns(raw, &self.set_aside);
-        let y = match &self.standardisation {
-            Some(s) => s.apply(raw.as_ref()),
-            None => raw,
-        };
+        let y = self.model_space(raw);
         let post = self.posterior()?;
         Ok(post.infer(y.as_ref(), self.y.as_ref(), &self.params, PLACE_ITERS))
+    }
+
+    /// Raw rows in the space the model was fitted in: its columns not set aside, standardised
+    /// as the training rows were.
+    pub fn model_space(&self, raw: MatRef<'_, f64>) -> Mat<f64> {
+        let raw = kept_columns(raw, &self.set_aside);
+        match &self.standardisation {
+            Some(s) => s.apply(raw.as_ref()),
+            None => raw,
+        }
     }
 
     /// The GP's predictions (`mean`, N×D over the modelled columns, and one variance per row,
@@ -383,30 +383,6 @@ impl crate::sealed::Sealed for GplvmModel {
     }
 }
 
-impl Standardisation {
-    /// Each column's mean and population standard deviation over its observed cells (NaN:
-    /// missing), as scikit-learn's scaler.
-    pub fn of(values: MatRef<'_, f64>) -> Self {
-        let (mut mean, mut sd) = (Vec::new(), Vec::new());
-        for j in 0..values.ncols() {
-            let seen = || values.col(j).iter().copied().filter(|v| !v.is_nan());
-            let n = seen().count().max(1) as f64;
-            let m = seen().sum::<f64>() / n;
-            let v = seen().map(|x| (x - m).powi(2)).sum::<f64>() / n;
-            mean.push(m);
-            sd.push(v.sqrt());
-        }
-        Self { mean, sd }
-    }
-
-    /// (values − mean) / sd, column by column (a missing cell stays missing).
-    pub fn apply(&self, values: MatRef<'_, f64>) -> Mat<f64> {
-        Mat::from_fn(values.nrows(), values.ncols(), |i, j| {
-            (values[(i, j)] - self.mean[j]) / self.sd[j]
-        })
-    }
-}
-
 /// The indices of `d` raw columns not set aside, in order.
 fn kept(d: usize, set_aside: &[ConstantColumn]) -> Vec<usize> {
     (0..d)
@@ -466,7 +442,7 @@ fn place_rest(
 }
 
 /// L-BFGS iterations of q(x*) for new rows (those of a test split, or beyond a fitted subset).
-const PLACE_ITERS: usize = 200;
+pub const PLACE_ITERS: usize = 200;
 
 #[cfg(test)]
 mod tests {

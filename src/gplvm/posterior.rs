@@ -17,8 +17,10 @@ use super::psi::{
     PsiInputs, RowWeights, pack_weights, psi_backward, psi_stats, psi2_rows, unpack_sum,
 };
 use crate::linalg::{CholeskyError, frobenius_dot};
+use crate::nearest::NearestRows;
 use crate::optim::{LbfgsOptions, minimize};
 use faer::{Mat, MatRef};
+use rayon::prelude::*;
 use std::ops::ControlFlow;
 
 /// Everything needed to predict from, and embed into, a trained model.
@@ -159,7 +161,10 @@ impl Posterior {
     }
 
     /// q(x*) for each row of `y_new`, fitted with the model fixed, from the q(x) of the nearest
-    /// row of the training data `y_train` (whose q(x) is `train`).
+    /// row of the training data `y_train` (whose q(x) is `train`; [`NearestRows`], exact),
+    /// [`PLACE_CHUNK`] rows to an optimisation. A start looked up among 4 000 evenly spaced
+    /// rows only gave 0.3–2.9 % of one world's test rows a worse basin and another state
+    /// (BENCHMARKS.md).
     pub fn infer(
         &self,
         y_new: MatRef<'_, f64>,
@@ -167,22 +172,64 @@ impl Posterior {
         train: &Params,
         max_iters: usize,
     ) -> (Mat<f64>, Mat<f64>) {
+        self.infer_chunked(y_new, y_train, train, PLACE_CHUNK, max_iters)
+    }
+
+    /// [`Self::infer`] with `chunk` rows to an optimisation.
+    pub fn infer_chunked(
+        &self,
+        y_new: MatRef<'_, f64>,
+        y_train: MatRef<'_, f64>,
+        train: &Params,
+        chunk: usize,
+        max_iters: usize,
+    ) -> (Mat<f64>, Mat<f64>) {
         let (n, q) = (y_new.nrows(), train.q());
-        let nearest: Vec<usize> = (0..n)
-            .map(|i| {
-                (0..y_train.nrows())
-                    .min_by(|&a, &b| {
-                        sq_dist(y_new, i, y_train, a).total_cmp(&sq_dist(y_new, i, y_train, b))
-                    })
-                    .unwrap_or(0)
+        let index = NearestRows::of_matrix(y_train);
+        let queries: Vec<f64> = (0..n)
+            .flat_map(|i| (0..y_new.ncols()).map(move |j| y_new[(i, j)]))
+            .collect();
+        let nearest: Vec<usize> = index
+            .nearest_all(&queries, 1)
+            .into_iter()
+            .map(|hits| hits.first().map_or(0, |h| h.1))
+            .collect();
+        // Rows are independent given the model: each chunk of PLACE_CHUNK rows is its own
+        // optimisation, in parallel. One L-BFGS over every row shared its line search and its
+        // stopping test among thousands of rows, and stopped with many of them unconverged
+        // (11 % of one stream's 9 000 test rows changed state with the start alone).
+        let chunk = chunk.clamp(1, n.max(1));
+        let chunks: Vec<(usize, usize)> = (0..n.div_ceil(chunk))
+            .map(|c| (c * chunk, chunk.min(n - c * chunk)))
+            .collect();
+        let parts: Vec<(Mat<f64>, Mat<f64>)> = chunks
+            .par_iter()
+            .map(|&(start, len)| {
+                let rows: Vec<usize> = (start..start + len).map(|i| nearest[i]).collect();
+                self.place_chunk(y_new.subrows(start, len), train, &rows, max_iters)
             })
             .collect();
-        let mean0 = Mat::from_fn(n, q, |i, k| train.x_mean[(nearest[i], k)]);
-        let var0 = Mat::from_fn(n, q, |i, k| train.x_var[(nearest[i], k)]);
+        let (mut mean, mut var) = (Mat::zeros(n, q), Mat::zeros(n, q));
+        for (&(start, len), (m, v)) in chunks.iter().zip(parts) {
+            mean.subrows_mut(start, len).copy_from(&m);
+            var.subrows_mut(start, len).copy_from(&v);
+        }
+        (mean, var)
+    }
+
+    /// q(x*) of the rows `y` fitted together, from the q(x) of the training rows `start`.
+    fn place_chunk(
+        &self,
+        y: MatRef<'_, f64>,
+        train: &Params,
+        start: &[usize],
+        max_iters: usize,
+    ) -> (Mat<f64>, Mat<f64>) {
+        let (n, q) = (y.nrows(), train.q());
         let nq = n * q;
         let mut x0 = Vec::with_capacity(2 * nq);
-        x0.extend((0..nq).map(|t| mean0[(t / q, t % q)]));
-        x0.extend((0..nq).map(|t| super::fit::softplus_inv(var0[(t / q, t % q)])));
+        x0.extend((0..nq).map(|t| train.x_mean[(start[t / q], t % q)]));
+        x0.extend((0..nq).map(|t| super::fit::softplus_inv(train.x_var[(start[t / q], t % q)])));
         let unpack = |x: &[f64]| {
             let mean = Mat::from_fn(n, q, |i, k| x[i * q + k]);
             let var = Mat::from_fn(n, q, |i, k| super::fit::softplus(x[nq + i * q + k]));
@@ -190,7 +237,7 @@ impl Posterior {
         };
         let objective = |x: &[f64]| {
             let (mean, var) = unpack(x);
-            let (v, dm, ds) = self.new_point_bound(y_new, mean.as_ref(), var.as_ref());
+            let (v, dm, ds) = self.new_point_bound(y, mean.as_ref(), var.as_ref());
             let mut g = Vec::with_capacity(2 * nq);
             g.extend((0..nq).map(|t| -dm[(t / q, t % q)]));
             g.extend((0..nq).map(|t| -ds[(t / q, t % q)] * super::fit::softplus_grad(x[nq + t])));
@@ -207,23 +254,10 @@ impl Posterior {
     }
 }
 
-/// The mean squared difference of row `i` of `a` and row `j` of `b` over the columns both
-/// observe (NaN: missing), ∞ when they share none.
-fn sq_dist(a: MatRef<'_, f64>, i: usize, b: MatRef<'_, f64>, j: usize) -> f64 {
-    let (mut sum, mut count) = (0.0, 0usize);
-    for k in 0..a.ncols() {
-        let d = a[(i, k)] - b[(j, k)];
-        if !d.is_nan() {
-            sum += d * d;
-            count += 1;
-        }
-    }
-    if count == 0 {
-        f64::INFINITY
-    } else {
-        sum / count as f64
-    }
-}
+/// Rows placed by one optimisation ([`Posterior::infer`]): few enough that the L-BFGS
+/// iterations serve each of them (one optimisation of 9 000 test rows left some 8 % of one
+/// stream's rows short of their optimum), enough to keep the ψ products in blocks.
+pub const PLACE_CHUNK: usize = 16;
 
 #[cfg(test)]
 mod tests {

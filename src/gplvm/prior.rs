@@ -16,7 +16,7 @@ pub struct SeparationPrior {
 }
 
 impl Default for SeparationPrior {
-    /// β_U = 10, θ_U = 0.5: the strength and width used for Fig. 1 (see README, "Separation
+    /// β_U = 10, θ_U = 0.5: the strength and width used for Fig. 1 (docs/method.md, "Separation
     /// prior"). The latent space has a unit normal prior, so θ_U = 0.5 asks inducing points to be
     /// a good fraction of a standard deviation apart.
     fn default() -> Self {

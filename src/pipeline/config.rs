@@ -89,7 +89,7 @@ impl Default for StreamOptions {
 /// The rows a GP-LVM fit is over by default: the cost of a fit is linear in its rows, while
 /// the GP's global parameters (M×Q inducing inputs, Q lengthscales, two variances) are a few
 /// dozen numbers — 250 rows per inducing point at the default M = 16. Decided before any run
-/// was measured with it (README, *The method end to end*); worlds up to 4 000 training rows are
+/// was measured with it (docs/method.md, *Many rows*); worlds up to 4 000 training rows are
 /// fitted as before.
 pub const DEFAULT_FIT_ROWS: usize = 4000;
 
@@ -113,7 +113,7 @@ pub struct StreamOverrides {
 #[serde(rename_all = "lowercase")]
 pub enum ScoreName {
     /// Tables: the states by J with BIC, then BIC, BDeu at an ess of
-    /// `pipeline::train::ESS_GRID` or BIC with tree CPTs, whichever structure learned on four
+    /// `pipeline::selection::ESS_GRID` or BIC with tree CPTs, whichever structure learned on four
     /// fifths of the training rows gives the other fifth the highest log-likelihood. With
     /// automatic states and an evaluation target among the streams, trees too — the states by
     /// J with BIC-tree and tree CPTs — and of the two the one that gives the held-out fifth's

@@ -29,11 +29,13 @@
 //! density of a row under "network times each state's emission".
 
 use super::config::PipelineConfig;
-use super::evaluate::{Confusion, StreamStates, posteriors};
+use super::discrete::rows_of;
+use super::evaluate::classification::Confusion;
+use super::evaluate::rows::{StreamStates, posteriors};
 use super::model::{PipelineModel, QueryError};
 use super::recovery::skeleton_precision_recall;
+use super::selection::{held_out_conditional, learn_structure, learn_structure_shared};
 use super::state_count::{Level, StreamLevels, choose, merged_state_names, refine, with_levels};
-use super::train::{held_out_conditional, learn_structure, learn_structure_shared, rows_of};
 use crate::bn::cpdag::shd;
 use crate::bn::estimate::{Estimator, Rows, fit_parameters_with, log_likelihood};
 use crate::bn::inference::Engine;
@@ -203,7 +205,7 @@ impl Judge<'_> {
         test_rows: &[Mat<f64>],
     ) -> Result<(DiscreteData, DiscreteData), QueryError> {
         let config = self.config();
-        let fail = |e: super::train::TrainError| QueryError::Search(e.to_string());
+        let fail = |e: super::error::TrainError| QueryError::Search(e.to_string());
         let automatic = config.states.automatic;
         // Per stream, the candidate bins (by increasing K, distinct).
         let bins: Vec<Vec<NaiveBins>> = self

@@ -3,18 +3,22 @@
 //! and answers taken back to the continuous domain through a latent mixture and the GP.
 
 pub mod config;
+pub mod discrete;
 pub mod discretisers;
+pub mod error;
 pub mod evaluate;
 pub mod model;
 pub mod recovery;
 pub mod report;
 pub mod rundir;
+pub mod selection;
 pub mod state_count;
 pub mod train;
 pub mod worker;
 
 pub use config::PipelineConfig;
+pub use error::TrainError;
 pub use evaluate::{Evaluation, evaluate};
 pub use model::PipelineModel;
 pub use rundir::RunDir;
-pub use train::{Event, TrainError, retrain_stream, train};
+pub use train::{Event, retrain_stream, train};

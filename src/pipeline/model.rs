@@ -4,8 +4,8 @@
 use super::config::PipelineConfig;
 use crate::bn::Network;
 use crate::bn::estimate::Rows;
+use crate::bn::evidence::{Evidence, InferenceError};
 use crate::bn::inference::Engine;
-use crate::bn::jtree::{Evidence, InferenceError};
 use crate::bn::score::Score;
 use crate::dataset::{StreamKind, StreamSpec};
 use crate::gplvm::{Assignment, GplvmModel, Posterior};

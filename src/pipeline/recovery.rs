@@ -5,12 +5,12 @@
 //! KL divergence of the network's answer from the true network's, beside the divergence of an
 //! answer that ignores the evidence.
 
-use super::evaluate::row_evidence;
+use super::evaluate::rows::row_evidence;
 use super::model::{PipelineModel, QueryError};
 use crate::bn::DiscreteData;
 use crate::bn::cpdag::shd;
+use crate::bn::evidence::{Evidence, InferenceError};
 use crate::bn::inference::Engine;
-use crate::bn::jtree::{Evidence, InferenceError};
 use crate::dataset::{Dataset, Truth};
 use rand::rngs::StdRng;
 use rand::seq::{IndexedRandom, SliceRandom};

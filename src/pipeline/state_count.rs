@@ -51,8 +51,8 @@
 //! describe the data.
 
 use super::config::Emission;
+use super::error::TrainError;
 use super::model::{StatesCurve, StatesPoint, TargetPoint};
-use super::train::TrainError;
 use crate::bn::search::{FamilyMemo, Shared};
 use crate::bn::{DiscreteData, Variable};
 use crate::grouping::Grouping;
@@ -528,7 +528,7 @@ mod tests {
         ];
         let config = super::super::config::PipelineConfig::default();
         let criterion = |d: &DiscreteData| {
-            super::super::train::held_out_conditional(&config, d, Score::Bic, 3, &[0, 1, 2])
+            super::super::selection::held_out_conditional(&config, d, Score::Bic, 3, &[0, 1, 2])
         };
         let mut at = vec![0, 0, 1];
         let curves = refine(

@@ -1,0 +1,108 @@
+//! How the placement of new rows (q(x*) with the model fixed, `Posterior::infer`) is done,
+//! measured on a run's test rows (issue 29): one optimisation of every row from the nearest
+//! training row's q(x) (before) and chunks of `PLACE_CHUNK` rows each its own optimisation
+//! (today). Per continuous stream and variant: time, mean per-row bound, the share of rows
+//! whose bound is at least the first variant's (less 1e-3) and whose hard state is the same;
+//! and the nearest-row lookup of the starts, by the vantage-point tree and by a scan of every
+//! training row (time each, and whether they agree on every row).
+//!
+//!     cargo run --release --example placement -- RUNDIR DATADIR
+//!
+//! RUNDIR is a `latentbn run` directory (its model.json), DATADIR the dataset it was run on.
+//! Prints one JSON line per stream.
+
+use faer::Mat;
+use latentbn::dataset::Dataset;
+use latentbn::gplvm::model::PLACE_ITERS;
+use latentbn::gplvm::posterior::PLACE_CHUNK;
+use latentbn::nearest::{NearestRows, mean_square_gap};
+use latentbn::pipeline::PipelineModel;
+use latentbn::pipeline::discrete::rows_of;
+use std::time::Instant;
+
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let model = PipelineModel::load(&std::path::Path::new(&args[0]).join("model.json"))
+        .expect("RUNDIR/model.json");
+    let data = Dataset::load(std::path::Path::new(&args[1])).expect("DATADIR");
+    let test = &data.manifest.split.test;
+    for (s, m) in model.models.iter().enumerate() {
+        let Some(m) = m else { continue };
+        let g = &m.gplvm;
+        let y = g.model_space(rows_of(&data, s, test).as_ref());
+        let post = g.posterior().expect("posterior");
+        let place = |chunk: usize| {
+            let t = Instant::now();
+            let (mean, var) =
+                post.infer_chunked(y.as_ref(), g.y.as_ref(), &g.params, chunk, PLACE_ITERS);
+            (mean, var, t.elapsed().as_secs_f64())
+        };
+        let variants = [("before", usize::MAX), ("chunked", PLACE_CHUNK)];
+        let placed: Vec<(Mat<f64>, Mat<f64>, f64)> =
+            variants.iter().map(|&(_, c)| place(c)).collect();
+        let bounds: Vec<Vec<f64>> = placed
+            .iter()
+            .map(|(mean, var, _)| {
+                (0..test.len())
+                    .map(|i| {
+                        post.new_point_bound(y.subrows(i, 1), mean.subrows(i, 1), var.subrows(i, 1))
+                            .0
+                    })
+                    .collect()
+            })
+            .collect();
+        let states: Vec<Vec<usize>> = placed
+            .iter()
+            .map(|(m, v, _)| g.assign_latent(m.as_ref(), v.as_ref()).hard)
+            .collect();
+        let n = test.len() as f64;
+        let mut fields = vec![
+            format!("\"stream\": \"{}\"", data.manifest.streams[s].name),
+            format!("\"train_rows\": {}", g.y.nrows()),
+            format!("\"test_rows\": {}", test.len()),
+        ];
+        for (v, (name, _)) in variants.iter().enumerate() {
+            let mean: f64 = bounds[v].iter().sum::<f64>() / n;
+            let at_least_before = (0..test.len())
+                .filter(|&i| bounds[v][i] >= bounds[0][i] - 1e-3)
+                .count() as f64
+                / n;
+            let same = (0..test.len())
+                .filter(|&i| states[v][i] == states[0][i])
+                .count() as f64
+                / n;
+            fields.push(format!(
+                "\"{name}\": {{\"s\": {:.2}, \"mean_row_bound\": {mean:.4}, \"rows_at_least_before\": {at_least_before:.4}, \"same_state_as_before\": {same:.4}}}",
+                placed[v].2
+            ));
+        }
+        let row = |m: &Mat<f64>, i: usize| (0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>();
+        let t = Instant::now();
+        let index = NearestRows::of_matrix(g.y.as_ref());
+        let tree: Vec<usize> = (0..test.len())
+            .map(|i| index.nearest(&row(&y, i), 1)[0].1)
+            .collect();
+        let tree_s = t.elapsed().as_secs_f64();
+        let flat: Vec<f64> = (0..g.y.nrows()).flat_map(|r| row(&g.y, r)).collect();
+        let t = Instant::now();
+        let scan: Vec<usize> = (0..test.len())
+            .map(|i| {
+                let q = row(&y, i);
+                flat.chunks(q.len().max(1))
+                    .enumerate()
+                    .map(|(r, train)| (mean_square_gap(&q, train), r))
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+                    .map_or(0, |h| h.1)
+            })
+            .collect();
+        fields.push(format!(
+            "\"nearest\": {{\"tree_s\": {tree_s:.3}, \"scan_s\": {:.3}, \"agree\": {}}}",
+            t.elapsed().as_secs_f64(),
+            tree == scan
+        ));
+        println!("{{{}}}", fields.join(", "));
+    }
+}

@@ -1,0 +1,163 @@
+//! The documentation's links: every relative link and image in README.md, the top-level
+//! records and docs/ names a file that exists, and an anchor names a heading of its page
+//! (GitHub's slugs), so a page moved or a heading renamed breaks a test, not a reader's click.
+
+use std::path::{Path, PathBuf};
+
+/// The pages checked: the front page, the records beside it, and every page of docs/.
+fn pages() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut pages: Vec<PathBuf> = ["README.md", "BENCHMARKS.md", "RELIABILITY.md"]
+        .iter()
+        .map(|p| root.join(p))
+        .collect();
+    let mut docs: Vec<PathBuf> = std::fs::read_dir(root.join("docs"))
+        .expect("docs/ exists")
+        .map(|e| e.expect("a directory entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "md"))
+        .collect();
+    docs.sort();
+    pages.extend(docs);
+    pages
+}
+
+/// The link targets of a Markdown text (`[text](target)` and `![alt](target)`), outside fenced
+/// code blocks and inline code, with the line each is on.
+fn links(text: &str) -> Vec<(usize, String)> {
+    let mut out = Vec::new();
+    let mut fenced = false;
+    for (i, line) in text.lines().enumerate() {
+        if line.trim_start().starts_with("```") {
+            fenced = !fenced;
+            continue;
+        }
+        if fenced {
+            continue;
+        }
+        // Inline code spans hold example syntax, not links.
+        let prose: String = line
+            .split('`')
+            .enumerate()
+            .filter(|(k, _)| k % 2 == 0)
+            .map(|(_, s)| s)
+            .collect::<Vec<_>>()
+            .join(" ");
+        let mut rest = prose.as_str();
+        while let Some(at) = rest.find("](") {
+            let after = &rest[at + 2..];
+            let Some(end) = after.find(')') else { break };
+            out.push((i + 1, after[..end].trim().to_string()));
+            rest = &after[end..];
+        }
+    }
+    out
+}
+
+/// GitHub's anchor of a heading: lower case, punctuation dropped (letters, digits, `-` and `_`
+/// kept), spaces as hyphens.
+fn slug(heading: &str) -> String {
+    heading
+        .trim()
+        .to_lowercase()
+        .chars()
+        .filter(|c| c.is_alphanumeric() || *c == ' ' || *c == '-' || *c == '_')
+        .map(|c| if c == ' ' { '-' } else { c })
+        .collect()
+}
+
+/// The anchors of a page's headings (outside fenced code).
+fn anchors(text: &str) -> Vec<String> {
+    let mut fenced = false;
+    let mut out = Vec::new();
+    for line in text.lines() {
+        if line.trim_start().starts_with("```") {
+            fenced = !fenced;
+        } else if !fenced && line.starts_with('#') {
+            out.push(slug(line.trim_start_matches('#')));
+        }
+    }
+    out
+}
+
+/// The broken links of one page: `file:line: target (why)`.
+fn broken(page: &Path, text: &str) -> Vec<String> {
+    let dir = page.parent().expect("a page is in a directory");
+    let mut out = Vec::new();
+    for (line, target) in links(text) {
+        if target.contains("://") || target.starts_with("mailto:") {
+            continue;
+        }
+        let (path, anchor) = match target.split_once('#') {
+            Some((p, a)) => (p, Some(a)),
+            None => (target.as_str(), None),
+        };
+        let file = if path.is_empty() {
+            page.to_path_buf()
+        } else {
+            dir.join(path)
+        };
+        let why = if !file.exists() {
+            Some("no such file".to_string())
+        } else if let Some(a) = anchor {
+            // The page's own headings are the text given, the same as on disk once saved.
+            let body = if path.is_empty() {
+                text.to_string()
+            } else {
+                std::fs::read_to_string(&file).unwrap_or_default()
+            };
+            (!anchors(&body).iter().any(|h| h == a)).then(|| format!("no heading #{a}"))
+        } else {
+            None
+        };
+        if let Some(why) = why {
+            out.push(format!("{}:{line}: {target} ({why})", page.display()));
+        }
+    }
+    out
+}
+
+#[test]
+fn every_relative_link_of_the_documentation_resolves() {
+    let pages = pages();
+    assert!(pages.len() >= 8, "README, the records and docs/: {pages:?}");
+    let mut bad = Vec::new();
+    let mut checked = 0;
+    for page in &pages {
+        let text = std::fs::read_to_string(page).expect("a readable page");
+        checked += links(&text).len();
+        bad.extend(broken(page, &text));
+    }
+    assert!(
+        checked > 20,
+        "only {checked} links found: the parser lost them"
+    );
+    assert!(bad.is_empty(), "broken links:\n{}", bad.join("\n"));
+}
+
+#[test]
+fn the_link_check_finds_a_missing_file_and_a_missing_heading() {
+    let page = Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md");
+    let text = "# Top heading, with punctuation!\n\
+                [fine](#top-heading-with-punctuation) [gone](docs/nowhere.md)\n\
+                ![pic](screenshots/app_latent.png) [web](https://example.org/x)\n\
+                `[code](nowhere.md)`\n```\n[fenced](nowhere.md)\n```\n\
+                [anchor](docs/method.md#no-such-heading)\n";
+    let bad = broken(&page, text);
+    assert_eq!(bad.len(), 2, "{bad:?}");
+    assert!(
+        bad[0].ends_with("docs/nowhere.md (no such file)"),
+        "{bad:?}"
+    );
+    assert!(bad[1].contains("(no heading #no-such-heading)"), "{bad:?}");
+}
+
+#[test]
+fn the_readme_is_a_front_page() {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md"))
+        .expect("README.md");
+    let lines = text.lines().count();
+    assert!(
+        lines <= 200,
+        "README.md has {lines} lines; the rest belongs in docs/"
+    );
+}
