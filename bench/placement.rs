@@ -1,8 +1,10 @@
 //! How the placement of new rows (q(x*) with the model fixed, `Posterior::infer`) is done,
-//! measured on a run's test rows (issue 29): one optimisation of every row from the nearest
-//! training row's q(x) (before) and chunks of `PLACE_CHUNK` rows each its own optimisation
-//! (today). Per continuous stream and variant: time, mean per-row bound, the share of rows
-//! whose bound is at least the first variant's (less 1e-3) and whose hard state is the same;
+//! measured on a run's test rows (issue 29) against the full optimisation (chunks of
+//! `PLACE_CHUNK` rows, each to a tight tolerance): one optimisation of every row from the
+//! nearest training row's q(x) (before), chunks with today's stopping rule, looser rules, and
+//! smaller chunks.
+//! Per continuous stream and variant: time, mean per-row bound, the share of rows whose bound
+//! is within 1e-3 of the full optimisation's (or above it) and whose hard state is the same;
 //! and the nearest-row lookup of the starts, by the vantage-point tree and by a scan of every
 //! training row (time each, and whether they agree on every row).
 //!
@@ -16,6 +18,7 @@ use latentbn::dataset::Dataset;
 use latentbn::gplvm::model::PLACE_ITERS;
 use latentbn::gplvm::posterior::PLACE_CHUNK;
 use latentbn::nearest::{NearestRows, mean_square_gap};
+use latentbn::optim::LbfgsOptions;
 use latentbn::pipeline::PipelineModel;
 use latentbn::pipeline::discrete::rows_of;
 use std::time::Instant;
@@ -34,15 +37,52 @@ fn main() {
         let g = &m.gplvm;
         let y = g.model_space(rows_of(&data, s, test).as_ref());
         let post = g.posterior().expect("posterior");
-        let place = |chunk: usize| {
+        let place = |chunk: usize, opts: &LbfgsOptions| {
             let t = Instant::now();
-            let (mean, var) =
-                post.infer_chunked(y.as_ref(), g.y.as_ref(), &g.params, chunk, PLACE_ITERS);
+            let (mean, var) = post.infer_with(y.as_ref(), g.y.as_ref(), &g.params, chunk, opts);
             (mean, var, t.elapsed().as_secs_f64())
         };
-        let variants = [("before", usize::MAX), ("chunked", PLACE_CHUNK)];
+        let today = LbfgsOptions {
+            max_iters: PLACE_ITERS,
+            ..LbfgsOptions::default()
+        };
+        let variants = [
+            // The reference: each chunk optimised to a tight tolerance.
+            (
+                "full",
+                PLACE_CHUNK,
+                LbfgsOptions {
+                    max_iters: 2000,
+                    grad_tol: 1e-9,
+                    rel_tol: 1e-15,
+                    ..LbfgsOptions::default()
+                },
+            ),
+            ("joint", usize::MAX, today),
+            ("chunked", PLACE_CHUNK, today),
+            (
+                "gradient 1e-3",
+                PLACE_CHUNK,
+                LbfgsOptions {
+                    grad_tol: 1e-3,
+                    rel_tol: 1e-6,
+                    ..today
+                },
+            ),
+            (
+                "gradient 1e-2",
+                PLACE_CHUNK,
+                LbfgsOptions {
+                    grad_tol: 1e-2,
+                    rel_tol: 1e-5,
+                    ..today
+                },
+            ),
+            ("chunks of 4", 4, today),
+            ("chunks of 1", 1, today),
+        ];
         let placed: Vec<(Mat<f64>, Mat<f64>, f64)> =
-            variants.iter().map(|&(_, c)| place(c)).collect();
+            variants.iter().map(|(_, c, o)| place(*c, o)).collect();
         let bounds: Vec<Vec<f64>> = placed
             .iter()
             .map(|(mean, var, _)| {
@@ -64,9 +104,9 @@ fn main() {
             format!("\"train_rows\": {}", g.y.nrows()),
             format!("\"test_rows\": {}", test.len()),
         ];
-        for (v, (name, _)) in variants.iter().enumerate() {
+        for (v, (name, _, _)) in variants.iter().enumerate() {
             let mean: f64 = bounds[v].iter().sum::<f64>() / n;
-            let at_least_before = (0..test.len())
+            let within = (0..test.len())
                 .filter(|&i| bounds[v][i] >= bounds[0][i] - 1e-3)
                 .count() as f64
                 / n;
@@ -75,7 +115,7 @@ fn main() {
                 .count() as f64
                 / n;
             fields.push(format!(
-                "\"{name}\": {{\"s\": {:.2}, \"mean_row_bound\": {mean:.4}, \"rows_at_least_before\": {at_least_before:.4}, \"same_state_as_before\": {same:.4}}}",
+                "\"{name}\": {{\"s\": {:.2}, \"mean_row_bound\": {mean:.4}, \"rows_within_1e3_of_full\": {within:.4}, \"same_state_as_full\": {same:.4}}}",
                 placed[v].2
             ));
         }

@@ -89,7 +89,7 @@ impl Best {
 impl NearestRows {
     /// Indexes the `values.len() / d` rows of the row-major table `values`.
     pub fn new(values: Vec<f64>, d: usize) -> NearestRows {
-        let n = if d == 0 { 0 } else { values.len() / d };
+        let n = values.len().checked_div(d).unwrap_or(0);
         let (mut complete, mut incomplete) = (Vec::with_capacity(n), Vec::new());
         for r in 0..n {
             if values[r * d..(r + 1) * d].iter().any(|v| v.is_nan()) {
@@ -280,7 +280,10 @@ mod tests {
                         "n {n} d {d} query {t} k {k}"
                     );
                     for (g, w) in got.iter().zip(&want) {
-                        assert!(g.0 == w.0 || (g.0 - w.0).abs() <= 1e-12 * w.0, "{g:?} {w:?}");
+                        assert!(
+                            g.0 == w.0 || (g.0 - w.0).abs() <= 1e-12 * w.0,
+                            "{g:?} {w:?}"
+                        );
                     }
                 }
             }

@@ -172,17 +172,21 @@ impl Posterior {
         train: &Params,
         max_iters: usize,
     ) -> (Mat<f64>, Mat<f64>) {
-        self.infer_chunked(y_new, y_train, train, PLACE_CHUNK, max_iters)
+        let opts = LbfgsOptions {
+            max_iters,
+            ..LbfgsOptions::default()
+        };
+        self.infer_with(y_new, y_train, train, PLACE_CHUNK, &opts)
     }
 
-    /// [`Self::infer`] with `chunk` rows to an optimisation.
-    pub fn infer_chunked(
+    /// [`Self::infer`] with `chunk` rows to an optimisation, each run with `opts`.
+    pub fn infer_with(
         &self,
         y_new: MatRef<'_, f64>,
         y_train: MatRef<'_, f64>,
         train: &Params,
         chunk: usize,
-        max_iters: usize,
+        opts: &LbfgsOptions,
     ) -> (Mat<f64>, Mat<f64>) {
         let (n, q) = (y_new.nrows(), train.q());
         let index = NearestRows::of_matrix(y_train);
@@ -206,7 +210,7 @@ impl Posterior {
             .par_iter()
             .map(|&(start, len)| {
                 let rows: Vec<usize> = (start..start + len).map(|i| nearest[i]).collect();
-                self.place_chunk(y_new.subrows(start, len), train, &rows, max_iters)
+                self.place_chunk(y_new.subrows(start, len), train, &rows, opts)
             })
             .collect();
         let (mut mean, mut var) = (Mat::zeros(n, q), Mat::zeros(n, q));
@@ -223,7 +227,7 @@ impl Posterior {
         y: MatRef<'_, f64>,
         train: &Params,
         start: &[usize],
-        max_iters: usize,
+        opts: &LbfgsOptions,
     ) -> (Mat<f64>, Mat<f64>) {
         let (n, q) = (y.nrows(), train.q());
         let nq = n * q;
@@ -243,11 +247,7 @@ impl Posterior {
             g.extend((0..nq).map(|t| -ds[(t / q, t % q)] * super::fit::softplus_grad(x[nq + t])));
             Some((-v, g))
         };
-        let opts = LbfgsOptions {
-            max_iters,
-            ..LbfgsOptions::default()
-        };
-        match minimize(x0.clone(), objective, &opts, |_| ControlFlow::Continue(())) {
+        match minimize(x0.clone(), objective, opts, |_| ControlFlow::Continue(())) {
             Some(m) => unpack(&m.x),
             None => unpack(&x0),
         }

@@ -1,4 +1,4 @@
-//! Why training a pipeline failed: one error for every stage of [`crate::pipeline::train`]
+//! Why training a pipeline failed: one error for every stage of [`train`](crate::pipeline::train())
 //! and the per-stream retrain, from a bad configuration to a numerical failure of one stream.
 
 /// Why training failed.
