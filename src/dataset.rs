@@ -19,7 +19,7 @@
 use crate::bn::Network;
 use crate::bn::bif::{parse_bif, to_bif};
 use crate::bn::network::state_lookup;
-use crate::fsutil::write_atomic;
+use crate::fsutil::{write_atomic, write_atomic_with};
 use crate::grid::{self, Header};
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, HashSet};
@@ -424,7 +424,11 @@ impl Dataset {
                 source,
             })
         };
-        write(dir.join(&self.manifest.csv), self.to_csv().as_bytes())?;
+        let csv = dir.join(&self.manifest.csv);
+        write_atomic_with(&csv, |w| self.write_csv(w)).map_err(|source| DatasetError::Write {
+            file: csv.display().to_string(),
+            source,
+        })?;
         if let (Some(files), Some(truth)) = (&self.manifest.truth, &self.truth) {
             write(dir.join(&files.network), to_bif(&truth.network).as_bytes())?;
             write(dir.join(&files.states), truth_csv(truth).as_bytes())?;
@@ -436,6 +440,13 @@ impl Dataset {
 
     /// The CSV text: the object column (if any), then every stream's columns in order.
     pub fn to_csv(&self) -> String {
+        let mut out = Vec::new();
+        self.write_csv(&mut out).expect("writing to memory");
+        String::from_utf8(out).expect("the CSV is UTF-8")
+    }
+
+    /// [`Self::to_csv`] written row by row to `out`.
+    pub fn write_csv(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
         let m = &self.manifest;
         let mut header: Vec<&str> = Vec::new();
         if let Some(c) = &m.object_column {
@@ -444,42 +455,45 @@ impl Dataset {
         for s in &m.streams {
             header.extend(s.columns.iter().map(String::as_str));
         }
-        let mut out = header.join(",");
-        out.push('\n');
+        out.write_all(header.join(",").as_bytes())?;
+        out.write_all(b"\n")?;
+        let mut line = String::new();
         for r in 0..self.rows {
+            line.clear();
             let mut first = true;
-            let mut sep = |out: &mut String| {
+            let mut sep = |line: &mut String| {
                 if !first {
-                    out.push(',');
+                    line.push(',');
                 }
                 first = false;
             };
             if let Some(objects) = &self.row_objects {
-                sep(&mut out);
-                out.push_str(&m.objects[objects[r]].name);
+                sep(&mut line);
+                line.push_str(&m.objects[objects[r]].name);
             }
             for (s, v) in m.streams.iter().zip(&self.values) {
                 match v {
                     StreamValues::Continuous(data) => {
                         let d = s.columns.len();
                         for x in &data[r * d..(r + 1) * d] {
-                            sep(&mut out);
+                            sep(&mut line);
                             if !x.is_nan() {
-                                let _ = write!(out, "{x}");
+                                let _ = write!(line, "{x}");
                             }
                         }
                     }
                     StreamValues::Discrete(data) => {
-                        sep(&mut out);
+                        sep(&mut line);
                         if data[r] != MISSING {
-                            out.push_str(&s.states[data[r] as usize]);
+                            line.push_str(&s.states[data[r] as usize]);
                         }
                     }
                 }
             }
-            out.push('\n');
+            line.push('\n');
+            out.write_all(line.as_bytes())?;
         }
-        out
+        Ok(())
     }
 }
 
