@@ -213,6 +213,23 @@ fn grasp_generate_writes_a_loadable_directory_and_rejects_bad_flags() {
         .map(|c| c.as_u64().unwrap())
         .sum();
     assert_eq!(total, 96);
+    // With --json the progress is JSON lines on stderr: the stage's start, then its end with
+    // every object done.
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&run.stderr)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l:?}: {e}")))
+        .collect();
+    assert!(lines.len() >= 2, "{lines:?}");
+    assert!(
+        lines
+            .iter()
+            .all(|l| l["stage"] == "objects" && l["total"] == 12)
+    );
+    assert_eq!(lines[0]["done"], 0);
+    let last = lines.last().unwrap();
+    assert_eq!(last["done"], 12);
+    assert_eq!(last["eta_s"], 0.0);
+    assert!(last["elapsed_s"].as_f64().unwrap() >= 0.0);
     let d = Dataset::load(&out).unwrap();
     assert_eq!(d.rows, 96);
     assert!(out.join("meshes/mug_1.obj").is_file());
