@@ -4,7 +4,7 @@ the peer of `latentbn bn learn` across networks and seeds.
     python bench/hc_seeds.py NET OUT_DIR [ROWS] [SAMPLE_SEED]
 
 NET is a BIF under tests/fixtures/bif/ (alarm, child, insurance, hailfinder, …). Writes
-OUT_DIR/NET_ROWS.csv (the sample, once) and prints one JSON line with pgmpy's search time, the
+OUT_DIR/NET_ROWS_SAMPLESEED.csv (the sample, once) and prints one JSON line with pgmpy's search time, the
 BIC of its DAG and its edge count. pgmpy's tie order follows Python's hash seed: run it under
 PYTHONHASHSEED=0…4 for its five seeds (`bench/hc_seeds.sh` runs both sides).
 """
@@ -24,7 +24,7 @@ net, out = sys.argv[1], sys.argv[2]
 rows = int(sys.argv[3]) if len(sys.argv) > 3 else 5000
 seed = int(sys.argv[4]) if len(sys.argv) > 4 else 0
 here = os.path.dirname(os.path.abspath(__file__))
-csv = os.path.join(out, f"{net}_{rows}.csv")
+csv = os.path.join(out, f"{net}_{rows}_{seed}.csv")
 if os.path.exists(csv):
     import pandas as pd
 

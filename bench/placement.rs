@@ -1,8 +1,6 @@
-//! How the placement of new rows (q(x*) with the model fixed, `Posterior::infer`) is done,
-//! measured on a run's test rows (issue 29) against the full optimisation (chunks of
-//! `PLACE_CHUNK` rows, each to a tight tolerance): one optimisation of every row from the
-//! nearest training row's q(x) (before), chunks with today's stopping rule, looser rules, and
-//! smaller chunks.
+//! How the placement of new rows (q(x*) with the model fixed, `Posterior::infer`, one row at a
+//! time) is done, measured on a run's test rows (issue 29) against the full optimisation (each
+//! row to a tight tolerance): today's stopping rule and looser ones.
 //! Per continuous stream and variant: time, mean per-row bound, the share of rows whose bound
 //! is within 1e-3 of the full optimisation's (or above it) and whose hard state is the same;
 //! and the nearest-row lookup of the starts, by the vantage-point tree and by a scan of every
@@ -16,7 +14,7 @@
 use faer::Mat;
 use latentbn::dataset::Dataset;
 use latentbn::gplvm::model::PLACE_ITERS;
-use latentbn::gplvm::posterior::PLACE_CHUNK;
+use latentbn::gplvm::place::RowPlacer;
 use latentbn::nearest::{NearestRows, mean_square_gap};
 use latentbn::optim::LbfgsOptions;
 use latentbn::pipeline::PipelineModel;
@@ -37,9 +35,9 @@ fn main() {
         let g = &m.gplvm;
         let y = g.model_space(rows_of(&data, s, test).as_ref());
         let post = g.posterior().expect("posterior");
-        let place = |chunk: usize, opts: &LbfgsOptions| {
+        let place = |opts: &LbfgsOptions| {
             let t = Instant::now();
-            let (mean, var) = post.infer_with(y.as_ref(), g.y.as_ref(), &g.params, chunk, opts);
+            let (mean, var) = post.infer_with(y.as_ref(), g.y.as_ref(), &g.params, opts);
             (mean, var, t.elapsed().as_secs_f64())
         };
         let today = LbfgsOptions {
@@ -47,10 +45,9 @@ fn main() {
             ..LbfgsOptions::default()
         };
         let variants = [
-            // The reference: each chunk optimised to a tight tolerance.
+            // The reference: each row optimised to a tight tolerance.
             (
                 "full",
-                PLACE_CHUNK,
                 LbfgsOptions {
                     max_iters: 2000,
                     grad_tol: 1e-9,
@@ -58,39 +55,25 @@ fn main() {
                     ..LbfgsOptions::default()
                 },
             ),
-            ("joint", usize::MAX, today),
-            ("chunked", PLACE_CHUNK, today),
+            ("today", today),
             (
                 "gradient 1e-3",
-                PLACE_CHUNK,
                 LbfgsOptions {
                     grad_tol: 1e-3,
                     rel_tol: 1e-6,
                     ..today
                 },
             ),
-            (
-                "gradient 1e-2",
-                PLACE_CHUNK,
-                LbfgsOptions {
-                    grad_tol: 1e-2,
-                    rel_tol: 1e-5,
-                    ..today
-                },
-            ),
-            ("chunks of 4", 4, today),
-            ("chunks of 1", 1, today),
         ];
         let placed: Vec<(Mat<f64>, Mat<f64>, f64)> =
-            variants.iter().map(|(_, c, o)| place(*c, o)).collect();
+            variants.iter().map(|(_, o)| place(o)).collect();
+        let placer = RowPlacer::new(&post);
+        let row = |m: &Mat<f64>, i: usize| (0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>();
         let bounds: Vec<Vec<f64>> = placed
             .iter()
             .map(|(mean, var, _)| {
                 (0..test.len())
-                    .map(|i| {
-                        post.new_point_bound(y.subrows(i, 1), mean.subrows(i, 1), var.subrows(i, 1))
-                            .0
-                    })
+                    .map(|i| placer.bound(&row(&y, i), &row(mean, i), &row(var, i)).0)
                     .collect()
             })
             .collect();
@@ -104,7 +87,7 @@ fn main() {
             format!("\"train_rows\": {}", g.y.nrows()),
             format!("\"test_rows\": {}", test.len()),
         ];
-        for (v, (name, _, _)) in variants.iter().enumerate() {
+        for (v, (name, _)) in variants.iter().enumerate() {
             let mean: f64 = bounds[v].iter().sum::<f64>() / n;
             let within = (0..test.len())
                 .filter(|&i| bounds[v][i] >= bounds[0][i] - 1e-3)
@@ -119,7 +102,6 @@ fn main() {
                 placed[v].2
             ));
         }
-        let row = |m: &Mat<f64>, i: usize| (0..m.ncols()).map(|j| m[(i, j)]).collect::<Vec<_>>();
         let t = Instant::now();
         let index = NearestRows::of_matrix(g.y.as_ref());
         let tree: Vec<usize> = (0..test.len())

@@ -7,8 +7,11 @@
 //! if it improves the score by more than `epsilon`. Scores are decomposable, so a move changes
 //! one or two families; family scores are cached, and the ones a step needs that are not cached
 //! yet are computed in parallel. The inverse of every move taken goes on the tabu list, so the
-//! search does not undo its recent steps; like pgmpy (and unlike bnlearn's `tabu`), no move that
-//! lowers the score is ever taken.
+//! search does not undo its recent steps. With `escape = 0` no move that lowers the score is
+//! ever taken (pgmpy's `HillClimbSearch`); with `escape = k`, at a local optimum the climb goes
+//! on with the best move the tabu list allows even if it lowers the score, until k steps in a
+//! row have not found a better DAG than the best so far, and returns the best (bnlearn's `tabu`
+//! with `max.tabu = k`).
 //!
 //! Searches on data sets that differ only in some columns (the states' criterion of
 //! `pipeline::state_count` runs one per candidate discretisation of each stream) share their family
@@ -34,6 +37,10 @@ pub struct SearchOptions {
     pub tabu: usize,
     /// Stop when the best move improves the score by less than this (pgmpy's 1e-4).
     pub epsilon: f64,
+    /// Steps without a better DAG than the best so far that a climb may take past a local
+    /// optimum, each the best move the tabu list allows (bnlearn's `max.tabu`; 0: pgmpy's
+    /// climb, which stops at the first local optimum).
+    pub escape: usize,
     pub max_iters: usize,
     /// Edges (from, to) that may not be added.
     pub blacklist: Vec<(usize, usize)>,
@@ -53,13 +60,15 @@ pub struct SearchOptions {
 }
 
 impl SearchOptions {
-    /// Defaults for `score`: no parent limit, tabu 100, epsilon 1e-4, no restarts, one chain.
+    /// Defaults for `score`: no parent limit, tabu 100, epsilon 1e-4, no escape from local
+    /// optima, no restarts, one chain (pgmpy's search).
     pub fn new(score: Score) -> Self {
         Self {
             score,
             max_parents: None,
             tabu: 100,
             epsilon: 1e-4,
+            escape: 0,
             max_iters: 1_000_000,
             blacklist: Vec::new(),
             whitelist: Vec::new(),
@@ -117,13 +126,16 @@ impl Move {
 struct Priority {
     n: usize,
     pair: Vec<u32>,
+    /// Gains within this relative distance of each other are ties.
+    tie: f64,
 }
 
 impl Priority {
-    fn new(n: usize, rng: &mut StdRng) -> Self {
+    fn new(n: usize, rng: &mut StdRng, tie: f64) -> Self {
         Self {
             n,
             pair: (0..n * n).map(|_| rng.random()).collect(),
+            tie,
         }
     }
 
@@ -493,7 +505,10 @@ fn best_move(
         let delta = gain(m);
         let better = match best {
             None => true,
-            Some((d, bm)) => delta > d || (delta == d && priority.rank(m) > priority.rank(bm)),
+            Some((d, bm)) => {
+                let tol = priority.tie * d.abs().max(1.0);
+                delta > d + tol || (delta >= d - tol && priority.rank(m) > priority.rank(bm))
+            }
         };
         if better && legal() && !is_tabu(m) {
             best = Some((delta, m));
@@ -602,6 +617,9 @@ fn climb(
     let mut tabu: VecDeque<Move> = VecDeque::new();
     let mut tabu_count: HashMap<Move, usize> = HashMap::default();
     let mut steps = 0;
+    // The best DAG of the climb, and the steps taken since it was found.
+    let mut best = (parents.clone(), current.iter().sum::<f64>(), 0);
+    let mut worse = 0;
     while steps < opts.max_iters {
         // Refresh the gains of the families that changed.
         for &x in &dirty {
@@ -634,9 +652,9 @@ fn climb(
             Move::Remove(u, v) => gain_rem[u * n + v],
             Move::Reverse(u, v) => change(gain_rem[u * n + v], -gain_add[v * n + u]),
         };
-        let best = best_move(&parents, c, gain, |m| tabu_count.contains_key(&m), priority);
-        let Some((delta, m)) = best else { break };
-        if delta < opts.epsilon {
+        let next = best_move(&parents, c, gain, |m| tabu_count.contains_key(&m), priority);
+        let Some((delta, m)) = next else { break };
+        if delta < opts.epsilon && (worse >= opts.escape || delta == f64::NEG_INFINITY) {
             break;
         }
         dirty.clear();
@@ -658,9 +676,15 @@ fn climb(
             }
         }
         steps += 1;
+        let total: f64 = current.iter().sum();
+        if total > best.1 {
+            best = (parents.clone(), total, steps);
+            worse = 0;
+        } else {
+            worse += 1;
+        }
     }
-    let total = current.iter().sum();
-    (parents, total, steps)
+    best
 }
 
 /// Hill climbing on `data` (see the module documentation).
@@ -716,7 +740,7 @@ pub fn hill_climb_shared(
             let seed = opts
                 .seed
                 .wrapping_add(k.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            climb_with_restarts(&around, start.clone(), &c, opts, seed)
+            climb_with_restarts(&around, start.clone(), &c, opts, seed, k)
         })
         .collect();
     let scored = around.computed() + results.iter().map(|r| r.0.families_scored).sum::<usize>();
@@ -733,25 +757,37 @@ pub fn hill_climb_shared(
     Ok((best, fresh))
 }
 
-/// One chain: a climb from `start`, then `opts.restarts` climbs from perturbations of the best
-/// DAG so far, ties broken and perturbations drawn from `seed`; with the scores it computed.
+/// One chain (number `chain`): a climb from `start`, then `opts.restarts` climbs from
+/// perturbations of the best DAG so far, ties broken and perturbations drawn from `seed`; with
+/// the scores it computed.
 fn climb_with_restarts(
     around: &Cache<'_>,
     start: Vec<Vec<usize>>,
     c: &Constraints,
     opts: &SearchOptions,
     seed: u64,
+    chain: u64,
 ) -> (SearchResult, FamilyMemo) {
     let n = start.len();
     let mut cache = around.seeded();
     let mut rng = StdRng::seed_from_u64(seed);
-    let priority = Priority::new(n, &mut rng);
+    // Chains after the first treat gains within 1e-9 of each other as ties, broken by their own
+    // priority: score-equivalent moves (every first addition u → v has its twin v → u) differ
+    // only by round-off, which decides them the same way in every chain, and the chains' first
+    // climbs were one climb.
+    let tie = if chain > 0 { 1e-9 } else { 0.0 };
+    let priority = Priority::new(n, &mut rng, tie);
     let (mut best, mut best_score, mut best_steps) = climb(&mut cache, start, c, opts, &priority);
     for _ in 0..opts.restarts {
-        // Perturb: a handful of random legal moves from the best DAG.
+        // Perturb: a handful of random removals and reversals of the best DAG's edges (random
+        // additions anywhere, which the next climb removes again, led back to the same
+        // optimum; additions only where there is no edge to move).
         let mut p = best.clone();
         for _ in 0..(n / 2).max(3) {
-            let moves = legal_moves(&p, c);
+            let mut moves = legal_moves(&p, c);
+            if moves.iter().any(|m| !matches!(m, Move::Add(..))) {
+                moves.retain(|m| !matches!(m, Move::Add(..)));
+            }
             if moves.is_empty() {
                 break;
             }

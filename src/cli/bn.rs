@@ -111,8 +111,11 @@ pub struct SearchArgs {
     #[arg(long, value_name = "L", default_value_t = 100)]
     tabu: usize,
     /// Restarts from the best DAG, perturbed.
-    #[arg(long, value_name = "R", default_value_t = 2)]
+    #[arg(long, value_name = "R", default_value_t = 4)]
     restarts: usize,
+    /// Steps past a local optimum before a climb ends (0: as pgmpy).
+    #[arg(long, value_name = "K", default_value_t = 10)]
+    escape: usize,
     /// Parallel searches, each with own tie-breaks; best kept.
     #[arg(long, value_name = "C", default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=64))]
     chains: u64,
@@ -136,6 +139,7 @@ impl SearchArgs {
         opts.max_parents = self.max_parents;
         opts.tabu = self.tabu;
         opts.restarts = self.restarts;
+        opts.escape = self.escape;
         opts.chains = self.chains as usize;
         opts.seed = self.seed;
         if let Some(p) = &self.blacklist {
@@ -152,7 +156,7 @@ impl SearchArgs {
 pub struct LearnArgs {
     #[command(flatten)]
     search: SearchArgs,
-    /// hc: tabu hill climbing; exact: DP over subsets (≤ 20 variables).
+    /// hc: hill climbing; exact: DP.
     #[arg(long, value_enum, default_value = "hc")]
     method: Method,
     /// CPTs: maximum likelihood or BDeu posterior mean (ess 5).

@@ -12,6 +12,7 @@ pub mod kernel;
 pub mod missing;
 pub mod model;
 pub mod params;
+pub mod place;
 pub mod posterior;
 pub mod prior;
 pub mod psi;

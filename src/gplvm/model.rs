@@ -598,8 +598,13 @@ mod tests {
         let start_mean = rows_of(sub.x_mean.as_ref(), &near);
         let start_var = rows_of(sub.x_var.as_ref(), &near);
         let at = |m: &Mat<f64>, v: &Mat<f64>| {
-            post.new_point_bound(y_rest.as_ref(), m.as_ref(), v.as_ref())
-                .0
+            crate::gplvm::posterior::tests::new_point_bound(
+                &post,
+                y_rest.as_ref(),
+                m.as_ref(),
+                v.as_ref(),
+            )
+            .0
         };
         let (placed_bound, start_bound) = (at(&mean, &var), at(&start_mean, &start_var));
         assert!(placed_bound > start_bound, "{placed_bound} {start_bound}");

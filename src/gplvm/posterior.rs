@@ -7,38 +7,30 @@
 //! A new observation y* is mapped to the latent space as GPy's `infer_newX` does: its q(x*) is
 //! fitted with the model held fixed, maximising the per-point bound
 //! −½D log(2π/β) − ½β[‖y*‖² − 2y*ᵀαᵀψ1*ᵀ + tr(ααᵀψ2*)] − ½βD[ψ0* − tr(Wψ2*)] − KL(q(x*)‖p),
-//! starting from the q(x) of the nearest training observation.
+//! starting from the q(x) of the nearest training observation ([`super::place`]).
 
-use super::bound::{Collapsed, Observations, add_neg_kl_gradient, kl_divergence, mul};
+use super::bound::{Collapsed, Observations, mul};
 use super::kernel::rbf;
-use super::missing::{Missing, zero_filled};
 use super::params::Params;
-use super::psi::{
-    PsiInputs, RowWeights, pack_weights, psi_backward, psi_stats, psi2_rows, unpack_sum,
-};
-use crate::linalg::{CholeskyError, frobenius_dot};
-use crate::nearest::NearestRows;
-use crate::optim::{LbfgsOptions, minimize};
+use crate::linalg::CholeskyError;
 use faer::{Mat, MatRef};
-use rayon::prelude::*;
-use std::ops::ControlFlow;
 
 /// Everything needed to predict from, and embed into, a trained model.
 #[derive(Clone, Debug)]
 pub struct Posterior {
-    z: Mat<f64>,
-    kernel_variance: f64,
-    lengthscales: Vec<f64>,
+    pub(super) z: Mat<f64>,
+    pub(super) kernel_variance: f64,
+    pub(super) lengthscales: Vec<f64>,
     noise_variance: f64,
-    beta: f64,
+    pub(super) beta: f64,
     /// α (M×D).
-    alpha: Mat<f64>,
+    pub(super) alpha: Mat<f64>,
     /// W = K⁻¹ − (K + βψ2)⁻¹ (M×M) per column group of the training data (one when nothing
     /// is missing), with each column's group.
-    w_groups: Vec<Mat<f64>>,
-    col_group: Vec<usize>,
+    pub(super) w_groups: Vec<Mat<f64>>,
+    pub(super) col_group: Vec<usize>,
     /// Σ_d W_d over the columns (M×M).
-    w_sum: Mat<f64>,
+    pub(super) w_sum: Mat<f64>,
 }
 
 /// Predictive mean (n×D) and variance (n, the mean over the outputs: they share it unless
@@ -90,31 +82,44 @@ impl Posterior {
             .collect();
         Prediction { mean, variance }
     }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::gplvm::bound::tests::problem;
+    use crate::gplvm::bound::{add_neg_kl_gradient, kl_divergence};
+    use crate::gplvm::missing::{Missing, zero_filled};
+    use crate::gplvm::psi::{
+        PsiInputs, RowWeights, pack_weights, psi_backward, psi_stats, psi2_rows, unpack_sum,
+    };
+    use crate::linalg::frobenius_dot;
 
     /// The per-point bound summed over the rows of `y` (NaN: a missing cell, whose column
-    /// drops out of its row's bound) at q(x*) = N(mean, diag var), and its gradient with
+    /// drops out of its row's bound) from the ψ statistics, as the fit computes them: the
+    /// reference of [`super::super::place::RowPlacer`]'s row form at q(x*) = N(mean, diag var), and its gradient with
     /// respect to `mean` and `var`.
-    pub fn new_point_bound(
-        &self,
+    pub(crate) fn new_point_bound(
+        post: &Posterior,
         y: MatRef<'_, f64>,
         mean: MatRef<'_, f64>,
         var: MatRef<'_, f64>,
     ) -> (f64, Mat<f64>, Mat<f64>) {
         let missing = Missing::of(y);
         let y = zero_filled(y);
-        let m = self.z.nrows();
+        let m = post.z.nrows();
         let cells = missing.observed_cells() as f64;
-        let beta = self.beta;
+        let beta = post.beta;
         let inp = PsiInputs {
             mean,
             var,
-            z: self.z.as_ref(),
-            kernel_variance: self.kernel_variance,
-            lengthscales: &self.lengthscales,
+            z: post.z.as_ref(),
+            kernel_variance: post.kernel_variance,
+            lengthscales: &post.lengthscales,
         };
         let mut st = psi_stats(&inp);
-        let aat = mul(self.alpha.as_ref(), self.alpha.transpose());
-        let ya = mul(y.as_ref(), self.alpha.transpose());
+        let aat = mul(post.alpha.as_ref(), post.alpha.transpose());
+        let ya = mul(y.as_ref(), post.alpha.transpose());
         let kl = kl_divergence(mean, var);
         let mut value = -0.5 * cells * (2.0 * std::f64::consts::PI / beta).ln()
             - 0.5 * beta * frobenius_dot(y.as_ref(), y.as_ref())
@@ -122,8 +127,8 @@ impl Posterior {
             - 0.5 * beta * frobenius_dot(aat.as_ref(), st.psi2.as_ref())
             - 0.5
                 * beta
-                * (cells * self.kernel_variance
-                    - frobenius_dot(self.w_sum.as_ref(), st.psi2.as_ref()))
+                * (cells * post.kernel_variance
+                    - frobenius_dot(post.w_sum.as_ref(), st.psi2.as_ref()))
             - kl;
         // A row's missing columns give back their ααᵀ and W terms: ½β⟨α_dα_dᵀ − W_d, ψ2_n⟩.
         let mut extra = Vec::with_capacity(missing.rows.len());
@@ -132,8 +137,8 @@ impl Posterior {
             for (t, cols) in missing.row_cols.iter().enumerate() {
                 let mut x = Mat::<f64>::zeros(m, m);
                 for &j in cols {
-                    let a = self.alpha.col(j);
-                    let w = &self.w_groups[self.col_group[j]];
+                    let a = post.alpha.col(j);
+                    let w = &post.w_groups[post.col_group[j]];
                     x += Mat::from_fn(m, m, |i, k| a[i] * a[k] - w[(i, k)]);
                 }
                 let x = x * (0.5 * beta);
@@ -142,7 +147,7 @@ impl Posterior {
             }
         }
         let dpsi1 = &ya * beta;
-        let dpsi2 = &self.w_sum * (0.5 * beta) - &aat * (0.5 * beta);
+        let dpsi2 = &post.w_sum * (0.5 * beta) - &aat * (0.5 * beta);
         let per_row = RowWeights {
             rows: missing.rows.clone(),
             extra,
@@ -160,110 +165,6 @@ impl Posterior {
         (value, dm, ds)
     }
 
-    /// q(x*) for each row of `y_new`, fitted with the model fixed, from the q(x) of the nearest
-    /// row of the training data `y_train` (whose q(x) is `train`; [`NearestRows`], exact),
-    /// [`PLACE_CHUNK`] rows to an optimisation. A start looked up among 4 000 evenly spaced
-    /// rows only gave 0.3–2.9 % of one world's test rows a worse basin and another state
-    /// (BENCHMARKS.md).
-    pub fn infer(
-        &self,
-        y_new: MatRef<'_, f64>,
-        y_train: MatRef<'_, f64>,
-        train: &Params,
-        max_iters: usize,
-    ) -> (Mat<f64>, Mat<f64>) {
-        let opts = LbfgsOptions {
-            max_iters,
-            ..LbfgsOptions::default()
-        };
-        self.infer_with(y_new, y_train, train, PLACE_CHUNK, &opts)
-    }
-
-    /// [`Self::infer`] with `chunk` rows to an optimisation, each run with `opts`.
-    pub fn infer_with(
-        &self,
-        y_new: MatRef<'_, f64>,
-        y_train: MatRef<'_, f64>,
-        train: &Params,
-        chunk: usize,
-        opts: &LbfgsOptions,
-    ) -> (Mat<f64>, Mat<f64>) {
-        let (n, q) = (y_new.nrows(), train.q());
-        let index = NearestRows::of_matrix(y_train);
-        let queries: Vec<f64> = (0..n)
-            .flat_map(|i| (0..y_new.ncols()).map(move |j| y_new[(i, j)]))
-            .collect();
-        let nearest: Vec<usize> = index
-            .nearest_all(&queries, 1)
-            .into_iter()
-            .map(|hits| hits.first().map_or(0, |h| h.1))
-            .collect();
-        // Rows are independent given the model: each chunk of PLACE_CHUNK rows is its own
-        // optimisation, in parallel. One L-BFGS over every row shared its line search and its
-        // stopping test among thousands of rows, and stopped with many of them unconverged
-        // (11 % of one stream's 9 000 test rows changed state with the start alone).
-        let chunk = chunk.clamp(1, n.max(1));
-        let chunks: Vec<(usize, usize)> = (0..n.div_ceil(chunk))
-            .map(|c| (c * chunk, chunk.min(n - c * chunk)))
-            .collect();
-        let parts: Vec<(Mat<f64>, Mat<f64>)> = chunks
-            .par_iter()
-            .map(|&(start, len)| {
-                let rows: Vec<usize> = (start..start + len).map(|i| nearest[i]).collect();
-                self.place_chunk(y_new.subrows(start, len), train, &rows, opts)
-            })
-            .collect();
-        let (mut mean, mut var) = (Mat::zeros(n, q), Mat::zeros(n, q));
-        for (&(start, len), (m, v)) in chunks.iter().zip(parts) {
-            mean.subrows_mut(start, len).copy_from(&m);
-            var.subrows_mut(start, len).copy_from(&v);
-        }
-        (mean, var)
-    }
-
-    /// q(x*) of the rows `y` fitted together, from the q(x) of the training rows `start`.
-    fn place_chunk(
-        &self,
-        y: MatRef<'_, f64>,
-        train: &Params,
-        start: &[usize],
-        opts: &LbfgsOptions,
-    ) -> (Mat<f64>, Mat<f64>) {
-        let (n, q) = (y.nrows(), train.q());
-        let nq = n * q;
-        let mut x0 = Vec::with_capacity(2 * nq);
-        x0.extend((0..nq).map(|t| train.x_mean[(start[t / q], t % q)]));
-        x0.extend((0..nq).map(|t| super::fit::softplus_inv(train.x_var[(start[t / q], t % q)])));
-        let unpack = |x: &[f64]| {
-            let mean = Mat::from_fn(n, q, |i, k| x[i * q + k]);
-            let var = Mat::from_fn(n, q, |i, k| super::fit::softplus(x[nq + i * q + k]));
-            (mean, var)
-        };
-        let objective = |x: &[f64]| {
-            let (mean, var) = unpack(x);
-            let (v, dm, ds) = self.new_point_bound(y, mean.as_ref(), var.as_ref());
-            let mut g = Vec::with_capacity(2 * nq);
-            g.extend((0..nq).map(|t| -dm[(t / q, t % q)]));
-            g.extend((0..nq).map(|t| -ds[(t / q, t % q)] * super::fit::softplus_grad(x[nq + t])));
-            Some((-v, g))
-        };
-        match minimize(x0.clone(), objective, opts, |_| ControlFlow::Continue(())) {
-            Some(m) => unpack(&m.x),
-            None => unpack(&x0),
-        }
-    }
-}
-
-/// Rows placed by one optimisation ([`Posterior::infer`]): few enough that the L-BFGS
-/// iterations serve each of them (one optimisation of 9 000 test rows left some 8 % of one
-/// stream's rows short of their optimum), enough to keep the ψ products in blocks.
-pub const PLACE_CHUNK: usize = 16;
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::gplvm::bound::tests::problem;
-
     /// The new-point bound's gradient against central differences, every coordinate.
     fn check_new_point_gradient(
         post: &Posterior,
@@ -271,8 +172,8 @@ mod tests {
         mean: &Mat<f64>,
         var: &Mat<f64>,
     ) {
-        let (_, dm, ds) = post.new_point_bound(y, mean.as_ref(), var.as_ref());
-        let f = |m: &Mat<f64>, s: &Mat<f64>| post.new_point_bound(y, m.as_ref(), s.as_ref()).0;
+        let (_, dm, ds) = new_point_bound(post, y, mean.as_ref(), var.as_ref());
+        let f = |m: &Mat<f64>, s: &Mat<f64>| new_point_bound(post, y, m.as_ref(), s.as_ref()).0;
         let h = 1e-6;
         for i in 0..mean.nrows() {
             for k in 0..mean.ncols() {
@@ -318,13 +219,13 @@ mod tests {
         let mean = Mat::from_fn(1, 2, |_, k| 0.2 - 0.3 * k as f64);
         let var = Mat::from_fn(1, 2, |_, k| 0.1 + 0.05 * k as f64);
         let y = faer::mat![[0.3, f64::NAN, -0.4]];
-        let (v, dm, ds) = post.new_point_bound(y.as_ref(), mean.as_ref(), var.as_ref());
+        let (v, dm, ds) = new_point_bound(&post, y.as_ref(), mean.as_ref(), var.as_ref());
         let keep = [0, 2];
         let sub_obs = Observations::new(Mat::from_fn(10, 2, |i, j| obs.y()[(i, keep[j])]));
         let sub = Posterior::new(&sub_obs, &p).unwrap();
         let y_sub = faer::mat![[0.3, -0.4]];
         let (v_sub, dm_sub, ds_sub) =
-            sub.new_point_bound(y_sub.as_ref(), mean.as_ref(), var.as_ref());
+            new_point_bound(&sub, y_sub.as_ref(), mean.as_ref(), var.as_ref());
         assert!((v - v_sub).abs() < 1e-10 * v.abs(), "{v} vs {v_sub}");
         for k in 0..2 {
             assert!((dm[(0, k)] - dm_sub[(0, k)]).abs() < 1e-9);
@@ -348,7 +249,7 @@ mod tests {
         // KL = D/2 [tr(GK) − M + log|K + βψ2| − log|K|] + ½ Σ_d α_dᵀKα_d.
         let (obs, p) = problem(12, 3, 2, 5, 4);
         let post = Posterior::new(&obs, &p).unwrap();
-        let (v, _, _) = post.new_point_bound(obs.y(), p.x_mean.as_ref(), p.x_var.as_ref());
+        let (v, _, _) = new_point_bound(&post, obs.y(), p.x_mean.as_ref(), p.x_var.as_ref());
         let col = Collapsed::new(&obs, &p).unwrap();
         let kinv = col.kmm_inverse();
         let gap = col.precision_gap(&kinv, &col.groups[0]);
