@@ -6,10 +6,13 @@
 //! and the nearest-row lookup of the starts, by the vantage-point tree and by a scan of every
 //! training row (time each, and whether they agree on every row).
 //!
-//!     cargo run --release --example placement -- RUNDIR DATADIR
+//!     cargo run --release --example placement -- RUNDIR DATADIR [OTHER_RUNDIR]
 //!
 //! RUNDIR is a `latentbn run` directory (its model.json), DATADIR the dataset it was run on.
-//! Prints one JSON line per stream.
+//! Prints one JSON line per stream. With OTHER_RUNDIR — a run of the same data with the same
+//! fits by another binary (the one before a change of placement) — it also compares the
+//! training rows placed beyond each fit's subset: the share whose bound under RUNDIR's q(x) is
+//! within 1e-3 of OTHER_RUNDIR's or above, and whose state (by RUNDIR's states) is the same.
 
 use faer::Mat;
 use latentbn::dataset::Dataset;
@@ -29,6 +32,9 @@ fn main() {
     let model = PipelineModel::load(&std::path::Path::new(&args[0]).join("model.json"))
         .expect("RUNDIR/model.json");
     let data = Dataset::load(std::path::Path::new(&args[1])).expect("DATADIR");
+    let other = args.get(2).map(|d| {
+        PipelineModel::load(&std::path::Path::new(d).join("model.json")).expect("OTHER_RUNDIR")
+    });
     let test = &data.manifest.split.test;
     for (s, m) in model.models.iter().enumerate() {
         let Some(m) = m else { continue };
@@ -125,6 +131,53 @@ fn main() {
             t.elapsed().as_secs_f64(),
             tree == scan
         ));
+        if let Some(other) = &other {
+            fields.push(compare_training_rows(m, other.models[s].as_ref(), &placer));
+        }
         println!("{{{}}}", fields.join(", "));
     }
+}
+
+/// The training rows' q(x) of `m` against those of `other` (the same stream of another run):
+/// a JSON field.
+fn compare_training_rows(
+    m: &latentbn::pipeline::model::StreamModel,
+    other: Option<&latentbn::pipeline::model::StreamModel>,
+    placer: &RowPlacer<'_>,
+) -> String {
+    let (g, Some(o)) = (&m.gplvm, other.map(|o| &o.gplvm)) else {
+        return "\"training_rows\": \"not in the other run\"".into();
+    };
+    if g.params.z != o.params.z || g.y.nrows() != o.y.nrows() {
+        return "\"training_rows\": \"the other run's fit differs\"".into();
+    }
+    let row = |x: &Mat<f64>, i: usize| (0..x.ncols()).map(|j| x[(i, j)]).collect::<Vec<_>>();
+    let (p, q) = (&g.params, &o.params);
+    let states =
+        |p: &latentbn::gplvm::Params| m.assign_latent(p.x_mean.as_ref(), p.x_var.as_ref()).hard;
+    let (mine, theirs) = (states(p), states(q));
+    let (mut placed, mut within, mut same) = (0usize, 0usize, 0usize);
+    for i in 0..g.y.nrows() {
+        let (a, b) = (
+            (row(&p.x_mean, i), row(&p.x_var, i)),
+            (row(&q.x_mean, i), row(&q.x_var, i)),
+        );
+        if a == b {
+            continue; // a fitted row: the same q(x) in both runs
+        }
+        placed += 1;
+        let y = row(&g.y, i);
+        let (va, vb) = (
+            placer.bound(&y, &a.0, &a.1).0,
+            placer.bound(&y, &b.0, &b.1).0,
+        );
+        within += usize::from(va >= vb - 1e-3);
+        same += usize::from(mine[i] == theirs[i]);
+    }
+    let share = |k: usize| k as f64 / placed.max(1) as f64;
+    format!(
+        "\"training_rows\": {{\"placed\": {placed}, \"within_1e3_or_above\": {:.5}, \"same_state\": {:.5}}}",
+        share(within),
+        share(same)
+    )
 }
