@@ -4,6 +4,7 @@
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
+use std::io::Write;
 use std::path::Path;
 
 /// A value stored as a sealed file.
@@ -14,8 +15,10 @@ pub trait Sealed: Serialize + DeserializeOwned + Clone {
     const VERSION: u32;
     /// What the file holds, for messages ("GP-LVM model").
     const WHAT: &'static str;
-    /// The `checksum` field.
+    /// The `checksum` field, the last field of the layout (a sealed file ends with it).
     fn checksum_mut(&mut self) -> &mut String;
+    /// The `checksum` field's value.
+    fn checksum(&self) -> &str;
     /// Checks the loaded value's internal consistency.
     fn check(&self) -> Result<(), String>;
 }
@@ -77,18 +80,74 @@ fn content_checksum<T: Sealed>(value: &T) -> Result<String, serde_json::Error> {
 /// where re-serialising the value read would add the new fields and differ.
 fn text_checksum(text: &str, stored: &str) -> Option<String> {
     let field = format!("\"checksum\":\"{stored}\"");
-    (!stored.is_empty() && text.matches(&field).count() == 1).then(|| {
-        let blank = text.replacen(&field, "\"checksum\":\"\"", 1);
-        format!("crc32:{:08x}", crc32fast::hash(blank.as_bytes()))
+    if stored.is_empty() || text.matches(&field).count() != 1 {
+        return None;
+    }
+    let at = text.find(&field)?;
+    let mut crc = crc32fast::Hasher::new();
+    crc.update(&text.as_bytes()[..at]);
+    crc.update(BLANK.as_bytes());
+    crc.update(&text.as_bytes()[at + field.len()..]);
+    Some(format!("crc32:{:08x}", crc.finalize()))
+}
+
+/// How a serialisation with an empty checksum ends: the checksum is the layout's last field.
+const BLANK_END: &str = "\"checksum\":\"\"}";
+const BLANK: &str = "\"checksum\":\"\"";
+
+/// Writes `value` sealed with its checksum, atomically, streamed to the file: the value is
+/// serialised once, with its empty checksum, through a CRC-32 (the serialisation's last bytes
+/// held back), and the held-back empty checksum is written as the CRC. A million-row model is
+/// never held as text, nor copied (a loaded value still carrying its file's checksum is copied
+/// once, blank).
+pub fn save<T: Sealed>(value: &T, path: &Path) -> std::io::Result<()> {
+    if !value.checksum().is_empty() {
+        let mut blank = value.clone();
+        blank.checksum_mut().clear();
+        return save(&blank, path);
+    }
+    crate::fsutil::write_atomic_with(path, |w| {
+        let mut sink = HoldBack {
+            inner: w,
+            crc: crc32fast::Hasher::new(),
+            tail: Vec::with_capacity(2 * BLANK_END.len()),
+        };
+        serde_json::to_writer(&mut sink, value).map_err(std::io::Error::other)?;
+        if sink.tail != BLANK_END.as_bytes() {
+            return Err(std::io::Error::other(format!(
+                "a {} does not end with its checksum field",
+                T::WHAT
+            )));
+        }
+        let crc = sink.crc.finalize();
+        write!(sink.inner, "\"checksum\":\"crc32:{crc:08x}\"}}")
     })
 }
 
-/// Writes `value` sealed with its checksum, atomically.
-pub fn save<T: Sealed>(value: &T, path: &Path) -> std::io::Result<()> {
-    let mut sealed = value.clone();
-    *sealed.checksum_mut() = content_checksum(&sealed).map_err(std::io::Error::other)?;
-    let text = serde_json::to_vec(&sealed).map_err(std::io::Error::other)?;
-    crate::fsutil::write_atomic(path, &text)
+/// A writer that hashes everything and passes all but the last [`BLANK_END`]'s length of
+/// bytes on.
+struct HoldBack<'w> {
+    inner: &'w mut dyn Write,
+    crc: crc32fast::Hasher,
+    tail: Vec<u8>,
+}
+
+impl Write for HoldBack<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.crc.update(buf);
+        self.tail.extend_from_slice(buf);
+        let keep = BLANK_END.len();
+        if self.tail.len() > keep {
+            let pass = self.tail.len() - keep;
+            self.inner.write_all(&self.tail[..pass])?;
+            self.tail.drain(..pass);
+        }
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
 }
 
 /// Reads and checks a sealed file.
@@ -186,6 +245,9 @@ mod tests {
                 fn checksum_mut(&mut self) -> &mut String {
                     &mut self.checksum
                 }
+                fn checksum(&self) -> &str {
+                    &self.checksum
+                }
                 fn check(&self) -> Result<(), String> {
                     Ok(())
                 }
@@ -199,6 +261,29 @@ mod tests {
         let mut v = value.clone();
         *v.checksum_mut() = content_checksum(&v).unwrap();
         serde_json::to_string(&v).unwrap()
+    }
+
+    /// The streamed file is the checksum of the blank serialisation written into it: the bytes
+    /// of serialising the value with its checksum set, and it loads back; a loaded value (its
+    /// checksum set) saves to the same bytes.
+    #[test]
+    fn save_streams_the_sealed_serialisation() {
+        let now = Now {
+            format: "latentbn-test".into(),
+            version: 1,
+            x: 0.25,
+            added: "a \"quoted\" word".into(),
+            checksum: String::new(),
+        };
+        let path = std::env::temp_dir().join(format!("sealed-{}.json", std::process::id()));
+        save(&now, &path).unwrap();
+        let written = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(written, sealed_text(&now));
+        let back: Now = load(&path).unwrap();
+        assert!(back.checksum.starts_with("crc32:"));
+        save(&back, &path).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), written);
+        std::fs::remove_file(&path).unwrap();
     }
 
     #[test]

@@ -356,6 +356,9 @@ impl crate::sealed::Sealed for GplvmModel {
     fn checksum_mut(&mut self) -> &mut String {
         &mut self.checksum
     }
+    fn checksum(&self) -> &str {
+        &self.checksum
+    }
 
     fn check(&self) -> Result<(), String> {
         self.params.validate()?;

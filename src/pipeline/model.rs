@@ -560,6 +560,9 @@ impl crate::sealed::Sealed for PipelineModel {
     fn checksum_mut(&mut self) -> &mut String {
         &mut self.checksum
     }
+    fn checksum(&self) -> &str {
+        &self.checksum
+    }
 
     /// Consistency of the parts (the runtime is rebuilt by [`PipelineModel::load`]).
     fn check(&self) -> Result<(), String> {
