@@ -63,6 +63,20 @@ fn main() {
             ),
             ("today", today),
             (
+                "50 iterations",
+                LbfgsOptions {
+                    max_iters: 50,
+                    ..today
+                },
+            ),
+            (
+                "30 iterations",
+                LbfgsOptions {
+                    max_iters: 30,
+                    ..today
+                },
+            ),
+            (
                 "gradient 1e-3",
                 LbfgsOptions {
                     grad_tol: 1e-3,

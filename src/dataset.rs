@@ -289,109 +289,113 @@ impl Dataset {
         validate_manifest(&manifest, &file)?;
         let csv_path = dir.join(&manifest.csv);
         let csv_file = csv_path.display().to_string();
-        let text = grid::read_text(&csv_path)?;
-        let grid = grid::parse_grid(&text, &csv_file, Header::Required)?;
-        let column = |name: &str, stream: &str| {
-            grid.header
-                .iter()
-                .position(|h| h == name)
-                .ok_or_else(|| DatasetError::Invalid {
-                    file: csv_file.clone(),
-                    message: format!(
-                        "column '{name}' of stream '{stream}' is missing from the header"
-                    ),
-                })
+        // The CSV is read row by row into each stream's columnar values: neither its text nor
+        // its cells are held whole (a million rows of ten streams are 1.1 GB of text).
+        // Each stream's columns and the object column, once the header is read.
+        let layout: std::cell::OnceCell<(Vec<Vec<usize>>, Option<usize>)> = Default::default();
+        let mut values: Vec<StreamValues> = manifest
+            .streams
+            .iter()
+            .map(|s| match s.kind {
+                StreamKind::Continuous => StreamValues::Continuous(Vec::new()),
+                StreamKind::Discrete => StreamValues::Discrete(Vec::new()),
+            })
+            .collect();
+        let lookups: Vec<_> = manifest
+            .streams
+            .iter()
+            .map(|s| state_lookup(&s.states))
+            .collect();
+        let by_name: HashMap<&str, usize> = manifest
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(k, o)| (o.name.as_str(), k))
+            .collect();
+        let mut objects = Vec::new();
+        let mut rows = 0;
+        let start = |header: &[String]| -> Result<(), DatasetError> {
+            let column = |name: &str, what: &str| {
+                header
+                    .iter()
+                    .position(|h| h == name)
+                    .ok_or_else(|| DatasetError::Invalid {
+                        file: csv_file.clone(),
+                        message: format!("{what} is missing from the header"),
+                    })
+            };
+            let mut columns = Vec::with_capacity(manifest.streams.len());
+            for s in &manifest.streams {
+                let idx = s
+                    .columns
+                    .iter()
+                    .map(|c| column(c, &format!("column '{c}' of stream '{}'", s.name)))
+                    .collect::<Result<Vec<_>, _>>()?;
+                columns.push(idx);
+            }
+            let object_at = match &manifest.object_column {
+                Some(name) => Some(column(name, &format!("object column '{name}'"))?),
+                None => None,
+            };
+            let _ = layout.set((columns, object_at));
+            Ok(())
         };
-        let rows = grid.rows.len();
-        let mut values = Vec::with_capacity(manifest.streams.len());
-        for s in &manifest.streams {
-            let idx: Vec<usize> = s
-                .columns
-                .iter()
-                .map(|c| column(c, &s.name))
-                .collect::<Result<_, _>>()?;
-            values.push(match s.kind {
-                StreamKind::Continuous => {
-                    let mut data = Vec::with_capacity(rows * idx.len());
-                    for (line, cells) in &grid.rows {
-                        for (&i, name) in idx.iter().zip(&s.columns) {
-                            let cell = &cells[i];
+        let row = |line: usize, cells: &[&str]| -> Result<(), DatasetError> {
+            let bad = |message: String| DatasetError::Row {
+                file: csv_file.clone(),
+                line,
+                message,
+            };
+            let (columns, object_at) = layout.get().expect("the header comes first");
+            for (k, s) in manifest.streams.iter().enumerate() {
+                match &mut values[k] {
+                    StreamValues::Continuous(data) => {
+                        for (&i, name) in columns[k].iter().zip(&s.columns) {
+                            let cell = cells[i];
                             match cell.parse::<f64>() {
                                 Ok(v) if v.is_finite() => data.push(v),
-                                _ if MISSING_MARKS.contains(cell) => data.push(f64::NAN),
+                                _ if MISSING_MARKS.contains(&cell) => data.push(f64::NAN),
                                 _ => {
-                                    return Err(DatasetError::Row {
-                                        file: csv_file.clone(),
-                                        line: *line,
-                                        message: format!(
-                                            "column '{name}': '{cell}' is not a finite number"
-                                        ),
-                                    });
+                                    return Err(bad(format!(
+                                        "column '{name}': '{cell}' is not a finite number"
+                                    )));
                                 }
                             }
                         }
                     }
-                    StreamValues::Continuous(data)
-                }
-                StreamKind::Discrete => {
-                    let states = state_lookup(&s.states);
-                    let mut data = Vec::with_capacity(rows);
-                    for (line, cells) in &grid.rows {
-                        let cell = &cells[idx[0]];
-                        if !states.contains_key(*cell) && MISSING_MARKS.contains(cell) {
-                            data.push(MISSING);
-                            continue;
-                        }
-                        let Some(&k) = states.get(*cell) else {
-                            return Err(DatasetError::Row {
-                                file: csv_file.clone(),
-                                line: *line,
-                                message: format!(
+                    StreamValues::Discrete(data) => {
+                        let cell = cells[columns[k][0]];
+                        match lookups[k].get(cell) {
+                            Some(&v) => data.push(v),
+                            None if MISSING_MARKS.contains(&cell) => data.push(MISSING),
+                            None => {
+                                return Err(bad(format!(
                                     "column '{}': '{cell}' is not a state of stream '{}' ({})",
                                     s.columns[0],
                                     s.name,
                                     s.states.join(", ")
-                                ),
-                            });
-                        };
-                        data.push(k);
+                                )));
+                            }
+                        }
                     }
-                    StreamValues::Discrete(data)
                 }
-            });
-        }
-        let row_objects = match &manifest.object_column {
-            None => None,
-            Some(name) => {
-                let i = grid.header.iter().position(|h| h == name).ok_or_else(|| {
-                    DatasetError::Invalid {
-                        file: csv_file.clone(),
-                        message: format!("object column '{name}' is missing from the header"),
-                    }
-                })?;
-                let by_name: HashMap<&str, usize> = manifest
-                    .objects
-                    .iter()
-                    .enumerate()
-                    .map(|(k, o)| (o.name.as_str(), k))
-                    .collect();
-                let mut objects = Vec::with_capacity(rows);
-                for (line, cells) in &grid.rows {
-                    let Some(&k) = by_name.get(cells[i]) else {
-                        return Err(DatasetError::Row {
-                            file: csv_file.clone(),
-                            line: *line,
-                            message: format!(
-                                "object '{}' is not in the manifest's objects",
-                                cells[i]
-                            ),
-                        });
-                    };
-                    objects.push(k);
-                }
-                Some(objects)
             }
+            if let Some(i) = *object_at {
+                let Some(&k) = by_name.get(cells[i]) else {
+                    return Err(bad(format!(
+                        "object '{}' is not in the manifest's objects",
+                        cells[i]
+                    )));
+                };
+                objects.push(k);
+            }
+            rows += 1;
+            Ok(())
         };
+        grid::read_rows(&csv_path, Header::Required, start, row)?;
+        let row_objects = layout
+            .get()
+            .and_then(|(_, object_at)| object_at.map(|_| objects));
         if let Some(&bad) = manifest.split.test.iter().find(|&&r| r >= rows) {
             return Err(DatasetError::Invalid {
                 file,
