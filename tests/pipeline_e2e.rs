@@ -2,7 +2,7 @@
 //! saved and loaded answers to the last bit; `latentbn run` and `latentbn infer` as a user
 //! calls them, and their one-line errors.
 
-use crate::common::{bin, refused, scratch, small_config, small_run, small_world};
+use crate::common::{bin, ok_json, refused, scratch, small_config, small_run, small_world};
 use latentbn::bn::evidence::Evidence;
 use latentbn::pipeline::report::report_json;
 use latentbn::pipeline::{PipelineModel, evaluate};
@@ -325,6 +325,60 @@ fn run_and_infer_from_the_command_line() {
     }
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("## Table I") && md.contains("## Fig. 1"));
+
+    // The training rows placed anew with the run's fitted models (as a shard of rows would
+    // be) get the states the fits gave them, but for a few near a boundary.
+    let shard = dir.join("shard.csv");
+    let v = ok_json(
+        &bin()
+            .args(["states", "--json", "--rows", "train", "--model"])
+            .arg(&out)
+            .arg("--data")
+            .arg(dir.join("data"))
+            .arg("--out")
+            .arg(&shard)
+            .output()
+            .unwrap(),
+    );
+    let ours = std::fs::read_to_string(&shard).unwrap();
+    let run = std::fs::read_to_string(out.join("states.csv")).unwrap();
+    assert_eq!(ours.lines().next(), run.lines().next());
+    assert_eq!(
+        v["rows"].as_u64().unwrap() as usize + 1,
+        run.lines().count()
+    );
+    let cells = |t: &str| -> Vec<String> {
+        t.lines()
+            .skip(1)
+            .flat_map(|l| l.split(',').map(String::from).collect::<Vec<_>>())
+            .collect()
+    };
+    let (a, b) = (cells(&ours), cells(&run));
+    let same = a.iter().zip(&b).filter(|(x, y)| x == y).count();
+    assert!(
+        same as f64 >= 0.95 * b.len() as f64,
+        "{same} of {} cells agree",
+        b.len()
+    );
+    // Another data set's streams are refused, naming the difference.
+    let other = dir.join("other");
+    let g = bin()
+        .args(["streams", "generate", "--rows", "60", "--out"])
+        .arg(&other)
+        .output()
+        .unwrap();
+    assert!(g.status.success());
+    let r = bin()
+        .args(["states", "--model"])
+        .arg(&out)
+        .arg("--data")
+        .arg(&other)
+        .arg("--out")
+        .arg(dir.join("no.csv"))
+        .output()
+        .unwrap();
+    refused(&r, "where the model has");
+    assert!(!dir.join("no.csv").exists());
 
     let r = bin()
         .args(["infer", "--json", "--model"])

@@ -220,20 +220,32 @@ impl DiscreteData {
         self.vars.iter().position(|v| v.name == name)
     }
 
-    /// The hard states as CSV text (a header of variable names, one row of state names per
-    /// sample), readable by [`Self::read_csv`] and `latentbn bn …`.
+    /// The data as CSV text (a header of variable names, one row per sample), readable by
+    /// [`Self::read_csv`] and `latentbn bn …`: a state name where a row's state is known, and
+    /// the soft cell `~s1=w1|s2=w2…` where it is not one state — an unobserved cell, whose
+    /// weights are uniform, reads back as no evidence rather than as a state.
     pub fn to_csv(&self) -> String {
+        use std::fmt::Write as _;
         let names: Vec<&str> = self.vars.iter().map(|v| v.name.as_str()).collect();
         let mut out = names.join(",");
         out.push('\n');
         for r in 0..self.n_rows() {
-            let row: Vec<&str> = self
-                .vars
-                .iter()
-                .zip(&self.columns)
-                .map(|(v, c)| v.states[c[r] as usize].as_str())
-                .collect();
-            out.push_str(&row.join(","));
+            for (j, (v, c)) in self.vars.iter().zip(&self.columns).enumerate() {
+                if j > 0 {
+                    out.push(',');
+                }
+                let k = v.card();
+                match self.soft[j].as_ref().map(|w| &w[r * k..(r + 1) * k]) {
+                    Some(w) if w.iter().filter(|&&x| x > 0.0).count() > 1 => {
+                        out.push('~');
+                        for (i, (name, x)) in v.states.iter().zip(w).enumerate() {
+                            let sep = if i > 0 { "|" } else { "" };
+                            let _ = write!(out, "{sep}{name}={x}");
+                        }
+                    }
+                    _ => out.push_str(&v.states[c[r] as usize]),
+                }
+            }
             out.push('\n');
         }
         out
@@ -657,6 +669,23 @@ mod tests {
         assert_eq!(d.family_counts(1, &[0]), vec![1.5, 0.5, 0.25, 0.75]);
         assert_eq!(d.family_counts(0, &[1]), vec![1.5, 0.25, 0.5, 0.75]);
         assert_eq!(d.family_counts(1, &[]), vec![1.75, 1.25]);
+        // Written back: one-state rows as their state, the others as soft cells, and read
+        // again to the same data; an unobserved cell is written as uniform weights.
+        let again = DiscreteData::parse_csv(&d.to_csv(), "again.csv").unwrap();
+        assert_eq!(
+            (again.columns.clone(), again.soft.clone()),
+            (d.columns.clone(), d.soft.clone())
+        );
+        let mut hidden = d.clone();
+        hidden.mark_unobserved(0, &[true, false, true]);
+        assert!(
+            hidden
+                .to_csv()
+                .lines()
+                .nth(2)
+                .unwrap()
+                .starts_with("~0=0.5|1=0.5,")
+        );
         // '=' in a plain state name is a state name.
         let d = DiscreteData::parse_csv("c\n<7.5\n>=7.5\n", "c.csv").unwrap();
         assert_eq!(d.vars[0].states, vec!["<7.5", ">=7.5"]);

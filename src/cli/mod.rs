@@ -7,6 +7,7 @@ mod gplvm;
 mod grasp;
 mod render;
 mod run;
+mod states;
 mod streams;
 
 use clap::{Parser, Subcommand};
@@ -40,6 +41,8 @@ enum Command {
     Infer(run::InferArgs),
     /// One figure of a trained run as PNG (headless).
     Render(render::RenderArgs),
+    /// A dataset's rows through a trained run: each stream's states (a shard of a larger run).
+    States(states::StatesArgs),
     /// The synthetic grasp world: the built-in stream data.
     Grasp {
         #[command(subcommand)]
@@ -71,6 +74,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run(a) => run::run(a),
         Command::Render(a) => render::run(a),
         Command::Infer(a) => run::infer(a),
+        Command::States(a) => states::run(a),
     }
 }
 

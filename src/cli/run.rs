@@ -264,7 +264,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn model_path(p: &Path) -> PathBuf {
+pub(super) fn model_path(p: &Path) -> PathBuf {
     if p.is_dir() {
         p.join("model.json")
     } else {

@@ -3,10 +3,11 @@
 //! stream's missing cells unobserved.
 
 use super::config::EvidenceMode;
-use super::model::StreamModel;
+use super::model::{PipelineModel, QueryError, StreamModel};
 use super::state_count::merged_state_names;
 use crate::bn::{DiscreteData, Variable};
 use crate::dataset::{Dataset, StreamValues};
+use crate::gplvm::Assignment;
 use faer::Mat;
 
 /// The state names of a continuous stream with one state per inducing point (M of them).
@@ -31,13 +32,46 @@ pub fn discretise(
     models: &[Option<StreamModel>],
     mode: EvidenceMode,
 ) -> DiscreteData {
+    let assignments = models
+        .iter()
+        .map(|m| m.as_ref().map(StreamModel::assign_training))
+        .collect();
+    of_assignments(data, rows, models, assignments, mode)
+}
+
+/// [`discretise`] of rows the model never saw — a shard of a larger data set, new rows: each
+/// continuous stream's rows placed with its GP-LVM fixed ([`PipelineModel::assign`]). The
+/// states of shards placed apart, their rows concatenated, are the data a network of them
+/// all learns from (docs/scale.md, *Past one machine*).
+pub fn place_rows(
+    model: &PipelineModel,
+    data: &Dataset,
+    rows: &[usize],
+    mode: EvidenceMode,
+) -> Result<DiscreteData, QueryError> {
+    let assignments = (0..data.values.len())
+        .map(|s| match &model.models[s] {
+            Some(_) => model.assign(s, rows_of(data, s, rows).as_ref()).map(Some),
+            None => Ok(None),
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(of_assignments(data, rows, &model.models, assignments, mode))
+}
+
+/// The discrete data of `rows`, with each continuous stream's states on them given.
+fn of_assignments(
+    data: &Dataset,
+    rows: &[usize],
+    models: &[Option<StreamModel>],
+    assignments: Vec<Option<Assignment>>,
+    mode: EvidenceMode,
+) -> DiscreteData {
     let mut vars = Vec::new();
     let mut columns = Vec::new();
     let mut soft = Vec::new();
     for (s, spec) in data.manifest.streams.iter().enumerate() {
-        match (&models[s], &data.values[s]) {
-            (Some(m), _) => {
-                let a = m.assign_training();
+        match (&models[s], &data.values[s], &assignments[s]) {
+            (Some(m), _, Some(a)) => {
                 vars.push(Variable {
                     name: spec.name.clone(),
                     states: if m.states.is_some() {
@@ -52,7 +86,7 @@ pub fn discretise(
                     (0..n * k).map(|t| a.soft[(t / k, t % k)]).collect()
                 }));
             }
-            (None, StreamValues::Discrete(v)) => {
+            (None, StreamValues::Discrete(v), _) => {
                 vars.push(Variable {
                     name: spec.name.clone(),
                     states: spec.states.clone(),
@@ -60,9 +94,7 @@ pub fn discretise(
                 columns.push(rows.iter().map(|&r| v[r]).collect());
                 soft.push(None);
             }
-            (None, StreamValues::Continuous(_)) => {
-                unreachable!("every continuous stream has a model")
-            }
+            _ => unreachable!("every continuous stream has a model and its states"),
         }
     }
     let mut out = DiscreteData {

@@ -404,6 +404,38 @@ impl PipelineModel {
             })
     }
 
+    /// Whether `data` holds this model's streams — the same names in the same order, of the
+    /// same kinds, with the same columns and states — as rows to place must; the first
+    /// difference, in words.
+    pub fn check_data(&self, data: &crate::dataset::Dataset) -> Result<(), String> {
+        let (ours, theirs) = (&self.streams, &data.manifest.streams);
+        if ours.len() != theirs.len() {
+            return Err(format!(
+                "{} streams, where the model has {}",
+                theirs.len(),
+                ours.len()
+            ));
+        }
+        for (m, d) in ours.iter().zip(theirs) {
+            let what = if m.name != d.name {
+                "name"
+            } else if m.kind != d.kind {
+                "kind"
+            } else if m.columns != d.columns {
+                "columns"
+            } else if m.states != d.states {
+                "states"
+            } else {
+                continue;
+            };
+            return Err(format!(
+                "stream '{}' is not the model's stream '{}' (its {what} differ)",
+                d.name, m.name
+            ));
+        }
+        Ok(())
+    }
+
     /// The stream the model's question predicts (`[evaluate] target`, resolved at training),
     /// when it has one.
     pub fn target(&self) -> Option<usize> {
