@@ -80,10 +80,12 @@ fn content_checksum<T: Sealed>(value: &T) -> Result<String, serde_json::Error> {
 /// where re-serialising the value read would add the new fields and differ.
 fn text_checksum(text: &str, stored: &str) -> Option<String> {
     let field = format!("\"checksum\":\"{stored}\"");
-    if stored.is_empty() || text.matches(&field).count() != 1 {
-        return None;
-    }
-    let at = text.find(&field)?;
+    // The field must occur once: its first occurrence is its last (`rfind` reaches the
+    // layout's last field at once from the end, where counting every match read the whole
+    // text a second time).
+    let at = text
+        .find(&field)
+        .filter(|&at| !stored.is_empty() && text.rfind(&field) == Some(at))?;
     let mut crc = crc32fast::Hasher::new();
     crc.update(&text.as_bytes()[..at]);
     crc.update(BLANK.as_bytes());

@@ -23,6 +23,7 @@ use crate::nearest::NearestRows;
 use crate::optim::{LbfgsOptions, minimize};
 use faer::{Mat, MatRef};
 use rayon::prelude::*;
+use std::borrow::Cow;
 use std::ops::ControlFlow;
 
 /// Rows to a parallel work item.
@@ -41,6 +42,8 @@ pub struct RowPlacer<'a> {
     centres: Vec<f64>,
     /// σ_f⁴ exp(−Σ_q (z_mq − z_m'q)²/(4ℓ_q²)), twice off the diagonal (ψ2 is symmetric).
     shape: Vec<f64>,
+    /// A = ½β(Σ_d W_d − ααᵀ) of a complete row (M×M).
+    a: Mat<f64>,
     /// Pair weights of a complete row: `shape` ∘ A.
     complete: Vec<f64>,
 }
@@ -50,8 +53,8 @@ struct RowBound<'p> {
     placer: &'p RowPlacer<'p>,
     /// b = βαy* (M).
     b: Vec<f64>,
-    /// The row's pair weights.
-    weights: Vec<f64>,
+    /// The row's pair weights (the placer's own for a complete row).
+    weights: Cow<'p, [f64]>,
     constant: f64,
 }
 
@@ -75,6 +78,8 @@ impl<'a> RowPlacer<'a> {
                 shape.push(if i == j { 1.0 } else { 2.0 } * s4 * (-e).exp());
             }
         }
+        let a = &post.w_sum * (0.5 * post.beta)
+            - post.alpha.as_ref() * post.alpha.transpose() * (0.5 * post.beta);
         let mut placer = Self {
             post,
             q,
@@ -82,11 +87,10 @@ impl<'a> RowPlacer<'a> {
             pairs,
             centres,
             shape,
+            a,
             complete: Vec::new(),
         };
-        let a = &post.w_sum * (0.5 * post.beta)
-            - post.alpha.as_ref() * post.alpha.transpose() * (0.5 * post.beta);
-        placer.complete = placer.weighted(a.as_ref());
+        placer.complete = placer.weighted(placer.a.as_ref());
         placer
     }
 
@@ -117,15 +121,14 @@ impl<'a> RowPlacer<'a> {
             .collect();
         // A missing column gives back its ααᵀ and W terms: ½β(α_dα_dᵀ − W_d).
         let weights = if missing.is_empty() {
-            self.complete.clone()
+            Cow::Borrowed(&self.complete[..])
         } else {
-            let mut a = &post.w_sum * (0.5 * beta)
-                - post.alpha.as_ref() * post.alpha.transpose() * (0.5 * beta);
+            let mut a = self.a.clone();
             for &d in &missing {
                 let (al, w) = (post.alpha.col(d), &post.w_groups[post.col_group[d]]);
                 a += Mat::from_fn(m, m, |i, k| 0.5 * beta * (al[i] * al[k] - w[(i, k)]));
             }
-            self.weighted(a.as_ref())
+            Cow::Owned(self.weighted(a.as_ref()))
         };
         let constant = -0.5 * cells * (2.0 * std::f64::consts::PI / beta).ln()
             - 0.5 * beta * yy
@@ -202,7 +205,7 @@ impl RowBound<'_> {
         let c2 = (0..q).map(|k| (p.l2[k] * w2[k]).sqrt()).product::<f64>();
         let mut sum2 = 0.0;
         let (mut g2m, mut g2s) = (vec![0.0; q], vec![0.0; q]);
-        for (c, &w) in p.centres.chunks_exact(q).zip(&self.weights) {
+        for (c, &w) in p.centres.chunks_exact(q).zip(self.weights.iter()) {
             let e: f64 = (0..q).map(|k| (mean[k] - c[k]).powi(2) * w2[k]).sum();
             let t = w * (-e).exp();
             sum2 += t;

@@ -96,9 +96,9 @@ pub(crate) mod tests {
     use crate::linalg::frobenius_dot;
 
     /// The per-point bound summed over the rows of `y` (NaN: a missing cell, whose column
-    /// drops out of its row's bound) from the ψ statistics, as the fit computes them: the
-    /// reference of [`super::super::place::RowPlacer`]'s row form at q(x*) = N(mean, diag var), and its gradient with
-    /// respect to `mean` and `var`.
+    /// drops out of its row's bound) at q(x*) = N(mean, diag var), and its gradient with
+    /// respect to `mean` and `var`, from the ψ statistics as the fit computes them: the
+    /// reference for [`crate::gplvm::place::RowPlacer`]'s row form.
     pub(crate) fn new_point_bound(
         post: &Posterior,
         y: MatRef<'_, f64>,
