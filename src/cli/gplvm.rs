@@ -41,7 +41,7 @@ pub struct FitArgs {
     /// Strength β_U of the inducing-point separation prior (paper eq. 6).
     #[arg(long, value_name = "B", default_value_t = SeparationPrior::default().beta)]
     prior_beta: f64,
-    /// Width θ_U of the prior's RBF, in latent units.
+    /// Width θ_U of the prior's RBF, in lengthscales of the GP's kernel.
     #[arg(long, value_name = "W", default_value_t = SeparationPrior::default().width)]
     prior_width: f64,
     /// Fit without the separation prior (the standard Bayesian GP-LVM).

@@ -1,4 +1,4 @@
-//! Fitting: maximise L + log p(U) (the bound plus the separation prior of eq. 6) with L-BFGS over
+//! Fitting: maximise L + log p(U) (the bound plus the separation prior of eq. 6, [`super::prior`]) with L-BFGS over
 //! all parameters, the positive ones (S, σ_f², ℓ, σ²) through softplus as GPy's `Logexp`.
 
 use super::bound::{Observations, bound_and_gradient};
@@ -130,9 +130,12 @@ pub fn objective(
     let (b, mut g) = bound_and_gradient(obs, p)?;
     let log_prior = match prior {
         Some(pr) => {
-            let (lp, gz) = pr.value_and_gradient(p.z.as_ref());
-            g.z += &gz;
-            lp
+            let lp = pr.value_and_gradient(p.z.as_ref(), &p.lengthscales);
+            g.z += &lp.z;
+            for (g, d) in g.lengthscales.iter_mut().zip(&lp.lengthscales) {
+                *g += d;
+            }
+            lp.value
         }
         None => 0.0,
     };
@@ -170,7 +173,7 @@ pub fn fit(
     };
     let callback = |it: &Iterate<'_>| {
         let p = layout.unpack(it.x);
-        let log_prior = prior.map_or(0.0, |pr| pr.log_prior(p.z.as_ref()));
+        let log_prior = prior.map_or(0.0, |pr| pr.log_prior(p.z.as_ref(), &p.lengthscales));
         let elbo = -it.value - log_prior;
         trace.push(elbo);
         on_iter(&Progress {
@@ -182,7 +185,9 @@ pub fn fit(
     };
     let min = minimize(layout.pack(&init), f, &lbfgs, callback).ok_or(FitError::NotFinite)?;
     let params = layout.unpack(&min.x);
-    let log_prior = prior.map_or(0.0, |pr| pr.log_prior(params.z.as_ref()));
+    let log_prior = prior.map_or(0.0, |pr| {
+        pr.log_prior(params.z.as_ref(), &params.lengthscales)
+    });
     Ok(Fit {
         elbo: -min.value - log_prior,
         log_prior,
