@@ -19,6 +19,7 @@
 use super::fit::{softplus, softplus_grad, softplus_inv};
 use super::params::Params;
 use super::posterior::Posterior;
+use crate::linalg::{exp_shifted_in_place, sum};
 use crate::nearest::NearestRows;
 use crate::optim::{LbfgsOptions, minimize};
 use faer::{Mat, MatRef};
@@ -38,14 +39,18 @@ pub struct RowPlacer<'a> {
     l2: Vec<f64>,
     /// The pairs (m, m'), m ≤ m'.
     pairs: Vec<(usize, usize)>,
-    /// Midpoints z̄ of the pairs (P×Q, row-major).
-    centres: Vec<f64>,
+    /// Per latent dimension q, the inducing inputs' z_mq (M) and then the pairs' midpoints z̄_pq
+    /// (P): the centres of ψ1's and ψ2's exponentials, one dimension contiguous so that the
+    /// loops over them vectorise.
+    nodes: Vec<Vec<f64>>,
     /// σ_f⁴ exp(−Σ_q (z_mq − z_m'q)²/(4ℓ_q²)), twice off the diagonal (ψ2 is symmetric).
     shape: Vec<f64>,
     /// A = ½β(Σ_d W_d − ααᵀ) of a complete row (M×M).
     a: Mat<f64>,
     /// Pair weights of a complete row: `shape` ∘ A.
     complete: Vec<f64>,
+    /// M + P zeros: the shift of [`exp_shifted_in_place`].
+    zeros: Vec<f64>,
 }
 
 /// One row's bound as a function of its q(x*).
@@ -64,7 +69,9 @@ impl<'a> RowPlacer<'a> {
         let l2: Vec<f64> = post.lengthscales.iter().map(|l| l * l).collect();
         let s4 = post.kernel_variance * post.kernel_variance;
         let mut pairs = Vec::with_capacity(m * (m + 1) / 2);
-        let mut centres = Vec::with_capacity(m * (m + 1) / 2 * q);
+        let mut nodes: Vec<Vec<f64>> = (0..q)
+            .map(|k| (0..m).map(|i| post.z[(i, k)]).collect())
+            .collect();
         let mut shape = Vec::with_capacity(m * (m + 1) / 2);
         for i in 0..m {
             for j in i..m {
@@ -72,7 +79,7 @@ impl<'a> RowPlacer<'a> {
                 for (k, l2k) in l2.iter().enumerate() {
                     let (a, c) = (post.z[(i, k)], post.z[(j, k)]);
                     e += (a - c) * (a - c) / (4.0 * l2k);
-                    centres.push(0.5 * (a + c));
+                    nodes[k].push(0.5 * (a + c));
                 }
                 pairs.push((i, j));
                 shape.push(if i == j { 1.0 } else { 2.0 } * s4 * (-e).exp());
@@ -85,10 +92,11 @@ impl<'a> RowPlacer<'a> {
             q,
             l2,
             pairs,
-            centres,
+            nodes,
             shape,
             a,
             complete: Vec::new(),
+            zeros: vec![0.0; m + m * (m + 1) / 2],
         };
         placer.complete = placer.weighted(placer.a.as_ref());
         placer
@@ -144,7 +152,7 @@ impl<'a> RowPlacer<'a> {
     /// The per-point bound of the row `y` (D, NaN where missing) at q(x*) = N(mean, diag var),
     /// and its gradient with respect to `mean` and `var` (Q each).
     pub fn bound(&self, y: &[f64], mean: &[f64], var: &[f64]) -> (f64, Vec<f64>, Vec<f64>) {
-        self.row(y).eval(mean, var)
+        self.row(y).eval(mean, var, &mut Vec::new())
     }
 
     /// q(x*) of the row `y` from q(x) = N(mean, diag var), improved by L-BFGS with `opts`
@@ -160,9 +168,10 @@ impl<'a> RowPlacer<'a> {
         let row = self.row(y);
         let mut x0 = mean.to_vec();
         x0.extend(var.iter().map(|&s| softplus_inv(s)));
+        let mut exps = Vec::with_capacity(self.zeros.len());
         let objective = |x: &[f64]| {
             let s: Vec<f64> = x[q..].iter().map(|&t| softplus(t)).collect();
-            let (v, dm, ds) = row.eval(&x[..q], &s);
+            let (v, dm, ds) = row.eval(&x[..q], &s, &mut exps);
             let mut g: Vec<f64> = dm.iter().map(|d| -d).collect();
             g.extend((0..q).map(|k| -ds[k] * softplus_grad(x[q + k])));
             Some((-v, g))
@@ -177,48 +186,47 @@ impl<'a> RowPlacer<'a> {
 }
 
 impl RowBound<'_> {
-    fn eval(&self, mean: &[f64], var: &[f64]) -> (f64, Vec<f64>, Vec<f64>) {
+    /// The bound and its gradient with respect to `mean` and `var`; `exps` is scratch space,
+    /// where the M + P exponents of ψ1 and ψ2 are taken together by the vectorised
+    /// [`exp_shifted_in_place`] (glibc's `exp`, one call per pair, was a third of placement).
+    fn eval(&self, mean: &[f64], var: &[f64], exps: &mut Vec<f64>) -> (f64, Vec<f64>, Vec<f64>) {
         let p = self.placer;
-        let (z, q) = (&p.post.z, p.q);
+        let (q, m) = (p.q, self.b.len());
         let (mut dm, mut ds) = (vec![0.0; q], vec![0.0; q]);
-        // bᵀψ1: ψ1_m = σ_f² Π_q (1 + S_q/ℓ_q²)^-½ exp(−½ Σ_q (μ_q − z_mq)²/(S_q + ℓ_q²)).
-        let w1: Vec<f64> = (0..q).map(|k| 1.0 / (var[k] + p.l2[k])).collect();
-        let c1 = p.post.kernel_variance * (0..q).map(|k| (p.l2[k] * w1[k]).sqrt()).product::<f64>();
-        let mut term1 = 0.0;
-        let (mut g1m, mut g1s) = (vec![0.0; q], vec![0.0; q]);
-        for (i, &b) in self.b.iter().enumerate() {
-            let e: f64 = (0..q).map(|k| (mean[k] - z[(i, k)]).powi(2) * w1[k]).sum();
-            let t = b * c1 * (-0.5 * e).exp();
-            term1 += t;
-            for k in 0..q {
-                let r = mean[k] - z[(i, k)];
-                g1m[k] += t * r;
-                g1s[k] += t * r * r;
-            }
-        }
-        for k in 0..q {
-            dm[k] -= g1m[k] * w1[k];
-            ds[k] += -0.5 * w1[k] * term1 + 0.5 * g1s[k] * w1[k] * w1[k];
-        }
+        // ψ1_m = σ_f² Π_q (1 + S_q/ℓ_q²)^-½ exp(−½ Σ_q (μ_q − z_mq)²/(S_q + ℓ_q²)) and
         // ⟨A, ψ2⟩ = c2 Σ_p weight_p exp(−Σ_q (μ_q − z̄_pq)²/(2S_q + ℓ_q²)).
+        let w1: Vec<f64> = (0..q).map(|k| 1.0 / (var[k] + p.l2[k])).collect();
         let w2: Vec<f64> = (0..q).map(|k| 1.0 / (2.0 * var[k] + p.l2[k])).collect();
-        let c2 = (0..q).map(|k| (p.l2[k] * w2[k]).sqrt()).product::<f64>();
-        let mut sum2 = 0.0;
-        let (mut g2m, mut g2s) = (vec![0.0; q], vec![0.0; q]);
-        for (c, &w) in p.centres.chunks_exact(q).zip(self.weights.iter()) {
-            let e: f64 = (0..q).map(|k| (mean[k] - c[k]).powi(2) * w2[k]).sum();
-            let t = w * (-e).exp();
-            sum2 += t;
-            for k in 0..q {
-                let r = mean[k] - c[k];
-                g2m[k] += t * r;
-                g2s[k] += t * r * r;
-            }
+        // The exponents, one latent dimension at a time.
+        exps.clear();
+        exps.resize(p.zeros.len(), 0.0);
+        for (k, c) in p.nodes.iter().enumerate() {
+            let (x, h1, h2) = (mean[k], 0.5 * w1[k], w2[k]);
+            let (e1, e2) = exps.split_at_mut(m);
+            e1.iter_mut()
+                .zip(&c[..m])
+                .for_each(|(e, c)| *e -= h1 * (x - c) * (x - c));
+            e2.iter_mut()
+                .zip(&c[m..])
+                .for_each(|(e, c)| *e -= h2 * (x - c) * (x - c));
         }
-        let term2 = c2 * sum2;
-        for k in 0..q {
-            dm[k] -= 2.0 * c2 * g2m[k] * w2[k];
-            ds[k] += -w2[k] * term2 + 2.0 * c2 * g2s[k] * w2[k] * w2[k];
+        exp_shifted_in_place(exps, &p.zeros);
+        let c1 = p.post.kernel_variance * (0..q).map(|k| (p.l2[k] * w1[k]).sqrt()).product::<f64>();
+        let c2 = (0..q).map(|k| (p.l2[k] * w2[k]).sqrt()).product::<f64>();
+        // Each node's term: t = b_m c1 exp(·) for ψ1, weight_p exp(·) for ψ2 (c2 outside).
+        let (t1, t2) = exps.split_at_mut(m);
+        t1.iter_mut().zip(&self.b).for_each(|(e, b)| *e *= b * c1);
+        t2.iter_mut()
+            .zip(self.weights.iter())
+            .for_each(|(e, w)| *e *= w);
+        // bᵀψ1 and ⟨A, ψ2⟩ = c2 Σ_p t_p, with their gradients from Σ_j t_j (μ_q − c_jq)^{1,2}.
+        let (term1, term2) = (sum(t1), c2 * sum(t2));
+        for (k, c) in p.nodes.iter().enumerate() {
+            let (f1, s1) = moments(t1, &c[..m], mean[k]);
+            let (f2, s2) = moments(t2, &c[m..], mean[k]);
+            dm[k] -= f1 * w1[k] + 2.0 * c2 * f2 * w2[k];
+            ds[k] += -0.5 * w1[k] * term1 + 0.5 * s1 * w1[k] * w1[k] - w2[k] * term2
+                + 2.0 * c2 * s2 * w2[k] * w2[k];
         }
         // −KL(N(μ, S) ‖ N(0, I)).
         let mut kl = 0.0;
@@ -229,6 +237,30 @@ impl RowBound<'_> {
         }
         (self.constant + term1 + term2 - kl, dm, ds)
     }
+}
+
+/// (Σ_j t_j (x − c_j), Σ_j t_j (x − c_j)²) with four independent partial sums, so the loop
+/// vectorises.
+fn moments(t: &[f64], c: &[f64], x: f64) -> (f64, f64) {
+    let (mut f, mut s) = ([0.0; 4], [0.0; 4]);
+    let (tc, cc) = (t.chunks_exact(4), c.chunks_exact(4));
+    let (mut f_rest, mut s_rest) = (0.0, 0.0);
+    for (t, c) in tc.remainder().iter().zip(cc.remainder()) {
+        let r = x - c;
+        f_rest += t * r;
+        s_rest += t * r * r;
+    }
+    for (t, c) in tc.zip(cc) {
+        for l in 0..4 {
+            let r = x - c[l];
+            f[l] += t[l] * r;
+            s[l] += t[l] * r * r;
+        }
+    }
+    (
+        (f[0] + f[1]) + (f[2] + f[3]) + f_rest,
+        (s[0] + s[1]) + (s[2] + s[3]) + s_rest,
+    )
 }
 
 impl Posterior {
