@@ -48,6 +48,10 @@ pub struct NearestRows {
     values: Vec<f64>,
     d: usize,
     nodes: Vec<Node>,
+    /// Each node's row values, in node order (the tree's depth-first order): a query walks
+    /// down contiguous memory instead of jumping about the table, which at 700 000 rows of a
+    /// stream no longer fits in cache (the lookup cost 20 times more a query than at 70 000).
+    node_values: Vec<f64>,
     root: u32,
     /// Rows with a missing value, scanned by every query.
     incomplete: Vec<usize>,
@@ -102,6 +106,7 @@ impl NearestRows {
             values,
             d,
             nodes: Vec::with_capacity(complete.len()),
+            node_values: Vec::with_capacity(complete.len() * d),
             root: NONE,
             incomplete,
         };
@@ -150,6 +155,8 @@ impl NearestRows {
             *slot = r;
         }
         let at = self.nodes.len();
+        let (lo, hi) = (vp * self.d, (vp + 1) * self.d);
+        self.node_values.extend_from_slice(&self.values[lo..hi]);
         self.nodes.push(Node {
             row: vp as u32,
             radius,
@@ -205,7 +212,8 @@ impl NearestRows {
             inside,
             outside,
         } = self.nodes[node as usize];
-        let sum = Self::sum_sq(query, self.row(row as usize));
+        let at = node as usize * self.d;
+        let sum = Self::sum_sq(query, &self.node_values[at..at + self.d]);
         best.offer((sum / self.d as f64, row as usize));
         let dist = sum.sqrt();
         // The k-th best as a Euclidean distance, widened by a rounding margin so that a row at
