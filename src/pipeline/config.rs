@@ -9,7 +9,7 @@
 //! iters = 1000
 //! prior = true
 //! prior_beta = 10.0
-//! prior_width = 0.5
+//! prior_width = 0.5    # θ_U, in the kernel's lengthscales
 //! compare_without_prior = true
 //! fit_rows = 4000      # rows a fit is over; the others are placed as new points
 //! [streams.fcfg]       # one stream's overrides (any key of [gplvm], and `states`)
