@@ -4,7 +4,7 @@
 //! runs on each as a user's data, and the discretisers' table agrees with the evaluation's
 //! own numbers where they measure the same thing.
 
-use crate::common::fixture;
+use crate::common::{fixture, scratch_dir};
 use latentbn::dataset::Dataset;
 use latentbn::pipeline::{PipelineConfig, evaluate, train};
 use std::ops::ControlFlow;
@@ -13,8 +13,7 @@ use std::ops::ControlFlow;
 const QUICK: &str = "[gplvm]\ninducing = 6\niters = 60\ncompare_without_prior = false\n[states]\ncandidates = [2, 3, 4]\ncount = 3\n[evaluate]\nsamples = 20\nsphere_points = 16\n";
 
 fn quick() -> PipelineConfig {
-    let dir = std::env::temp_dir().join(format!("latentbn-real-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("real-config");
     let path = dir.join("quick.toml");
     std::fs::write(&path, QUICK).unwrap();
     PipelineConfig::load(&path).unwrap()

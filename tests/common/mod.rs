@@ -5,7 +5,7 @@ mod small_run;
 
 pub use small_run::{SMALL, small_config, small_run, small_world};
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -15,20 +15,52 @@ pub fn bin() -> Command {
 }
 
 /// A path under the temporary directory, unique to this call (every test of the crate runs in
-/// one process), that does not exist yet.
-pub fn scratch(name: &str) -> PathBuf {
+/// one process), that does not exist yet; removed with what is in it when the [`Scratch`] is
+/// dropped, unless the test is failing (then it stays, to be looked at).
+pub fn scratch(name: &str) -> Scratch {
     static NEXT: AtomicUsize = AtomicUsize::new(0);
     let n = NEXT.fetch_add(1, Ordering::Relaxed);
     let dir = std::env::temp_dir().join(format!("latentbn-{name}-{}-{n}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    dir
+    Scratch(dir)
 }
 
 /// [`scratch`], created.
-pub fn scratch_dir(name: &str) -> PathBuf {
+pub fn scratch_dir(name: &str) -> Scratch {
     let dir = scratch(name);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// A scratch path ([`scratch`]), used as a `Path`.
+#[derive(Debug)]
+pub struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for Scratch {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
 }
 
 /// A file under `tests/fixtures/`.
