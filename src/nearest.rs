@@ -45,6 +45,8 @@ struct Node {
 
 /// An index of the rows of an N×D table (row-major) for k-nearest queries.
 pub struct NearestRows {
+    /// The table while the tree is built; after, only the rows with a missing value, in the
+    /// order of `incomplete` (the complete rows live in `node_values`).
     values: Vec<f64>,
     d: usize,
     nodes: Vec<Node>,
@@ -111,6 +113,9 @@ impl NearestRows {
             incomplete,
         };
         index.root = index.build(&mut complete);
+        index.values = (index.incomplete.iter())
+            .flat_map(|&r| index.values[r * d..(r + 1) * d].iter().copied())
+            .collect();
         index
     }
 
@@ -124,8 +129,19 @@ impl NearestRows {
         NearestRows::new(values, d)
     }
 
+    /// Row `r` of the table while the tree is built.
     fn row(&self, r: usize) -> &[f64] {
         &self.values[r * self.d..(r + 1) * self.d]
+    }
+
+    /// Every row with its values: the tree's (complete) rows, then the incomplete ones.
+    fn all_rows(&self) -> impl Iterator<Item = (usize, &[f64])> {
+        let d = self.d.max(1);
+        let complete = self.nodes.iter().map(|n| n.row as usize);
+        let incomplete = self.incomplete.iter().copied();
+        complete
+            .zip(self.node_values.chunks_exact(d))
+            .chain(incomplete.zip(self.values.chunks_exact(d)))
     }
 
     /// Σ (a − b)² of two complete rows.
@@ -183,12 +199,13 @@ impl NearestRows {
             return best.hits;
         }
         if query.iter().any(|v| v.is_nan()) {
-            let n = self.values.len() / self.d.max(1);
-            (0..n).for_each(|r| best.offer((mean_square_gap(query, self.row(r)), r)));
+            self.all_rows()
+                .for_each(|(r, v)| best.offer((mean_square_gap(query, v), r)));
             return best.hits;
         }
-        for &r in &self.incomplete {
-            best.offer((mean_square_gap(query, self.row(r)), r));
+        let incomplete = self.values.chunks_exact(self.d.max(1));
+        for (&r, v) in self.incomplete.iter().zip(incomplete) {
+            best.offer((mean_square_gap(query, v), r));
         }
         self.search(self.root, query, &mut best);
         best.hits
