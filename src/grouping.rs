@@ -6,18 +6,21 @@
 //! of its components' responsibilities (`Mixture::responsibilities`, with the row's q(x_n)).
 //!
 //! The groups come from merging components two at a time, the pair whose merge into one
-//! moment-matched Gaussian loses least: Runnalls' (2007, *Kullback–Leibler approach to
-//! Gaussian mixture reduction*) bound on the KL divergence of the merge,
-//! B(a, b) = ½ [(w_a + w_b) ln det Σ_ab − w_a ln det Σ_a − w_b ln det Σ_b], with Σ_ab the
-//! covariance of the merged pair (their own covariances plus the spread of their means). Two
-//! inducing points on one cluster merge first; an inducing point the data left empty merges
-//! into its nearest neighbour at almost no cost; heavy, well-separated clusters stay apart to the end,
-//! so every level is a partition into compact groups of comparable weight. Every number of
+//! moment-matched Gaussian loses least ([`Merge`]): by default Runnalls' (2007,
+//! *Kullback–Leibler approach to Gaussian mixture reduction*) bound on the KL divergence of
+//! the merge, B(a, b) = ½ [(w_a + w_b) ln det Σ_ab − w_a ln det Σ_a − w_b ln det Σ_b], with Σ_ab
+//! the covariance of the merged pair (their own covariances plus the spread of their means).
+//! Two inducing points on one cluster merge first; an inducing point the data left empty
+//! merges into its nearest neighbour at almost no cost; heavy, well-separated clusters stay
+//! apart to the end, so every level is a partition into compact groups of comparable weight.
+//! Ward's (1963) cost, the rise of the within-group scatter (the trace where Runnalls has the
+//! log-determinant), makes the partitions k-means would make of the components. Every number of
 //! states from M down to 1 is a level of the one hierarchy, so choosing K
 //! (`pipeline::state_count`) costs no refit. Eq. 9 goes back through the groups: a distribution μ
 //! over the states is the mixture weight μ_s λ_j / Λ_s on each component j of state s (Λ_s the
 //! state's total λ), so the conditional mixture keeps the shapes eq. 8 learned.
 
+use crate::mixture::Mixture;
 use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};
 
@@ -72,6 +75,18 @@ impl Grouping {
     }
 }
 
+/// Which merge of two groups of components costs least.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Merge {
+    /// Runnalls' bound on the KL divergence of the merge (weight-led: heavy groups stay apart).
+    #[default]
+    Runnalls,
+    /// Ward's rise of the within-group scatter, (w_a w_b / (w_a + w_b)) ‖μ_a − μ_b‖²: the
+    /// k-means objective over the components.
+    Ward,
+}
+
 /// The merge hierarchy: `levels[k - 1]` groups the components into k states, k = 1..=M.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Hierarchy {
@@ -80,8 +95,14 @@ pub struct Hierarchy {
 
 impl Hierarchy {
     /// Merges the components of a Gaussian mixture (weights, means M×Q, covariances Q×Q
-    /// row-major) by Runnalls' cost, down to one state.
-    pub fn build(weights: &[f64], means: MatRef<'_, f64>, covariances: &[Vec<f64>]) -> Self {
+    /// row-major) by the cost `merge`, down to one state. Runnalls' cost does not change when
+    /// the coordinates are rescaled; Ward's is measured in the coordinates given.
+    pub fn build(
+        weights: &[f64],
+        means: MatRef<'_, f64>,
+        covariances: &[Vec<f64>],
+        merge: Merge,
+    ) -> Self {
         let (m, q) = (means.nrows(), means.ncols());
         // Current groups as lists of components, with their moment-matched Gaussian.
         let mut groups: Vec<Vec<usize>> = (0..m).map(|j| vec![j]).collect();
@@ -98,7 +119,10 @@ impl Hierarchy {
             let mut best = (0, 1, f64::INFINITY);
             for a in 0..g {
                 for b in (a + 1)..g {
-                    let cost = moments[a].merge_cost(&moments[b]);
+                    let cost = match merge {
+                        Merge::Runnalls => moments[a].merge_cost(&moments[b]),
+                        Merge::Ward => moments[a].scatter_cost(&moments[b]),
+                    };
                     if cost < best.2 {
                         best = (a, b, cost);
                     }
@@ -113,6 +137,17 @@ impl Hierarchy {
         }
         levels.reverse();
         Hierarchy { levels }
+    }
+
+    /// The hierarchy of a stream's latent mixture, in its latent coordinates (where q(x) has
+    /// the prior N(0, I), the same scale in every dimension).
+    pub fn of_mixture(mixture: &Mixture, merge: Merge) -> Self {
+        Self::build(
+            &mixture.weights,
+            mixture.means.as_ref(),
+            &mixture.covariances,
+            merge,
+        )
     }
 
     /// The grouping into `k` states (1 ≤ k ≤ M).
@@ -180,6 +215,18 @@ impl Moment {
         let m = self.merged(o);
         0.5 * (m.w * log_det(&m.cov) - self.w * log_det(&self.cov) - o.w * log_det(&o.cov))
     }
+
+    /// Ward's cost: the rise of the total within-group scatter, (w_a w_b / w) ‖μ_a − μ_b‖².
+    fn scatter_cost(&self, o: &Moment) -> f64 {
+        let w = self.w + o.w;
+        let d2: f64 = self
+            .mean
+            .iter()
+            .zip(&o.mean)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum();
+        self.w * o.w / w * d2
+    }
 }
 
 /// ln det of a small symmetric positive-definite matrix (row-major) by Cholesky; a matrix
@@ -204,7 +251,7 @@ mod tests {
         let means = Mat::from_fn(5, 1, |j, _| [0.0, 0.1, 5.0, 5.5, 20.0][j]);
         let weights = [0.2, 0.2, 0.2, 0.0, 0.4];
         let cov = vec![vec![1.0]; 5];
-        let h = Hierarchy::build(&weights, means.as_ref(), &cov);
+        let h = Hierarchy::build(&weights, means.as_ref(), &cov, Merge::Runnalls);
         assert_eq!(h.components(), 5);
         assert_eq!(h.level(5), &Grouping::identity(5));
         // The empty component costs nothing to merge (into its neighbour at 5), then the pair
@@ -244,5 +291,43 @@ mod tests {
         // A state of zero-weight components spreads its mass evenly.
         let cw = Grouping::identity(2).component_weights(&[0.3, 0.7], &[0.0, 1.0]);
         assert_eq!(cw, vec![0.3, 0.7]);
+    }
+
+    #[test]
+    fn ward_merges_by_scatter_and_runnalls_ignores_the_scale() {
+        // Equal weights at 0, 1, 10, 11 and 30: the two close pairs first, then the pair of
+        // pairs (cost 0.2 · 10² = 20) before the far point joins (0.4·0.2/0.6 · 19.5² ≈ 50.7).
+        let means = Mat::from_fn(5, 1, |j, _| [0.0, 1.0, 10.0, 11.0, 30.0][j]);
+        let cov = vec![vec![1.0]; 5];
+        let h = Hierarchy::build(&[0.2; 5], means.as_ref(), &cov, Merge::Ward);
+        assert_eq!(h.level(3).of_component, vec![0, 0, 1, 1, 2]);
+        assert_eq!(h.level(2).of_component, vec![0, 0, 0, 0, 1]);
+        let (a, b) = (
+            Moment {
+                w: 0.4,
+                mean: vec![0.5],
+                cov: vec![1.0],
+            },
+            Moment {
+                w: 0.4,
+                mean: vec![10.5],
+                cov: vec![1.0],
+            },
+        );
+        assert!((a.scatter_cost(&b) - 20.0).abs() < 1e-12);
+        // Runnalls' cost is the same in any linear rescaling of the coordinates (the
+        // log-determinants shift by one constant, weighted by w_a + w_b − w_a − w_b = 0).
+        let weights = [0.1, 0.3, 0.2, 0.15, 0.25];
+        let covs: Vec<Vec<f64>> = (0..5).map(|j| vec![0.5 + 0.3 * j as f64]).collect();
+        let scaled_means = Mat::from_fn(5, 1, |j, _| means[(j, 0)] / 7.0);
+        let scaled_covs: Vec<Vec<f64>> = covs.iter().map(|c| vec![c[0] / 49.0]).collect();
+        let plain = Hierarchy::build(&weights, means.as_ref(), &covs, Merge::Runnalls);
+        let scaled = Hierarchy::build(
+            &weights,
+            scaled_means.as_ref(),
+            &scaled_covs,
+            Merge::Runnalls,
+        );
+        assert_eq!(plain, scaled);
     }
 }

@@ -119,11 +119,20 @@ pub(super) fn kl_divergence(mean: MatRef<'_, f64>, var: MatRef<'_, f64>) -> f64 
     let mut kl = 0.0;
     for j in 0..mean.ncols() {
         for i in 0..mean.nrows() {
-            let (mu, s) = (mean[(i, j)], var[(i, j)]);
-            kl += 0.5 * (mu * mu + s - s.ln() - 1.0);
+            kl += kl_entry(mean[(i, j)], var[(i, j)]).0;
         }
     }
     kl
+}
+
+/// One entry's KL(N(μ, S) ‖ N(0, 1)) = ½(μ² + S − ln S − 1), with the gradient of −KL in μ
+/// and S: (−μ, −½(1 − 1/S)).
+pub(super) fn kl_entry(mu: f64, s: f64) -> (f64, f64, f64) {
+    (
+        0.5 * (mu * mu + s - s.ln() - 1.0),
+        -mu,
+        -0.5 * (1.0 - 1.0 / s),
+    )
 }
 
 /// Adds the gradient of −KL to gradients with respect to the mean and variance of q(X):
@@ -136,8 +145,9 @@ pub(super) fn add_neg_kl_gradient(
 ) {
     for j in 0..mean.ncols() {
         for i in 0..mean.nrows() {
-            dmean[(i, j)] -= mean[(i, j)];
-            dvar[(i, j)] -= 0.5 * (1.0 - 1.0 / var[(i, j)]);
+            let (_, dm, ds) = kl_entry(mean[(i, j)], var[(i, j)]);
+            dmean[(i, j)] += dm;
+            dvar[(i, j)] += ds;
         }
     }
 }

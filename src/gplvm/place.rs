@@ -231,9 +231,10 @@ impl RowBound<'_> {
         // −KL(N(μ, S) ‖ N(0, I)).
         let mut kl = 0.0;
         for k in 0..q {
-            kl += 0.5 * (mean[k] * mean[k] + var[k] - var[k].ln() - 1.0);
-            dm[k] -= mean[k];
-            ds[k] -= 0.5 * (1.0 - 1.0 / var[k]);
+            let (v, gm, gs) = super::bound::kl_entry(mean[k], var[k]);
+            kl += v;
+            dm[k] += gm;
+            ds[k] += gs;
         }
         (self.constant + term1 + term2 - kl, dm, ds)
     }

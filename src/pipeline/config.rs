@@ -23,7 +23,8 @@
 //! sweeps = 2           # rounds of the choice over all streams
 //! refine = true        # then each evidence stream's K by the held-out fold's ln p(target | evidence)
 //! refine_folds = 1     # of five folds, summed (5: five-fold cross-validation)
-//! emission = "mixture" # J's emission of a merged state: "mixture" (its components) | "gaussian" (one Gaussian of the latent means)
+//! emission = "mixture" # J's emission of a merged state: "mixture" (its components) | "gaussian" (one Gaussian of the latent means) | "rows" (one of the state's rows)
+//! merge = "runnalls"   # merge of components into states: "runnalls" (KL bound) | "ward" (within-state scatter, k-means')
 //! fit_means = true     # EM moves the mixture's means off the inducing points (false: eq. 8)
 //! [bn]
 //! score = "auto"       # "auto" (tables or trees by the target's held-out likelihood, below) | "bic" | "bdeu" | "bic-tree" | "bdeu-tree" (with ess)
@@ -49,6 +50,7 @@
 
 use crate::dataset::{Manifest, StreamKind, StreamSpec};
 use crate::gplvm::SeparationPrior;
+pub use crate::grouping::Merge;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -165,6 +167,10 @@ pub enum Emission {
     /// One diagonal Gaussian per state over the stream's latent means, as the naive rules'
     /// emission over their columns.
     Gaussian,
+    /// A row given its state is one of the state's N_s rows, ln p(x | s) = −ln N_s (Friedman
+    /// & Goldszmidt 1996): J rewards no resolution and charges no blur, so a stream has as
+    /// many states as the network pays for.
+    Rows,
 }
 
 /// The network's states of the continuous streams.
@@ -191,6 +197,8 @@ pub struct StatesOptions {
     pub fit_means: bool,
     /// J's emission of a merged state.
     pub emission: Emission,
+    /// The cost by which the latent mixture's components are merged into states.
+    pub merge: Merge,
 }
 
 impl Default for StatesOptions {
@@ -205,6 +213,7 @@ impl Default for StatesOptions {
             refine_folds: 1,
             fit_means: true,
             emission: Emission::Mixture,
+            merge: Merge::Runnalls,
         }
     }
 }
@@ -539,13 +548,16 @@ fn overlay(base: &mut toml::Value, top: toml::Value) {
 mod tests {
     use super::*;
 
+    /// Loads `text` from a file of its own (the errors name a file), removed afterwards.
     fn parse(text: &str) -> Result<PipelineConfig, String> {
-        let dir = std::env::temp_dir().join(format!("latentbn-config-{}", std::process::id()));
+        static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("latentbn-config-{}-{n}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join(format!("c{}.toml", text.len()));
+        let path = dir.join("c.toml");
         std::fs::write(&path, text).unwrap();
         let r = PipelineConfig::load(&path).map_err(|e| e.to_string());
-        std::fs::remove_file(&path).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
         r
     }
 

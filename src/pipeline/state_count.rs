@@ -37,6 +37,11 @@
 //! weighs that against what the network pays for them; under the sub-mixture ln p(x) is the
 //! same at every K, and only a stream the network uses is given states beyond its blur.
 //!
+//! With `states.emission = "rows"` a row's continuous value given its state is coded as one
+//! of the state's N_s rows (Friedman & Goldszmidt's own code), ln p(x | s) = −ln N_s: a
+//! stream's term is N Ĥ(s) alone, without the sub-mixture's blur or the Gaussian's reward for
+//! resolution, and a stream gets as many states as the network pays for.
+//!
 //! J describes all the data; it does not know which questions the network will be asked. A
 //! stream whose states tell the target little per parameter (the hand's orientation telling a
 //! rim grasp, for dish-washing) gets the K that describes the whole network best, and its
@@ -101,6 +106,11 @@ impl Level {
     ) -> Self {
         match emission {
             Emission::Mixture => Self::of(grouping, resp),
+            Emission::Rows => {
+                let mut level = Self::of(grouping, resp);
+                level.emission = rows_emission(&level.hard, grouping.k);
+                level
+            }
             Emission::Gaussian => {
                 let a = crate::gplvm::Assignment::from_weights(grouping.weights(resp));
                 let hard = a.hard.iter().map(|&s| s as u32).collect();
@@ -114,16 +124,7 @@ impl Level {
     pub fn of(grouping: &Grouping, resp: MatRef<'_, f64>) -> Self {
         let a = crate::gplvm::Assignment::from_weights(grouping.weights(resp));
         let n = a.hard.len();
-        let mut counts = vec![0usize; grouping.k];
-        a.hard.iter().for_each(|&s| counts[s] += 1);
-        let entropy: f64 = counts
-            .iter()
-            .filter(|&&c| c > 0)
-            .map(|&c| {
-                let p = c as f64 / n as f64;
-                -p * p.ln()
-            })
-            .sum();
+        let hard: Vec<u32> = a.hard.iter().map(|&s| s as u32).collect();
         let blur: f64 = a
             .hard
             .iter()
@@ -133,11 +134,27 @@ impl Level {
         let m = resp.ncols();
         Level {
             k: grouping.k,
-            emission: blur + n as f64 * entropy - 0.5 * (n as f64).ln() * (m - grouping.k) as f64,
+            emission: blur + rows_emission(&hard, grouping.k)
+                - 0.5 * (n as f64).ln() * (m - grouping.k) as f64,
             mean_max_weight: a.mean_max_weight(),
-            hard: a.hard.iter().map(|&s| s as u32).collect(),
+            hard,
         }
     }
+}
+
+/// N Ĥ(s) of hard states `hard` (each in 0..k): Σ_n ln p(x_n | s_n) + ln N per row when the
+/// continuous value given its state is one of the state's N_s rows, ln p(x | s) = −ln N_s
+/// (Friedman & Goldszmidt's code; [`Emission::Rows`]), and the sub-mixture's term besides its
+/// blur.
+fn rows_emission(hard: &[u32], k: usize) -> f64 {
+    let n = hard.len() as f64;
+    let mut counts = vec![0usize; k];
+    hard.iter().for_each(|&s| counts[s as usize] += 1);
+    counts
+        .iter()
+        .filter(|&&c| c > 0)
+        .map(|&c| -(c as f64) * (c as f64 / n).ln())
+        .sum()
 }
 
 /// The question's criterion for some data: the validation fold's Σ ln p(target | evidence).
@@ -365,7 +382,12 @@ mod tests {
             if j / 2 == cluster { 0.5 } else { 0.0 }
         });
         let means = Mat::from_fn(4, 1, |j, _| [0.0, 0.1, 10.0, 10.1][j]);
-        let h = crate::grouping::Hierarchy::build(&[0.25; 4], means.as_ref(), &vec![vec![1.0]; 4]);
+        let h = crate::grouping::Hierarchy::build(
+            &[0.25; 4],
+            means.as_ref(),
+            &vec![vec![1.0]; 4],
+            crate::grouping::Merge::Runnalls,
+        );
         assert_eq!(h.level(2).of_component, vec![0, 0, 1, 1]);
         let levels: Vec<Level> = (1..=4)
             .map(|k| Level::of(h.level(k), resp.as_ref()))
@@ -437,7 +459,12 @@ mod tests {
         let latent = Mat::from_fn(n, 1, |i, _| 10.0 * (i % 4) as f64 + (i as f64).sin());
         let resp = Mat::from_fn(n, 8, |i, j| if j / 2 == i % 4 { 0.5 } else { 0.0 });
         let means = Mat::from_fn(8, 1, |j, _| 10.0 * (j / 2) as f64 + 0.1 * (j % 2) as f64);
-        let h = crate::grouping::Hierarchy::build(&[0.125; 8], means.as_ref(), &vec![vec![1.0]; 8]);
+        let h = crate::grouping::Hierarchy::build(
+            &[0.125; 8],
+            means.as_ref(),
+            &vec![vec![1.0]; 8],
+            crate::grouping::Merge::Runnalls,
+        );
         let base = DiscreteData {
             vars: vec![Variable {
                 name: "x".into(),
@@ -478,6 +505,16 @@ mod tests {
         let j: Vec<f64> = mixture.points.iter().map(|p| p.criterion).collect();
         assert!((j[0] - j[2]).abs() < 1e-6 * j[0].abs().max(1.0), "{j:?}");
         assert!(j[3] < j[2], "{j:?}");
+        // Friedman & Goldszmidt's emission (a row is one of its state's rows): N Ĥ(s) cancels
+        // the network's −N Ĥ(s), so a stream alone pays BIC's ½ ln N a state and no more,
+        // J = −½ ln N (K − 1) at every K, and keeps one state.
+        let rows = curve(Emission::Rows);
+        let half_ln_n = 0.5 * (n as f64).ln();
+        for (p, k) in rows.points.iter().zip([1.0, 2.0, 4.0, 8.0]) {
+            let want = -half_ln_n * (k - 1.0);
+            assert!((p.criterion - want).abs() < 1e-9, "{rows:?}");
+        }
+        assert_eq!(rows.chosen, 1);
     }
 
     fn level(k: usize, hard: Vec<u32>) -> Level {

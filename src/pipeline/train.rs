@@ -274,11 +274,7 @@ impl<'a> Session<'a> {
             source,
         })?;
         let states = (config.states.rule == StateRule::Merged).then(|| MergedStates {
-            hierarchy: Hierarchy::build(
-                &mixture.weights,
-                mixture.means.as_ref(),
-                &mixture.covariances,
-            ),
+            hierarchy: Hierarchy::of_mixture(&mixture, config.states.merge),
             k: config
                 .states_fixed(name)
                 .unwrap_or(config.states.count)
