@@ -192,6 +192,27 @@ fn render_from_the_command_line_and_its_errors() {
             "no stream is called 'nope'",
         ),
     ];
+    // Data that is not the model's: refused, naming it.
+    let other = dir.join("other");
+    let r = bin()
+        .args([
+            "streams",
+            "generate",
+            "--streams",
+            "3",
+            "--rows",
+            "60",
+            "--out",
+        ])
+        .arg(&other)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let other_arg = other.display().to_string();
+    let bad = bad.into_iter().chain([(
+        vec!["--figure", "bn", "--data", other_arg.as_str()],
+        "not the data of the model in",
+    )]);
     for (args, needle) in bad {
         let target = dir.join("bad.png");
         let r = bin()

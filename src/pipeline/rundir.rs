@@ -27,6 +27,12 @@ pub enum RunDirError {
     Evaluation { file: String, detail: String },
     #[error(transparent)]
     Data(#[from] crate::dataset::DatasetError),
+    #[error("{data}: not the data of the model in {dir}: {detail}")]
+    Mismatch {
+        data: String,
+        dir: String,
+        detail: String,
+    },
 }
 
 impl RunDir {
@@ -39,7 +45,8 @@ impl RunDir {
         crate::fsutil::write_atomic(&dir.join("evaluation.json"), &json)
     }
 
-    /// Reads `dir/model.json`, `dir/evaluation.json` and the dataset (`data`, or `dir/data`).
+    /// Reads `dir/model.json`, `dir/evaluation.json` and the dataset (`data`, or `dir/data`),
+    /// which must hold the model's streams ([`PipelineModel::check_data`]).
     pub fn load(dir: &Path, data: Option<&Path>) -> Result<RunDir, RunDirError> {
         let model = PipelineModel::load(&dir.join("model.json"))?;
         let path = dir.join("evaluation.json");
@@ -54,7 +61,16 @@ impl RunDir {
         })?;
         let data_dir = data.map_or_else(|| dir.join("data"), Path::to_path_buf);
         let data = if data.is_some() || data_dir.join(crate::dataset::MANIFEST).is_file() {
-            Some((Dataset::load(&data_dir)?, data_dir))
+            let dataset = Dataset::load(&data_dir)?;
+            // The figures and the explorer index the data by the model's streams.
+            model
+                .check_data(&dataset)
+                .map_err(|detail| RunDirError::Mismatch {
+                    data: data_dir.display().to_string(),
+                    dir: dir.display().to_string(),
+                    detail,
+                })?;
+            Some((dataset, data_dir))
         } else {
             None
         };
