@@ -79,8 +79,11 @@ impl Grouping {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Merge {
-    /// Runnalls' bound on the KL divergence of the merge (weight-led: heavy groups stay apart).
+    /// Ward's for a one-dimensional latent space (a one-column stream: its components are
+    /// intervals, and Ward's scatter is the k-means criterion), Runnalls' otherwise.
     #[default]
+    Auto,
+    /// Runnalls' bound on the KL divergence of the merge (weight-led: heavy groups stay apart).
     Runnalls,
     /// Ward's rise of the within-group scatter, (w_a w_b / (w_a + w_b)) ‖μ_a − μ_b‖²: the
     /// k-means objective over the components.
@@ -104,6 +107,7 @@ impl Hierarchy {
         merge: Merge,
     ) -> Self {
         let (m, q) = (means.nrows(), means.ncols());
+        let ward = matches!((merge, q), (Merge::Ward, _) | (Merge::Auto, 1));
         // Current groups as lists of components, with their moment-matched Gaussian.
         let mut groups: Vec<Vec<usize>> = (0..m).map(|j| vec![j]).collect();
         let mut moments: Vec<Moment> = (0..m)
@@ -119,9 +123,10 @@ impl Hierarchy {
             let mut best = (0, 1, f64::INFINITY);
             for a in 0..g {
                 for b in (a + 1)..g {
-                    let cost = match merge {
-                        Merge::Runnalls => moments[a].merge_cost(&moments[b]),
-                        Merge::Ward => moments[a].scatter_cost(&moments[b]),
+                    let cost = if ward {
+                        moments[a].scatter_cost(&moments[b])
+                    } else {
+                        moments[a].merge_cost(&moments[b])
                     };
                     if cost < best.2 {
                         best = (a, b, cost);
@@ -329,5 +334,21 @@ mod tests {
             Merge::Runnalls,
         );
         assert_eq!(plain, scaled);
+        // The default: Ward's merge in one latent dimension, Runnalls' in more (the two
+        // hierarchies of these components differ).
+        assert_eq!(
+            Hierarchy::build(&weights, means.as_ref(), &covs, Merge::Auto),
+            Hierarchy::build(&weights, means.as_ref(), &covs, Merge::Ward)
+        );
+        assert_ne!(
+            plain,
+            Hierarchy::build(&weights, means.as_ref(), &covs, Merge::Ward)
+        );
+        let means2 = Mat::from_fn(5, 2, |j, a| means[(j, 0)] * (1.0 + a as f64));
+        let covs2: Vec<Vec<f64>> = covs.iter().map(|c| vec![c[0], 0.0, 0.0, c[0]]).collect();
+        assert_eq!(
+            Hierarchy::build(&weights, means2.as_ref(), &covs2, Merge::Auto),
+            Hierarchy::build(&weights, means2.as_ref(), &covs2, Merge::Runnalls)
+        );
     }
 }

@@ -388,7 +388,7 @@ fn save_load_and_export_from_the_file_menu() {
     h.step();
     wait(&mut h, Duration::from_secs(10));
     assert!(
-        matches!(&h.state().status, Status::Failed(m) if m.contains("the model's streams are not those of")),
+        matches!(&h.state().status, Status::Failed(m) if m.contains("not the data of the model in")),
         "a mismatched run was loaded"
     );
     assert_eq!(h.state().trained.as_ref().unwrap().data_dir, renamed);

@@ -241,7 +241,8 @@ pub fn train_one(
     Trained::new(ctx, model, previous.data.clone(), previous.data_dir.clone())
 }
 
-/// Loads a run directory; its data is `dir/data` when there is one, else `data`.
+/// Loads a run directory; its data is `dir/data` when there is one, else `data`, and must
+/// hold the model's streams.
 pub fn load_run(ctx: &Ctx, dir: &Path, data: Option<&Path>) -> Result<Trained, String> {
     stage(ctx, "loading")?;
     let own = dir.join("data").join(crate::dataset::MANIFEST).is_file();

@@ -23,8 +23,8 @@
 //! sweeps = 2           # rounds of the choice over all streams
 //! refine = true        # then each evidence stream's K by the held-out fold's ln p(target | evidence)
 //! refine_folds = 1     # of five folds, summed (5: five-fold cross-validation)
-//! emission = "mixture" # J's emission of a merged state: "mixture" (its components) | "gaussian" (one Gaussian of the latent means) | "rows" (one of the state's rows)
-//! merge = "runnalls"   # merge of components into states: "runnalls" (KL bound) | "ward" (within-state scatter, k-means')
+//! emission = "auto"    # J's emission of a merged state: "auto" ("rows" for a one-column stream, else "mixture") | "mixture" (its components) | "gaussian" (one Gaussian of the latent means) | "rows" (one of the state's rows)
+//! merge = "auto"       # merge of components into states: "auto" ("ward" for a one-column stream, else "runnalls") | "runnalls" (KL bound) | "ward" (within-state scatter, k-means')
 //! fit_means = true     # EM moves the mixture's means off the inducing points (false: eq. 8)
 //! [bn]
 //! score = "auto"       # "auto" (tables or trees by the target's held-out likelihood, below) | "bic" | "bdeu" | "bic-tree" | "bdeu-tree" (with ess)
@@ -161,6 +161,8 @@ pub enum StateRule {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Emission {
+    /// `Rows` for a one-dimensional latent space (a one-column stream), `Mixture` otherwise.
+    Auto,
     /// The state's sub-mixture of the latent mixture's components: ln p(x) does not depend
     /// on K, and J sees the states' blur.
     Mixture,
@@ -212,8 +214,8 @@ impl Default for StatesOptions {
             refine: true,
             refine_folds: 1,
             fit_means: true,
-            emission: Emission::Mixture,
-            merge: Merge::Runnalls,
+            emission: Emission::Auto,
+            merge: Merge::Auto,
         }
     }
 }

@@ -104,14 +104,14 @@ impl Level {
         latent: MatRef<'_, f64>,
         emission: Emission,
     ) -> Self {
-        match emission {
-            Emission::Mixture => Self::of(grouping, resp),
-            Emission::Rows => {
+        match (emission, latent.ncols()) {
+            (Emission::Rows, _) | (Emission::Auto, 1) => {
                 let mut level = Self::of(grouping, resp);
                 level.emission = rows_emission(&level.hard, grouping.k);
                 level
             }
-            Emission::Gaussian => {
+            (Emission::Mixture | Emission::Auto, _) => Self::of(grouping, resp),
+            (Emission::Gaussian, _) => {
                 let a = crate::gplvm::Assignment::from_weights(grouping.weights(resp));
                 let hard = a.hard.iter().map(|&s| s as u32).collect();
                 Self::gaussian(grouping.k, hard, latent, a.mean_max_weight())
@@ -515,6 +515,8 @@ mod tests {
             assert!((p.criterion - want).abs() < 1e-9, "{rows:?}");
         }
         assert_eq!(rows.chosen, 1);
+        // The default for a one-dimensional latent space is the rows' emission.
+        assert_eq!(curve(Emission::Auto), rows);
     }
 
     fn level(k: usize, hard: Vec<u32>) -> Level {
