@@ -69,11 +69,16 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
             .find(|p| p.criterion >= top - 1e-9 * top.abs().max(1.0))
             .unwrap();
         assert_eq!(curve.chosen, best.k, "{}", s.name);
+        // The question refines an evidence stream's K upward from J's choice only.
+        let upward: Vec<usize> = want.iter().copied().filter(|&k| k >= best.k).collect();
         match (&s.target_curve, s.group.as_str()) {
+            (None, "A" | "O") if upward.len() < 2 => {
+                assert_eq!(s.states, best.k, "{}", s.name)
+            }
             (Some(t), "A" | "O") => {
                 assert_eq!(t.target, "task");
                 let ks: Vec<usize> = t.points.iter().map(|p| p.k).collect();
-                assert_eq!(ks, want, "{}", s.name);
+                assert_eq!(ks, upward, "{}", s.name);
                 let ll = |k: usize| t.points.iter().find(|p| p.k == k).unwrap().log_likelihood;
                 let top = t
                     .points
@@ -81,11 +86,7 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
                     .map(|p| p.log_likelihood)
                     .fold(f64::MIN, f64::max);
                 let tied = |k: usize| ll(k) >= top - 1e-9 * top.abs().max(1.0);
-                let refined = if tied(best.k) {
-                    best.k
-                } else {
-                    ks.iter().copied().find(|&k| tied(k)).unwrap()
-                };
+                let refined = ks.iter().copied().find(|&k| tied(k)).unwrap();
                 assert_eq!((t.chosen, s.states), (refined, refined), "{}", s.name);
                 assert!(top < 0.0, "{}: {top}", s.name);
             }

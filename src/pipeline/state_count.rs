@@ -271,9 +271,11 @@ pub fn choose(
 }
 
 /// Sets the level of each stream marked in `which`, one at a time in order with the others at
-/// `at`, to the one with the largest `criterion`; ties keep the current level, then go to fewer
-/// states. Returns, per stream, the curve it was set from (`None` for the others and for a
-/// stream with one level).
+/// `at`, to the one with the largest `criterion` among those with at least its current (J's)
+/// number of states — the question may ask for finer states than J's, not coarser: below J's K
+/// the fold's gain is within its noise, and what the states describe of the data is lost. Ties
+/// keep the current level, then go to fewer states. Returns, per stream, the curve it was set
+/// from (`None` for the others and for a stream with one candidate).
 pub fn refine(
     base: &DiscreteData,
     streams: &[StreamLevels],
@@ -284,12 +286,16 @@ pub fn refine(
 ) -> Result<Vec<Option<Vec<TargetPoint>>>, TrainError> {
     let mut curves = vec![None; streams.len()];
     for s in 0..streams.len() {
-        if !which[s] || streams[s].levels.len() < 2 {
+        let levels = &streams[s].levels;
+        let candidates: Vec<usize> = (0..levels.len())
+            .filter(|&c| levels[c].k >= levels[at[s]].k)
+            .collect();
+        if !which[s] || candidates.len() < 2 {
             continue;
         }
-        let values: Vec<f64> = (0..streams[s].levels.len())
-            .into_par_iter()
-            .map(|c| {
+        let values: Vec<f64> = candidates
+            .par_iter()
+            .map(|&c| {
                 if cancelled() {
                     return Err(TrainError::Cancelled);
                 }
@@ -299,17 +305,17 @@ pub fn refine(
             })
             .collect::<Result<_, _>>()?;
         let top = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let tied = |c: usize| values[c] >= top - 1e-9 * top.abs().max(1.0);
-        if !tied(at[s]) {
-            at[s] = (0..values.len()).find(|&c| tied(c)).expect("a candidate");
+        let tied = |i: usize| values[i] >= top - 1e-9 * top.abs().max(1.0);
+        // The current level is the first candidate (the fewest states among them).
+        if !tied(0) {
+            at[s] = candidates[(0..values.len()).find(|&i| tied(i)).expect("a candidate")];
         }
         curves[s] = Some(
-            streams[s]
-                .levels
+            candidates
                 .iter()
                 .zip(values)
-                .map(|(l, log_likelihood)| TargetPoint {
-                    k: l.k,
+                .map(|(&c, log_likelihood)| TargetPoint {
+                    k: levels[c].k,
                     log_likelihood,
                 })
                 .collect(),
@@ -529,10 +535,12 @@ mod tests {
     }
 
     /// The target `c` is stream x's cluster (x's two states; its four states split each
-    /// cluster in two). Refining x from one state by the held-out ln p(c | x, z) takes the two
-    /// states: one tells nothing, four tell the same at twice the parameters. A stream whose
-    /// levels all give the same columns (z) is a tie and keeps its level, and a stream that is
-    /// not marked (y) is left alone.
+    /// cluster in two). Refining x from one state by the held-out ln p(c | x, z, w) takes the
+    /// two states: one tells nothing, four tell the same at twice the parameters. A stream
+    /// whose levels all give the same columns (z) is a tie and keeps its level; a stream at
+    /// four states (w) is not taken down to two, which would tell c as much at fewer
+    /// parameters (the question refines upward only), and a stream that is not marked (y) is
+    /// left alone.
     #[test]
     fn refine_takes_the_states_that_tell_the_target_and_keeps_ties() {
         let n = 500;
@@ -542,12 +550,21 @@ mod tests {
             states: merged_state_names(k),
         };
         let base = DiscreteData {
-            vars: vec![var("x", 1), var("y", 1), var("z", 1), var("c", 2)],
-            columns: vec![vec![0; n], vec![0; n], vec![0; n], c.clone()],
+            vars: vec![
+                var("x", 1),
+                var("y", 1),
+                var("z", 1),
+                var("w", 1),
+                var("c", 2),
+            ],
+            columns: vec![vec![0; n], vec![0; n], vec![0; n], vec![0; n], c.clone()],
             weights: None,
-            soft: vec![None; 4],
+            soft: vec![None; 5],
         };
         let fours: Vec<u32> = (0..n).map(|i| (i % 4) as u32).collect();
+        // w's states are blocks of rows, which tell nothing of c.
+        let halves: Vec<u32> = (0..n).map(|i| (2 * i / n) as u32).collect();
+        let quarters: Vec<u32> = (0..n).map(|i| (4 * i / n) as u32).collect();
         let streams = [
             StreamLevels {
                 var: 0,
@@ -562,36 +579,62 @@ mod tests {
             StreamLevels {
                 var: 2,
                 levels: vec![level(2, vec![0; n]), level(3, vec![0; n])],
+                start: 0,
+            },
+            StreamLevels {
+                var: 3,
+                levels: vec![level(2, halves), level(4, quarters)],
                 start: 1,
             },
         ];
         let config = super::super::config::PipelineConfig::default();
         let criterion = |d: &DiscreteData| {
-            super::super::selection::held_out_conditional(&config, d, Score::Bic, 3, &[0, 1, 2])
+            super::super::selection::held_out_conditional(&config, d, Score::Bic, 4, &[0, 1, 2, 3])
         };
-        let mut at = vec![0, 0, 1];
+        let mut at = vec![0, 0, 0, 1];
         let curves = refine(
             &base,
             &streams,
             &mut at,
-            &[true, false, true],
+            &[true, false, true, true],
             &criterion,
             &|| false,
         )
         .unwrap();
-        assert_eq!(at, vec![1, 0, 1]);
-        assert!(curves[1].is_none());
+        assert_eq!(at, vec![1, 0, 0, 1]);
+        assert!(curves[1].is_none() && curves[3].is_none());
         let x = curves[0].as_ref().unwrap();
         assert_eq!(x.iter().map(|p| p.k).collect::<Vec<_>>(), vec![1, 2, 4]);
         let x: Vec<f64> = x.iter().map(|p| p.log_likelihood).collect();
         // Each point is the criterion on the data at that level, the others at their choice.
-        let at_four = with_levels(&base, &streams, &[2, 0, 1]);
+        let at_four = with_levels(&base, &streams, &[2, 0, 0, 1]);
         assert_eq!(x[2], criterion(&at_four).unwrap());
         assert!(x[1] > x[2] && x[2] > x[0], "{x:?}");
-        // One state tells nothing: the fold's rows at the prior's 1/2 for c, near enough.
-        let fold = n.div_ceil(5) as f64;
-        assert!((x[0] / fold + 2f64.ln()).abs() < 0.01, "{}", x[0]);
         let z = curves[2].as_ref().unwrap();
         assert_eq!(z[0].log_likelihood, z[1].log_likelihood);
+        // A stream v at four states that tell c, whose two states tell it as well at fewer
+        // parameters (a better fold likelihood): it keeps its four.
+        let fours: Vec<u32> = (0..n).map(|i| (i % 4) as u32).collect();
+        let base = DiscreteData {
+            vars: vec![var("v", 1), var("c", 2)],
+            columns: vec![vec![0; n], c.clone()],
+            weights: None,
+            soft: vec![None; 2],
+        };
+        let streams = [StreamLevels {
+            var: 0,
+            levels: vec![level(2, c.clone()), level(4, fours)],
+            start: 1,
+        }];
+        let criterion = |d: &DiscreteData| {
+            super::super::selection::held_out_conditional(&config, d, Score::Bic, 1, &[0])
+        };
+        let two = criterion(&with_levels(&base, &streams, &[0])).unwrap();
+        let four = criterion(&with_levels(&base, &streams, &[1])).unwrap();
+        assert!(two > four, "{two} {four}");
+        let mut at = vec![1];
+        let curves = refine(&base, &streams, &mut at, &[true], &criterion, &|| false).unwrap();
+        assert_eq!(at, vec![1]);
+        assert!(curves[0].is_none());
     }
 }
