@@ -21,7 +21,7 @@
 //! candidates = [2, 3, 4, 5, 6, 8, 10, 12, 16]
 //! count = 8            # K of every stream when not automatic
 //! sweeps = 2           # rounds of the choice over all streams
-//! refine = true        # then each evidence stream's K by the held-out fold's ln p(target | evidence)
+//! refine = true        # then each evidence stream's K by the held-out fold's ln p(target | evidence), from J's K upward
 //! refine_folds = 1     # of five folds, summed (5: five-fold cross-validation)
 //! emission = "auto"    # J's emission of a merged state: "auto" ("rows" for a one-column stream, else "mixture") | "mixture" (its components) | "gaussian" (one Gaussian of the latent means) | "rows" (one of the state's rows)
 //! merge = "auto"       # merge of components into states: "auto" ("ward" for a one-column stream, else "runnalls") | "runnalls" (KL bound) | "ward" (within-state scatter, k-means')
@@ -188,9 +188,9 @@ pub struct StatesOptions {
     pub count: usize,
     /// Rounds of the choice over all streams.
     pub sweeps: usize,
-    /// After J, set each continuous evidence stream's K (one pass, in stream order) by the
-    /// validation fold's Σ ln p(target | evidence), when the evaluation's target is a stream
-    /// (`pipeline::state_count::refine`).
+    /// After J, set each continuous evidence stream's K (one pass, in stream order; J's K or
+    /// more) by the validation fold's Σ ln p(target | evidence), when the evaluation's target
+    /// is a stream (`pipeline::state_count::refine`).
     pub refine: bool,
     /// Folds of the five the refinement's held-out ln p(target | evidence) is summed over
     /// (1: one validation fifth; 5: five-fold cross-validation).

@@ -47,7 +47,8 @@
 //! rim grasp, for dish-washing) gets the K that describes the whole network best, and its
 //! curve may be flat across K. When the run has a question — the evaluation's target among
 //! the streams and its evidence — [`refine`] then sets each continuous evidence stream's K, one
-//! pass in stream order with the others fixed, to the candidate whose network (learned without
+//! pass in stream order with the others fixed, to the candidate (of those with at least J's K:
+//! the question asks for finer states, never coarser) whose network (learned without
 //! a validation fold, the pipeline's J score) gives that fold's target the highest
 //! Σ ln p(target | evidence): the cross-validated conditional likelihood of the target, the
 //! discriminative criterion for the states the question is asked with. Ties (a stream the
