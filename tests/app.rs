@@ -246,7 +246,7 @@ fn a_failing_job_is_a_message_and_the_app_goes_on() {
     };
     assert!(m.contains("no-such-data"), "{m}");
     h.run();
-    let shown = h.query_by_label_contains("training failed").is_some();
+    let shown = h.query_by_label_contains("failed: ").is_some();
     assert!(shown, "the failure is not on screen");
     // A panic inside a job is a message too.
     h.state_mut()
@@ -372,7 +372,8 @@ fn save_load_and_export_from_the_file_menu() {
         h.state().settings.source,
         Source::Directory(dir.join("world"))
     );
-    // A run saved without its data, loaded while other data is open (a stream renamed): refused.
+    // A run saved without its data names it (run.json): loaded while other data is open (a
+    // stream renamed), it opens with its own; without run.json the open data is refused.
     let bare = dir.join("bare");
     latentbn::app::files::save_run(&t, &bare, false).unwrap();
     assert!(!bare.join("data").exists());
@@ -384,6 +385,19 @@ fn save_load_and_export_from_the_file_menu() {
     h.state_mut().open_data(renamed.clone());
     h.step();
     train_to_end(&mut h);
+    h.state_mut().chosen(Purpose::LoadRun, bare.clone());
+    h.step();
+    wait(&mut h, Duration::from_secs(10));
+    if let Status::Failed(m) = &h.state().status {
+        panic!("the run did not load with its own data: {m}");
+    }
+    assert!(matches!(h.state().status, Status::Ready));
+    let world = std::fs::canonicalize(dir.join("world")).unwrap();
+    assert_eq!(h.state().trained.as_ref().unwrap().data_dir, world);
+    h.state_mut().open_data(renamed.clone());
+    h.step();
+    train_to_end(&mut h);
+    std::fs::remove_file(bare.join("run.json")).unwrap();
     h.state_mut().chosen(Purpose::LoadRun, bare.clone());
     h.step();
     wait(&mut h, Duration::from_secs(10));

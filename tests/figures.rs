@@ -164,6 +164,10 @@ fn render_from_the_command_line_and_its_errors() {
         .output()
         .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    // The run names its data (run.json), so it opens with it from anywhere.
+    let opened = latentbn::pipeline::RunDir::load(&out, None).unwrap();
+    let (_, data_dir) = opened.data.expect("the run's data");
+    assert_eq!(data_dir, std::fs::canonicalize(dir.join("data")).unwrap());
     let png = dir.join("bn.png");
     let r = bin()
         .args(["render", "--model"])

@@ -91,10 +91,11 @@ impl Dialog {
     }
 }
 
-/// Writes the run into `dir` (model.json, evaluation.json and, for the built-in world, its
-/// data beside them so the directory is complete).
+/// Writes the run into `dir` (model.json, evaluation.json, run.json naming its data and, for
+/// the built-in world, the data beside them so the directory is complete).
 pub fn save_run(t: &Trained, dir: &Path, copy_data: bool) -> Result<String, String> {
     RunDir::save(dir, &t.model, &t.evaluation)
+        .and_then(|()| RunDir::record_data(dir, &t.data_dir))
         .map_err(|e| format!("{}: cannot write: {e}", dir.display()))?;
     let data = dir.join("data");
     if copy_data && data != t.data_dir {

@@ -240,7 +240,7 @@ impl Explorer {
                     ui.label("cancelled");
                 }
                 Status::Failed(m) => {
-                    ui.colored_label(ERROR, format!("training failed: {m}"));
+                    ui.colored_label(ERROR, format!("failed: {m}"));
                 }
             }
             if !self.training()

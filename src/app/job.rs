@@ -241,15 +241,27 @@ pub fn train_one(
     Trained::new(ctx, model, previous.data.clone(), previous.data_dir.clone())
 }
 
-/// Loads a run directory; its data is `dir/data` when there is one, else `data`, and must
-/// hold the model's streams.
+/// Loads a run directory; its data is `dir/data` or the directory its run.json names when
+/// there is one, else `data` (the data open now), and must hold the model's streams.
 pub fn load_run(ctx: &Ctx, dir: &Path, data: Option<&Path>) -> Result<Trained, String> {
     stage(ctx, "loading")?;
-    let own = dir.join("data").join(crate::dataset::MANIFEST).is_file();
+    let recorded = RunDir::recorded_data(dir);
+    let own = dir.join("data").join(crate::dataset::MANIFEST).is_file()
+        || recorded
+            .as_ref()
+            .is_some_and(|d| d.join(crate::dataset::MANIFEST).is_file());
     let r = RunDir::load(dir, if own { None } else { data }).map_err(|e| e.to_string())?;
-    let (data, data_dir) = r
-        .data
-        .ok_or_else(|| format!("{}: the run has no data directory beside it", dir.display()))?;
+    let (data, data_dir) = r.data.ok_or_else(|| match &recorded {
+        Some(d) => format!(
+            "{}: its data is no longer at {} (named in run.json); open the dataset, then the run",
+            dir.display(),
+            d.display()
+        ),
+        None => format!(
+            "{}: the run has no data beside it; open its dataset, then the run",
+            dir.display()
+        ),
+    })?;
     if data.manifest.streams.len() != r.model.streams.len()
         || data
             .manifest

@@ -88,6 +88,9 @@ pub fn ui(
     let m = t.model.models[s].as_ref().expect("continuous");
     ui.heading(format!("{name}: GP-LVM"));
     let mut opts = config.stream(name);
+    // Training caps Q at the stream's columns (Q ≤ D); the slider shows what it fits.
+    let columns = t.model.streams[s].columns.len();
+    opts.latent = opts.latent.min(columns);
     let automatic = config.auto_m.enabled && !config.inducing_fixed(name);
     let trained_m = m.gplvm.params.m();
     if automatic {
@@ -99,8 +102,8 @@ pub fn ui(
     let before = (opts.clone(), automatic, k, states_auto);
     let mut auto = automatic;
     let mut k_auto = states_auto;
-    ui.add(egui::Slider::new(&mut opts.latent, 1..=5).text("Q"))
-        .on_hover_text("Latent dimensions of this stream's GP-LVM");
+    ui.add(egui::Slider::new(&mut opts.latent, 1..=columns.clamp(1, 5)).text("Q"))
+        .on_hover_text("Latent dimensions of this stream's GP-LVM (at most its columns)");
     ui.add_enabled_ui(!auto, |ui| {
         ui.add(egui::Slider::new(&mut opts.inducing, 2..=MAX_M).text("M"))
             .on_hover_text(

@@ -20,7 +20,7 @@ pub struct RenderArgs {
     /// Size in pixels, e.g. 800x600 (default: the figure's own).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     size: Option<(u32, u32)>,
-    /// The run's dataset (colours, meshes); default RUNDIR/data.
+    /// The run's dataset (colours, meshes); default RUNDIR/data, else the one RUNDIR/run.json names.
     #[arg(long, value_name = "DIR")]
     data: Option<PathBuf>,
     /// Where to write the PNG.

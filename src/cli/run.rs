@@ -23,7 +23,7 @@ pub struct RunArgs {
     /// A dataset (streams.json + CSV); default: the grasp world, into RUNDIR/data.
     #[arg(long, value_name = "DIR")]
     data: Option<PathBuf>,
-    /// Output: model.json, report.md/.json, evaluation.json, states.csv, figures/.
+    /// Output: model.json, report.md/.json, evaluation.json, states.csv, run.json, figures/.
     #[arg(long, value_name = "RUNDIR")]
     out: PathBuf,
     /// Run configuration (TOML, every key optional; docs/method.md, *Configuration*); with --preset, its keys
@@ -130,6 +130,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             (Dataset::load(&dir)?, dir)
         }
     };
+    latentbn::pipeline::RunDir::record_data(&a.out, &data_dir)
+        .with_context(|| format!("{}: cannot write", a.out.join("run.json").display()))?;
     let continuous = data
         .manifest
         .streams

@@ -1,5 +1,6 @@
-//! A run directory written by `latentbn run`: the model, its evaluation and (when present) the
-//! dataset it was trained on — what figures, the app and `infer` read back.
+//! A run directory written by `latentbn run`: the model, its evaluation, the dataset it was
+//! trained on (beside it in `data/`, or named by `run.json`) — what figures, the app and
+//! `infer` read back.
 
 use super::{Evaluation, PipelineModel};
 use crate::dataset::Dataset;
@@ -35,7 +36,30 @@ pub enum RunDirError {
     },
 }
 
+/// The file of a run directory that names the dataset directory it was trained on.
+pub const SOURCE: &str = "run.json";
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Source {
+    /// The dataset directory, absolute.
+    data: PathBuf,
+}
+
 impl RunDir {
+    /// Writes `dir/run.json` naming `data` (made absolute), the dataset directory the run was
+    /// trained on, so the run opens with its data from wherever it is opened.
+    pub fn record_data(dir: &Path, data: &Path) -> std::io::Result<()> {
+        let data = std::fs::canonicalize(data)?;
+        let json = serde_json::to_vec_pretty(&Source { data }).map_err(std::io::Error::other)?;
+        crate::fsutil::write_atomic(&dir.join(SOURCE), &json)
+    }
+
+    /// The dataset directory `dir/run.json` names, when it names one.
+    pub fn recorded_data(dir: &Path) -> Option<PathBuf> {
+        let text = std::fs::read_to_string(dir.join(SOURCE)).ok()?;
+        serde_json::from_str::<Source>(&text).ok().map(|s| s.data)
+    }
+
     /// Writes `dir/model.json` and `dir/evaluation.json` (each atomically), the part of a run
     /// directory that [`RunDir::load`] needs; creates `dir`.
     pub fn save(dir: &Path, model: &PipelineModel, evaluation: &Evaluation) -> std::io::Result<()> {
@@ -45,8 +69,9 @@ impl RunDir {
         crate::fsutil::write_atomic(&dir.join("evaluation.json"), &json)
     }
 
-    /// Reads `dir/model.json`, `dir/evaluation.json` and the dataset (`data`, or `dir/data`),
-    /// which must hold the model's streams ([`PipelineModel::check_data`]).
+    /// Reads `dir/model.json`, `dir/evaluation.json` and the dataset (`data`, or `dir/data`, or
+    /// the one `dir/run.json` names, when it is there), which must hold the model's streams
+    /// ([`PipelineModel::check_data`]).
     pub fn load(dir: &Path, data: Option<&Path>) -> Result<RunDir, RunDirError> {
         let model = PipelineModel::load(&dir.join("model.json"))?;
         let path = dir.join("evaluation.json");
@@ -59,7 +84,13 @@ impl RunDir {
             file,
             detail: e.to_string(),
         })?;
-        let data_dir = data.map_or_else(|| dir.join("data"), Path::to_path_buf);
+        // `data` when given, else `dir/data`, else the directory run.json names.
+        let beside = dir.join("data");
+        let data_dir = match data {
+            Some(d) => d.to_path_buf(),
+            None if beside.join(crate::dataset::MANIFEST).is_file() => beside,
+            None => Self::recorded_data(dir).unwrap_or(beside),
+        };
         let data = if data.is_some() || data_dir.join(crate::dataset::MANIFEST).is_file() {
             let dataset = Dataset::load(&data_dir)?;
             // The figures and the explorer index the data by the model's streams.
