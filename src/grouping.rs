@@ -6,15 +6,17 @@
 //! of its components' responsibilities (`Mixture::responsibilities`, with the row's q(x_n)).
 //!
 //! The groups come from merging components two at a time, the pair whose merge into one
-//! moment-matched Gaussian loses least ([`Merge`]): by default Runnalls' (2007,
-//! *Kullback–Leibler approach to Gaussian mixture reduction*) bound on the KL divergence of
-//! the merge, B(a, b) = ½ [(w_a + w_b) ln det Σ_ab − w_a ln det Σ_a − w_b ln det Σ_b], with Σ_ab
+//! moment-matched Gaussian loses least ([`Merge`]): for a latent space of two or more
+//! dimensions by default Runnalls' (2007, *Kullback–Leibler approach to Gaussian mixture
+//! reduction*) bound on the KL divergence of the merge, B(a, b) = ½ [(w_a + w_b) ln det Σ_ab − w_a ln det Σ_a − w_b ln det Σ_b], with Σ_ab
 //! the covariance of the merged pair (their own covariances plus the spread of their means).
 //! Two inducing points on one cluster merge first; an inducing point the data left empty
 //! merges into its nearest neighbour at almost no cost; heavy, well-separated clusters stay
 //! apart to the end, so every level is a partition into compact groups of comparable weight.
 //! Ward's (1963) cost, the rise of the within-group scatter (the trace where Runnalls has the
-//! log-determinant), makes the partitions k-means would make of the components. Every number of
+//! log-determinant), makes the partitions k-means would make of the components: the default
+//! for a one-dimensional latent space (a one-column stream), whose components are intervals
+//! along the value and whose tails Runnalls' weight-led cost would merge first. Every number of
 //! states from M down to 1 is a level of the one hierarchy, so choosing K
 //! (`pipeline::state_count`) costs no refit. Eq. 9 goes back through the groups: a distribution μ
 //! over the states is the mixture weight μ_s λ_j / Λ_s on each component j of state s (Λ_s the

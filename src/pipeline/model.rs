@@ -92,7 +92,8 @@ pub struct StatesPoint {
     pub criterion: f64,
     /// The network's part: the score of the best structure over the states.
     pub network: f64,
-    /// This stream's emission part: Σ_n log w_n(s_n) + N Ĥ(s) − ½ ln N (M − K).
+    /// This stream's emission part (`state_count::Level::emission`; for the sub-mixture
+    /// Σ_n log w_n(s_n) + N Ĥ(s) − ½ ln N (M − K)).
     pub emission: f64,
     /// Mean over training rows of the largest state weight.
     pub mean_max_weight: f64,

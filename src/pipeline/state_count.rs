@@ -37,7 +37,9 @@
 //! weighs that against what the network pays for them; under the sub-mixture ln p(x) is the
 //! same at every K, and only a stream the network uses is given states beyond its blur.
 //!
-//! With `states.emission = "rows"` a row's continuous value given its state is coded as one
+//! With `states.emission = "rows"` (the default, `"auto"`, for a one-column stream, whose
+//! states are then Ward's intervals: `crate::grouping`) a row's continuous value given its
+//! state is coded as one
 //! of the state's N_s rows (Friedman & Goldszmidt's own code), ln p(x | s) = −ln N_s: a
 //! stream's term is N Ĥ(s) alone, without the sub-mixture's blur or the Gaussian's reward for
 //! resolution, and a stream gets as many states as the network pays for.
@@ -76,7 +78,8 @@ pub type Search<'a> =
 pub struct Level {
     pub k: usize,
     pub hard: Vec<u32>,
-    /// Σ_n log w_n(s_n) + N Ĥ(s) − ½ ln N (M − K).
+    /// The stream's emission term in J: Σ_n log w_n(s_n) + N Ĥ(s) − ½ ln N (M − K) for the
+    /// sub-mixture, N Ĥ(s) for the rows' code, the Gaussians' fit less its BIC penalty.
     pub emission: f64,
     pub mean_max_weight: f64,
 }
