@@ -171,20 +171,34 @@ fn exp_poly<const FMA: bool>(x: f64) -> f64 {
 /// `xs[i] ← exp_nonpositive(xs[i] + shift[i])` ([`exp_nonpositive`]), with AVX-512 or AVX2 where the processor has
 /// them.
 pub fn exp_shifted_in_place(xs: &mut [f64], shift: &[f64]) {
+    exp_slice(xs, Some(shift))
+}
+
+/// `xs[i] ← exp_nonpositive(xs[i])`, vectorised as [`exp_shifted_in_place`].
+pub fn exp_in_place(xs: &mut [f64]) {
+    exp_slice(xs, None)
+}
+
+/// The one run-time dispatch of the slice exponentials: `xs[i] + shift[i]`, or `xs[i]`.
+fn exp_slice(xs: &mut [f64], shift: Option<&[f64]>) {
     #[inline(always)]
-    fn each<const FMA: bool>(xs: &mut [f64], shift: &[f64]) {
-        xs.iter_mut()
-            .zip(shift)
-            .for_each(|(v, s)| *v = exp_poly::<FMA>(*v + s));
+    fn each<const FMA: bool>(xs: &mut [f64], shift: Option<&[f64]>) {
+        match shift {
+            Some(shift) => xs
+                .iter_mut()
+                .zip(shift)
+                .for_each(|(v, s)| *v = exp_poly::<FMA>(*v + s)),
+            None => xs.iter_mut().for_each(|v| *v = exp_poly::<FMA>(*v)),
+        }
     }
     #[cfg(target_arch = "x86_64")]
     {
         #[target_feature(enable = "avx512f,fma")]
-        fn widest(xs: &mut [f64], shift: &[f64]) {
+        fn widest(xs: &mut [f64], shift: Option<&[f64]>) {
             each::<true>(xs, shift)
         }
         #[target_feature(enable = "avx2,fma")]
-        fn wide(xs: &mut [f64], shift: &[f64]) {
+        fn wide(xs: &mut [f64], shift: Option<&[f64]>) {
             each::<true>(xs, shift)
         }
         let fma = std::arch::is_x86_feature_detected!("fma");
@@ -388,9 +402,12 @@ mod tests {
         let mut ys: Vec<f64> = (0..100_000)
             .map(|i| -700.0 * (i as f64 / 100_000.0).powi(3))
             .collect();
-        let zero = vec![0.0; ys.len()];
         let exact: Vec<f64> = ys.iter().map(|y| y.exp()).collect();
-        exp_shifted_in_place(&mut ys, &zero);
+        let mut shifted = ys.clone();
+        exp_shifted_in_place(&mut shifted, &vec![0.0; ys.len()]);
+        exp_in_place(&mut ys);
+        // Unshifted is the shift by zero, bit for bit.
+        assert_eq!(ys, shifted);
         for (a, b) in ys.iter().zip(&exact) {
             worst = worst.max((a - b).abs() / b);
         }

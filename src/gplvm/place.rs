@@ -19,7 +19,7 @@
 use super::fit::{softplus, softplus_grad, softplus_inv};
 use super::params::Params;
 use super::posterior::Posterior;
-use crate::linalg::{exp_shifted_in_place, sum};
+use crate::linalg::{exp_in_place, sum};
 use crate::nearest::NearestRows;
 use crate::optim::{LbfgsOptions, minimize};
 use faer::{Mat, MatRef};
@@ -49,8 +49,6 @@ pub struct RowPlacer<'a> {
     a: Mat<f64>,
     /// Pair weights of a complete row: `shape` ∘ A.
     complete: Vec<f64>,
-    /// M + P zeros: the shift of [`exp_shifted_in_place`].
-    zeros: Vec<f64>,
 }
 
 /// One row's bound as a function of its q(x*).
@@ -96,7 +94,6 @@ impl<'a> RowPlacer<'a> {
             shape,
             a,
             complete: Vec::new(),
-            zeros: vec![0.0; m + m * (m + 1) / 2],
         };
         placer.complete = placer.weighted(placer.a.as_ref());
         placer
@@ -168,7 +165,7 @@ impl<'a> RowPlacer<'a> {
         let row = self.row(y);
         let mut x0 = mean.to_vec();
         x0.extend(var.iter().map(|&s| softplus_inv(s)));
-        let mut exps = Vec::with_capacity(self.zeros.len());
+        let mut exps = Vec::new();
         let objective = |x: &[f64]| {
             let s: Vec<f64> = x[q..].iter().map(|&t| softplus(t)).collect();
             let (v, dm, ds) = row.eval(&x[..q], &s, &mut exps);
@@ -188,7 +185,7 @@ impl<'a> RowPlacer<'a> {
 impl RowBound<'_> {
     /// The bound and its gradient with respect to `mean` and `var`; `exps` is scratch space,
     /// where the M + P exponents of ψ1 and ψ2 are taken together by the vectorised
-    /// [`exp_shifted_in_place`] (glibc's `exp`, one call per pair, was a third of placement).
+    /// [`exp_in_place`] (glibc's `exp`, one call per pair, was a third of placement).
     fn eval(&self, mean: &[f64], var: &[f64], exps: &mut Vec<f64>) -> (f64, Vec<f64>, Vec<f64>) {
         let p = self.placer;
         let (q, m) = (p.q, self.b.len());
@@ -199,7 +196,7 @@ impl RowBound<'_> {
         let w2: Vec<f64> = (0..q).map(|k| 1.0 / (2.0 * var[k] + p.l2[k])).collect();
         // The exponents, one latent dimension at a time.
         exps.clear();
-        exps.resize(p.zeros.len(), 0.0);
+        exps.resize(m + p.pairs.len(), 0.0);
         for (k, c) in p.nodes.iter().enumerate() {
             let (x, h1, h2) = (mean[k], 0.5 * w1[k], w2[k]);
             let (e1, e2) = exps.split_at_mut(m);
@@ -210,7 +207,7 @@ impl RowBound<'_> {
                 .zip(&c[m..])
                 .for_each(|(e, c)| *e -= h2 * (x - c) * (x - c));
         }
-        exp_shifted_in_place(exps, &p.zeros);
+        exp_in_place(exps);
         let c1 = p.post.kernel_variance * (0..q).map(|k| (p.l2[k] * w1[k]).sqrt()).product::<f64>();
         let c2 = (0..q).map(|k| (p.l2[k] * w2[k]).sqrt()).product::<f64>();
         // Each node's term: t = b_m c1 exp(·) for ψ1, weight_p exp(·) for ψ2 (c2 outside).
