@@ -45,9 +45,9 @@ struct Node {
 
 /// An index of the rows of an N×D table (row-major) for k-nearest queries.
 pub struct NearestRows {
-    /// The table while the tree is built; after, only the rows with a missing value, in the
-    /// order of `incomplete` (the complete rows live in `node_values`).
-    values: Vec<f64>,
+    /// The rows with a missing value, in the order of `incomplete` (the complete rows live in
+    /// `node_values`).
+    incomplete_values: Vec<f64>,
     d: usize,
     nodes: Vec<Node>,
     /// Each node's row values, in node order (the tree's depth-first order): a query walks
@@ -104,18 +104,18 @@ impl NearestRows {
                 complete.push(r);
             }
         }
+        let incomplete_values = (incomplete.iter())
+            .flat_map(|&r| values[r * d..(r + 1) * d].iter().copied())
+            .collect();
         let mut index = NearestRows {
-            values,
+            incomplete_values,
             d,
             nodes: Vec::with_capacity(complete.len()),
             node_values: Vec::with_capacity(complete.len() * d),
             root: NONE,
             incomplete,
         };
-        index.root = index.build(&mut complete);
-        index.values = (index.incomplete.iter())
-            .flat_map(|&r| index.values[r * d..(r + 1) * d].iter().copied())
-            .collect();
+        index.root = index.build(&values, &mut complete);
         index
     }
 
@@ -129,11 +129,6 @@ impl NearestRows {
         NearestRows::new(values, d)
     }
 
-    /// Row `r` of the table while the tree is built.
-    fn row(&self, r: usize) -> &[f64] {
-        &self.values[r * self.d..(r + 1) * self.d]
-    }
-
     /// Every row with its values: the tree's (complete) rows, then the incomplete ones.
     fn all_rows(&self) -> impl Iterator<Item = (usize, &[f64])> {
         let d = self.d.max(1);
@@ -141,7 +136,7 @@ impl NearestRows {
         let incomplete = self.incomplete.iter().copied();
         complete
             .zip(self.node_values.chunks_exact(d))
-            .chain(incomplete.zip(self.values.chunks_exact(d)))
+            .chain(incomplete.zip(self.incomplete_values.chunks_exact(d)))
     }
 
     /// Σ (a − b)² of two complete rows.
@@ -149,16 +144,18 @@ impl NearestRows {
         a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
     }
 
-    /// Builds the subtree of `rows` (complete), returning its node; the first row is the
-    /// vantage point (the rows come in table order, and each split reorders them by distance,
-    /// so vantage points spread over the data).
-    fn build(&mut self, rows: &mut [usize]) -> u32 {
+    /// Builds the subtree of `rows` (complete rows of the row-major `table`), returning its
+    /// node; the first row is the vantage point (the rows come in table order, and each split
+    /// reorders them by distance, so vantage points spread over the data).
+    fn build(&mut self, table: &[f64], rows: &mut [usize]) -> u32 {
         let Some((&mut vp, rest)) = rows.split_first_mut() else {
             return NONE;
         };
+        let d = self.d;
+        let row = |r: usize| &table[r * d..(r + 1) * d];
         let mut by: Vec<(f64, usize)> = rest
             .iter()
-            .map(|&r| (Self::sum_sq(self.row(vp), self.row(r)).sqrt(), r))
+            .map(|&r| (Self::sum_sq(row(vp), row(r)).sqrt(), r))
             .collect();
         let mid = by.len() / 2;
         let radius = if by.is_empty() {
@@ -171,8 +168,7 @@ impl NearestRows {
             *slot = r;
         }
         let at = self.nodes.len();
-        let (lo, hi) = (vp * self.d, (vp + 1) * self.d);
-        self.node_values.extend_from_slice(&self.values[lo..hi]);
+        self.node_values.extend_from_slice(row(vp));
         self.nodes.push(Node {
             row: vp as u32,
             radius,
@@ -180,8 +176,8 @@ impl NearestRows {
             outside: NONE,
         });
         let (inside, outside) = rest.split_at_mut(mid);
-        let inside = self.build(inside);
-        let outside = self.build(outside);
+        let inside = self.build(table, inside);
+        let outside = self.build(table, outside);
         self.nodes[at].inside = inside;
         self.nodes[at].outside = outside;
         at as u32
@@ -203,7 +199,7 @@ impl NearestRows {
                 .for_each(|(r, v)| best.offer((mean_square_gap(query, v), r)));
             return best.hits;
         }
-        let incomplete = self.values.chunks_exact(self.d.max(1));
+        let incomplete = self.incomplete_values.chunks_exact(self.d.max(1));
         for (&r, v) in self.incomplete.iter().zip(incomplete) {
             best.offer((mean_square_gap(query, v), r));
         }
