@@ -245,13 +245,9 @@ pub fn train_one(
 /// there is one, else `data` (the data open now), and must hold the model's streams.
 pub fn load_run(ctx: &Ctx, dir: &Path, data: Option<&Path>) -> Result<Trained, String> {
     stage(ctx, "loading")?;
-    let recorded = RunDir::recorded_data(dir);
-    let own = dir.join("data").join(crate::dataset::MANIFEST).is_file()
-        || recorded
-            .as_ref()
-            .is_some_and(|d| d.join(crate::dataset::MANIFEST).is_file());
-    let r = RunDir::load(dir, if own { None } else { data }).map_err(|e| e.to_string())?;
-    let (data, data_dir) = r.data.ok_or_else(|| match &recorded {
+    let own = RunDir::own_data(dir);
+    let r = RunDir::load(dir, own.as_deref().or(data)).map_err(|e| e.to_string())?;
+    let (data, data_dir) = r.data.ok_or_else(|| match RunDir::recorded_data(dir) {
         Some(d) => format!(
             "{}: its data is no longer at {} (named in run.json); open the dataset, then the run",
             dir.display(),
@@ -262,20 +258,6 @@ pub fn load_run(ctx: &Ctx, dir: &Path, data: Option<&Path>) -> Result<Trained, S
             dir.display()
         ),
     })?;
-    if data.manifest.streams.len() != r.model.streams.len()
-        || data
-            .manifest
-            .streams
-            .iter()
-            .zip(&r.model.streams)
-            .any(|(a, b)| a.name != b.name)
-    {
-        return Err(format!(
-            "{}: the model's streams are not those of {}",
-            dir.display(),
-            data_dir.display()
-        ));
-    }
     stage(ctx, "preparing views")?;
     Ok(Trained::with_evaluation(
         r.model,

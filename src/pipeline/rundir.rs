@@ -60,6 +60,17 @@ impl RunDir {
         serde_json::from_str::<Source>(&text).ok().map(|s| s.data)
     }
 
+    /// The run's own dataset directory: `dir/data` when it holds a dataset, else the one
+    /// `dir/run.json` names when that does.
+    pub fn own_data(dir: &Path) -> Option<PathBuf> {
+        let is_dataset = |d: &Path| d.join(crate::dataset::MANIFEST).is_file();
+        let beside = dir.join("data");
+        if is_dataset(&beside) {
+            return Some(beside);
+        }
+        Self::recorded_data(dir).filter(|d| is_dataset(d))
+    }
+
     /// Writes `dir/model.json` and `dir/evaluation.json` (each atomically), the part of a run
     /// directory that [`RunDir::load`] needs; creates `dir`.
     pub fn save(dir: &Path, model: &PipelineModel, evaluation: &Evaluation) -> std::io::Result<()> {
@@ -69,8 +80,8 @@ impl RunDir {
         crate::fsutil::write_atomic(&dir.join("evaluation.json"), &json)
     }
 
-    /// Reads `dir/model.json`, `dir/evaluation.json` and the dataset (`data`, or `dir/data`, or
-    /// the one `dir/run.json` names, when it is there), which must hold the model's streams
+    /// Reads `dir/model.json`, `dir/evaluation.json` and the dataset (`data`, else the run's
+    /// own, [`RunDir::own_data`], when it has one), which must hold the model's streams
     /// ([`PipelineModel::check_data`]).
     pub fn load(dir: &Path, data: Option<&Path>) -> Result<RunDir, RunDirError> {
         let model = PipelineModel::load(&dir.join("model.json"))?;
@@ -84,14 +95,8 @@ impl RunDir {
             file,
             detail: e.to_string(),
         })?;
-        // `data` when given, else `dir/data`, else the directory run.json names.
-        let beside = dir.join("data");
-        let data_dir = match data {
-            Some(d) => d.to_path_buf(),
-            None if beside.join(crate::dataset::MANIFEST).is_file() => beside,
-            None => Self::recorded_data(dir).unwrap_or(beside),
-        };
-        let data = if data.is_some() || data_dir.join(crate::dataset::MANIFEST).is_file() {
+        let data_dir = data.map(Path::to_path_buf).or_else(|| Self::own_data(dir));
+        let data = if let Some(data_dir) = data_dir {
             let dataset = Dataset::load(&data_dir)?;
             // The figures and the explorer index the data by the model's streams.
             model
