@@ -145,7 +145,6 @@ fn every_figure_renders_and_shows_what_it_should() {
         let image = image::open(p).unwrap().to_rgba8();
         assert!(not_blank(&image) > 2_000, "{} is nearly blank", p.display());
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -230,5 +229,4 @@ fn render_from_the_command_line_and_its_errors() {
         refused(&r, needle);
         assert!(!target.exists());
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }

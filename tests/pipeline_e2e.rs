@@ -294,7 +294,6 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
     std::fs::write(&path, text.replacen("\"version\":1", "\"version\":7", 1)).unwrap();
     let err = PipelineModel::load(&path).unwrap_err().to_string();
     assert!(err.contains("pipeline model file version 7"), "{err}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -544,7 +543,6 @@ fn run_and_infer_from_the_command_line() {
         .output()
         .unwrap();
     refused(&r, "small.toml: gplvm.inducing must be at least 2");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -582,7 +580,6 @@ fn training_in_the_background_cancels_within_a_second() {
     }
     assert!(matches!(last, Some(Report::Cancelled)), "{last:?}");
     assert!(t.elapsed() < Duration::from_secs(1), "{:?}", t.elapsed());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -657,5 +654,4 @@ fn retraining_one_stream_keeps_the_others_and_relearns_the_network() {
         retrain_stream(&data, &config, &model, "task", &go),
         Err(TrainError::UnknownStream(_))
     ));
-    let _ = std::fs::remove_dir_all(&dir);
 }

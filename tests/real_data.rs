@@ -161,7 +161,6 @@ fn run_without_an_adapter_or_a_viewer() {
     ] {
         assert!(out.join(f).is_file(), "{f}");
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// Issue 28's missing cells on the digits sample: 2 % of the cells blank or `NA` (continuous
@@ -269,5 +268,4 @@ fn missing_cells_keep_every_row() {
     // data, is measured on the 2 000 digits (bench/real/missing.sh): on this 300-row sample
     // with 60-iteration fits one seed's accuracy moves by ±5 points.
     assert!(c.network.accuracy > 0.5, "{}", c.network.accuracy);
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -51,7 +51,6 @@ fn a_run_logs_every_part_to_its_entity_path() {
     log.run(&run).unwrap();
     log.flush().unwrap();
     expect_paths(&entity_paths(storage.take()));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -102,5 +101,4 @@ fn run_saves_an_rrd_and_bad_sinks_are_refused() {
         !dir.join("run2").exists(),
         "a refused flag left output behind"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }

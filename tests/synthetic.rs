@@ -88,7 +88,6 @@ fn a_generated_world_runs_end_to_end_and_its_recovery_is_reported() {
     assert!(kl >= 0.0 && base >= 0.0 && kl < base, "{r}");
     let md = std::fs::read_to_string(dir.join("run/report.md")).unwrap();
     assert!(md.contains("## Recovery of the true world"), "{md}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
