@@ -151,6 +151,9 @@ fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_
     h.get_by_role_and_label(egui::accesskit::Role::Slider, "K")
         .set_value_accesskit(6.0);
     h.run();
+    // Q: chosen by ARD (the stream has 3 columns: explored at Q = 3).
+    h.get_by_label("by ARD").click();
+    h.run();
     h.get_by_label(&format!("Retrain {stream}")).click();
     h.step();
     assert!(h.state().training());
@@ -169,6 +172,13 @@ fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_
         t.model.network.vars[s].card(),
         6,
         "the network has the K set"
+    );
+    let choice = t.model.models[s].as_ref().unwrap().latent_choice.clone();
+    let choice = choice.expect("Q chosen by ARD");
+    assert_eq!(choice.explored, 3);
+    assert!(
+        h.query_by_label_contains("ARD of a 3-D fit").is_some(),
+        "the relevances are not shown"
     );
 
     // Evidence: open the network, click the object-class node, pick a class.

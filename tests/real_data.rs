@@ -6,6 +6,7 @@
 
 use crate::common::{fixture, scratch_dir};
 use latentbn::dataset::Dataset;
+use latentbn::pipeline::config::Latent;
 use latentbn::pipeline::{PipelineConfig, evaluate, train};
 use std::ops::ControlFlow;
 
@@ -68,8 +69,24 @@ fn digits_sample_answers_its_own_question() {
         (q.target.as_str(), q.evidence_groups.as_slice()),
         ("digit", &["V".to_string()][..])
     );
-    let model = train(&data, &quick(), &|_| ControlFlow::Continue(())).unwrap();
+    let mut config = quick();
+    config.gplvm.latent = Latent::Auto;
+    let model = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap();
     assert_eq!(model.config.evaluate.target.as_deref(), Some("digit"));
+    // Q by ARD (`latent = "auto"`): each view of more than two columns is explored at
+    // Q = min(D, 4) and fitted at the dimensions kept, at least two; the relevances are
+    // relative to the largest, most relevant first.
+    for name in ["pix", "mor"] {
+        let m = model.models[model.stream(name).unwrap()].as_ref().unwrap();
+        let c = m.latent_choice.as_ref().expect("Q chosen by ARD");
+        assert_eq!((c.explored, c.relevance.len()), (4, 4), "{name}");
+        assert_eq!(c.relevance[0], 1.0, "{name}");
+        assert!(c.relevance.windows(2).all(|w| w[0] >= w[1]), "{name}");
+        let kept = c.relevance.iter().filter(|&&r| r >= 0.05).count();
+        assert_eq!(c.chosen, kept.max(2), "{name}");
+        assert_eq!(m.gplvm.params.q(), c.chosen, "{name}");
+        assert_eq!(c.rows, m.gplvm.params.n().min(1000), "{name}");
+    }
     let e = evaluate(&model, &data).unwrap();
     let c = e
         .classification

@@ -6,7 +6,7 @@
 use super::job::Trained;
 use crate::figures::plot::{CROSS, INK};
 use crate::pipeline::PipelineConfig;
-use crate::pipeline::config::StreamOverrides;
+use crate::pipeline::config::{Latent, StreamOverrides};
 use egui::{Sense, Stroke, Ui, vec2};
 
 /// Largest M the slider offers.
@@ -88,9 +88,12 @@ pub fn ui(
     let m = t.model.models[s].as_ref().expect("continuous");
     ui.heading(format!("{name}: GP-LVM"));
     let mut opts = config.stream(name);
-    // Training caps Q at the stream's columns (Q ≤ D); the slider shows what it fits.
+    // Training caps Q at the stream's columns (Q ≤ D); the slider shows what it fits, or
+    // what ARD chose.
     let columns = t.model.streams[s].columns.len();
-    opts.latent = opts.latent.min(columns);
+    let trained_q = m.gplvm.params.q();
+    let mut q = opts.latent.fixed(columns).unwrap_or(trained_q);
+    let mut q_auto = opts.latent == Latent::Auto;
     let automatic = config.auto_m.enabled && !config.inducing_fixed(name);
     let trained_m = m.gplvm.params.m();
     if automatic {
@@ -99,11 +102,28 @@ pub fn ui(
     }
     let states_auto = config.states.automatic && config.states_fixed(name).is_none();
     let mut k = config.states_fixed(name).unwrap_or(m.k());
-    let before = (opts.clone(), automatic, k, states_auto);
+    let before = (opts.clone(), automatic, k, states_auto, q, q_auto);
     let mut auto = automatic;
     let mut k_auto = states_auto;
-    ui.add(egui::Slider::new(&mut opts.latent, 1..=columns.clamp(1, 5)).text("Q"))
-        .on_hover_text("Latent dimensions of this stream's GP-LVM (at most its columns)");
+    ui.horizontal(|ui| {
+        ui.add_enabled_ui(!q_auto, |ui| {
+            ui.add(egui::Slider::new(&mut q, 1..=columns.clamp(1, 5)).text("Q"))
+                .on_hover_text("Latent dimensions of this stream's GP-LVM (at most its columns)");
+        });
+        ui.checkbox(&mut q_auto, "by ARD").on_hover_text(
+            "Choose Q: fit more dimensions on a sample of rows, keep those the lengthscales use",
+        );
+    });
+    if let Some(c) = &m.latent_choice {
+        let r: Vec<String> = c.relevance.iter().map(|r| format!("{r:.2}")).collect();
+        ui.label(format!(
+            "ARD of a {}-D fit on {} rows kept {}: relevance {}",
+            c.explored,
+            c.rows,
+            c.chosen,
+            r.join(", ")
+        ));
+    }
     ui.add_enabled_ui(!auto, |ui| {
         ui.add(egui::Slider::new(&mut opts.inducing, 2..=MAX_M).text("M"))
             .on_hover_text(
@@ -151,12 +171,17 @@ pub fn ui(
             .prefix("iterations "),
     )
     .on_hover_text("Optimiser steps of the fit");
-    if (opts.clone(), auto, k, k_auto) != before {
+    if (opts.clone(), auto, k, k_auto, q, q_auto) != before {
         let o = config.stream_overrides_mut(name);
         // (not edited here: kept as the configuration set it)
-        let fit_rows = o.fit_rows;
+        let (fit_rows, latent_max) = (o.fit_rows, o.latent_max);
         *o = StreamOverrides {
-            latent: Some(opts.latent),
+            latent: Some(if q_auto {
+                Latent::Auto
+            } else {
+                Latent::Fixed(q)
+            }),
+            latent_max,
             inducing: (!auto).then_some(opts.inducing),
             iters: Some(opts.iters),
             prior: Some(opts.prior),
@@ -167,7 +192,7 @@ pub fn ui(
             states: (merged && !k_auto).then_some(k),
         };
     }
-    let pending = opts.latent != m.gplvm.params.q()
+    let pending = (!q_auto && q != trained_q)
         || (!auto && opts.inducing != trained_m)
         || opts.prior != m.gplvm.options.prior.is_some()
         || (merged && !k_auto && k != m.k());

@@ -4,6 +4,7 @@
 //! (Titsias & Lawrence 2010) with an ARD RBF kernel and M inducing inputs; the inducing inputs,
 //! pushed apart by the prior of eq. 6 ([`prior`]), are the stream's discrete states ([`assign()`]).
 
+pub mod ard;
 pub mod assign;
 pub mod bound;
 pub mod fit;

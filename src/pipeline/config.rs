@@ -4,7 +4,8 @@
 //! ```toml
 //! seed = 0
 //! [gplvm]              # every continuous stream
-//! latent = 2
+//! latent = 2           # Q: a whole number | "auto" (the dimensions ARD keeps of an exploratory fit)
+//! latent_max = 4       # the exploratory fit's Q ("auto"; at most the stream's columns)
 //! inducing = 16        # the GP's resolution: inducing points = latent mixture components
 //! iters = 1000
 //! prior = true
@@ -59,7 +60,9 @@ use std::path::Path;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StreamOptions {
-    pub latent: usize,
+    pub latent: Latent,
+    /// With `latent = "auto"`, the exploratory fit's latent dimension (at most the columns).
+    pub latent_max: usize,
     pub inducing: usize,
     pub iters: usize,
     pub prior: bool,
@@ -76,7 +79,8 @@ impl Default for StreamOptions {
     fn default() -> Self {
         let p = SeparationPrior::default();
         StreamOptions {
-            latent: 2,
+            latent: Latent::Fixed(2),
+            latent_max: 4,
             inducing: 16,
             iters: 1000,
             prior: true,
@@ -95,11 +99,62 @@ impl Default for StreamOptions {
 /// fitted as before.
 pub const DEFAULT_FIT_ROWS: usize = 4000;
 
+/// A stream's latent dimension Q (never more than its columns, Q ≤ D).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Latent {
+    /// A stream of D ≤ 2 columns gets Q = D; a wider one is first fitted at
+    /// Q = min(D, `latent_max`) on a sample of its rows, then at the number of dimensions that
+    /// fit's ARD keeps, at least two ([`crate::gplvm::ard`]; Titsias & Lawrence 2010, §5).
+    Auto,
+    Fixed(usize),
+}
+
+impl Latent {
+    /// The fixed Q capped at the stream's `columns`; `None` when it is to be chosen.
+    pub fn fixed(self, columns: usize) -> Option<usize> {
+        match self {
+            Latent::Fixed(q) => Some(q.min(columns)),
+            Latent::Auto => None,
+        }
+    }
+}
+
+impl Serialize for Latent {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Latent::Auto => s.serialize_str("auto"),
+            Latent::Fixed(q) => s.serialize_u64(*q as u64),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Latent {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Number(usize),
+            Text(String),
+        }
+        match Raw::deserialize(d) {
+            Ok(Raw::Number(q)) => Ok(Latent::Fixed(q)),
+            Ok(Raw::Text(t)) if t == "auto" => Ok(Latent::Auto),
+            Ok(Raw::Text(t)) => Err(serde::de::Error::custom(format!(
+                "latent must be \"auto\" or a whole number, not \"{t}\""
+            ))),
+            Err(_) => Err(serde::de::Error::custom(
+                "latent must be \"auto\" or a whole number",
+            )),
+        }
+    }
+}
+
 /// Per-stream overrides: any subset of [`StreamOptions`].
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StreamOverrides {
-    pub latent: Option<usize>,
+    pub latent: Option<Latent>,
+    pub latent_max: Option<usize>,
     pub inducing: Option<usize>,
     pub iters: Option<usize>,
     pub prior: Option<bool>,
@@ -419,6 +474,7 @@ impl PipelineConfig {
         let mut o = self.gplvm.clone();
         if let Some(v) = self.streams.get(name) {
             o.latent = v.latent.unwrap_or(o.latent);
+            o.latent_max = v.latent_max.unwrap_or(o.latent_max);
             o.inducing = v.inducing.unwrap_or(o.inducing);
             o.iters = v.iters.unwrap_or(o.iters);
             o.prior = v.prior.unwrap_or(o.prior);
@@ -437,9 +493,11 @@ impl PipelineConfig {
     }
 
     /// The paper's configuration (`--preset paper`): one state per inducing point assigned by
-    /// ψ1, a fixed M = 10 for every stream, hard evidence, BIC.
+    /// ψ1, a fixed M = 10 and Q = 2 for every stream, hard evidence, BIC.
     pub fn paper() -> Self {
         let mut c = PipelineConfig::default();
+        // Two latent dimensions, the paper's Fig. 1.
+        c.gplvm.latent = Latent::Fixed(2);
         c.gplvm.inducing = 10;
         c.states.rule = StateRule::Inducing;
         c.states.automatic = false;
@@ -470,8 +528,11 @@ impl PipelineConfig {
                 .map(|k| (format!("streams.{k}"), self.stream(k))),
         );
         for (key, o) in all {
-            if o.latent == 0 {
+            if o.latent == Latent::Fixed(0) {
                 return bad(format!("{key}.latent must be at least 1"));
+            }
+            if o.latent_max < 2 {
+                return bad(format!("{key}.latent_max must be at least 2"));
             }
             if o.inducing < 2 {
                 return bad(format!("{key}.inducing must be at least 2"));
@@ -570,13 +631,35 @@ mod tests {
         assert_eq!(c.stream("upos").inducing, 12);
         assert_eq!(
             (c.stream("fcfg").latent, c.stream("fcfg").inducing),
-            (3, 12)
+            (Latent::Fixed(3), 12)
         );
         assert!(!c.inducing_fixed("fcfg"));
         assert_eq!(c.bn, BnOptions::default());
         let c = parse("[bn]\nscore = \"bdeu-tree\"\ness = 5.0\n").unwrap();
         assert_eq!((c.bn.score, c.bn.ess), (ScoreName::BdeuTree, 5.0));
 
+        assert_eq!(
+            (c.stream("upos").latent, c.stream("upos").latent_max),
+            (Latent::Fixed(2), 4)
+        );
+        let c = parse("[gplvm]\nlatent = 3\n[streams.dir]\nlatent = \"auto\"\nlatent_max = 6\n")
+            .unwrap();
+        assert_eq!(
+            (c.stream("upos").latent, c.stream("dir").latent),
+            (Latent::Fixed(3), Latent::Auto)
+        );
+        assert_eq!(c.stream("dir").latent_max, 6);
+        assert_eq!(
+            (Latent::Fixed(3).fixed(2), Latent::Auto.fixed(2)),
+            (Some(2), None)
+        );
+        let e = parse("[gplvm]\nlatent_max = 1\n").unwrap_err();
+        assert!(e.contains("gplvm.latent_max must be at least 2"), "{e}");
+        let e = parse("[gplvm]\nlatent = -1\n").unwrap_err();
+        assert!(
+            e.contains("line 2") && e.contains("latent must be \"auto\" or a whole number"),
+            "{e}"
+        );
         let e = parse("[gplvm]\ninducing = \"many\"\n").unwrap_err();
         assert!(e.contains(".toml: line 2: invalid type"), "{e}");
         let e = parse("[bn]\nsearch = \"greedy\"\n").unwrap_err();
@@ -637,7 +720,7 @@ mod tests {
         .unwrap();
         let c = PipelineConfig::load_over(&path, &PipelineConfig::paper()).unwrap();
         assert_eq!(c.evaluate.target.as_deref(), Some("digit"));
-        assert_eq!((c.gplvm.latent, c.gplvm.inducing), (3, 10));
+        assert_eq!((c.gplvm.latent, c.gplvm.inducing), (Latent::Fixed(3), 10));
         assert_eq!(
             (c.states.rule, c.states.automatic, c.bn.score),
             (StateRule::Inducing, false, ScoreName::Bic)
@@ -650,6 +733,11 @@ mod tests {
         std::fs::write(&path, "[gplvm]\nlatent = \"two\"\n").unwrap();
         let e = PipelineConfig::load_over(&path, &PipelineConfig::paper()).unwrap_err();
         assert!(e.to_string().contains("over.toml: line 2"), "{e}");
+        assert!(
+            e.to_string()
+                .contains("latent must be \"auto\" or a whole number, not \"two\""),
+            "{e}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -76,6 +76,18 @@ pub struct AutoMPoint {
     pub min_separation: f64,
 }
 
+/// The automatic choice of Q for one stream (`latent = "auto"`): the exploratory fit's
+/// dimension, each of its dimensions' ARD relevance ([`crate::gplvm::ard`], most relevant
+/// first, relative to the largest) and the Q fitted.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LatentChoice {
+    pub explored: usize,
+    /// Rows of the exploratory fit.
+    pub rows: usize,
+    pub relevance: Vec<f64>,
+    pub chosen: usize,
+}
+
 /// The automatic choice of M for one stream and the curve it was read from.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AutoMCurve {
@@ -149,6 +161,9 @@ pub struct StreamModel {
     /// side-by-side view.
     pub without_prior_model: Option<GplvmModel>,
     pub auto_m: Option<AutoMCurve>,
+    /// How Q was chosen when `latent = "auto"` explored (`None`: fixed, or D ≤ 2).
+    #[serde(default)]
+    pub latent_choice: Option<LatentChoice>,
     /// The network's states as groups of the latent mixture's components; `None` is the
     /// paper's discretisation (one state per inducing point, by ψ1).
     #[serde(default)]

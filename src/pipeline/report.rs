@@ -61,6 +61,7 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
             "with_prior": stats(&s.with_prior),
             "without_prior": s.without_prior.as_ref().map(stats),
             "auto_m": s.auto_m,
+            "latent_choice": s.latent_choice,
             "states": s.states,
             "state_rule": s.state_rule,
             "states_mean_max_weight": s.states_mean_max_weight,
@@ -343,12 +344,16 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
                 .collect();
             format!("**{}** ({})", a.chosen, pts.join(", "))
         });
+        // Q, and the exploratory fit's relevances when ARD chose it.
+        let q = s.latent_choice.as_ref().map_or(w.q.to_string(), |c| {
+            let r: Vec<String> = c.relevance.iter().map(|r| format!("{r:.2}")).collect();
+            format!("{} (ARD of {}: {})", w.q, c.explored, r.join(", "))
+        });
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} {wo} | {auto} |",
+            "| {} | {} | {q} | {} | {} | {:.3} | {:.3} | {:.3} {wo} | {auto} |",
             s.name,
             w.m,
-            w.q,
             w.states_used,
             w.away_from_rows,
             w.min_separation,

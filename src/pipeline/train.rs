@@ -1,12 +1,12 @@
-//! Training: each continuous stream's GP-LVM (with automatic M when asked), the latent
+//! Training: each continuous stream's GP-LVM (with automatic Q, and M when asked), the latent
 //! mixtures, then the network's structure and parameters over all streams.
 
 use super::config::{EvidenceMode, PipelineConfig, ScoreName, StateRule, StreamOptions};
 use super::discrete::{discretise, rows_of};
 use super::error::TrainError;
 use super::model::{
-    AutoMCurve, AutoMPoint, LearnedNetwork, MergedStates, Pipeline, PipelineModel, SeparationStats,
-    StatesCurve, StreamModel, TargetCurve,
+    AutoMCurve, AutoMPoint, LatentChoice, LearnedNetwork, MergedStates, Pipeline, PipelineModel,
+    SeparationStats, StatesCurve, StreamModel, TargetCurve,
 };
 use super::selection::{
     HeldOut, argmax, exact_search_for, held_out_conditional, learn_structure,
@@ -19,10 +19,12 @@ use crate::bn::score::Score;
 use crate::bn::search::Shared;
 use crate::dataset::{Dataset, StreamKind};
 use crate::gplvm::model::TrainOptions;
-use crate::gplvm::{GplvmModel, Params, Progress, SeparationPrior};
+use crate::gplvm::{GplvmModel, Params, Progress, SeparationPrior, ard};
 use crate::grouping::Hierarchy;
 use crate::mixture::{Mixture, MixtureOptions};
 use faer::Mat;
+use rand::SeedableRng;
+use rand::rngs::StdRng;
 use rayon::prelude::*;
 use std::cell::OnceCell;
 use std::ops::ControlFlow;
@@ -206,8 +208,8 @@ impl<'a> Session<'a> {
         }
     }
 
-    /// Stream `s`'s GP-LVM (after the automatic choice of M when asked), its comparison fit
-    /// without the prior and its latent mixture.
+    /// Stream `s`'s GP-LVM (after the automatic choices of Q, and of M when asked), its
+    /// comparison fit without the prior and its latent mixture.
     fn stream(&self, s: usize) -> Result<StreamModel, TrainError> {
         let (data, config, events) = (self.data, &self.config, self.events);
         let spec = &data.manifest.streams[s];
@@ -215,18 +217,16 @@ impl<'a> Session<'a> {
         let y = rows_of(data, s, &self.rows);
         let seed = config.seed.wrapping_add(s as u64);
         let mut opts = config.stream(name);
-        // A latent space of no more dimensions than the stream has columns (Q ≤ D): a
-        // one-column stream's states are cuts of a line, not of a plane it cannot fill.
-        opts.latent = opts.latent.min(spec.columns.len());
+        let (q, latent_choice) = self.choose_latent(&opts, name, &spec.columns, &y, seed)?;
         let auto_m = if config.auto_m.enabled && !config.inducing_fixed(name) {
-            let curve = self.choose_m(&opts, name, &spec.columns, &y, seed)?;
+            let curve = self.choose_m(&opts, q, name, &spec.columns, &y, seed)?;
             opts.inducing = curve.chosen;
             Some(curve)
         } else {
             None
         };
         let fit = |prior: bool, report: bool| {
-            let train_opts = train_options(&opts, prior, seed, opts.iters);
+            let train_opts = train_options(&opts, q, prior, seed, opts.iters);
             fit_stream(name, &spec.columns, &y, &train_opts, &|p| {
                 let flow = if report {
                     events(Event::Iteration {
@@ -290,8 +290,67 @@ impl<'a> Session<'a> {
             without_prior,
             without_prior_model,
             auto_m,
+            latent_choice,
             states,
         })
+    }
+
+    /// The stream's latent dimension Q, never more than its columns (Q ≤ D: a one-column
+    /// stream's states are cuts of a line, not of a plane it cannot fill). `latent = "auto"`
+    /// on a stream of more than two columns first fits Q = min(D, `latent_max`) on at most
+    /// [`EXPLORE_ROWS`] of its rows (same seed, prior and iterations, nothing placed) and
+    /// takes the dimensions its ARD keeps, at least two ([`ard`]): a wide view gets the
+    /// dimensions it uses, while a stream whose clusters live in two keeps two — extra
+    /// dimensions that ARD switches off still hold the rows spread as the prior's N(0, 1),
+    /// along which the latent mixture would split clusters.
+    fn choose_latent(
+        &self,
+        opts: &StreamOptions,
+        name: &str,
+        columns: &[String],
+        y: &Mat<f64>,
+        seed: u64,
+    ) -> Result<(usize, Option<LatentChoice>), TrainError> {
+        let d = columns.len();
+        if let Some(q) = opts.latent.fixed(d) {
+            return Ok((q, None));
+        }
+        let explored = d.min(opts.latent_max);
+        if explored <= 2 {
+            return Ok((explored, None));
+        }
+        let n = y.nrows();
+        let take = n
+            .min(opts.fit_rows)
+            .min(EXPLORE_ROWS)
+            .max(opts.inducing.min(n));
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut rows = rand::seq::index::sample(&mut rng, n, take).into_vec();
+        rows.sort_unstable();
+        let mut sample = Mat::from_fn(take, d, |i, j| y[(rows[i], j)]);
+        // A column the sample leaves unobserved (one seen in few rows) is explored on every row.
+        if (0..d).any(|j| sample.col(j).iter().all(|v| v.is_nan())) {
+            sample = y.clone();
+        }
+        let mut train_opts = train_options(opts, explored, opts.prior, seed, opts.iters);
+        train_opts.fit_rows = None;
+        let model = fit_stream(name, columns, &sample, &train_opts, &|_| {
+            self.check(ControlFlow::Continue(()))
+        })?;
+        let mut relevance = ard::relevance(&model.params);
+        let chosen = ard::kept(&relevance).max(2);
+        let top = relevance.iter().copied().fold(0.0, f64::max);
+        relevance.sort_by(|a, b| b.total_cmp(a));
+        relevance.iter_mut().for_each(|r| *r /= top);
+        Ok((
+            chosen,
+            Some(LatentChoice {
+                explored,
+                rows: sample.nrows(),
+                relevance,
+                chosen,
+            }),
+        ))
     }
 
     /// Automatic M: fit each candidate M (with the stream's prior setting, `auto_m.iters`
@@ -303,6 +362,7 @@ impl<'a> Session<'a> {
     fn choose_m(
         &self,
         opts: &StreamOptions,
+        q: usize,
         name: &str,
         columns: &[String],
         y: &Mat<f64>,
@@ -333,7 +393,7 @@ impl<'a> Session<'a> {
                 inducing: m,
                 ..opts.clone()
             };
-            let train_opts = train_options(&o, opts.prior, seed, config.auto_m.iters);
+            let train_opts = train_options(&o, q, opts.prior, seed, config.auto_m.iters);
             let model = fit_stream(name, columns, y, &train_opts, &|_| {
                 self.check(ControlFlow::Continue(()))
             })?;
@@ -645,9 +705,20 @@ fn fit_stream(
     })
 }
 
-fn train_options(opts: &StreamOptions, prior: bool, seed: u64, iters: usize) -> TrainOptions {
+/// Rows of the exploratory fit that chooses Q (`latent = "auto"`): ARD's lengthscales are a
+/// few numbers, and a fit over fewer rows leans on the prior, so the dimensions it keeps are
+/// the ones the data insist on; it costs about half a fit of the default 4 000 rows at Q = 2.
+pub const EXPLORE_ROWS: usize = 1000;
+
+fn train_options(
+    opts: &StreamOptions,
+    q: usize,
+    prior: bool,
+    seed: u64,
+    iters: usize,
+) -> TrainOptions {
     TrainOptions {
-        latent_dim: opts.latent,
+        latent_dim: q,
         inducing: opts.inducing,
         max_iters: iters,
         seed,

@@ -36,6 +36,9 @@ pub struct StreamSummary {
     pub with_prior: SeparationStats,
     pub without_prior: Option<SeparationStats>,
     pub auto_m: Option<crate::pipeline::model::AutoMCurve>,
+    /// How Q was chosen (`latent = "auto"` on a stream of more than two columns).
+    #[serde(default)]
+    pub latent_choice: Option<crate::pipeline::model::LatentChoice>,
     /// The network's number of states of the stream, and the rule ("merged" or "inducing").
     #[serde(default)]
     pub states: usize,
@@ -154,6 +157,7 @@ fn streams(model: &PipelineModel, train: &DiscreteData) -> Vec<StreamSummary> {
                 with_prior: m.with_prior.clone(),
                 without_prior: m.without_prior.clone(),
                 auto_m: m.auto_m.clone(),
+                latent_choice: m.latent_choice.clone(),
                 states: m.k(),
                 state_rule: if m.states.is_some() {
                     "merged"
