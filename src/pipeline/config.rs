@@ -32,6 +32,7 @@
 //! ess = 10.0           # BDeu's equivalent sample size (score)
 //! search = "auto"      # "auto" (exact up to 20 streams) | "exact" | "hill-climb"
 //! max_parents = 3
+//! bootstrap = 0        # resamples: the final structure keeps the pairs joined in at least half (0: off)
 //! evidence = "hard"    # "hard" | "soft" (EM over the GP-LVM's soft assignments)
 //! parameter_ess = 1.0  # BDeu smoothing of the CPTs
 //! [auto_m]             # choosing M by inducing points used (off: M is the GP's resolution)
@@ -285,6 +286,9 @@ pub struct BnOptions {
     pub max_parents: usize,
     pub evidence: EvidenceMode,
     pub parameter_ess: f64,
+    /// Bootstrap resamples of the training rows the final structure's skeleton is drawn from
+    /// (`selection::final_structure`); 0: the structure of all rows as found.
+    pub bootstrap: usize,
 }
 
 impl Default for BnOptions {
@@ -296,6 +300,7 @@ impl Default for BnOptions {
             max_parents: 3,
             evidence: EvidenceMode::Hard,
             parameter_ess: 1.0,
+            bootstrap: 0,
         }
     }
 }

@@ -34,7 +34,7 @@ use super::evaluate::classification::Confusion;
 use super::evaluate::rows::{StreamStates, posteriors};
 use super::model::{PipelineModel, QueryError};
 use super::recovery::skeleton_precision_recall;
-use super::selection::{held_out_conditional, learn_structure, learn_structure_shared};
+use super::selection::{final_structure, held_out_conditional, learn_structure_shared};
 use super::state_count::{Level, StreamLevels, choose, merged_state_names, refine, with_levels};
 use crate::bn::cpdag::shd;
 use crate::bn::estimate::{Estimator, Rows, fit_parameters_with, log_likelihood};
@@ -180,9 +180,10 @@ impl Judge<'_> {
         &self.model.config
     }
 
-    /// The network `score` learns over `train`, its CPTs estimated as the model's.
+    /// The network `score` learns over `train` as the model's was (its final structure), its
+    /// CPTs estimated as the model's.
     fn network(&self, train: &DiscreteData, score: Score) -> Result<Network, QueryError> {
-        let (parents, _) = learn_structure(self.config(), train, score)
+        let (parents, _) = final_structure(self.config(), train, score)
             .map_err(|e| QueryError::Search(e.to_string()))?;
         let est = Estimator::Bdeu(self.config().bn.parameter_ess);
         Ok(fit_parameters_with(
@@ -389,6 +390,7 @@ fn states_data(like: &DiscreteData, columns: impl Iterator<Item = Vec<u32>>) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pipeline::selection::learn_structure;
 
     /// The comparison's J for a naive level is the Gaussian mixture's classification BIC:
     /// two well-separated clusters in one column, beside a discrete copy of the cluster,

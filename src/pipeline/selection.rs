@@ -34,11 +34,22 @@ pub fn learn_structure_shared(
     score: Score,
     shared: Option<Shared<'_>>,
 ) -> Result<(Vec<Vec<usize>>, f64, FamilyMemo), TrainError> {
+    search(config, discrete, score, shared, Vec::new())
+}
+
+/// The configured search with the arcs of `blacklist` forbidden.
+fn search(
+    config: &PipelineConfig,
+    discrete: &DiscreteData,
+    score: Score,
+    shared: Option<Shared<'_>>,
+    blacklist: Vec<(usize, usize)>,
+) -> Result<(Vec<Vec<usize>>, f64, FamilyMemo), TrainError> {
     if exact_search_for(config, discrete.vars.len()) {
         let opts = ExactOptions {
             score,
             max_parents: config.bn.max_parents,
-            blacklist: Vec::new(),
+            blacklist,
             whitelist: Vec::new(),
         };
         exact_search_shared(discrete, &opts, shared).map_err(|e| TrainError::Search(e.to_string()))
@@ -47,10 +58,76 @@ pub fn learn_structure_shared(
         opts.max_parents = Some(config.bn.max_parents);
         opts.restarts = 2;
         opts.seed = config.seed;
+        opts.blacklist = blacklist;
         let (r, fresh) = hill_climb_shared(discrete, &opts, shared)
             .map_err(|e| TrainError::Search(e.to_string()))?;
         Ok((r.parents, r.score, fresh))
     }
+}
+
+/// A pair of streams is kept in the final structure when joined, either way, in at least this
+/// fraction of the bootstrap's structures: the median probability model (Barbieri & Berger
+/// 2004) with the bootstrap's frequencies for posterior probabilities (Friedman, Goldszmidt &
+/// Wyner 1999).
+pub const BOOTSTRAP_KEEP: f64 = 0.5;
+
+/// The run's network structure: [`learn_structure`] over all rows, and with `bn.bootstrap` =
+/// R > 0 restricted to the skeleton the data support — the structure is learned again on R
+/// bootstrap resamples of the rows (row weights, as `bn bootstrap`; seeded by the run), and
+/// every pair of streams joined in fewer than [`BOOTSTRAP_KEEP`] of them is forbidden both
+/// ways. The kept pairs' directions are the full data's search's. Also returns how many pairs
+/// were kept, with R.
+pub fn final_structure(
+    config: &PipelineConfig,
+    discrete: &DiscreteData,
+    score: Score,
+) -> Result<(Vec<Vec<usize>>, Option<(usize, usize)>), TrainError> {
+    let resamples = config.bn.bootstrap;
+    if resamples == 0 {
+        return learn_structure(config, discrete, score).map(|(p, _)| (p, None));
+    }
+    let (n, rows) = (discrete.vars.len(), discrete.n_rows());
+    let joined: Vec<Vec<bool>> = (0..resamples)
+        .into_par_iter()
+        .map(|r| {
+            let mut rng = StdRng::seed_from_u64(
+                config.seed ^ (r as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            );
+            let mut w = vec![0.0; rows];
+            for _ in 0..rows {
+                w[rand::Rng::random_range(&mut rng, 0..rows)] += 1.0;
+            }
+            if let Some(base) = &discrete.weights {
+                w.iter_mut().zip(base).for_each(|(a, b)| *a *= b);
+            }
+            let resampled = DiscreteData {
+                weights: Some(w),
+                ..discrete.clone()
+            };
+            let (parents, _) = learn_structure(config, &resampled, score)?;
+            let mut pairs = vec![false; n * n];
+            for (v, ps) in parents.iter().enumerate() {
+                for &u in ps {
+                    pairs[u.min(v) * n + u.max(v)] = true;
+                }
+            }
+            Ok(pairs)
+        })
+        .collect::<Result<_, TrainError>>()?;
+    let mut blacklist = Vec::new();
+    let mut kept = 0;
+    for a in 0..n {
+        for b in (a + 1)..n {
+            let times = joined.iter().filter(|p| p[a * n + b]).count();
+            if (times as f64) < BOOTSTRAP_KEEP * resamples as f64 {
+                blacklist.extend([(a, b), (b, a)]);
+            } else {
+                kept += 1;
+            }
+        }
+    }
+    let (parents, _, _) = search(config, discrete, score, None, blacklist)?;
+    Ok((parents, Some((kept, resamples))))
 }
 
 /// Equivalent sample sizes BDeu is tried with.
@@ -184,6 +261,53 @@ pub(crate) fn exact_search_for(config: &PipelineConfig, n: usize) -> bool {
 mod tests {
     use super::*;
     use crate::bn::Variable;
+
+    /// A chain a → b → c of strong dependences beside an independent d: the bootstrap keeps
+    /// the chain's two pairs and nothing else, and the final structure is the chain's
+    /// skeleton; without resamples it is the plain search's.
+    #[test]
+    fn the_final_structure_keeps_the_pairs_the_resamples_agree_on() {
+        let n = 600;
+        let mut x: u64 = 12345;
+        let mut next = |m: u64| {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((x >> 33) % m) as u32
+        };
+        let a: Vec<u32> = (0..n).map(|_| next(3)).collect();
+        let noisy = |src: &[u32], next: &mut dyn FnMut(u64) -> u32| -> Vec<u32> {
+            src.iter()
+                .map(|&v| if next(10) == 0 { next(3) } else { v })
+                .collect()
+        };
+        let b = noisy(&a, &mut next);
+        let c = noisy(&b, &mut next);
+        let d: Vec<u32> = (0..n).map(|_| next(3)).collect();
+        let var = |name: &str| Variable {
+            name: name.into(),
+            states: (0..3).map(|k| k.to_string()).collect(),
+        };
+        let data = DiscreteData {
+            vars: vec![var("a"), var("b"), var("c"), var("d")],
+            columns: vec![a, b, c, d],
+            weights: None,
+            soft: vec![None; 4],
+        };
+        let mut config = PipelineConfig::default();
+        config.bn.bootstrap = 0;
+        let (plain, none) = final_structure(&config, &data, Score::Bic).unwrap();
+        assert_eq!(none, None);
+        assert_eq!(plain, learn_structure(&config, &data, Score::Bic).unwrap().0);
+        config.bn.bootstrap = 12;
+        let (parents, kept) = final_structure(&config, &data, Score::Bic).unwrap();
+        assert_eq!(kept, Some((2, 12)));
+        let mut skeleton: Vec<(usize, usize)> = parents
+            .iter()
+            .enumerate()
+            .flat_map(|(v, ps)| ps.iter().map(move |&u| (u.min(v), u.max(v))))
+            .collect();
+        skeleton.sort_unstable();
+        assert_eq!(skeleton, [(0, 1), (1, 2)]);
+    }
 
     /// The validation fold of `data` and the other rows, as [`HeldOut`] draws them; the
     /// fold's rows are the ones it weights 0.

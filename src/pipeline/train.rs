@@ -9,7 +9,7 @@ use super::model::{
     SeparationStats, StatesCurve, StreamModel, TargetCurve,
 };
 use super::selection::{
-    HeldOut, argmax, exact_search_for, held_out_conditional, learn_structure,
+    HeldOut, argmax, exact_search_for, final_structure, held_out_conditional,
     learn_structure_shared, score_candidates,
 };
 use super::state_count::{Level, StreamLevels, choose, refine};
@@ -507,7 +507,7 @@ impl<'a> Session<'a> {
         };
         let (pipeline, models, discrete, score, _) = runs.swap_remove(chosen);
         let soft_used = discrete.soft.iter().any(Option::is_some);
-        let (parents, _) = learn_structure(config, &discrete, score)?;
+        let (parents, skeleton) = final_structure(config, &discrete, score)?;
         let est = Estimator::Bdeu(config.bn.parameter_ess);
         let rows = Rows::of(score);
         let network = if soft_used {
@@ -543,7 +543,12 @@ impl<'a> Session<'a> {
                 "; evidence streams' states by held-out ln p({} | evidence)",
                 specs[target].name
             )
-        }) + &weighed;
+        }) + &weighed
+            + &skeleton.map_or(String::new(), |(kept, of)| {
+                format!(
+                    "; within the {kept} pairs joined in at least half of {of} bootstrap resamples"
+                )
+            });
         PipelineModel::new(
             config.clone(),
             specs.clone(),
