@@ -24,7 +24,15 @@ fn quick() -> PipelineConfig {
 fn sachs_sample_beside_the_naive_discretisers() {
     let data = Dataset::load(&fixture("real/sachs")).unwrap();
     assert_eq!((data.rows, data.manifest.structure.len()), (300, 17));
-    let model = train(&data, &quick(), &|_| ControlFlow::Continue(())).unwrap();
+    // With the bootstrap's skeleton (`bn.bootstrap`), for the model and every discretiser.
+    let mut config = quick();
+    config.bn.bootstrap = 4;
+    let model = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap();
+    assert!(
+        model.search.contains("of 4 bootstrap resamples"),
+        "{}",
+        model.search
+    );
     let e = evaluate(&model, &data).unwrap();
     assert!(e.classification.is_none(), "the data asks no question");
     let names: Vec<&str> = e.discretisers.iter().map(|d| d.name.as_str()).collect();

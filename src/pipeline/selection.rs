@@ -71,17 +71,24 @@ fn search(
 /// Wyner 1999).
 pub const BOOTSTRAP_KEEP: f64 = 0.5;
 
+/// The bootstrap's skeleton a final structure was searched within.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Skeleton {
+    /// Pairs of streams joined in at least [`BOOTSTRAP_KEEP`] of the resamples.
+    pub kept: usize,
+    pub resamples: usize,
+}
+
 /// The run's network structure: [`learn_structure`] over all rows, and with `bn.bootstrap` =
 /// R > 0 restricted to the skeleton the data support — the structure is learned again on R
 /// bootstrap resamples of the rows (row weights, as `bn bootstrap`; seeded by the run), and
 /// every pair of streams joined in fewer than [`BOOTSTRAP_KEEP`] of them is forbidden both
-/// ways. The kept pairs' directions are the full data's search's. Also returns how many pairs
-/// were kept, with R.
+/// ways. The kept pairs' directions are the full data's search's.
 pub fn final_structure(
     config: &PipelineConfig,
     discrete: &DiscreteData,
     score: Score,
-) -> Result<(Vec<Vec<usize>>, Option<(usize, usize)>), TrainError> {
+) -> Result<(Vec<Vec<usize>>, Option<Skeleton>), TrainError> {
     let resamples = config.bn.bootstrap;
     if resamples == 0 {
         return learn_structure(config, discrete, score).map(|(p, _)| (p, None));
@@ -127,7 +134,7 @@ pub fn final_structure(
         }
     }
     let (parents, _, _) = search(config, discrete, score, None, blacklist)?;
-    Ok((parents, Some((kept, resamples))))
+    Ok((parents, Some(Skeleton { kept, resamples })))
 }
 
 /// Equivalent sample sizes BDeu is tried with.
@@ -270,7 +277,9 @@ mod tests {
         let n = 600;
         let mut x: u64 = 12345;
         let mut next = |m: u64| {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((x >> 33) % m) as u32
         };
         let a: Vec<u32> = (0..n).map(|_| next(3)).collect();
@@ -296,10 +305,19 @@ mod tests {
         config.bn.bootstrap = 0;
         let (plain, none) = final_structure(&config, &data, Score::Bic).unwrap();
         assert_eq!(none, None);
-        assert_eq!(plain, learn_structure(&config, &data, Score::Bic).unwrap().0);
+        assert_eq!(
+            plain,
+            learn_structure(&config, &data, Score::Bic).unwrap().0
+        );
         config.bn.bootstrap = 12;
         let (parents, kept) = final_structure(&config, &data, Score::Bic).unwrap();
-        assert_eq!(kept, Some((2, 12)));
+        assert_eq!(
+            kept,
+            Some(Skeleton {
+                kept: 2,
+                resamples: 12
+            })
+        );
         let mut skeleton: Vec<(usize, usize)> = parents
             .iter()
             .enumerate()

@@ -544,9 +544,10 @@ impl<'a> Session<'a> {
                 specs[target].name
             )
         }) + &weighed
-            + &skeleton.map_or(String::new(), |(kept, of)| {
+            + &skeleton.map_or(String::new(), |k| {
                 format!(
-                    "; within the {kept} pairs joined in at least half of {of} bootstrap resamples"
+                    "; within the {} pairs joined in at least half of {} bootstrap resamples",
+                    k.kept, k.resamples
                 )
             });
         PipelineModel::new(
