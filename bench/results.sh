@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # docs/results.md, regenerated in one command: runs the default `latentbn run` on the grasp
 # worlds of a few seeds (and the paper preset on the first), a generated 40-stream world whose
-# truth is known, the two real data sets on two splits, and the same with 2 % of their cells
+# truth is known, the two real data sets on four splits, and the same with 2 % of their cells
 # missing; then writes docs/results.md from the run directories (bench/results.py).
 #
 # Usage: bash bench/results.sh [OUT]      (default: out/results; about 20 min on 2 cores)
@@ -10,7 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/results}
 grasp_seeds=(1 2 3)
-real_seeds=(0 1)
+real_seeds=(0 1 2 3)
 generated="latentbn streams generate --streams 40 --rows 20000 --seed 1"
 bin=${CARGO_TARGET_DIR:-target}/release/latentbn
 cargo build --release --locked --quiet
