@@ -181,6 +181,58 @@ def real_section(out, seeds):
     if knn:
         print(f"\nThe 5-NN on the digits' raw views: {', '.join(knn)}.")
     print()
+    against_naive(out, seeds)
+
+
+NAIVE = ["equal-frequency bins", "k-means"]
+
+
+def against_naive(out, seeds):
+    """Issue 28's lines per split: the model's states against the naive discretisers
+    (equal-frequency bins and k-means, under the same search) — SHD below the lower of theirs
+    and skeleton F1 at least the higher on data with a consensus network; accuracy above
+    k-means' and within 1.5 points of the 5-NN on data with a question."""
+    structure, question = [], []
+    for s in seeds:
+        for data in ["sachs", "mfeat"]:
+            r = load(out, f"{data}-{s}")
+            if r is None or not r.get("discretisers"):
+                continue
+            ours = r["discretisers"][0]
+            naive = [x for x in r["discretisers"] if x["name"] in NAIVE]
+            if ours["shd"] is not None:
+                shd = min(x["shd"] for x in naive)
+                f = max(x["skeleton_f1"] for x in naive)
+                met = ours["shd"] < shd and ours["skeleton_f1"] >= f
+                structure.append((s, ours["shd"], ours["skeleton_f1"], shd, f, met))
+            if ours["accuracy"] is not None:
+                km = next(x["accuracy"] for x in naive if x["name"] == "k-means")
+                knn = r["baseline_accuracy"]
+                question.append((s, ours["accuracy"], km, knn,
+                                 ours["accuracy"] > km, knn - ours["accuracy"] <= 0.015))
+    if structure:
+        print("Sachs, the model's states against the naive discretisers of each split: the lower "
+              "SHD and the higher skeleton F1 of equal-frequency bins and k-means, each under the "
+              "same search (the issue's line: SHD below, F1 at least):\n")
+        print("| split | ours: SHD | F1 | best naive: SHD | F1 | both met |\n|---|---|---|---|---|---|")
+        for s, a, fa, b, fb, met in structure:
+            print(f"| {s} | {a} | {fa:.2f} | {b} | {fb:.2f} | {'yes' if met else 'no'} |")
+        n = len(structure)
+        mean = lambda i: sum(x[i] for x in structure) / n
+        print(f"| mean | {mean(1):.2f} | {mean(2):.2f} | {mean(3):.2f} | {mean(4):.2f} | "
+              f"{sum(x[5] for x in structure)} of {n} |\n")
+    if question:
+        print("The digits, the model's network against k-means states under the same search and "
+              "the 5-NN on the raw views:\n")
+        print("| split | ours | k-means | 5-NN | above k-means | within 1.5 of the 5-NN |\n"
+              "|---|---|---|---|---|---|")
+        for s, a, km, knn, above, near in question:
+            print(f"| {s} | {pct(a)} | {pct(km)} | {pct(knn)} | {'yes' if above else 'no'} | "
+                  f"{'yes' if near else 'no'} |")
+        n = len(question)
+        mean = lambda i: sum(x[i] for x in question) / n
+        print(f"| mean | {pct(mean(1))} | {pct(mean(2))} | {pct(mean(3))} | "
+              f"{sum(x[4] for x in question)} of {n} | {sum(x[5] for x in question)} of {n} |\n")
 
 
 def missing_section(out, seeds):
