@@ -22,6 +22,16 @@ pub struct ArcStrength {
     pub direction: f64,
 }
 
+/// One bootstrap resample of `rows` rows as row weights: how often each row was drawn in
+/// `rows` draws with replacement.
+pub fn resample_weights(rows: usize, rng: &mut StdRng) -> Vec<f64> {
+    let mut w = vec![0.0; rows];
+    for _ in 0..rows {
+        w[rng.random_range(0..rows)] += 1.0;
+    }
+    w
+}
+
 /// Arc strengths from `resamples` bootstrap resamples, hill climbing with `opts` on each; pairs
 /// never joined are left out. Deterministic for a given `seed`.
 pub fn arc_strength(
@@ -37,10 +47,7 @@ pub fn arc_strength(
         .map(|r| {
             let mut rng =
                 StdRng::seed_from_u64(seed ^ (r as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            let mut w = vec![0.0; n_rows];
-            for _ in 0..n_rows {
-                w[rng.random_range(0..n_rows)] += 1.0;
-            }
+            let w = resample_weights(n_rows, &mut rng);
             let resampled = DiscreteData {
                 weights: Some(w),
                 ..data.clone()

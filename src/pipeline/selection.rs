@@ -6,6 +6,7 @@
 
 use super::config::{PipelineConfig, SearchName};
 use super::error::TrainError;
+use crate::bn::bootstrap::resample_weights;
 use crate::bn::estimate::{Estimator, Rows, fit_parameters_with, log_likelihood};
 use crate::bn::exact::{ExactOptions, MAX_VARS, exact_search_shared};
 use crate::bn::inference::Engine;
@@ -100,10 +101,7 @@ pub fn final_structure(
             let mut rng = StdRng::seed_from_u64(
                 config.seed ^ (r as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
             );
-            let mut w = vec![0.0; rows];
-            for _ in 0..rows {
-                w[rand::Rng::random_range(&mut rng, 0..rows)] += 1.0;
-            }
+            let mut w = resample_weights(rows, &mut rng);
             if let Some(base) = &discrete.weights {
                 w.iter_mut().zip(base).for_each(|(a, b)| *a *= b);
             }
