@@ -221,6 +221,22 @@ fn marginal(h: &mut Harness<'_, Explorer>, v: usize) -> Vec<f64> {
     h.state_mut().posteriors().unwrap().unwrap()[v].clone()
 }
 
+/// A stored "colour by none" (say from data without a discrete stream) does not leave another
+/// data set's points black: the explorer colours by the data's question's target.
+#[test]
+fn other_data_is_coloured_by_its_own_target() {
+    let settings = Settings {
+        source: Source::Directory(crate::common::fixture("real/mfeat")),
+        config: toml::from_str(crate::common::SMALL).unwrap(),
+        workdir: scratch("app-colour"),
+        colour_by: None,
+        ..Settings::default()
+    };
+    let mut h = harness(settings);
+    train_to_end(&mut h);
+    assert_eq!(h.state().settings.colour_by.as_deref(), Some("digit"));
+}
+
 #[test]
 fn results_views_and_the_3d_cell() {
     let dir = scratch("app-results");

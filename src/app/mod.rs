@@ -345,19 +345,6 @@ impl Explorer {
         {
             self.settings.stream = continuous.first().map(|s| s.to_string());
         }
-        // Colour by a stream the data has: the one chosen, else the question's target, else
-        // the first discrete stream.
-        let specs = &t.model.streams;
-        let has = |name: &str| specs.iter().any(|s| s.name == name);
-        if self.settings.colour_by.as_deref().is_some_and(|c| !has(c)) {
-            self.settings.colour_by =
-                (t.model.target().map(|v| specs[v].name.clone())).or_else(|| {
-                    specs
-                        .iter()
-                        .find(|s| s.kind == crate::dataset::StreamKind::Discrete)
-                        .map(|s| s.name.clone())
-                });
-        }
         let same_streams = self.trained.as_ref().is_some_and(|old| {
             old.model
                 .network
@@ -366,6 +353,28 @@ impl Explorer {
                 .map(|v| (&v.name, v.card()))
                 .eq(t.model.network.vars.iter().map(|v| (&v.name, v.card())))
         });
+        // Colour by a stream the data has: the one chosen, else the question's target, else
+        // the first discrete stream. "none" stays while the streams are the same (a retrain);
+        // other data, or the first model of a session (whose stored "none" may be an earlier
+        // data set's lack of a discrete stream), gets the default.
+        let specs = &t.model.streams;
+        let has = |name: &str| specs.iter().any(|s| s.name == name);
+        let same_data = self.trained.as_ref().is_some_and(|old| {
+            (old.model.streams.iter().map(|s| &s.name)).eq(specs.iter().map(|s| &s.name))
+        });
+        let stale = match self.settings.colour_by.as_deref() {
+            Some(c) => !has(c),
+            None => !same_data,
+        };
+        if stale {
+            self.settings.colour_by =
+                (t.model.target().map(|v| specs[v].name.clone())).or_else(|| {
+                    specs
+                        .iter()
+                        .find(|s| s.kind == crate::dataset::StreamKind::Discrete)
+                        .map(|s| s.name.clone())
+                });
+        }
         let t = Arc::new(t);
         self.trained = Some(t.clone());
         self.generation += 1;
