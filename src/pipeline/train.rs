@@ -324,14 +324,8 @@ impl<'a> Session<'a> {
             .min(opts.fit_rows)
             .min(EXPLORE_ROWS)
             .max(opts.inducing.min(n));
-        let mut rng = StdRng::seed_from_u64(seed);
-        let mut rows = rand::seq::index::sample(&mut rng, n, take).into_vec();
-        rows.sort_unstable();
-        let mut sample = Mat::from_fn(take, d, |i, j| y[(rows[i], j)]);
-        // A column the sample leaves unobserved (one seen in few rows) is explored on every row.
-        if (0..d).any(|j| sample.col(j).iter().all(|v| v.is_nan())) {
-            sample = y.clone();
-        }
+        let rows = explore_rows(y, take, seed);
+        let sample = Mat::from_fn(rows.len(), d, |i, j| y[(rows[i], j)]);
         let mut train_opts = train_options(opts, explored, opts.prior, seed, opts.iters);
         train_opts.fit_rows = None;
         let model = fit_stream(name, columns, &sample, &train_opts, &|_| {
@@ -711,6 +705,24 @@ fn fit_stream(
     })
 }
 
+/// `take` of `y`'s rows drawn at random (seeded), in increasing order, plus for a column the
+/// draw leaves unobserved (one seen in few rows) the first row that observes it, so that the
+/// exploratory fit sees every column the stream's fit does.
+fn explore_rows(y: &Mat<f64>, take: usize, seed: u64) -> Vec<usize> {
+    let (n, d) = (y.nrows(), y.ncols());
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut rows = rand::seq::index::sample(&mut rng, n, take).into_vec();
+    for j in 0..d {
+        if rows.iter().all(|&i| y[(i, j)].is_nan())
+            && let Some(i) = (0..n).find(|&i| !y[(i, j)].is_nan())
+        {
+            rows.push(i);
+        }
+    }
+    rows.sort_unstable();
+    rows
+}
+
 /// Rows of the exploratory fit that chooses Q (`latent = "auto"`): ARD's lengthscales are a
 /// few numbers, and a fit over fewer rows leans on the prior, so the dimensions it keeps are
 /// the ones the data insist on; it costs about half a fit of the default 4 000 rows at Q = 2.
@@ -734,5 +746,32 @@ fn train_options(
         }),
         standardise: true,
         fit_rows: Some(opts.fit_rows),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The exploratory fit's rows: `take` distinct rows, in order, and a column observed in one
+    /// row only brings that row in when the draw missed it.
+    #[test]
+    fn exploration_rows_see_every_column() {
+        let n = 50;
+        let y = Mat::from_fn(n, 2, |i, j| {
+            if j == 1 && i != 37 {
+                f64::NAN
+            } else {
+                i as f64
+            }
+        });
+        for seed in 0..20 {
+            let rows = explore_rows(&y, 5, seed);
+            assert!(rows.windows(2).all(|w| w[0] < w[1]), "{rows:?}");
+            assert!(rows.contains(&37), "{rows:?}");
+            assert!((5..=6).contains(&rows.len()), "{rows:?}");
+        }
+        let full = Mat::from_fn(n, 2, |i, _| i as f64);
+        assert_eq!(explore_rows(&full, 5, 3).len(), 5);
     }
 }
