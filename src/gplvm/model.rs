@@ -405,7 +405,7 @@ fn rows_of(m: MatRef<'_, f64>, rows: &[usize]) -> Mat<f64> {
 }
 
 /// `cap` of the rows 0..n drawn without replacement, in increasing order.
-fn fit_subset(n: usize, cap: usize, rng: &mut StdRng) -> Vec<usize> {
+pub(crate) fn fit_subset(n: usize, cap: usize, rng: &mut StdRng) -> Vec<usize> {
     let mut rows = rand::seq::index::sample(rng, n, cap).into_vec();
     rows.sort_unstable();
     rows

@@ -18,7 +18,7 @@ use crate::bn::estimate::{Estimator, Rows, fit_parameters_em, fit_parameters_wit
 use crate::bn::score::Score;
 use crate::bn::search::Shared;
 use crate::dataset::{Dataset, StreamKind};
-use crate::gplvm::model::TrainOptions;
+use crate::gplvm::model::{TrainOptions, fit_subset};
 use crate::gplvm::{GplvmModel, Params, Progress, SeparationPrior, ard};
 use crate::grouping::Hierarchy;
 use crate::mixture::{Mixture, MixtureOptions};
@@ -710,8 +710,7 @@ fn fit_stream(
 /// exploratory fit sees every column the stream's fit does.
 fn explore_rows(y: &Mat<f64>, take: usize, seed: u64) -> Vec<usize> {
     let (n, d) = (y.nrows(), y.ncols());
-    let mut rng = StdRng::seed_from_u64(seed);
-    let mut rows = rand::seq::index::sample(&mut rng, n, take).into_vec();
+    let mut rows = fit_subset(n, take, &mut StdRng::seed_from_u64(seed));
     for j in 0..d {
         if rows.iter().all(|&i| y[(i, j)].is_nan())
             && let Some(i) = (0..n).find(|&i| !y[(i, j)].is_nan())
