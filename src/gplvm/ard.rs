@@ -27,6 +27,16 @@ pub fn relevance(params: &Params) -> Vec<f64> {
         .collect()
 }
 
+/// The relevances relative to the largest, most relevant first: what a report shows, and
+/// what [`kept`] counts.
+pub fn ranked(params: &Params) -> Vec<f64> {
+    let mut r = relevance(params);
+    let top = r.iter().copied().fold(0.0, f64::max);
+    r.sort_by(|a, b| b.total_cmp(a));
+    r.iter_mut().for_each(|v| *v /= top);
+    r
+}
+
 /// How many dimensions have relevance at least [`KEEP_FRACTION`] of the largest.
 pub fn kept(relevance: &[f64]) -> usize {
     let top = relevance.iter().copied().fold(0.0, f64::max);
@@ -69,6 +79,16 @@ mod tests {
         }
         // 0.25 ≥ 0.05 · 4 = 0.2 is kept, 0.01 is not.
         assert_eq!(kept(&r), 2);
+        // Ranked: relative to the largest, most relevant first; the count is the same.
+        let ranked = ranked(&params(
+            Mat::from_fn(4, 3, |i, j| {
+                let s = if i % 2 == 0 { 1.0 } else { -1.0 };
+                if j == 1 { 2.0 * s } else { s }
+            }),
+            vec![2.0, 1.0, 10.0],
+        ));
+        assert_eq!(ranked, vec![1.0, 0.0625, 0.0025]);
+        assert_eq!(kept(&ranked), 2);
         assert_eq!(kept(&[1.0, 0.05, 0.049_999]), 2);
         assert_eq!(kept(&[3.0]), 1);
     }

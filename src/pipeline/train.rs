@@ -331,11 +331,8 @@ impl<'a> Session<'a> {
         let model = fit_stream(name, columns, &sample, &train_opts, &|_| {
             self.check(ControlFlow::Continue(()))
         })?;
-        let mut relevance = ard::relevance(&model.params);
+        let relevance = ard::ranked(&model.params);
         let chosen = ard::kept(&relevance).max(2);
-        let top = relevance.iter().copied().fold(0.0, f64::max);
-        relevance.sort_by(|a, b| b.total_cmp(a));
-        relevance.iter_mut().for_each(|r| *r /= top);
         Ok((
             chosen,
             Some(LatentChoice {
