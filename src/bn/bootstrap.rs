@@ -24,12 +24,48 @@ pub struct ArcStrength {
 
 /// One bootstrap resample of `rows` rows as row weights: how often each row was drawn in
 /// `rows` draws with replacement.
-pub fn resample_weights(rows: usize, rng: &mut StdRng) -> Vec<f64> {
+fn resample_weights(rows: usize, rng: &mut StdRng) -> Vec<f64> {
     let mut w = vec![0.0; rows];
     for _ in 0..rows {
         w[rng.random_range(0..rows)] += 1.0;
     }
     w
+}
+
+/// How often each arc u → v (`counts[u * n + v]`, n variables) appears among the structures
+/// `learn(resampled, r)` finds on `resamples` bootstrap resamples of `data`, learned in
+/// parallel: resample r's rows are drawn by `StdRng::seed_from_u64(seed_of(r))`, as row
+/// weights times the data's own (rows a validation fold weights 0 stay out).
+pub fn arc_counts<E: Send>(
+    data: &DiscreteData,
+    resamples: usize,
+    seed_of: impl Fn(usize) -> u64 + Sync,
+    learn: impl Fn(&DiscreteData, usize) -> Result<Vec<Vec<usize>>, E> + Sync,
+) -> Result<Vec<usize>, E> {
+    let n = data.vars.len();
+    let dags: Vec<Vec<Vec<usize>>> = (0..resamples)
+        .into_par_iter()
+        .map(|r| {
+            let mut w = resample_weights(data.n_rows(), &mut StdRng::seed_from_u64(seed_of(r)));
+            if let Some(base) = &data.weights {
+                w.iter_mut().zip(base).for_each(|(a, b)| *a *= b);
+            }
+            let resampled = DiscreteData {
+                weights: Some(w),
+                ..data.clone()
+            };
+            learn(&resampled, r)
+        })
+        .collect::<Result<_, _>>()?;
+    let mut counts = vec![0usize; n * n];
+    for parents in &dags {
+        for (v, ps) in parents.iter().enumerate() {
+            for &u in ps {
+                counts[u * n + v] += 1;
+            }
+        }
+    }
+    Ok(counts)
 }
 
 /// Arc strengths from `resamples` bootstrap resamples, hill climbing with `opts` on each; pairs
@@ -40,31 +76,17 @@ pub fn arc_strength(
     resamples: usize,
     seed: u64,
 ) -> Result<Vec<ArcStrength>, SearchError> {
-    let n_rows = data.n_rows();
     let n = data.vars.len();
-    let dags: Vec<Vec<Vec<usize>>> = (0..resamples)
-        .into_par_iter()
-        .map(|r| {
-            let mut rng =
-                StdRng::seed_from_u64(seed ^ (r as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-            let w = resample_weights(n_rows, &mut rng);
-            let resampled = DiscreteData {
-                weights: Some(w),
-                ..data.clone()
-            };
+    let fwd = arc_counts(
+        data,
+        resamples,
+        |r| seed ^ (r as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        |resampled, r| {
             let mut o = opts.clone();
             o.seed = seed.wrapping_add(r as u64);
-            hill_climb(&resampled, &o).map(|res| res.parents)
-        })
-        .collect::<Result<_, _>>()?;
-    let mut fwd = vec![0usize; n * n];
-    for parents in &dags {
-        for (v, ps) in parents.iter().enumerate() {
-            for &u in ps {
-                fwd[u * n + v] += 1;
-            }
-        }
-    }
+            hill_climb(resampled, &o).map(|res| res.parents)
+        },
+    )?;
     let mut out = Vec::new();
     for a in 0..n {
         for b in (a + 1)..n {

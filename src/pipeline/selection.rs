@@ -6,7 +6,7 @@
 
 use super::config::{PipelineConfig, SearchName};
 use super::error::TrainError;
-use crate::bn::bootstrap::resample_weights;
+use crate::bn::bootstrap::arc_counts;
 use crate::bn::estimate::{Estimator, Rows, fit_parameters_with, log_likelihood};
 use crate::bn::exact::{ExactOptions, MAX_VARS, exact_search_shared};
 use crate::bn::inference::Engine;
@@ -94,36 +94,19 @@ pub fn final_structure(
     if resamples == 0 {
         return learn_structure(config, discrete, score).map(|(p, _)| (p, None));
     }
-    let (n, rows) = (discrete.vars.len(), discrete.n_rows());
-    let joined: Vec<Vec<bool>> = (0..resamples)
-        .into_par_iter()
-        .map(|r| {
-            let mut rng = StdRng::seed_from_u64(
-                config.seed ^ (r as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-            );
-            let mut w = resample_weights(rows, &mut rng);
-            if let Some(base) = &discrete.weights {
-                w.iter_mut().zip(base).for_each(|(a, b)| *a *= b);
-            }
-            let resampled = DiscreteData {
-                weights: Some(w),
-                ..discrete.clone()
-            };
-            let (parents, _) = learn_structure(config, &resampled, score)?;
-            let mut pairs = vec![false; n * n];
-            for (v, ps) in parents.iter().enumerate() {
-                for &u in ps {
-                    pairs[u.min(v) * n + u.max(v)] = true;
-                }
-            }
-            Ok(pairs)
-        })
-        .collect::<Result<_, TrainError>>()?;
+    let n = discrete.vars.len();
+    let arcs = arc_counts(
+        discrete,
+        resamples,
+        |r| config.seed ^ (r as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        |resampled, _| learn_structure(config, resampled, score).map(|(parents, _)| parents),
+    )?;
     let mut blacklist = Vec::new();
     let mut kept = 0;
     for a in 0..n {
         for b in (a + 1)..n {
-            let times = joined.iter().filter(|p| p[a * n + b]).count();
+            // A DAG joins a pair one way at most: the resamples that join it.
+            let times = arcs[a * n + b] + arcs[b * n + a];
             if (times as f64) < BOOTSTRAP_KEEP * resamples as f64 {
                 blacklist.extend([(a, b), (b, a)]);
             } else {
