@@ -11,7 +11,7 @@ use latentbn::pipeline::{PipelineConfig, evaluate, train};
 use std::ops::ControlFlow;
 
 /// Short fits: the test is of the plumbing and the agreement, not of the numbers' quality.
-const QUICK: &str = "[gplvm]\ninducing = 6\niters = 60\ncompare_without_prior = false\n[states]\ncandidates = [2, 3, 4]\ncount = 3\n[evaluate]\nsamples = 20\nsphere_points = 16\n";
+const QUICK: &str = "[gplvm]\ninducing = 6\nwide_inducing = 8\niters = 60\ncompare_without_prior = false\n[states]\ncandidates = [2, 3, 4]\ncount = 3\n[evaluate]\nsamples = 20\nsphere_points = 16\n";
 
 fn quick() -> PipelineConfig {
     let dir = scratch_dir("real-config");

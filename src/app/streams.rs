@@ -87,10 +87,10 @@ pub fn ui(
     let s = t.model.stream(name).expect("a stream");
     let m = t.model.models[s].as_ref().expect("continuous");
     ui.heading(format!("{name}: GP-LVM"));
-    let mut opts = config.stream(name);
+    let columns = t.model.streams[s].columns.len();
+    let mut opts = config.stream(name, columns);
     // Training caps Q at the stream's columns (Q ≤ D); the slider shows what it fits, or
     // what ARD chose.
-    let columns = t.model.streams[s].columns.len();
     let trained_q = m.gplvm.params.q();
     let mut q = opts.latent.fixed(columns).unwrap_or(trained_q);
     let mut q_auto = opts.latent == Latent::Auto;

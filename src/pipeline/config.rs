@@ -13,13 +13,16 @@
 //! prior_width = 0.5    # θ_U, in the kernel's lengthscales
 //! compare_without_prior = true
 //! fit_rows = 4000      # rows a fit is over; the others are placed as new points
+//! wide_columns = 32    # a stream of at least so many columns is fitted at wide_latent and wide_inducing (0: never)
+//! wide_latent = 4
+//! wide_inducing = 32
 //! [streams.fcfg]       # one stream's overrides (any key of [gplvm], and `states`)
 //! inducing = 12
 //! states = 6           # fixes this stream's number of states
 //! [states]             # the network's states of the continuous streams
 //! rule = "merged"      # "merged": groups of mixture components | "inducing": one per inducing point (the paper)
 //! automatic = true     # choose each stream's number of states K with the network
-//! candidates = [2, 3, 4, 5, 6, 8, 10, 12, 16]
+//! candidates = [2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32]  # at most the stream's M
 //! count = 8            # K of every stream when not automatic
 //! sweeps = 2           # rounds of the choice over all streams
 //! refine = true        # then each evidence stream's K by the held-out fold's ln p(target | evidence), from J's K upward
@@ -74,6 +77,13 @@ pub struct StreamOptions {
     /// Fit on at most this many training rows, drawn at random, and place the others as new
     /// points with the model fixed (`gplvm::TrainOptions::fit_rows`).
     pub fit_rows: usize,
+    /// A stream of at least this many columns is *wide*: it is fitted at `wide_latent` and
+    /// `wide_inducing` in place of `latent` (when that is a number) and `inducing`, unless its
+    /// own overrides set them (0: no stream is wide). A latent plane and 16 points are too
+    /// little for a view of hundreds of columns (docs/notebook.md, variant W).
+    pub wide_columns: usize,
+    pub wide_latent: usize,
+    pub wide_inducing: usize,
 }
 
 impl Default for StreamOptions {
@@ -89,6 +99,9 @@ impl Default for StreamOptions {
             prior_width: p.width,
             compare_without_prior: true,
             fit_rows: DEFAULT_FIT_ROWS,
+            wide_columns: 32,
+            wide_latent: 4,
+            wide_inducing: 32,
         }
     }
 }
@@ -264,7 +277,7 @@ impl Default for StatesOptions {
         StatesOptions {
             rule: StateRule::Merged,
             automatic: true,
-            candidates: vec![2, 3, 4, 5, 6, 8, 10, 12, 16],
+            candidates: vec![2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32],
             count: 8,
             sweeps: 2,
             refine: true,
@@ -474,9 +487,16 @@ impl PipelineConfig {
         Ok(config)
     }
 
-    /// The options of stream `name`: the defaults with its overrides applied.
-    pub fn stream(&self, name: &str) -> StreamOptions {
+    /// The options of stream `name` of `columns` columns: the defaults (a wide stream's, when
+    /// it has at least `wide_columns`) with its overrides applied.
+    pub fn stream(&self, name: &str, columns: usize) -> StreamOptions {
         let mut o = self.gplvm.clone();
+        if o.wide_columns > 0 && columns >= o.wide_columns {
+            if let Latent::Fixed(_) = o.latent {
+                o.latent = Latent::Fixed(o.wide_latent);
+            }
+            o.inducing = o.wide_inducing;
+        }
         if let Some(v) = self.streams.get(name) {
             o.latent = v.latent.unwrap_or(o.latent);
             o.latent_max = v.latent_max.unwrap_or(o.latent_max);
@@ -501,9 +521,10 @@ impl PipelineConfig {
     /// ψ1, a fixed M = 10 and Q = 2 for every stream, hard evidence, BIC.
     pub fn paper() -> Self {
         let mut c = PipelineConfig::default();
-        // Two latent dimensions, the paper's Fig. 1.
+        // Two latent dimensions, the paper's Fig. 1, and its M for every stream.
         c.gplvm.latent = Latent::Fixed(2);
         c.gplvm.inducing = 10;
+        c.gplvm.wide_columns = 0;
         c.states.rule = StateRule::Inducing;
         c.states.automatic = false;
         c.states.fit_means = false;
@@ -530,8 +551,23 @@ impl PipelineConfig {
         all.extend(
             self.streams
                 .keys()
-                .map(|k| (format!("streams.{k}"), self.stream(k))),
+                .map(|k| (format!("streams.{k}"), self.stream(k, 0))),
         );
+        let g = &self.gplvm;
+        if g.wide_columns > 0 {
+            if g.wide_latent < 1 {
+                return bad("gplvm.wide_latent must be at least 1".into());
+            }
+            if g.wide_inducing < 2 {
+                return bad("gplvm.wide_inducing must be at least 2".into());
+            }
+            if g.fit_rows < g.wide_inducing {
+                return bad(format!(
+                    "gplvm.fit_rows must be at least wide_inducing ({})",
+                    g.wide_inducing
+                ));
+            }
+        }
         for (key, o) in all {
             if o.latent == Latent::Fixed(0) {
                 return bad(format!("{key}.latent must be at least 1"));
@@ -633,9 +669,9 @@ mod tests {
     fn defaults_overrides_and_errors() {
         let c = parse("seed = 3\n[gplvm]\ninducing = 12\n[streams.fcfg]\nlatent = 3\n").unwrap();
         assert_eq!(c.seed, 3);
-        assert_eq!(c.stream("upos").inducing, 12);
+        assert_eq!(c.stream("upos", 3).inducing, 12);
         assert_eq!(
-            (c.stream("fcfg").latent, c.stream("fcfg").inducing),
+            (c.stream("fcfg", 3).latent, c.stream("fcfg", 3).inducing),
             (Latent::Fixed(3), 12)
         );
         assert!(!c.inducing_fixed("fcfg"));
@@ -644,16 +680,16 @@ mod tests {
         assert_eq!((c.bn.score, c.bn.ess), (ScoreName::BdeuTree, 5.0));
 
         assert_eq!(
-            (c.stream("upos").latent, c.stream("upos").latent_max),
+            (c.stream("upos", 3).latent, c.stream("upos", 3).latent_max),
             (Latent::Fixed(2), 4)
         );
         let c = parse("[gplvm]\nlatent = 3\n[streams.dir]\nlatent = \"auto\"\nlatent_max = 6\n")
             .unwrap();
         assert_eq!(
-            (c.stream("upos").latent, c.stream("dir").latent),
+            (c.stream("upos", 3).latent, c.stream("dir", 3).latent),
             (Latent::Fixed(3), Latent::Auto)
         );
-        assert_eq!(c.stream("dir").latent_max, 6);
+        assert_eq!(c.stream("dir", 3).latent_max, 6);
         assert_eq!(
             (Latent::Fixed(3).fixed(2), Latent::Auto.fixed(2)),
             (Some(2), None)
@@ -684,7 +720,7 @@ mod tests {
         );
         let c = parse("[gplvm]\nfit_rows = 500\n[streams.dir]\nfit_rows = 900\n").unwrap();
         assert_eq!(
-            (c.stream("upos").fit_rows, c.stream("dir").fit_rows),
+            (c.stream("upos", 3).fit_rows, c.stream("dir", 3).fit_rows),
             (500, 900)
         );
 
@@ -709,6 +745,39 @@ mod tests {
             (p.states.rule, p.gplvm.inducing, p.bn.score),
             (StateRule::Inducing, 10, ScoreName::Bic)
         );
+        // The paper fits every stream alike, however wide.
+        assert_eq!(
+            (p.stream("pix", 240).latent, p.stream("pix", 240).inducing),
+            (Latent::Fixed(2), 10)
+        );
+    }
+
+    /// A wide stream (at least `wide_columns` columns) gets the wide Q and M; its own
+    /// overrides still win, "auto" keeps ARD's choice, and 0 columns turns the rule off.
+    #[test]
+    fn wide_streams_get_more_latent_dimensions_and_inducing_points() {
+        let q_m = |c: &PipelineConfig, name: &str, d: usize| {
+            let o = c.stream(name, d);
+            (o.latent, o.inducing)
+        };
+        let c = PipelineConfig::default();
+        assert_eq!(q_m(&c, "dir", 31), (Latent::Fixed(2), 16));
+        assert_eq!(q_m(&c, "pix", 32), (Latent::Fixed(4), 32));
+        let c = parse("[streams.pix]\ninducing = 20\n[streams.fac]\nlatent = 3\n").unwrap();
+        assert_eq!(q_m(&c, "pix", 240), (Latent::Fixed(4), 20));
+        assert_eq!(q_m(&c, "fac", 216), (Latent::Fixed(3), 32));
+        let c = parse("[gplvm]\nlatent = \"auto\"\nwide_inducing = 24\n").unwrap();
+        assert_eq!(q_m(&c, "pix", 240), (Latent::Auto, 24));
+        let c = parse("[gplvm]\nwide_columns = 0\n").unwrap();
+        assert_eq!(q_m(&c, "pix", 240), (Latent::Fixed(2), 16));
+        let e = parse("[gplvm]\nwide_latent = 0\n").unwrap_err();
+        assert!(e.contains("gplvm.wide_latent must be at least 1"), "{e}");
+        let e = parse("[gplvm]\nfit_rows = 20\n").unwrap_err();
+        assert!(
+            e.contains("gplvm.fit_rows must be at least wide_inducing (32)"),
+            "{e}"
+        );
+        assert!(parse("[gplvm]\nfit_rows = 20\nwide_columns = 0\n").is_ok());
     }
 
     /// A file over a preset: its keys win, the preset keeps the rest, and its errors still

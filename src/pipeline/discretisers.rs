@@ -215,10 +215,27 @@ impl Judge<'_> {
             .zip(train_rows)
             .map(|(&s, y)| {
                 let name = &self.model.streams[s].name;
+                // The stream's M bounds every rule's K, as it bounds the model's.
+                let m = self.model.models[s]
+                    .as_ref()
+                    .map_or(usize::MAX, |m| m.gplvm.params.m());
                 let ks: Vec<usize> = match config.states_fixed(name) {
                     Some(k) => vec![k],
-                    None if automatic => config.states.candidates.clone(),
-                    None => vec![config.states.count],
+                    None if automatic => {
+                        let ks: Vec<usize> = config
+                            .states
+                            .candidates
+                            .iter()
+                            .copied()
+                            .filter(|&k| k <= m)
+                            .collect();
+                        if ks.is_empty() {
+                            vec![config.states.count.min(m)]
+                        } else {
+                            ks
+                        }
+                    }
+                    None => vec![config.states.count.min(m)],
                 };
                 let seed = config.seed.wrapping_add(s as u64);
                 let mut out: Vec<NaiveBins> = Vec::new();

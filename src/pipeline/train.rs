@@ -216,7 +216,7 @@ impl<'a> Session<'a> {
         let name = spec.name.as_str();
         let y = rows_of(data, s, &self.rows);
         let seed = config.seed.wrapping_add(s as u64);
-        let mut opts = config.stream(name);
+        let mut opts = config.stream(name, spec.columns.len());
         let (q, latent_choice) = self.choose_latent(&opts, name, &spec.columns, &y, seed)?;
         let auto_m = if config.auto_m.enabled && !config.inducing_fixed(name) {
             let curve = self.choose_m(&opts, q, name, &spec.columns, &y, seed)?;
