@@ -11,7 +11,7 @@ use latentbn::pipeline::{PipelineConfig, evaluate, train};
 use std::ops::ControlFlow;
 
 /// Short fits: the test is of the plumbing and the agreement, not of the numbers' quality.
-const QUICK: &str = "[gplvm]\ninducing = 6\nwide_inducing = 8\niters = 60\ncompare_without_prior = false\n[states]\ncandidates = [2, 3, 4]\ncount = 3\n[evaluate]\nsamples = 20\nsphere_points = 16\n";
+const QUICK: &str = "[gplvm]\ninducing = 6\nwide_columns = 32\nwide_inducing = 8\niters = 60\ncompare_without_prior = false\n[states]\ncandidates = [2, 3, 4]\ncount = 3\n[evaluate]\nsamples = 20\nsphere_points = 16\n";
 
 fn quick() -> PipelineConfig {
     let dir = scratch_dir("real-config");
@@ -66,6 +66,24 @@ fn sachs_sample_beside_the_naive_discretisers() {
     for d in &e.discretisers[2..] {
         // (the latent k-means too: its candidates are the naive rules')
         assert!(d.states.iter().all(|(_, k)| (2..=4).contains(k)), "{d:?}");
+    }
+}
+
+/// A stream's M bounds every discretiser's K, not only the model's: with the only candidate
+/// above M = 6, each rule falls back to `states.count` as the model does.
+#[test]
+fn no_discretiser_has_more_states_than_inducing_points() {
+    let data = Dataset::load(&fixture("real/sachs")).unwrap();
+    let mut config = quick();
+    config.states.candidates = vec![8];
+    let model = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap();
+    let e = evaluate(&model, &data).unwrap();
+    for d in e
+        .discretisers
+        .iter()
+        .filter(|d| !d.name.starts_with("the paper"))
+    {
+        assert!(d.states.iter().all(|(_, k)| *k == 3), "{d:?}");
     }
 }
 
@@ -262,7 +280,14 @@ fn missing_cells_keep_every_row() {
     let judged_test = (test.iter()).filter(|&&r| back.observed(digit, r)).count();
     let model = train(&back, &quick(), &|_| ControlFlow::Continue(())).unwrap();
     let e = evaluate(&model, &back).unwrap();
-    for s in [back.stream("pix").unwrap(), mor] {
+    // `pix` (240 columns) is a wide stream under the quick configuration, `mor` (6) is not.
+    let pix = back.stream("pix").unwrap();
+    let q_m = |s: usize| {
+        let p = &model.models[s].as_ref().unwrap().gplvm.params;
+        (p.q(), p.m())
+    };
+    assert_eq!((q_m(pix), q_m(mor)), ((4, 8), (2, 6)));
+    for s in [pix, mor] {
         let m = model.models[s].as_ref().unwrap();
         assert_eq!(
             m.gplvm.params.n(),

@@ -13,7 +13,7 @@
 //! prior_width = 0.5    # θ_U, in the kernel's lengthscales
 //! compare_without_prior = true
 //! fit_rows = 4000      # rows a fit is over; the others are placed as new points
-//! wide_columns = 32    # a stream of at least so many columns is fitted at wide_latent and wide_inducing (0: never)
+//! wide_columns = 0     # a stream of at least so many columns is fitted at wide_latent and wide_inducing (0: never)
 //! wide_latent = 4
 //! wide_inducing = 32
 //! [streams.fcfg]       # one stream's overrides (any key of [gplvm], and `states`)
@@ -79,8 +79,10 @@ pub struct StreamOptions {
     pub fit_rows: usize,
     /// A stream of at least this many columns is *wide*: it is fitted at `wide_latent` and
     /// `wide_inducing` in place of `latent` (when that is a number) and `inducing`, unless its
-    /// own overrides set them (0: no stream is wide). A latent plane and 16 points are too
-    /// little for a view of hundreds of columns (docs/notebook.md, variant W).
+    /// own overrides set them (0, the default: no stream is wide). For views of hundreds of
+    /// columns, where a latent plane and 16 points hold too little: on the digits `32` raised
+    /// the accuracy on 10 of 12 splits (mean +0.9 points) and lowered it on 2 by up to 1.3, so
+    /// it is not the default (docs/notebook.md, variant W).
     pub wide_columns: usize,
     pub wide_latent: usize,
     pub wide_inducing: usize,
@@ -99,7 +101,7 @@ impl Default for StreamOptions {
             prior_width: p.width,
             compare_without_prior: true,
             fit_rows: DEFAULT_FIT_ROWS,
-            wide_columns: 32,
+            wide_columns: 0,
             wide_latent: 4,
             wide_inducing: 32,
         }
@@ -524,7 +526,6 @@ impl PipelineConfig {
         // Two latent dimensions, the paper's Fig. 1, and its M for every stream.
         c.gplvm.latent = Latent::Fixed(2);
         c.gplvm.inducing = 10;
-        c.gplvm.wide_columns = 0;
         c.states.rule = StateRule::Inducing;
         c.states.automatic = false;
         c.states.fit_means = false;
@@ -752,32 +753,38 @@ mod tests {
         );
     }
 
-    /// A wide stream (at least `wide_columns` columns) gets the wide Q and M; its own
-    /// overrides still win, "auto" keeps ARD's choice, and 0 columns turns the rule off.
+    /// With `wide_columns` set, a wide stream (at least so many columns) gets the wide Q and M;
+    /// its own overrides still win and "auto" keeps ARD's choice. Off by default.
     #[test]
     fn wide_streams_get_more_latent_dimensions_and_inducing_points() {
         let q_m = |c: &PipelineConfig, name: &str, d: usize| {
             let o = c.stream(name, d);
             (o.latent, o.inducing)
         };
-        let c = PipelineConfig::default();
+        assert_eq!(
+            q_m(&PipelineConfig::default(), "pix", 240),
+            (Latent::Fixed(2), 16)
+        );
+        let c = parse("[gplvm]\nwide_columns = 32\n").unwrap();
         assert_eq!(q_m(&c, "dir", 31), (Latent::Fixed(2), 16));
         assert_eq!(q_m(&c, "pix", 32), (Latent::Fixed(4), 32));
-        let c = parse("[streams.pix]\ninducing = 20\n[streams.fac]\nlatent = 3\n").unwrap();
+        let wide = "[gplvm]\nwide_columns = 32\n";
+        let c = parse(&format!(
+            "{wide}[streams.pix]\ninducing = 20\n[streams.fac]\nlatent = 3\n"
+        ))
+        .unwrap();
         assert_eq!(q_m(&c, "pix", 240), (Latent::Fixed(4), 20));
         assert_eq!(q_m(&c, "fac", 216), (Latent::Fixed(3), 32));
-        let c = parse("[gplvm]\nlatent = \"auto\"\nwide_inducing = 24\n").unwrap();
+        let c = parse(&format!("{wide}latent = \"auto\"\nwide_inducing = 24\n")).unwrap();
         assert_eq!(q_m(&c, "pix", 240), (Latent::Auto, 24));
-        let c = parse("[gplvm]\nwide_columns = 0\n").unwrap();
-        assert_eq!(q_m(&c, "pix", 240), (Latent::Fixed(2), 16));
-        let e = parse("[gplvm]\nwide_latent = 0\n").unwrap_err();
+        let e = parse(&format!("{wide}wide_latent = 0\n")).unwrap_err();
         assert!(e.contains("gplvm.wide_latent must be at least 1"), "{e}");
-        let e = parse("[gplvm]\nfit_rows = 20\n").unwrap_err();
+        let e = parse(&format!("{wide}fit_rows = 20\n")).unwrap_err();
         assert!(
             e.contains("gplvm.fit_rows must be at least wide_inducing (32)"),
             "{e}"
         );
-        assert!(parse("[gplvm]\nfit_rows = 20\nwide_columns = 0\n").is_ok());
+        assert!(parse("[gplvm]\nfit_rows = 20\n").is_ok());
     }
 
     /// A file over a preset: its keys win, the preset keeps the rest, and its errors still
