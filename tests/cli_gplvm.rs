@@ -171,7 +171,7 @@ fn bound_equals_gpy_on_a_fixture() {
     let params = dir.join("params.json");
     std::fs::write(&params, case["params"].to_string()).unwrap();
     let out = bin()
-        .args(["gplvm", "bound", "--json", "--csv"])
+        .args(["gplvm", "bound", "--gpy-jitter", "--json", "--csv"])
         .arg(&data)
         .arg("--params")
         .arg(&params)

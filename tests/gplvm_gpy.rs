@@ -48,7 +48,8 @@ fn bound_and_gradients_match_gpy() {
             continue;
         }
         let case: Case = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-        let obs = Observations::new(from_rows(&case.y).unwrap());
+        // GPy's constant jitter on Kmm (the model's adds 1e-6 σ_f², `gplvm::bound::Jitter`).
+        let obs = Observations::new(from_rows(&case.y).unwrap()).with_gpy_jitter();
         let (b, g) = bound_and_gradient(&obs, &case.params).unwrap();
         let name = &case.name;
         assert!(

@@ -76,6 +76,9 @@ pub struct BoundArgs {
     /// Print `{"elbo", "likelihood", "kl"}`.
     #[arg(long)]
     json: bool,
+    /// GPy's jitter on Kmm (1e-8) instead of the model's (1e-8 + 1e-6 σ_f²): GPy's bound.
+    #[arg(long)]
+    gpy_jitter: bool,
 }
 
 #[derive(Args, Debug)]
@@ -194,7 +197,13 @@ fn eval_bound(a: BoundArgs) -> anyhow::Result<()> {
             table.values.nrows()
         );
     }
-    let b = bound(&Observations::new(table.values), &params).with_context(|| file.clone())?;
+    let obs = Observations::new(table.values);
+    let obs = if a.gpy_jitter {
+        obs.with_gpy_jitter()
+    } else {
+        obs
+    };
+    let b = bound(&obs, &params).with_context(|| file.clone())?;
     if a.json {
         print_json(&json!({"elbo": b.elbo(), "likelihood": b.likelihood, "kl": b.kl}));
     } else {

@@ -1,8 +1,8 @@
 //! The variational lower bound of the Bayesian GP-LVM and its analytic gradient (Titsias &
 //! Lawrence 2010, eq. 13, in the numerically stable form of GPy's `VarDTC`).
 //!
-//! With β = 1/σ², Kmm = K(Z,Z) + 1e-8 I = Lm Lmᵀ, A = β Lm⁻¹ ψ2 Lm⁻ᵀ, B = I + A = LB LBᵀ and
-//! c = LB⁻¹ Lm⁻¹ ψ1ᵀ (βY):
+//! With β = 1/σ², Kmm = K(Z,Z) + δI = Lm Lmᵀ (δ = 1e-8 + 1e-6 σ_f², [`Jitter`]),
+//! A = β Lm⁻¹ ψ2 Lm⁻ᵀ, B = I + A = LB LBᵀ and c = LB⁻¹ Lm⁻¹ ψ1ᵀ (βY):
 //!
 //! L = −½ND(log 2π − log β) − ½β tr(YᵀY) − ½D(βψ0 − tr A) − D Σ log diag LB + ½‖c‖² − KL(q‖p),
 //! KL(q‖p) = ½ Σ (μ² + S − log S) − ½NQ for the standard normal prior p(X).
@@ -27,12 +27,50 @@ use faer::{Mat, MatRef};
 /// Constant jitter on Kmm and floor on the noise variance, as GPy's `VarDTC.const_jitter`.
 pub const CONST_JITTER: f64 = 1e-8;
 
+/// Jitter on Kmm relative to the kernel variance, on top of [`CONST_JITTER`].
+///
+/// GPy's constant 1e-8 alone lets Kmm's condition number grow past 10⁹ when inducing points
+/// crowd (a dimension ARD switches off puts them on a line, within 0.02 lengthscales): then
+/// A = β Lm⁻¹ψ2Lm⁻ᵀ carries round-off of whole units, B = I + A fails its Cholesky, the jitter
+/// retry moves the bound by hundreds of nats between points 10⁻¹³ apart, and L-BFGS stops on a
+/// failed line search thousands of nats below the optimum (a six-column stream of the 40-stream
+/// world: 2 000–7 700 at 49–97 iterations, 17 400–18 000 with this jitter). 10⁻⁶ σ_f² is the
+/// jitter GPy's `jitchol` tries first, here added always, so the bound stays smooth; Kmm's
+/// condition number is then below about M · 10⁶. It is part of the model (u ~ N(0, Kmm + δI))
+/// and of its gradient in σ_f².
+pub const RELATIVE_JITTER: f64 = 1e-6;
+
+/// The jitter on Kmm's diagonal.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Jitter {
+    /// δ = [`CONST_JITTER`] + [`RELATIVE_JITTER`] σ_f²: the model's, in every fit.
+    #[default]
+    Relative,
+    /// δ = [`CONST_JITTER`], GPy's `VarDTC`: for comparing with GPy at given parameters.
+    Gpy,
+}
+
+impl Jitter {
+    /// δ for kernel variance σ_f².
+    pub fn of(self, kernel_variance: f64) -> f64 {
+        CONST_JITTER + self.per_variance() * kernel_variance
+    }
+    /// ∂δ/∂σ_f².
+    fn per_variance(self) -> f64 {
+        match self {
+            Jitter::Relative => RELATIVE_JITTER,
+            Jitter::Gpy => 0.0,
+        }
+    }
+}
+
 /// Observed data Y (N×D): NaN marks a missing cell ([`super::missing`]). Held with the
 /// missing cells at 0 and each column group's tr(YᵀY).
 pub struct Observations {
     y: Mat<f64>,
     missing: Missing,
     tr_yy: Vec<f64>,
+    jitter: Jitter,
 }
 
 impl Observations {
@@ -48,7 +86,21 @@ impl Observations {
             .iter()
             .map(|g| sum_of_squares(y.as_ref(), &g.cols))
             .collect();
-        Self { y, missing, tr_yy }
+        Self {
+            y,
+            missing,
+            tr_yy,
+            jitter: Jitter::default(),
+        }
+    }
+    /// The same data with GPy's Kmm jitter, so that the bound is GPy's at given parameters.
+    pub fn with_gpy_jitter(mut self) -> Self {
+        self.jitter = Jitter::Gpy;
+        self
+    }
+    /// The jitter policy the bound uses on Kmm.
+    pub fn jitter(&self) -> Jitter {
+        self.jitter
     }
     /// Y with its missing cells at 0.
     pub fn y(&self) -> MatRef<'_, f64> {
@@ -191,8 +243,9 @@ impl Collapsed {
             &p.lengthscales,
         );
         let mut kmm = kmm_raw.clone();
+        let jitter = obs.jitter.of(p.kernel_variance);
         for i in 0..m {
-            kmm[(i, i)] += CONST_JITTER;
+            kmm[(i, i)] += jitter;
         }
         let (lm, _) = jitchol(kmm.as_ref(), "Kmm")?;
         let lm_inv = lower_inverse(lm.as_ref());
@@ -378,7 +431,10 @@ fn evaluate(
         x_mean,
         x_var,
         z: g.z + dz_k,
-        kernel_variance: g.kernel_variance + dv_k,
+        // δ moves with σ_f²: ∂L/∂σ_f² gains ∂δ/∂σ_f² · tr ∂L/∂Kmm.
+        kernel_variance: g.kernel_variance
+            + dv_k
+            + obs.jitter.per_variance() * (0..m).map(|i| dkmm[(i, i)]).sum::<f64>(),
         lengthscales: g
             .lengthscales
             .iter()

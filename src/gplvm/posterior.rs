@@ -256,7 +256,7 @@ pub(crate) mod tests {
         let g = &kinv - &gap;
         let mut k = col.kmm_raw.clone();
         for i in 0..p.m() {
-            k[(i, i)] += crate::gplvm::bound::CONST_JITTER;
+            k[(i, i)] += obs.jitter().of(p.kernel_variance);
         }
         let alpha = col.mean_weights(&obs);
         let ka = mul(k.as_ref(), alpha.as_ref());
