@@ -49,13 +49,19 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
         assert!(s.with_prior.states_used <= s.with_prior.m);
         // The network's states: merged components, K chosen among the candidates up to M by
         // the largest criterion J, then for an evidence stream (A, O) by the largest held-out
-        // ln p(task | A, O), ties to J's K; that K is the network's number of states.
+        // ln p(task | A, O), ties to J's K; that K is the network's number of states. A
+        // one-column stream (cvex, fvol) keeps every component: K = M, its only candidate.
         let curve = s.states_curve.as_ref().unwrap();
         let ks: Vec<usize> = curve.points.iter().map(|p| p.k).collect();
-        let want: Vec<usize> = [2, 3, 4]
-            .into_iter()
-            .filter(|&k| k <= auto.chosen)
-            .collect();
+        let spec = data.manifest.streams.iter().find(|x| x.name == s.name);
+        let want: Vec<usize> = if spec.unwrap().columns.len() == 1 {
+            vec![auto.chosen]
+        } else {
+            [2, 3, 4]
+                .into_iter()
+                .filter(|&k| k <= auto.chosen)
+                .collect()
+        };
         assert_eq!(ks, want, "{}", s.name);
         // The largest J, ties (within rounding) to fewer states.
         let top = curve

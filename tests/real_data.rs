@@ -6,7 +6,7 @@
 
 use crate::common::{fixture, scratch_dir};
 use latentbn::dataset::Dataset;
-use latentbn::pipeline::config::Latent;
+use latentbn::pipeline::config::{Latent, OneColumn};
 use latentbn::pipeline::{PipelineConfig, evaluate, train};
 use std::ops::ControlFlow;
 
@@ -61,11 +61,10 @@ fn sachs_sample_beside_the_naive_discretisers() {
         assert!(d.test_density.is_finite(), "{}", d.name);
         assert!(d.accuracy.is_none());
     }
-    // The paper's rule has M states per stream; the naive ones a candidate K each.
-    assert!(e.discretisers[1].states.iter().all(|(_, k)| *k == 6));
-    for d in &e.discretisers[2..] {
-        // (the latent k-means too: its candidates are the naive rules')
-        assert!(d.states.iter().all(|(_, k)| (2..=4).contains(k)), "{d:?}");
+    // Every stream has one column, so every rule has M = 6 states a stream: the paper's one
+    // per inducing point, the model's and the naive ones' by `states.one_column`.
+    for d in &e.discretisers {
+        assert!(d.states.iter().all(|(_, k)| *k == 6), "{d:?}");
     }
 }
 
@@ -76,6 +75,8 @@ fn no_discretiser_has_more_states_than_inducing_points() {
     let data = Dataset::load(&fixture("real/sachs")).unwrap();
     let mut config = quick();
     config.states.candidates = vec![8];
+    // (Sachs' streams have one column: let K be chosen, as for a wider stream.)
+    config.states.one_column = OneColumn::Chosen;
     let model = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap();
     let e = evaluate(&model, &data).unwrap();
     for d in e

@@ -100,8 +100,9 @@ pub fn ui(
         // The slider shows what the automatic choice took.
         opts.inducing = trained_m;
     }
-    let states_auto = config.states.automatic && config.states_fixed(name).is_none();
-    let mut k = config.states_fixed(name).unwrap_or(m.k());
+    let fixed_k = config.k_fixed(name, columns, m.gplvm.params.m());
+    let states_auto = config.states.automatic && fixed_k.is_none();
+    let mut k = fixed_k.unwrap_or(m.k());
     let before = (opts.clone(), automatic, k, states_auto, q, q_auto);
     let mut auto = automatic;
     let mut k_auto = states_auto;

@@ -272,6 +272,19 @@ pub struct StatesOptions {
     pub emission: Emission,
     /// The cost by which the latent mixture's components are merged into states.
     pub merge: Merge,
+    /// The states of a one-column continuous stream.
+    pub one_column: OneColumn,
+}
+
+/// The states of a one-column continuous stream (its latent space is a line).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OneColumn {
+    /// K chosen as every other stream's (J, then the question).
+    Chosen,
+    /// Every mixture component a state, K = M — the intervals the GP's resolution draws along
+    /// the line — for the model and the naive rules alike (docs/notebook.md, variant K1).
+    Components,
 }
 
 impl Default for StatesOptions {
@@ -287,6 +300,7 @@ impl Default for StatesOptions {
             fit_means: true,
             emission: Emission::Auto,
             merge: Merge::Auto,
+            one_column: OneColumn::Components,
         }
     }
 }
@@ -540,6 +554,13 @@ impl PipelineConfig {
         self.streams.get(name).and_then(|o| o.states)
     }
 
+    /// The fixed K of stream `name` of `columns` columns and `m` inducing points: its
+    /// overrides', else M for a one-column stream under `one_column = "components"`.
+    pub fn k_fixed(&self, name: &str, columns: usize, m: usize) -> Option<usize> {
+        self.states_fixed(name)
+            .or((self.states.one_column == OneColumn::Components && columns == 1).then_some(m))
+    }
+
     /// Whether M was set for this stream explicitly (then automatic M leaves it alone).
     pub fn inducing_fixed(&self, name: &str) -> bool {
         self.streams.get(name).is_some_and(|o| o.inducing.is_some())
@@ -751,6 +772,26 @@ mod tests {
             (p.stream("pix", 240).latent, p.stream("pix", 240).inducing),
             (Latent::Fixed(2), 10)
         );
+    }
+
+    /// `states.one_column`: "components" fixes a one-column stream's K at its M (an override
+    /// still wins), "chosen" leaves it to the choice; wider streams are never fixed by it.
+    #[test]
+    fn a_one_column_stream_keeps_its_components_or_has_its_k_chosen() {
+        let c =
+            parse("[states]\none_column = \"components\"\n[streams.praf]\nstates = 5\n").unwrap();
+        assert_eq!(
+            (
+                c.k_fixed("pmek", 1, 16),
+                c.k_fixed("praf", 1, 16),
+                c.k_fixed("upos", 3, 16)
+            ),
+            (Some(16), Some(5), None)
+        );
+        let c = parse("[states]\none_column = \"chosen\"\n").unwrap();
+        assert_eq!(c.k_fixed("pmek", 1, 16), None);
+        let e = parse("[states]\none_column = \"all\"\n").unwrap_err();
+        assert!(e.contains("line 2") && e.contains("unknown variant"), "{e}");
     }
 
     /// With `wide_columns` set, a wide stream (at least so many columns) gets the wide Q and M;

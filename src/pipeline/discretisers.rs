@@ -219,7 +219,8 @@ impl Judge<'_> {
                 let m = self.model.models[s]
                     .as_ref()
                     .map_or(usize::MAX, |m| m.gplvm.params.m());
-                let ks: Vec<usize> = match config.states_fixed(name) {
+                let columns = self.model.streams[s].columns.len();
+                let ks: Vec<usize> = match config.k_fixed(name, columns, m) {
                     Some(k) => vec![k],
                     None if automatic => {
                         let ks: Vec<usize> = config

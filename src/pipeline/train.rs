@@ -276,7 +276,7 @@ impl<'a> Session<'a> {
         let states = (config.states.rule == StateRule::Merged).then(|| MergedStates {
             hierarchy: Hierarchy::of_mixture(&mixture, config.states.merge),
             k: config
-                .states_fixed(name)
+                .k_fixed(name, spec.columns.len(), gplvm.params.m())
                 .unwrap_or(config.states.count)
                 .clamp(1, gplvm.params.m()),
             curve: None,
@@ -581,11 +581,12 @@ impl<'a> Session<'a> {
                 let resp = m
                     .mixture
                     .responsibilities(p.x_mean.as_ref(), p.x_var.as_ref());
-                let name = &self.data.manifest.streams[s].name;
+                let spec = &self.data.manifest.streams[s];
+                let name = &spec.name;
                 // A fixed K is the stream's only candidate, and so is the current K of a stream
                 // a retrain leaves alone; otherwise the candidates and the stream's current K,
                 // where the choice starts.
-                let (mut ks, from) = match config.states_fixed(name) {
+                let (mut ks, from) = match config.k_fixed(name, spec.columns.len(), p.m()) {
                     Some(k) => (vec![], k.clamp(1, p.m())),
                     None if only.is_some_and(|o| o != s) => (vec![], merged.k),
                     None => (
@@ -644,6 +645,8 @@ impl<'a> Session<'a> {
         };
         for (((st, i), curve), points) in streams.iter().zip(at).zip(curves).zip(target_points) {
             let name = &self.data.manifest.streams[st.var].name;
+            // A stream the retrain leaves alone keeps its states, unless the configuration
+            // now fixes its K (an edit in the explorer); a one-column stream's K = M stays.
             if only.is_some_and(|o| o != st.var) && config.states_fixed(name).is_none() {
                 continue;
             }
