@@ -29,6 +29,7 @@
 //! refine_folds = 1     # of five folds, summed (5: five-fold cross-validation)
 //! emission = "auto"    # J's emission of a merged state: "auto" ("rows" for a one-column stream, else "mixture") | "mixture" (its components) | "gaussian" (one Gaussian of the latent means) | "rows" (one of the state's rows)
 //! merge = "auto"       # merge of components into states: "auto" ("ward" for a one-column stream, else "runnalls") | "runnalls" (KL bound) | "ward" (within-state scatter, k-means')
+//! one_column = "components"  # a one-column stream's states: every mixture component, K = M | "chosen" (J, as any stream)
 //! fit_means = true     # EM moves the mixture's means off the inducing points (false: eq. 8)
 //! [bn]
 //! score = "auto"       # "auto" (tables or trees by the target's held-out likelihood, below) | "bic" | "bdeu" | "bic-tree" | "bdeu-tree" (with ess)
