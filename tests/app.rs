@@ -217,6 +217,34 @@ fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_
 }
 
 /// The posterior bars of stream `v` as the network view has them.
+/// A one-column stream keeps every mixture component as a state (`states.one_column`): its
+/// K follows the M slider, there is no K choice to switch on, and an edit of M does not fix K.
+#[test]
+fn a_one_column_streams_k_follows_its_m() {
+    let dir = scratch("app-one-column");
+    let mut h = harness(small(&dir));
+    train_to_end(&mut h);
+    h.get_by_label_contains("cvex  (").click();
+    h.run();
+    assert_eq!(h.state().settings.stream.as_deref(), Some("cvex"));
+    assert!(h.query_by_label("choose K with the network").is_none());
+    h.get_by_label("choose M automatically").click();
+    h.run();
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "M")
+        .set_value_accesskit(5.0);
+    h.run();
+    let o = &h.state().settings.config.streams["cvex"];
+    assert_eq!((o.inducing, o.states), (Some(5), None));
+    h.get_by_label("Retrain cvex").click();
+    h.step();
+    train_to_end(&mut h);
+    let t = h.state().trained.as_ref().unwrap();
+    let m = t.model.models[t.model.stream("cvex").unwrap()]
+        .as_ref()
+        .unwrap();
+    assert_eq!((m.gplvm.params.m(), m.k()), (5, 5));
+}
+
 fn marginal(h: &mut Harness<'_, Explorer>, v: usize) -> Vec<f64> {
     h.state_mut().posteriors().unwrap().unwrap()[v].clone()
 }

@@ -101,6 +101,9 @@ pub fn ui(
         opts.inducing = trained_m;
     }
     let fixed_k = config.k_fixed(name, columns, m.gplvm.params.m());
+    // A one-column stream under `states.one_column = "components"` has K = M: K follows the M
+    // slider, and only the configuration (`one_column = "chosen"`, or its `states`) changes that.
+    let follows_m = fixed_k.is_some() && config.states_fixed(name).is_none();
     let states_auto = config.states.automatic && fixed_k.is_none();
     let mut k = fixed_k.unwrap_or(m.k());
     let before = (opts.clone(), automatic, k, states_auto, q, q_auto);
@@ -132,11 +135,18 @@ pub fn ui(
             );
     });
     let merged = m.states.is_some();
-    ui.add_enabled_ui(merged && !k_auto, |ui| {
+    if follows_m {
+        k = opts.inducing;
+    }
+    ui.add_enabled_ui(merged && !k_auto && !follows_m, |ui| {
         ui.add(egui::Slider::new(&mut k, 1..=opts.inducing.max(1)).text("K"))
-            .on_hover_text("The stream's states in the network: groups of mixture components");
+            .on_hover_text(if follows_m {
+                "One column: every mixture component is a state, K = M (states.one_column)"
+            } else {
+                "The stream's states in the network: groups of mixture components"
+            });
     });
-    if merged && config.states.automatic {
+    if merged && config.states.automatic && !follows_m {
         ui.checkbox(&mut k_auto, "choose K with the network")
             .on_hover_text(
                 "Take the K of largest joint criterion: network score plus the states' emission",
@@ -190,7 +200,7 @@ pub fn ui(
             prior_width: Some(opts.prior_width),
             compare_without_prior: Some(opts.compare_without_prior),
             fit_rows,
-            states: (merged && !k_auto).then_some(k),
+            states: (merged && !k_auto && !follows_m).then_some(k),
         };
     }
     let pending = (!q_auto && q != trained_q)
