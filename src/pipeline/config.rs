@@ -288,6 +288,18 @@ pub enum OneColumn {
     Components,
 }
 
+impl StatesOptions {
+    /// The candidate K of a stream of `m` inducing points: those at most M, for the model's
+    /// states and every naive rule's alike.
+    pub fn candidates_within(&self, m: usize) -> Vec<usize> {
+        self.candidates
+            .iter()
+            .copied()
+            .filter(|&k| k <= m)
+            .collect()
+    }
+}
+
 impl Default for StatesOptions {
     fn default() -> Self {
         StatesOptions {

@@ -218,25 +218,18 @@ impl Judge<'_> {
                 // The stream's M bounds every rule's K, as it bounds the model's.
                 let m = self.model.models[s]
                     .as_ref()
-                    .map_or(usize::MAX, |m| m.gplvm.params.m());
+                    .expect("a continuous stream's model")
+                    .gplvm
+                    .params
+                    .m();
                 let columns = self.model.streams[s].columns.len();
+                // A fixed K, else the candidates, else (none at most M, or not automatic)
+                // `states.count`.
                 let ks: Vec<usize> = match config.k_fixed(name, columns, m) {
                     Some(k) => vec![k],
-                    None if automatic => {
-                        let ks: Vec<usize> = config
-                            .states
-                            .candidates
-                            .iter()
-                            .copied()
-                            .filter(|&k| k <= m)
-                            .collect();
-                        if ks.is_empty() {
-                            vec![config.states.count.min(m)]
-                        } else {
-                            ks
-                        }
-                    }
-                    None => vec![config.states.count.min(m)],
+                    None => Some(config.states.candidates_within(m))
+                        .filter(|ks| automatic && !ks.is_empty())
+                        .unwrap_or_else(|| vec![config.states.count.min(m)]),
                 };
                 let seed = config.seed.wrapping_add(s as u64);
                 let mut out: Vec<NaiveBins> = Vec::new();

@@ -589,16 +589,7 @@ impl<'a> Session<'a> {
                 let (mut ks, from) = match config.k_fixed(name, spec.columns.len(), p.m()) {
                     Some(k) => (vec![], k.clamp(1, p.m())),
                     None if only.is_some_and(|o| o != s) => (vec![], merged.k),
-                    None => (
-                        config
-                            .states
-                            .candidates
-                            .iter()
-                            .copied()
-                            .filter(|&k| k <= p.m())
-                            .collect(),
-                        merged.k,
-                    ),
+                    None => (config.states.candidates_within(p.m()), merged.k),
                 };
                 ks.push(from);
                 ks.sort_unstable();
