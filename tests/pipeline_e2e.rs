@@ -149,6 +149,33 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
         assert_eq!(c.counts.iter().flatten().sum::<usize>(), total);
         assert!(c.mean_log_likelihood.unwrap() < 0.0);
     }
+    // Soft evidence is each state's likelihood p(x | s), not its weight p(s | x): up to one
+    // factor per row, the density at the row of the state's own conditional mixture (eq. 9
+    // with all of μ on the state). The weight would count the state's prior twice.
+    for m in model.models.iter().flatten().filter(|m| m.states.is_some()) {
+        let mean = m.gplvm.params.x_mean.as_ref();
+        let (n, q, k) = (mean.nrows().min(25), mean.ncols(), m.k());
+        let mean = mean.subrows(0, n);
+        let a = m.assign_latent(mean, faer::Mat::<f64>::zeros(n, q).as_ref());
+        let likelihood = m.state_likelihoods(&a);
+        for i in 0..n {
+            let x: Vec<f64> = (0..q).map(|j| mean[(i, j)]).collect();
+            let density: Vec<f64> = (0..k)
+                .map(|s| {
+                    let mu: Vec<f64> = (0..k).map(|t| f64::from(u8::from(t == s))).collect();
+                    m.mixture.log_density(&m.component_weights(&mu), &x).exp()
+                })
+                .collect();
+            let row: Vec<f64> = (0..k).map(|s| likelihood[(i, s)]).collect();
+            let ratio = row.iter().sum::<f64>() / density.iter().sum::<f64>();
+            for s in 0..k {
+                assert!(
+                    (row[s] - ratio * density[s]).abs() <= 1e-9 * row.iter().sum::<f64>(),
+                    "{row:?} {density:?}"
+                );
+            }
+        }
+    }
     // The network on its own training rows: each row's evidence streams at the states the
     // model gave them (continuous ones from their fitted q(x)), its argmax against the label.
     let train_rows = data.train_rows();

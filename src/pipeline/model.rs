@@ -197,6 +197,31 @@ impl StreamModel {
         }
     }
 
+    /// Virtual evidence of latent points (`assignment`, their [`Self::assign_latent`]): the
+    /// likelihood p(x | s) of each state, up to a factor per row. A merged state's weight is a
+    /// posterior, p(s | x) = Λ_s p(x | s) / p(x) with Λ_s its components' total mixture weight
+    /// λ, so the likelihood is the weight over Λ_s; the network multiplies in its own p(s | ·),
+    /// and the weight itself would count the state's prior twice. The paper's ψ1 weights carry
+    /// no prior and are their own likelihood. A state of zero prior has zero likelihood.
+    pub fn state_likelihoods(&self, assignment: &Assignment) -> Mat<f64> {
+        let w = &assignment.soft;
+        if self.states.is_none() {
+            return w.clone();
+        }
+        let grouping = self.grouping();
+        let mut prior = vec![0.0; grouping.k];
+        for (j, &s) in grouping.of_component.iter().enumerate() {
+            prior[s] += self.mixture.weights[j];
+        }
+        Mat::from_fn(w.nrows(), w.ncols(), |i, s| {
+            if prior[s] > 0.0 {
+                w[(i, s)] / prior[s]
+            } else {
+                0.0
+            }
+        })
+    }
+
     /// States of the training rows.
     pub fn assign_training(&self) -> Assignment {
         let p = &self.gplvm.params;

@@ -13,8 +13,8 @@ use rayon::prelude::*;
 
 /// The given rows' evidence on the given streams, both ways from one mapping of each
 /// continuous stream through its GP-LVM's q(x*): discrete streams as their state everywhere;
-/// continuous ones as their hard state in `hard` and as virtual evidence (the state weights)
-/// in `soft`.
+/// continuous ones as their hard state in `hard` and as virtual evidence (each state's
+/// likelihood, [`crate::pipeline::model::StreamModel::state_likelihoods`]) in `soft`.
 pub struct RowEvidence {
     pub hard: Vec<Vec<(usize, Evidence)>>,
     pub soft: Vec<Vec<(usize, Evidence)>>,
@@ -33,13 +33,13 @@ pub fn row_evidence(
 }
 
 /// One stream's states on some rows: its index, each row's hard state, and for a continuous
-/// stream the state weights (rows × states).
+/// stream each state's likelihood (rows × states), the row's virtual evidence.
 pub(crate) struct StreamStates {
     pub stream: usize,
     pub hard: Vec<usize>,
     /// Per row, whether the stream is observed there (a missing stream gives no evidence).
     pub observed: Vec<bool>,
-    pub weights: Option<Mat<f64>>,
+    pub likelihoods: Option<Mat<f64>>,
     /// A continuous stream's q(x*) = N(mean, diag var) (rows × Q each).
     pub latent: Option<(Mat<f64>, Mat<f64>)>,
 }
@@ -63,19 +63,18 @@ pub(super) fn row_states(
                         .map(|&r| (v[r] != MISSING) as usize * v[r] as usize)
                         .collect(),
                     observed: rows.iter().map(|&r| v[r] != MISSING).collect(),
-                    weights: None,
+                    likelihoods: None,
                     latent: None,
                 },
                 StreamValues::Continuous(_) => {
                     let (mean, var) = model.place(s, rows_of(data, s, rows).as_ref())?;
-                    let a = model
-                        .continuous(s)?
-                        .assign_latent(mean.as_ref(), var.as_ref());
+                    let stream = model.continuous(s)?;
+                    let a = stream.assign_latent(mean.as_ref(), var.as_ref());
                     StreamStates {
                         stream: s,
+                        likelihoods: Some(stream.state_likelihoods(&a)),
                         hard: a.hard,
                         observed: rows.iter().map(|&r| data.observed(s, r)).collect(),
-                        weights: Some(a.soft),
                         latent: Some((mean, var)),
                     }
                 }
@@ -99,7 +98,7 @@ pub(super) fn evidence_of<'a>(
             h.push((st.stream, Evidence::Hard(st.hard[i])));
             w.push((
                 st.stream,
-                match &st.weights {
+                match &st.likelihoods {
                     Some(m) => Evidence::Virtual(m.row(i).iter().copied().collect()),
                     None => Evidence::Hard(st.hard[i]),
                 },
