@@ -75,25 +75,36 @@ fn train_evaluate_report_and_reload_to_the_last_bit() {
             .find(|p| p.criterion >= top - 1e-9 * top.abs().max(1.0))
             .unwrap();
         assert_eq!(curve.chosen, best.k, "{}", s.name);
-        // The question refines an evidence stream's K upward from J's choice only.
-        let upward: Vec<usize> = want.iter().copied().filter(|&k| k >= best.k).collect();
+        // The question sets an evidence stream's K from every candidate: the largest held-out
+        // ln p(task | A, O) of those at J's K or more (ties to fewer states), or one of fewer
+        // states than J's with a larger one still (by two standard errors of its rows, which
+        // the curve's sums do not show).
         match (&s.target_curve, s.group.as_str()) {
-            (None, "A" | "O") if upward.len() < 2 => {
+            (None, "A" | "O") if want.len() < 2 => {
                 assert_eq!(s.states, best.k, "{}", s.name)
             }
             (Some(t), "A" | "O") => {
                 assert_eq!(t.target, "task");
                 let ks: Vec<usize> = t.points.iter().map(|p| p.k).collect();
-                assert_eq!(ks, upward, "{}", s.name);
+                assert_eq!(ks, want, "{}", s.name);
                 let ll = |k: usize| t.points.iter().find(|p| p.k == k).unwrap().log_likelihood;
-                let top = t
-                    .points
+                let top = ks
                     .iter()
-                    .map(|p| p.log_likelihood)
+                    .filter(|&&k| k >= best.k)
+                    .map(|&k| ll(k))
                     .fold(f64::MIN, f64::max);
                 let tied = |k: usize| ll(k) >= top - 1e-9 * top.abs().max(1.0);
-                let refined = ks.iter().copied().find(|&k| tied(k)).unwrap();
-                assert_eq!((t.chosen, s.states), (refined, refined), "{}", s.name);
+                let refined = ks
+                    .iter()
+                    .copied()
+                    .find(|&k| k >= best.k && tied(k))
+                    .unwrap();
+                assert_eq!(t.chosen, s.states, "{}", s.name);
+                if t.chosen < best.k {
+                    assert!(ll(t.chosen) > top, "{}: {t:?}", s.name);
+                } else {
+                    assert_eq!(t.chosen, refined, "{}", s.name);
+                }
                 assert!(top < 0.0, "{}: {top}", s.name);
             }
             (None, "C") => assert_eq!(s.states, best.k, "{}", s.name),

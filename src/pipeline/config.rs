@@ -25,8 +25,9 @@
 //! candidates = [2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32]  # at most the stream's M
 //! count = 8            # K of every stream when not automatic
 //! sweeps = 2           # rounds of the choice over all streams
-//! refine = true        # then each evidence stream's K by the held-out fold's ln p(target | evidence), from J's K upward
+//! refine = true        # then each evidence stream's K by the held-out fold's ln p(target | evidence), from J's K (below it by coarser_se)
 //! refine_folds = 1     # of five folds, summed (5: five-fold cross-validation)
+//! coarser_se = 2.0     # fewer states than J's only when the folds gain more than so many standard errors (0: never)
 //! emission = "auto"    # J's emission of a merged state: "auto" ("rows" for a one-column stream, else "mixture") | "mixture" (its components) | "gaussian" (one Gaussian of the latent means) | "rows" (one of the state's rows)
 //! merge = "auto"       # merge of components into states: "auto" ("ward" for a one-column stream, else "runnalls") | "runnalls" (KL bound) | "ward" (within-state scatter, k-means')
 //! one_column = "components"  # a one-column stream's states: every mixture component, K = M | "chosen" (J, as any stream)
@@ -261,12 +262,16 @@ pub struct StatesOptions {
     /// Rounds of the choice over all streams.
     pub sweeps: usize,
     /// After J, set each continuous evidence stream's K (one pass, in stream order; J's K or
-    /// more) by the validation fold's Σ ln p(target | evidence), when the evaluation's target
-    /// is a stream (`pipeline::state_count::refine`).
+    /// more, fewer by `coarser_se`) by the validation fold's Σ ln p(target | evidence), when the
+    /// evaluation's target is a stream (`pipeline::state_count::refine`).
     pub refine: bool,
     /// Folds of the five the refinement's held-out ln p(target | evidence) is summed over
     /// (1: one validation fifth; 5: five-fold cross-validation).
     pub refine_folds: usize,
+    /// The refinement takes fewer states than J's only when the folds' Σ ln p(target |
+    /// evidence) gains more than this many standard errors of the per-row differences over the
+    /// best at J's K or above; 0: never fewer (docs/notebook.md, variant D).
+    pub coarser_se: f64,
     /// Let EM move the latent mixture's means off the inducing points (eq. 8 holds them there).
     pub fit_means: bool,
     /// J's emission of a merged state.
@@ -310,6 +315,7 @@ impl Default for StatesOptions {
             sweeps: 2,
             refine: true,
             refine_folds: 1,
+            coarser_se: 2.0,
             fit_means: true,
             emission: Emission::Auto,
             merge: Merge::Auto,
@@ -644,6 +650,9 @@ impl PipelineConfig {
         }
         if !(1..=5).contains(&st.refine_folds) {
             return bad("states.refine_folds must be 1 to 5 (folds of five)".into());
+        }
+        if !(st.coarser_se.is_finite() && st.coarser_se >= 0.0) {
+            return bad("states.coarser_se must be a finite number >= 0".into());
         }
         if st.automatic && st.rule == StateRule::Merged && st.candidates.is_empty() {
             return bad("states.candidates is empty".into());

@@ -195,6 +195,16 @@ impl<'a> HeldOut<'a> {
         target: usize,
         evidence: &[usize],
     ) -> Result<f64, TrainError> {
+        Ok(self.conditional_rows(net, target, evidence)?.iter().sum())
+    }
+
+    /// ln p(target | evidence) of each validation row whose target is observed, in order.
+    fn conditional_rows(
+        &self,
+        net: &Network,
+        target: usize,
+        evidence: &[usize],
+    ) -> Result<Vec<f64>, TrainError> {
         let (data, engine) = (self.data, Engine::new(net));
         let lls: Vec<f64> = data
             .observed_rows(target, self.validation.iter().copied())
@@ -206,7 +216,7 @@ impl<'a> HeldOut<'a> {
                 Ok(p[data.columns[target][r] as usize].ln())
             })
             .collect::<Result<_, TrainError>>()?;
-        Ok(lls.iter().sum())
+        Ok(lls)
     }
 }
 
@@ -221,14 +231,31 @@ pub fn held_out_conditional(
     target: usize,
     evidence: &[usize],
 ) -> Result<f64, TrainError> {
-    let folds: Vec<f64> = (0..config.states.refine_folds.clamp(1, 5))
+    Ok(
+        held_out_conditional_rows(config, data, score, target, evidence)?
+            .iter()
+            .sum(),
+    )
+}
+
+/// The terms of [`held_out_conditional`]: each validation row's ln p(target | evidence), the
+/// folds' rows one after another (the same rows, in the same order, for every version of the
+/// data's columns).
+pub fn held_out_conditional_rows(
+    config: &PipelineConfig,
+    data: &DiscreteData,
+    score: Score,
+    target: usize,
+    evidence: &[usize],
+) -> Result<Vec<f64>, TrainError> {
+    let folds: Vec<Vec<f64>> = (0..config.states.refine_folds.clamp(1, 5))
         .into_par_iter()
         .map(|f| {
             let held = HeldOut::fold(config, data, f);
-            held.conditional(&held.network(config, score)?, target, evidence)
+            held.conditional_rows(&held.network(config, score)?, target, evidence)
         })
         .collect::<Result<_, _>>()?;
-    Ok(folds.iter().sum())
+    Ok(folds.concat())
 }
 
 /// Index of the largest value (the first of ties).

@@ -49,9 +49,9 @@
 //! rim grasp, for dish-washing) gets the K that describes the whole network best, and its
 //! curve may be flat across K. When the run has a question — the evaluation's target among
 //! the streams and its evidence — [`refine`] then sets each continuous evidence stream's K, one
-//! pass in stream order with the others fixed, to the candidate (of those with at least J's K:
-//! the question asks for finer states, never coarser) whose network (learned without
-//! a validation fold, the pipeline's J score) gives that fold's target the highest
+//! pass in stream order with the others fixed, to the candidate (of those with at least J's K;
+//! one of fewer states only by a clear gain, `states.coarser_se`) whose network (learned
+//! without a validation fold, the pipeline's J score) gives that fold's target the highest
 //! Σ ln p(target | evidence): the cross-validated conditional likelihood of the target, the
 //! discriminative criterion for the states the question is asked with. Ties (a stream the
 //! target's posterior does not read at any K) keep J's choice. The streams that are not
@@ -161,8 +161,10 @@ fn rows_emission(hard: &[u32], k: usize) -> f64 {
         .sum()
 }
 
-/// The question's criterion for some data: the validation fold's Σ ln p(target | evidence).
-pub type Criterion<'a> = dyn Fn(&DiscreteData) -> Result<f64, TrainError> + Sync + 'a;
+/// The question's criterion for some data: each validation row's ln p(target | evidence)
+/// (the same rows, in the same order, for every version of the data); their sum is the
+/// criterion, their differences between two versions its noise.
+pub type Criterion<'a> = dyn Fn(&DiscreteData) -> Result<Vec<f64>, TrainError> + Sync + 'a;
 
 /// A continuous stream's candidates.
 #[derive(Clone, Debug)]
@@ -275,29 +277,35 @@ pub fn choose(
 }
 
 /// Sets the level of each stream marked in `which`, one at a time in order with the others at
-/// `at`, to the one with the largest `criterion` among those with at least its current (J's)
-/// number of states — the question may ask for finer states than J's, not coarser: below J's K
-/// the fold's gain is within its noise, and what the states describe of the data is lost. Ties
-/// keep the current level, then go to fewer states. Returns, per stream, the curve it was set
-/// from (`None` for the others and for a stream with one candidate).
+/// `at`, by the question's `criterion`. Among the levels with at least the current (J's)
+/// number of states, the one with the largest criterion; ties keep the current level, then go
+/// to fewer states. A level of fewer states than J's is taken only when it beats that choice
+/// clearly: by more than `coarser_se` standard errors of the sum of the per-row differences
+/// (√n times their standard deviation), the largest sum among those that do; `coarser_se = 0`
+/// never goes below J's K — there a validation fold's gain is mostly within its noise, and
+/// what the states describe of the data is lost (docs/notebook.md, variant D). Returns, per
+/// stream, the curve it was set from (`None` for the others and for a stream with one
+/// candidate).
 pub fn refine(
     base: &DiscreteData,
     streams: &[StreamLevels],
     at: &mut [usize],
     which: &[bool],
     criterion: &Criterion<'_>,
+    coarser_se: f64,
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<Option<Vec<TargetPoint>>>, TrainError> {
     let mut curves = vec![None; streams.len()];
     for s in 0..streams.len() {
         let levels = &streams[s].levels;
+        let from = levels[at[s]].k;
         let candidates: Vec<usize> = (0..levels.len())
-            .filter(|&c| levels[c].k >= levels[at[s]].k)
+            .filter(|&c| coarser_se > 0.0 || levels[c].k >= from)
             .collect();
         if !which[s] || candidates.len() < 2 {
             continue;
         }
-        let values: Vec<f64> = candidates
+        let rows: Vec<Vec<f64>> = candidates
             .par_iter()
             .map(|&c| {
                 if cancelled() {
@@ -308,12 +316,38 @@ pub fn refine(
                 criterion(&with_levels(base, streams, &choice))
             })
             .collect::<Result<_, _>>()?;
-        let top = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let values: Vec<f64> = rows.iter().map(|r| r.iter().sum()).collect();
+        let finer: Vec<usize> = (0..candidates.len())
+            .filter(|&i| levels[candidates[i]].k >= from)
+            .collect();
+        let top = finer
+            .iter()
+            .map(|&i| values[i])
+            .fold(f64::NEG_INFINITY, f64::max);
         let tied = |i: usize| values[i] >= top - 1e-9 * top.abs().max(1.0);
-        // The current level is the first candidate (the fewest states among them).
-        if !tied(0) {
-            at[s] = candidates[(0..values.len()).find(|&i| tied(i)).expect("a candidate")];
+        // The current level is the first of them (the fewest states among them).
+        let mut best = if tied(finer[0]) {
+            finer[0]
+        } else {
+            *finer.iter().find(|&&i| tied(i)).expect("a candidate")
+        };
+        // Beyond the ties' rounding first: levels the network does not read give the same
+        // rows up to round-off, whose spread is no noise to measure a gain against.
+        let clearly_better = |i: usize| {
+            let d: Vec<f64> = rows[i]
+                .iter()
+                .zip(&rows[best])
+                .map(|(a, b)| a - b)
+                .collect();
+            values[i] > top + 1e-9 * top.abs().max(1.0) && clear_gain(&d, coarser_se)
+        };
+        if let Some(i) = (0..candidates.len())
+            .filter(|&i| levels[candidates[i]].k < from && clearly_better(i))
+            .reduce(|a, b| if values[b] > values[a] { b } else { a })
+        {
+            best = i;
         }
+        at[s] = candidates[best];
         curves[s] = Some(
             candidates
                 .iter()
@@ -326,6 +360,19 @@ pub fn refine(
         );
     }
     Ok(curves)
+}
+
+/// Whether per-row differences `d` sum to more than `se` standard errors of their sum
+/// (√n · their sample standard deviation); never for fewer than two rows.
+fn clear_gain(d: &[f64], se: f64) -> bool {
+    let n = d.len();
+    if n < 2 {
+        return false;
+    }
+    let sum: f64 = d.iter().sum();
+    let mean = sum / n as f64;
+    let var = d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    sum > se * (n as f64 * var).sqrt()
 }
 
 /// The column versions of the network's data with each stream at its chosen level: a
@@ -541,10 +588,12 @@ mod tests {
     /// The target `c` is stream x's cluster (x's two states; its four states split each
     /// cluster in two). Refining x from one state by the held-out ln p(c | x, z, w) takes the
     /// two states: one tells nothing, four tell the same at twice the parameters. A stream
-    /// whose levels all give the same columns (z) is a tie and keeps its level; a stream at
-    /// four states (w) is not taken down to two, which would tell c as much at fewer
-    /// parameters (the question refines upward only), and a stream that is not marked (y) is
-    /// left alone.
+    /// whose levels all give the same columns (z) is a tie and keeps its level, and a stream
+    /// that is not marked (y) is left alone. Below J's K: a stream at four states of blocks of
+    /// rows (w), which tell nothing of c at two states either, keeps its four; a stream at
+    /// four states (v) whose two tell c as much at fewer parameters keeps its four when the
+    /// question refines upward only (`coarser_se = 0`), and takes the two when their fold
+    /// likelihood is clearly better (`coarser_se = 2`), row by row.
     #[test]
     fn refine_takes_the_states_that_tell_the_target_and_keeps_ties() {
         let n = 500;
@@ -593,26 +642,47 @@ mod tests {
         ];
         let config = super::super::config::PipelineConfig::default();
         let criterion = |d: &DiscreteData| {
-            super::super::selection::held_out_conditional(&config, d, Score::Bic, 4, &[0, 1, 2, 3])
+            super::super::selection::held_out_conditional_rows(
+                &config,
+                d,
+                Score::Bic,
+                4,
+                &[0, 1, 2, 3],
+            )
         };
-        let mut at = vec![0, 0, 0, 1];
-        let curves = refine(
-            &base,
-            &streams,
-            &mut at,
-            &[true, false, true, true],
-            &criterion,
-            &|| false,
-        )
-        .unwrap();
+        let refined = |coarser_se: f64| {
+            let mut at = vec![0, 0, 0, 1];
+            let curves = refine(
+                &base,
+                &streams,
+                &mut at,
+                &[true, false, true, true],
+                &criterion,
+                coarser_se,
+                &|| false,
+            )
+            .unwrap();
+            (at, curves)
+        };
+        let (at, curves) = refined(0.0);
         assert_eq!(at, vec![1, 0, 0, 1]);
         assert!(curves[1].is_none() && curves[3].is_none());
+        let (below, below_curves) = refined(2.0);
+        assert_eq!(below, at);
+        assert_eq!(below_curves[0], curves[0]);
+        let w: Vec<usize> = below_curves[3]
+            .as_ref()
+            .unwrap()
+            .iter()
+            .map(|p| p.k)
+            .collect();
+        assert_eq!(w, vec![2, 4]);
         let x = curves[0].as_ref().unwrap();
         assert_eq!(x.iter().map(|p| p.k).collect::<Vec<_>>(), vec![1, 2, 4]);
         let x: Vec<f64> = x.iter().map(|p| p.log_likelihood).collect();
         // Each point is the criterion on the data at that level, the others at their choice.
         let at_four = with_levels(&base, &streams, &[2, 0, 0, 1]);
-        assert_eq!(x[2], criterion(&at_four).unwrap());
+        assert_eq!(x[2], criterion(&at_four).unwrap().iter().sum::<f64>());
         assert!(x[1] > x[2] && x[2] > x[0], "{x:?}");
         let z = curves[2].as_ref().unwrap();
         assert_eq!(z[0].log_likelihood, z[1].log_likelihood);
@@ -631,14 +701,85 @@ mod tests {
             start: 1,
         }];
         let criterion = |d: &DiscreteData| {
-            super::super::selection::held_out_conditional(&config, d, Score::Bic, 1, &[0])
+            super::super::selection::held_out_conditional_rows(&config, d, Score::Bic, 1, &[0])
         };
-        let two = criterion(&with_levels(&base, &streams, &[0])).unwrap();
-        let four = criterion(&with_levels(&base, &streams, &[1])).unwrap();
+        let sum = |at: usize| -> f64 {
+            let rows = criterion(&with_levels(&base, &streams, &[at])).unwrap();
+            rows.iter().sum()
+        };
+        let (two, four) = (sum(0), sum(1));
         assert!(two > four, "{two} {four}");
         let mut at = vec![1];
-        let curves = refine(&base, &streams, &mut at, &[true], &criterion, &|| false).unwrap();
+        let curves = refine(&base, &streams, &mut at, &[true], &criterion, 0.0, &|| {
+            false
+        })
+        .unwrap();
         assert_eq!(at, vec![1]);
         assert!(curves[0].is_none());
+        // Below J's K the gain must be clear: the two states' is a few 1e-5 nats a row of
+        // either sign, so v keeps its four.
+        let curves = refine(&base, &streams, &mut at, &[true], &criterion, 2.0, &|| {
+            false
+        })
+        .unwrap();
+        assert_eq!(at, vec![1]);
+        let v: Vec<(usize, f64)> = curves[0]
+            .as_ref()
+            .unwrap()
+            .iter()
+            .map(|p| (p.k, p.log_likelihood))
+            .collect();
+        assert_eq!(v, vec![(2, two), (4, four)]);
+        // A stream u whose two clusters tell c (the same in 65 % of rows), at J's 32 states
+        // (each cluster cut in 16 at random): BIC's price for 31 more parameters is above what
+        // 1 600 rows gain from them, so the network at 32 states does not read u and the fold
+        // gains ~0.046 nats a row (about three standard errors over 400 rows) at two. Upward
+        // only keeps the 32; by a clear gain, the two.
+        let n = 2000;
+        let mut x: u64 = 7;
+        let mut next = |m: u64| {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((x >> 33) % m) as u32
+        };
+        let (mut a, mut c, mut u) = (vec![], vec![], vec![]);
+        for _ in 0..n {
+            let cluster = next(2);
+            a.push(cluster);
+            c.push(if next(100) < 65 { cluster } else { 1 - cluster });
+            u.push(16 * cluster + next(16));
+        }
+        let base = DiscreteData {
+            vars: vec![var("u", 1), var("c", 2)],
+            columns: vec![vec![0; n], c],
+            weights: None,
+            soft: vec![None; 2],
+        };
+        let streams = [StreamLevels {
+            var: 0,
+            levels: vec![level(2, a), level(32, u)],
+            start: 1,
+        }];
+        let criterion = |d: &DiscreteData| {
+            super::super::selection::held_out_conditional_rows(&config, d, Score::Bic, 1, &[0])
+        };
+        for (coarser_se, want) in [(0.0, 1), (2.0, 0)] {
+            let mut at = vec![1];
+            let curves = refine(
+                &base,
+                &streams,
+                &mut at,
+                &[true],
+                &criterion,
+                coarser_se,
+                &|| false,
+            )
+            .unwrap();
+            let points: Vec<(usize, f64)> = curves[0].as_ref().map_or(vec![], |c| {
+                c.iter().map(|p| (p.k, p.log_likelihood)).collect()
+            });
+            assert_eq!(at, vec![want], "coarser_se {coarser_se}: {points:?}");
+        }
     }
 }

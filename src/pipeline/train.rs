@@ -9,7 +9,7 @@ use super::model::{
     SeparationStats, StatesCurve, StreamModel, TargetCurve,
 };
 use super::selection::{
-    HeldOut, argmax, exact_search_for, final_structure, held_out_conditional,
+    HeldOut, argmax, exact_search_for, final_structure, held_out_conditional_rows,
     learn_structure_shared, score_candidates,
 };
 use super::state_count::{Level, StreamLevels, choose, refine};
@@ -628,9 +628,18 @@ impl<'a> Session<'a> {
                     .iter()
                     .map(|st| evidence.contains(&st.var))
                     .collect();
-                let criterion =
-                    |d: &DiscreteData| held_out_conditional(config, d, score, *target, evidence);
-                refine(&base, &streams, &mut at, &which, &criterion, &cancelled)?
+                let criterion = |d: &DiscreteData| {
+                    held_out_conditional_rows(config, d, score, *target, evidence)
+                };
+                refine(
+                    &base,
+                    &streams,
+                    &mut at,
+                    &which,
+                    &criterion,
+                    config.states.coarser_se,
+                    &cancelled,
+                )?
             }
             None => vec![None; streams.len()],
         };
