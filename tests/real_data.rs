@@ -151,6 +151,29 @@ fn a_question_the_data_cannot_answer_is_refused() {
     assert!(e.to_string().contains("evidence group 'Q'"), "{e}");
 }
 
+/// A wide view's fit_rows below its wide_inducing is refused before any fit, naming the
+/// stream: the configuration's own check, at load, knows no stream's width.
+#[test]
+fn a_wide_streams_fit_rows_below_its_inducing_points_is_refused() {
+    let data = Dataset::load(&fixture("real/mfeat")).unwrap();
+    let mut config = quick();
+    config.streams.insert(
+        "pix".into(),
+        latentbn::pipeline::config::StreamOverrides {
+            fit_rows: Some(7),
+            ..Default::default()
+        },
+    );
+    config.validate().unwrap();
+    let e = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap_err();
+    assert!(
+        e.to_string().starts_with(
+            "config: stream 'pix' (240 columns) would fit 7 rows (fit_rows) for 8 inducing points"
+        ),
+        "{e}"
+    );
+}
+
 /// The command line on a user's data: without a graphics adapter `run` says so before any
 /// training (and `--no-figures` needs none); a rerun viewer that is away is one warning line,
 /// and the run's files are all written.

@@ -8,6 +8,15 @@ pub enum TrainError {
     Cancelled,
     #[error("config: [streams.{0}] names no continuous stream of the data")]
     UnknownOverride(String),
+    #[error(
+        "config: stream '{stream}' ({columns} columns) would fit {fit_rows} rows (fit_rows) for {inducing} inducing points; fit_rows must be at least its inducing points"
+    )]
+    FitRows {
+        stream: String,
+        columns: usize,
+        fit_rows: usize,
+        inducing: usize,
+    },
     #[error("stream '{stream}': {source}")]
     Gplvm {
         stream: String,

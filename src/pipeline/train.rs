@@ -159,6 +159,19 @@ impl<'a> Session<'a> {
                 return Err(TrainError::UnknownOverride(name.clone()));
             }
         }
+        // The configuration's own check knows no stream's width; here a wide stream's M
+        // (`wide_inducing`) meets its fit_rows before any fit.
+        for spec in specs.iter().filter(|s| s.kind == StreamKind::Continuous) {
+            let o = config.stream(&spec.name, spec.columns.len());
+            if o.fit_rows < o.inducing {
+                return Err(TrainError::FitRows {
+                    stream: spec.name.clone(),
+                    columns: spec.columns.len(),
+                    fit_rows: o.fit_rows,
+                    inducing: o.inducing,
+                });
+            }
+        }
         let rows = data.train_rows();
         if rows.is_empty() {
             return Err(TrainError::NoTrainingRows);
