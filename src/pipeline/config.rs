@@ -38,7 +38,7 @@
 //! search = "auto"      # "auto" (exact up to 20 streams) | "exact" | "hill-climb"
 //! max_parents = 3
 //! bootstrap = 0        # resamples: the final structure keeps the pairs joined in at least half (0: off)
-//! evidence = "hard"    # "hard" | "soft" (EM over the GP-LVM's soft assignments)
+//! evidence = "hard"    # "hard" | "soft" (EM with each row's state likelihoods as virtual evidence)
 //! parameter_ess = 1.0  # BDeu smoothing of the CPTs
 //! [auto_m]             # choosing M by inducing points used (off: M is the GP's resolution)
 //! enabled = false

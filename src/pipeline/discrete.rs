@@ -58,6 +58,38 @@ pub fn place_rows(
     Ok(of_assignments(data, rows, &model.models, assignments, mode))
 }
 
+/// `data` with the soft columns of the variables that have a state prior (`priors`, per
+/// variable: [`StreamModel::state_prior`]) turned from posteriors into likelihoods, for EM's
+/// virtual evidence: on each observed row the state weights w_s over Λ_s, renormalised (the
+/// E-step multiplies in the network's own p(s | parents); the weights would count Λ twice).
+/// Unobserved rows stay uniform; a state of zero prior gets zero.
+pub fn soft_as_likelihoods(data: &DiscreteData, priors: &[Option<Vec<f64>>]) -> DiscreteData {
+    let mut out = data.clone();
+    for (v, prior) in priors.iter().enumerate() {
+        let (Some(prior), Some(w)) = (prior, &data.soft[v]) else {
+            continue;
+        };
+        let k = prior.len();
+        let cells = out.soft[v].as_mut().expect("the same soft column");
+        for row in 0..data.n_rows() {
+            if data.unobserved(v, row) {
+                continue;
+            }
+            let cell = &mut cells[row * k..(row + 1) * k];
+            for (s, c) in cell.iter_mut().enumerate() {
+                *c = if prior[s] > 0.0 {
+                    w[row * k + s] / prior[s]
+                } else {
+                    0.0
+                };
+            }
+            let total: f64 = cell.iter().sum();
+            cell.iter_mut().for_each(|c| *c /= total);
+        }
+    }
+    out
+}
+
 /// The discrete data of `rows`, with each continuous stream's states on them given.
 fn of_assignments(
     data: &Dataset,
@@ -110,4 +142,72 @@ fn of_assignments(
         out.mark_unobserved(s, &observed);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bn::estimate::{Estimator, Rows, fit_parameters_em};
+
+    /// A root state s whose rows carry likelihoods p(x | s) of three kinds, given as the
+    /// weights a mixture of prior Λ = (0.8, 0.2) makes of them, and one row unobserved. EM's
+    /// p(s) over the likelihoods is the marginal likelihood's fixed point π = mean_n p(s | x_n,
+    /// π); over the weights themselves it counts Λ twice and lands elsewhere.
+    #[test]
+    fn soft_evidence_for_em_is_each_rows_likelihood() {
+        let prior = [0.8, 0.2];
+        let kinds = [[0.9, 0.1], [0.3, 0.7], [0.5, 0.5]];
+        let likelihood: Vec<[f64; 2]> = (0..30).map(|i| kinds[i % 3]).collect();
+        let mut weights = Vec::new();
+        for l in &likelihood {
+            let z = prior[0] * l[0] + prior[1] * l[1];
+            weights.extend([prior[0] * l[0] / z, prior[1] * l[1] / z]);
+        }
+        weights.extend([0.5, 0.5]);
+        let n = likelihood.len() + 1;
+        let data = DiscreteData {
+            vars: vec![Variable {
+                name: "s".into(),
+                states: merged_state_names(2),
+            }],
+            columns: vec![vec![0; n]],
+            weights: None,
+            soft: vec![Some(weights)],
+        };
+        let converted = soft_as_likelihoods(&data, &[Some(prior.to_vec())]);
+        let cells = converted.soft[0].as_ref().unwrap();
+        for (i, l) in likelihood.iter().enumerate() {
+            let total = l[0] + l[1];
+            assert!((cells[2 * i] - l[0] / total).abs() < 1e-12);
+        }
+        assert_eq!(&cells[2 * (n - 1)..], &[0.5, 0.5]);
+        let mut pi = 0.5;
+        for _ in 0..2000 {
+            let post: f64 = likelihood
+                .iter()
+                .map(|l| pi * l[0] / (pi * l[0] + (1.0 - pi) * l[1]))
+                .sum::<f64>()
+                + pi;
+            pi = post / n as f64;
+        }
+        let em = |d: &DiscreteData| {
+            let f = fit_parameters_em(
+                d,
+                &[vec![]],
+                Estimator::MaximumLikelihood,
+                Rows::Table,
+                "n",
+                2000,
+                0.0,
+            )
+            .unwrap();
+            f.network.cpts[0][0]
+        };
+        assert!(
+            (em(&converted) - pi).abs() < 1e-6,
+            "{} {pi}",
+            em(&converted)
+        );
+        assert!((em(&data) - pi).abs() > 0.05, "{} {pi}", em(&data));
+    }
 }

@@ -205,14 +205,9 @@ impl StreamModel {
     /// no prior and are their own likelihood. A state of zero prior has zero likelihood.
     pub fn state_likelihoods(&self, assignment: &Assignment) -> Mat<f64> {
         let w = &assignment.soft;
-        if self.states.is_none() {
+        let Some(prior) = self.state_prior() else {
             return w.clone();
-        }
-        let grouping = self.grouping();
-        let mut prior = vec![0.0; grouping.k];
-        for (j, &s) in grouping.of_component.iter().enumerate() {
-            prior[s] += self.mixture.weights[j];
-        }
+        };
         Mat::from_fn(w.nrows(), w.ncols(), |i, s| {
             if prior[s] > 0.0 {
                 w[(i, s)] / prior[s]
@@ -220,6 +215,18 @@ impl StreamModel {
                 0.0
             }
         })
+    }
+
+    /// The prior Λ_s in a merged state's weights: its components' total mixture weight
+    /// (`None` for the paper's ψ1 weights, which have none).
+    pub fn state_prior(&self) -> Option<Vec<f64>> {
+        self.states.as_ref()?;
+        let grouping = self.grouping();
+        let mut prior = vec![0.0; grouping.k];
+        for (j, &s) in grouping.of_component.iter().enumerate() {
+            prior[s] += self.mixture.weights[j];
+        }
+        Some(prior)
     }
 
     /// States of the training rows.

@@ -2,7 +2,7 @@
 //! mixtures, then the network's structure and parameters over all streams.
 
 use super::config::{EvidenceMode, PipelineConfig, ScoreName, StateRule, StreamOptions};
-use super::discrete::{discretise, rows_of};
+use super::discrete::{discretise, rows_of, soft_as_likelihoods};
 use super::error::TrainError;
 use super::model::{
     AutoMCurve, AutoMPoint, LatentChoice, LearnedNetwork, MergedStates, Pipeline, PipelineModel,
@@ -515,7 +515,12 @@ impl<'a> Session<'a> {
         let est = Estimator::Bdeu(config.bn.parameter_ess);
         let rows = Rows::of(score);
         let network = if soft_used {
-            fit_parameters_em(&discrete, &parents, est, rows, "latentbn", 50, 1e-6)
+            let priors: Vec<Option<Vec<f64>>> = models
+                .iter()
+                .map(|m| m.as_ref().and_then(StreamModel::state_prior))
+                .collect();
+            let likelihoods = soft_as_likelihoods(&discrete, &priors);
+            fit_parameters_em(&likelihoods, &parents, est, rows, "latentbn", 50, 1e-6)
                 .map_err(|e| TrainError::Parameters(e.to_string()))?
                 .network
         } else {
