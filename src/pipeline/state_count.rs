@@ -590,10 +590,12 @@ mod tests {
     /// two states: one tells nothing, four tell the same at twice the parameters. A stream
     /// whose levels all give the same columns (z) is a tie and keeps its level, and a stream
     /// that is not marked (y) is left alone. Below J's K: a stream at four states of blocks of
-    /// rows (w), which tell nothing of c at two states either, keeps its four; a stream at
-    /// four states (v) whose two tell c as much at fewer parameters keeps its four when the
-    /// question refines upward only (`coarser_se = 0`), and takes the two when their fold
-    /// likelihood is clearly better (`coarser_se = 2`), row by row.
+    /// rows (w), which tell nothing of c at two states either, keeps its four; so does a stream
+    /// (v) whose two states tell c as well as its four, the fold's rows differing by 1e-5 nats
+    /// of either sign, and one whose two states' rows are its four's up to round-off. A stream
+    /// (u) whose two clusters tell c where its 32 states cost more than they tell keeps the 32
+    /// when the question refines upward only (`coarser_se = 0`) and takes the two when their
+    /// fold likelihood is clearly better (`coarser_se = 2`), row by row.
     #[test]
     fn refine_takes_the_states_that_tell_the_target_and_keeps_ties() {
         let n = 500;
@@ -764,6 +766,14 @@ mod tests {
         let criterion = |d: &DiscreteData| {
             super::super::selection::held_out_conditional_rows(&config, d, Score::Bic, 1, &[0])
         };
+        // Round-off is no gain: rows 1e-15 above the four states' at two, every one of them.
+        let rounding = |d: &DiscreteData| -> Result<Vec<f64>, TrainError> {
+            let above = if d.vars[0].card() == 2 { 1e-15 } else { 0.0 };
+            Ok(vec![-0.5 + above; 100])
+        };
+        let mut at = vec![1];
+        refine(&base, &streams, &mut at, &[true], &rounding, 2.0, &|| false).unwrap();
+        assert_eq!(at, vec![1]);
         for (coarser_se, want) in [(0.0, 1), (2.0, 0)] {
             let mut at = vec![1];
             let curves = refine(
