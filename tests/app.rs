@@ -216,7 +216,6 @@ fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The posterior bars of stream `v` as the network view has them.
 /// A one-column stream keeps every mixture component as a state (`states.one_column`): its
 /// K follows the M slider, there is no K choice to switch on, and an edit of M does not fix K.
 #[test]
@@ -245,6 +244,7 @@ fn a_one_column_streams_k_follows_its_m() {
     assert_eq!((m.gplvm.params.m(), m.k()), (5, 5));
 }
 
+/// The posterior bars of stream `v` as the network view has them.
 fn marginal(h: &mut Harness<'_, Explorer>, v: usize) -> Vec<f64> {
     h.state_mut().posteriors().unwrap().unwrap()[v].clone()
 }

@@ -3,7 +3,7 @@
 //! stream's missing cells unobserved.
 
 use super::config::EvidenceMode;
-use super::model::{PipelineModel, QueryError, StreamModel};
+use super::model::{PipelineModel, QueryError, StreamModel, state_likelihood};
 use super::state_count::merged_state_names;
 use crate::bn::{DiscreteData, Variable};
 use crate::dataset::{Dataset, StreamValues};
@@ -61,8 +61,8 @@ pub fn place_rows(
 /// `data` with the soft columns of the variables that have a state prior (`priors`, per
 /// variable: [`StreamModel::state_prior`]) turned from posteriors into likelihoods, for EM's
 /// virtual evidence: on each observed row the state weights w_s over Λ_s, renormalised (the
-/// E-step multiplies in the network's own p(s | parents); the weights would count Λ twice).
-/// Unobserved rows stay uniform; a state of zero prior gets zero.
+/// E-step multiplies in the network's own p(s | parents); the weights would count Λ twice;
+/// [`state_likelihood`]). Unobserved rows stay uniform.
 pub fn soft_as_likelihoods(data: &DiscreteData, priors: &[Option<Vec<f64>>]) -> DiscreteData {
     let mut out = data.clone();
     for (v, prior) in priors.iter().enumerate() {
@@ -77,11 +77,7 @@ pub fn soft_as_likelihoods(data: &DiscreteData, priors: &[Option<Vec<f64>>]) -> 
             }
             let cell = &mut cells[row * k..(row + 1) * k];
             for (s, c) in cell.iter_mut().enumerate() {
-                *c = if prior[s] > 0.0 {
-                    w[row * k + s] / prior[s]
-                } else {
-                    0.0
-                };
+                *c = state_likelihood(w[row * k + s], prior[s]);
             }
             let total: f64 = cell.iter().sum();
             cell.iter_mut().for_each(|c| *c /= total);

@@ -34,7 +34,7 @@ use super::evaluate::classification::Confusion;
 use super::evaluate::rows::{StreamStates, posteriors};
 use super::model::{PipelineModel, QueryError};
 use super::recovery::skeleton_precision_recall;
-use super::selection::{final_structure, held_out_conditional_rows, learn_structure_shared};
+use super::selection::{final_structure, held_out_conditional, learn_structure_shared};
 use super::state_count::{Level, StreamLevels, choose, merged_state_names, refine, with_levels};
 use crate::bn::cpdag::shd;
 use crate::bn::estimate::{Estimator, Rows, fit_parameters_with, log_likelihood};
@@ -290,7 +290,7 @@ impl Judge<'_> {
                 .map(|st| evidence.contains(&st.var))
                 .collect();
             let criterion =
-                |d: &DiscreteData| held_out_conditional_rows(config, d, score, target, &evidence);
+                |d: &DiscreteData| held_out_conditional(config, d, score, target, &evidence);
             refine(
                 self.inputs.train,
                 &streams,

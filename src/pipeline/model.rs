@@ -209,11 +209,7 @@ impl StreamModel {
             return w.clone();
         };
         Mat::from_fn(w.nrows(), w.ncols(), |i, s| {
-            if prior[s] > 0.0 {
-                w[(i, s)] / prior[s]
-            } else {
-                0.0
-            }
+            state_likelihood(w[(i, s)], prior[s])
         })
     }
 
@@ -240,6 +236,13 @@ impl StreamModel {
     pub fn component_weights(&self, mu: &[f64]) -> Vec<f64> {
         self.grouping().component_weights(mu, &self.mixture.weights)
     }
+}
+
+/// A state's likelihood from its weight (a posterior) and its prior Λ_s, up to the row's
+/// factor: w / Λ_s, and 0 for a state of zero prior
+/// ([`StreamModel::state_likelihoods`]; the training rows' EM, `discrete::soft_as_likelihoods`).
+pub fn state_likelihood(weight: f64, prior: f64) -> f64 {
+    if prior > 0.0 { weight / prior } else { 0.0 }
 }
 
 /// Samples of a continuous stream decoded through the GP.

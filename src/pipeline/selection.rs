@@ -220,28 +220,13 @@ impl<'a> HeldOut<'a> {
     }
 }
 
-/// Σ ln p(target | evidence) over the validation rows under the network `score` learns from
-/// the other rows (`HeldOut`): over the first `states.refine_folds` of the five folds, each
-/// row of a fold predicted by the network learned without that fold (all five: five-fold
-/// cross-validation, every training row once).
+/// ln p(target | evidence) of each validation row under the network `score` learns from the
+/// other rows (`HeldOut`), their sum the held-out conditional log-likelihood: over the first
+/// `states.refine_folds` of the five folds, each row of a fold predicted by the network
+/// learned without that fold (all five: five-fold cross-validation, every training row once),
+/// the folds' rows one after another (the same rows, in the same order, for every version of
+/// the data's columns).
 pub fn held_out_conditional(
-    config: &PipelineConfig,
-    data: &DiscreteData,
-    score: Score,
-    target: usize,
-    evidence: &[usize],
-) -> Result<f64, TrainError> {
-    Ok(
-        held_out_conditional_rows(config, data, score, target, evidence)?
-            .iter()
-            .sum(),
-    )
-}
-
-/// The terms of [`held_out_conditional`]: each validation row's ln p(target | evidence), the
-/// folds' rows one after another (the same rows, in the same order, for every version of the
-/// data's columns).
-pub fn held_out_conditional_rows(
     config: &PipelineConfig,
     data: &DiscreteData,
     score: Score,
@@ -405,7 +390,10 @@ mod tests {
                 ((n_k as f64 + 2.0 / 3.0) / (rest.len() as f64 + 2.0)).ln()
             })
             .sum();
-        let conditional = held_out_conditional(&config, &data, Score::Bic, 0, &[1]).unwrap();
+        let conditional = held_out_conditional(&config, &data, Score::Bic, 0, &[1])
+            .unwrap()
+            .iter()
+            .sum::<f64>();
         assert!((conditional - target_only).abs() < 1e-12 * target_only.abs());
     }
 
@@ -431,7 +419,10 @@ mod tests {
             soft: vec![None, None],
         };
         let config = PipelineConfig::default();
-        let got = held_out_conditional(&config, &data, Score::Bic, 0, &[1]).unwrap();
+        let got = held_out_conditional(&config, &data, Score::Bic, 0, &[1])
+            .unwrap()
+            .iter()
+            .sum::<f64>();
         let (held, rest) = fold_rows(&config, &data);
         // BDeu posterior mean with ess 1 over q = 2 rows of r = 2: (n_jk + 1/4) / (n_j + 1/2)
         // (the edge's direction does not matter: p(a | b) comes out of the joint either way).
@@ -456,7 +447,9 @@ mod tests {
             0,
             &[1],
         )
-        .unwrap();
+        .unwrap()
+        .iter()
+        .sum::<f64>();
         assert!((got - want).abs() < 1e-9 * want.abs(), "{got} {want}");
         assert!(got > marginal + 5.0, "{got} {marginal}");
 
@@ -480,7 +473,10 @@ mod tests {
                 .unwrap();
         }
         assert!(seen.iter().all(|&c| c == 1));
-        let cv = held_out_conditional(&five, &data, Score::Bic, 0, &[1]).unwrap();
+        let cv = held_out_conditional(&five, &data, Score::Bic, 0, &[1])
+            .unwrap()
+            .iter()
+            .sum::<f64>();
         assert!((cv - by_fold).abs() < 1e-9 * cv.abs(), "{cv} {by_fold}");
         assert_eq!(
             HeldOut::fold(&config, &data, 0).validation,

@@ -644,13 +644,7 @@ mod tests {
         ];
         let config = super::super::config::PipelineConfig::default();
         let criterion = |d: &DiscreteData| {
-            super::super::selection::held_out_conditional_rows(
-                &config,
-                d,
-                Score::Bic,
-                4,
-                &[0, 1, 2, 3],
-            )
+            super::super::selection::held_out_conditional(&config, d, Score::Bic, 4, &[0, 1, 2, 3])
         };
         let refined = |coarser_se: f64| {
             let mut at = vec![0, 0, 0, 1];
@@ -703,7 +697,7 @@ mod tests {
             start: 1,
         }];
         let criterion = |d: &DiscreteData| {
-            super::super::selection::held_out_conditional_rows(&config, d, Score::Bic, 1, &[0])
+            super::super::selection::held_out_conditional(&config, d, Score::Bic, 1, &[0])
         };
         let sum = |at: usize| -> f64 {
             let rows = criterion(&with_levels(&base, &streams, &[at])).unwrap();
@@ -764,7 +758,7 @@ mod tests {
             start: 1,
         }];
         let criterion = |d: &DiscreteData| {
-            super::super::selection::held_out_conditional_rows(&config, d, Score::Bic, 1, &[0])
+            super::super::selection::held_out_conditional(&config, d, Score::Bic, 1, &[0])
         };
         // Round-off is no gain: rows 1e-15 above the four states' at two, every one of them.
         let rounding = |d: &DiscreteData| -> Result<Vec<f64>, TrainError> {

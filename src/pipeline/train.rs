@@ -9,7 +9,7 @@ use super::model::{
     SeparationStats, StatesCurve, StreamModel, TargetCurve,
 };
 use super::selection::{
-    HeldOut, argmax, exact_search_for, final_structure, held_out_conditional_rows,
+    HeldOut, argmax, exact_search_for, final_structure, held_out_conditional,
     learn_structure_shared, score_candidates,
 };
 use super::state_count::{Level, StreamLevels, choose, refine};
@@ -646,9 +646,8 @@ impl<'a> Session<'a> {
                     .iter()
                     .map(|st| evidence.contains(&st.var))
                     .collect();
-                let criterion = |d: &DiscreteData| {
-                    held_out_conditional_rows(config, d, score, *target, evidence)
-                };
+                let criterion =
+                    |d: &DiscreteData| held_out_conditional(config, d, score, *target, evidence);
                 refine(
                     &base,
                     &streams,
