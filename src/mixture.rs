@@ -127,6 +127,41 @@ impl Mixture {
         Ok(mix)
     }
 
+    /// One component per group of the points `x` (N×Q; `group[i]` < `k`): weights the
+    /// groups' shares, means and covariances their points' moments — one M-step from hard
+    /// responsibilities, reg·I added as EM's — the latent mixture of a naive rule's states
+    /// (`pipeline::model::NaiveStates`). A group without points takes all points' moments at
+    /// a weight of about 10⁻⁹.
+    pub fn of_groups(x: MatRef<'_, f64>, group: &[u32], k: usize) -> Result<Mixture, MixtureError> {
+        let (n, q) = (x.nrows(), x.ncols());
+        if n == 0 || k == 0 {
+            return Err(MixtureError::Empty);
+        }
+        let mut size = vec![0usize; k];
+        group.iter().for_each(|&g| size[g as usize] += 1);
+        let resp = Mat::from_fn(n, k, |i, s| match (group[i] as usize == s, size[s]) {
+            (true, _) => 1.0,
+            (false, 0) => 1e-9,
+            (false, _) => 0.0,
+        });
+        let mut mix = Mixture {
+            means: Mat::zeros(k, q),
+            weights: vec![0.0; k],
+            covariances: vec![vec![0.0; q * q]; k],
+            lower_bound: f64::NEG_INFINITY,
+            iters: 0,
+            converged: true,
+            factors: Vec::new(),
+        };
+        let opts = MixtureOptions {
+            fit_means: true,
+            ..MixtureOptions::default()
+        };
+        mix.m_step(x, resp.as_ref(), &opts)?;
+        mix.lower_bound = mix.e_step(x).0;
+        Ok(mix)
+    }
+
     /// Number of components.
     pub fn len(&self) -> usize {
         self.weights.len()
@@ -347,6 +382,30 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand::rngs::StdRng;
+
+    /// A group's component is its points' moments, by hand; an empty group takes all the
+    /// points' mean at a negligible weight.
+    #[test]
+    fn groups_give_their_moments() {
+        let x = Mat::from_fn(5, 1, |i, _| [0.0, 2.0, 10.0, 12.0, 14.0][i]);
+        let mix = Mixture::of_groups(x.as_ref(), &[0, 0, 2, 2, 2], 3).unwrap();
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-6;
+        assert!(
+            close(mix.weights[0], 0.4) && close(mix.weights[2], 0.6),
+            "{:?}",
+            mix.weights
+        );
+        assert!(mix.weights[1] < 1e-8);
+        assert!(close(mix.means[(0, 0)], 1.0) && close(mix.means[(2, 0)], 12.0));
+        // Variances 1 and 8/3, plus reg.
+        assert!(close(mix.covariances[0][0], 1.0) && close(mix.covariances[2][0], 8.0 / 3.0));
+        // (EM's 10ε in N_k pulls it by a relative 10⁻⁶.)
+        assert!(
+            (mix.means[(1, 0)] - 7.6).abs() < 1e-4,
+            "{}",
+            mix.means[(1, 0)]
+        );
+    }
 
     #[test]
     fn em_recovers_two_known_components_and_sampling_follows_the_weights() {

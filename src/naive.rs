@@ -9,6 +9,12 @@
 //! values may get fewer than K states. k-means is Lloyd's algorithm from k-means++ seeds
 //! (Arthur & Vassilvitskii 2007), the best of a few restarts by inertia, as scikit-learn's
 //! `KMeans` does.
+//!
+//! A missing cell (NaN) is left out, never filled in: the standardisation's moments, k-means'
+//! distances (over a row's observed columns, scaled to all D) and its centres' means, and the
+//! states' Gaussians are over the observed cells; a partly observed row's position along the
+//! principal component is the least-squares score of its observed columns,
+//! Σ_obs z_j d_j / Σ_obs d_j². A complete row is binned exactly as without the rule.
 
 use faer::{Mat, MatRef};
 use rand::rngs::StdRng;
@@ -16,7 +22,7 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 /// Which naive discretiser.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum NaiveRule {
     /// Equal-frequency bins of the first principal component.
@@ -39,14 +45,15 @@ const KMEANS_ITERS: usize = 100;
 const KMEANS_RESTARTS: usize = 4;
 
 /// A fitted naive discretiser of one stream.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NaiveBins {
     mean: Vec<f64>,
     scale: Vec<f64>,
     cut: Cut,
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 enum Cut {
     /// Upper edges of the bins but the last, along `direction`.
     Quantile {
@@ -54,7 +61,10 @@ enum Cut {
         edges: Vec<f64>,
     },
     /// Cluster centres (K×D, standardised).
-    Kmeans { centres: Mat<f64> },
+    Kmeans {
+        #[serde(with = "crate::serde_mat")]
+        centres: Mat<f64>,
+    },
 }
 
 impl NaiveBins {
@@ -82,6 +92,27 @@ impl NaiveBins {
         NaiveBins { mean, scale, cut }
     }
 
+    /// `rule`'s bins of the rows `y` at each of the numbers of states `ks`, one per distinct
+    /// K they give (ties can give fewer states than asked), by increasing K.
+    pub fn candidates(rule: NaiveRule, y: MatRef<'_, f64>, ks: &[usize], seed: u64) -> Vec<Self> {
+        let mut out: Vec<NaiveBins> = Vec::new();
+        for &k in ks {
+            let b = NaiveBins::fit(rule, y, k, seed);
+            if out.iter().all(|o| o.k() != b.k()) {
+                out.push(b);
+            }
+        }
+        out.sort_by_key(NaiveBins::k);
+        out
+    }
+
+    pub fn rule(&self) -> NaiveRule {
+        match self.cut {
+            Cut::Quantile { .. } => NaiveRule::Quantile,
+            Cut::Kmeans { .. } => NaiveRule::Kmeans,
+        }
+    }
+
     /// The number of states.
     pub fn k(&self) -> usize {
         match &self.cut {
@@ -105,13 +136,15 @@ impl NaiveBins {
     }
 }
 
-/// Each column's training mean and scale (its standard deviation, 1 where it is 0).
+/// Each column's training mean and scale (its standard deviation, 1 where it is 0), over
+/// its observed cells.
 pub fn standardisation(y: MatRef<'_, f64>) -> (Vec<f64>, Vec<f64>) {
-    let n = y.nrows().max(1) as f64;
     (0..y.ncols())
         .map(|j| {
-            let m = y.col(j).iter().sum::<f64>() / n;
-            let v = y.col(j).iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
+            let seen = || y.col(j).iter().copied().filter(|x| !x.is_nan());
+            let n = seen().count().max(1) as f64;
+            let m = seen().sum::<f64>() / n;
+            let v = seen().map(|x| (x - m).powi(2)).sum::<f64>() / n;
             (m, if v > 0.0 { v.sqrt() } else { 1.0 })
         })
         .unzip()
@@ -124,9 +157,27 @@ pub fn standardise(y: MatRef<'_, f64>, mean: &[f64], scale: &[f64]) -> Mat<f64> 
     })
 }
 
+/// Each row's score along the unit `direction`: Σ z_j d_j, over a partly observed row's
+/// observed columns Σ_obs z_j d_j / Σ_obs d_j² (least squares; 0 where they do not see it).
 fn project(z: MatRef<'_, f64>, direction: &[f64]) -> Vec<f64> {
     (0..z.nrows())
-        .map(|i| (0..z.ncols()).map(|j| z[(i, j)] * direction[j]).sum())
+        .map(|i| {
+            let (mut t, mut seen, mut all) = (0.0, 0.0, 0.0);
+            for (j, &d) in direction.iter().enumerate() {
+                all += d * d;
+                if !z[(i, j)].is_nan() {
+                    t += z[(i, j)] * d;
+                    seen += d * d;
+                }
+            }
+            if seen == all {
+                t
+            } else if seen > 0.0 {
+                t * all / seen
+            } else {
+                0.0
+            }
+        })
         .collect()
 }
 
@@ -137,7 +188,11 @@ fn principal_direction(z: MatRef<'_, f64>) -> Vec<f64> {
     if d == 1 {
         return vec![1.0];
     }
-    let cov = z.transpose() * z;
+    // Over the observed cells (a missing one adds nothing to its column's products).
+    let filled = Mat::from_fn(z.nrows(), d, |i, j| {
+        if z[(i, j)].is_nan() { 0.0 } else { z[(i, j)] }
+    });
+    let cov = filled.transpose() * &filled;
     let mut v: Vec<f64> = (0..d).map(|j| 1.0 + j as f64 * 1e-3).collect();
     for _ in 0..500 {
         let mut w: Vec<f64> = (0..d)
@@ -164,16 +219,32 @@ fn principal_direction(z: MatRef<'_, f64>) -> Vec<f64> {
     v
 }
 
-/// The nearest centre of row `i` and its squared distance.
+/// The nearest centre of row `i` and its squared distance (over the row's observed columns,
+/// scaled to all of them; 0 for a row with none).
 fn nearest(z: MatRef<'_, f64>, i: usize, centres: MatRef<'_, f64>) -> (usize, f64) {
+    let d = z.ncols();
+    let seen = (0..d).filter(|&j| !z[(i, j)].is_nan()).count();
+    let scale = if seen == 0 {
+        0.0
+    } else {
+        d as f64 / seen as f64
+    };
     (0..centres.nrows())
         .map(|c| {
-            let d2: f64 = (0..z.ncols())
+            let d2: f64 = (0..d)
+                .filter(|&j| !z[(i, j)].is_nan())
                 .map(|j| (z[(i, j)] - centres[(c, j)]).powi(2))
                 .sum();
-            (c, d2)
+            (c, d2 * scale)
         })
         .fold((0, f64::INFINITY), |b, x| if x.1 < b.1 { x } else { b })
+}
+
+/// Row `i` as a centre: its missing cells at the column's mean, 0 in standardised units.
+fn as_centre(z: MatRef<'_, f64>, i: usize, centres: &mut Mat<f64>, c: usize) {
+    for j in 0..z.ncols() {
+        centres[(c, j)] = if z[(i, j)].is_nan() { 0.0 } else { z[(i, j)] };
+    }
 }
 
 /// k-means: the best of [`KMEANS_RESTARTS`] runs from k-means++ seeds.
@@ -195,7 +266,7 @@ fn plus_plus(z: MatRef<'_, f64>, k: usize, rng: &mut StdRng) -> Mat<f64> {
     let (n, d) = (z.nrows(), z.ncols());
     let mut centres = Mat::zeros(k, d);
     let first = rng.random_range(0..n);
-    (0..d).for_each(|j| centres[(0, j)] = z[(first, j)]);
+    as_centre(z, first, &mut centres, 0);
     let mut d2: Vec<f64> = (0..n)
         .map(|i| nearest(z, i, centres.as_ref().subrows(0, 1)).1)
         .collect();
@@ -212,10 +283,9 @@ fn plus_plus(z: MatRef<'_, f64>, k: usize, rng: &mut StdRng) -> Mat<f64> {
         } else {
             rng.random_range(0..n)
         };
-        (0..d).for_each(|j| centres[(c, j)] = z[(pick, j)]);
+        as_centre(z, pick, &mut centres, c);
         for (i, v) in d2.iter_mut().enumerate() {
-            let e: f64 = (0..d).map(|j| (z[(i, j)] - z[(pick, j)]).powi(2)).sum();
-            *v = v.min(e);
+            *v = v.min(nearest(z, i, centres.as_ref().subrows(c, 1)).1);
         }
     }
     centres
@@ -239,14 +309,19 @@ fn lloyd(z: MatRef<'_, f64>, mut centres: Mat<f64>) -> (f64, Mat<f64>) {
         if !changed {
             break;
         }
+        // Each centre's cell: the mean of its rows' observed values there.
         let mut sum = Mat::<f64>::zeros(k, d);
-        let mut count = vec![0usize; k];
+        let mut count = Mat::<f64>::zeros(k, d);
         for (i, &c) in label.iter().enumerate() {
-            count[c] += 1;
-            (0..d).for_each(|j| sum[(c, j)] += z[(i, j)]);
+            for j in (0..d).filter(|&j| !z[(i, j)].is_nan()) {
+                count[(c, j)] += 1.0;
+                sum[(c, j)] += z[(i, j)];
+            }
         }
-        for c in (0..k).filter(|&c| count[c] > 0) {
-            (0..d).for_each(|j| centres[(c, j)] = sum[(c, j)] / count[c] as f64);
+        for c in 0..k {
+            for j in (0..d).filter(|&j| count[(c, j)] > 0.0) {
+                centres[(c, j)] = sum[(c, j)] / count[(c, j)];
+            }
         }
     }
     (inertia, centres)
@@ -254,15 +329,19 @@ fn lloyd(z: MatRef<'_, f64>, mut centres: Mat<f64>) -> (f64, Mat<f64>) {
 
 /// Per state, a diagonal Gaussian over a stream's standardised columns, fitted to the rows
 /// given each state: the emission p(y | s) that scores any discretiser's states in the
-/// continuous space. Variances are floored at [`VARIANCE_FLOOR`] (standardised units) so that
-/// a state of tied values does not make the density infinite; a state without rows takes the
-/// stream's overall moments.
-#[derive(Clone, Debug, PartialEq)]
+/// continuous space, and a naive state's likelihood for virtual evidence. Variances are
+/// floored at [`VARIANCE_FLOOR`] (standardised units) so that a state of tied values does not
+/// make the density infinite; a state without rows (in a column) takes the stream's overall
+/// moments there. Missing cells are left out of the moments and of the density (a row's
+/// density is over its observed columns: the diagonal Gaussian's marginal).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StateGaussians {
     mean: Vec<f64>,
     scale: Vec<f64>,
     /// K×D means and variances.
+    #[serde(with = "crate::serde_mat")]
     mu: Mat<f64>,
+    #[serde(with = "crate::serde_mat")]
     var: Mat<f64>,
 }
 
@@ -275,26 +354,30 @@ impl StateGaussians {
         let (mean, scale) = standardisation(y);
         let z = standardise(y, &mean, &scale);
         let d = z.ncols();
-        let mut count = vec![0usize; k];
+        let mut count = Mat::<f64>::zeros(k, d);
         let mut mu = Mat::<f64>::zeros(k, d);
+        let zr = z.as_ref();
+        let cells = |i: usize| (0..d).filter(move |&j| !zr[(i, j)].is_nan());
         for (i, &s) in hard.iter().enumerate() {
-            count[s as usize] += 1;
-            (0..d).for_each(|j| mu[(s as usize, j)] += z[(i, j)]);
+            for j in cells(i) {
+                count[(s as usize, j)] += 1.0;
+                mu[(s as usize, j)] += z[(i, j)];
+            }
         }
         for s in 0..k {
-            (0..d).for_each(|j| mu[(s, j)] /= count[s].max(1) as f64);
+            (0..d).for_each(|j| mu[(s, j)] /= count[(s, j)].max(1.0));
         }
         let mut var = Mat::<f64>::zeros(k, d);
         for (i, &s) in hard.iter().enumerate() {
             let s = s as usize;
-            (0..d).for_each(|j| var[(s, j)] += (z[(i, j)] - mu[(s, j)]).powi(2));
+            cells(i).for_each(|j| var[(s, j)] += (z[(i, j)] - mu[(s, j)]).powi(2));
         }
         for s in 0..k {
             for j in 0..d {
-                var[(s, j)] = if count[s] == 0 {
+                var[(s, j)] = if count[(s, j)] == 0.0 {
                     1.0
                 } else {
-                    (var[(s, j)] / count[s] as f64).max(VARIANCE_FLOOR)
+                    (var[(s, j)] / count[(s, j)]).max(VARIANCE_FLOOR)
                 };
             }
         }
@@ -306,23 +389,37 @@ impl StateGaussians {
         }
     }
 
+    /// The number of states.
+    pub fn k(&self) -> usize {
+        self.mu.nrows()
+    }
+
     /// ln p(y_i | s_i) of each row of `y` (raw units) at its state `hard[i]`, in standardised
     /// units (the same Jacobian for every discretiser of the stream).
     pub fn log_density(&self, y: MatRef<'_, f64>, hard: &[u32]) -> Vec<f64> {
         let z = standardise(y, &self.mean, &self.scale);
-        let ln2pi = (2.0 * std::f64::consts::PI).ln();
         hard.iter()
             .enumerate()
-            .map(|(i, &s)| {
-                let s = s as usize;
-                -0.5 * (0..z.ncols())
-                    .map(|j| {
-                        let v = self.var[(s, j)];
-                        ln2pi + v.ln() + (z[(i, j)] - self.mu[(s, j)]).powi(2) / v
-                    })
-                    .sum::<f64>()
-            })
+            .map(|(i, &s)| self.log_at(z.as_ref(), i, s as usize))
             .collect()
+    }
+
+    /// ln p(y_i | s) of each row of `y` (raw units) and every state s (N×K).
+    pub fn log_likelihoods(&self, y: MatRef<'_, f64>) -> Mat<f64> {
+        let z = standardise(y, &self.mean, &self.scale);
+        Mat::from_fn(z.nrows(), self.k(), |i, s| self.log_at(z.as_ref(), i, s))
+    }
+
+    /// ln N(z_i | μ_s, diag σ²_s) over row i's observed (standardised) columns.
+    fn log_at(&self, z: MatRef<'_, f64>, i: usize, s: usize) -> f64 {
+        let ln2pi = (2.0 * std::f64::consts::PI).ln();
+        -0.5 * (0..z.ncols())
+            .filter(|&j| !z[(i, j)].is_nan())
+            .map(|j| {
+                let v = self.var[(s, j)];
+                ln2pi + v.ln() + (z[(i, j)] - self.mu[(s, j)]).powi(2) / v
+            })
+            .sum::<f64>()
     }
 
     /// Free parameters: a mean and a variance per state and column.
@@ -383,6 +480,56 @@ mod tests {
             let fresh = Mat::from_fn(1, 2, |_, j| [9.0, 1.0][j]);
             assert_eq!(b.assign(fresh.as_ref()), vec![s[1]]);
         }
+    }
+
+    /// Missing cells are left out, not filled in: the moments skip them, a partly observed
+    /// row goes to the blob of its observed column, a partly observed row's quantile score is
+    /// its observed columns' least-squares one (two copies of one column: the complete row's),
+    /// and a state's density is over the observed columns.
+    #[test]
+    fn missing_cells_are_left_out() {
+        let nan = f64::NAN;
+        let col = Mat::from_fn(3, 1, |i, _| [1.0, nan, 3.0][i]);
+        assert_eq!(standardisation(col.as_ref()), (vec![2.0], vec![1.0]));
+        let centres = [[0.0, 0.0], [10.0, 10.0]];
+        let mut y = Mat::from_fn(40, 2, |i, j| {
+            centres[i % 2][j] + ((i * 7 + j) % 5) as f64 / 5.0
+        });
+        y[(2, 1)] = nan;
+        y[(3, 0)] = nan;
+        for seed in 0..3 {
+            let b = NaiveBins::fit(NaiveRule::Kmeans, y.as_ref(), 2, seed);
+            let s = b.assign(y.as_ref());
+            assert!(
+                (0..40).all(|i| s[i] == s[i % 2]) && s[0] != s[1],
+                "seed {seed}"
+            );
+            let fresh = Mat::from_fn(1, 2, |_, j| [nan, 9.0][j]);
+            assert_eq!(b.assign(fresh.as_ref()), vec![s[1]]);
+        }
+        let twin = Mat::from_fn(100, 2, |i, _| i as f64);
+        let b = NaiveBins::fit(NaiveRule::Quantile, twin.as_ref(), 4, 0);
+        for v in [5.0, 30.0, 60.0, 90.0] {
+            let whole = Mat::from_fn(1, 2, |_, _| v);
+            let half = Mat::from_fn(1, 2, |_, j| if j == 0 { nan } else { v });
+            assert_eq!(b.assign(half.as_ref()), b.assign(whole.as_ref()), "{v}");
+        }
+        let g = StateGaussians::fit(y.as_ref(), &b_states(&y), 2);
+        let row = Mat::from_fn(1, 2, |_, j| [nan, 9.0][j]);
+        let only = Mat::from_fn(1, 1, |_, _| 9.0);
+        let g1 = StateGaussians::fit(y.as_ref().subcols(1, 1), &b_states(&y), 2);
+        let (a, b1) = (
+            g.log_likelihoods(row.as_ref()),
+            g1.log_likelihoods(only.as_ref()),
+        );
+        for s in 0..2 {
+            assert!((a[(0, s)] - b1[(0, s)]).abs() < 1e-12, "{a:?} {b1:?}");
+        }
+    }
+
+    /// The blob of each row of the two-blob stream above, by its first observed value.
+    fn b_states(y: &Mat<f64>) -> Vec<u32> {
+        (0..y.nrows()).map(|i| (i % 2) as u32).collect()
     }
 
     /// The emission of one state over one column is the normal density of the standardised

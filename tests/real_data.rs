@@ -343,3 +343,102 @@ fn missing_cells_keep_every_row() {
     // with 60-iteration fits one seed's accuracy moves by ±5 points.
     assert!(c.network.accuracy > 0.5, "{}", c.network.accuracy);
 }
+
+/// `states.rule = "kmeans"` and `"quantile"` (issue 28, item 1): the network's states of a
+/// continuous stream are the naive rule's bins of its own columns, with K chosen by the same
+/// machinery, and everything downstream works on them — the training rows' states are the
+/// bins', a raw observation gets its bin back through `assign`, its virtual evidence is each
+/// state's Gaussian likelihood, the latent mixture has one component per state at its rows'
+/// share, answers decode through the GP, the model survives a save and a load, and the
+/// discretisers' first row is the model's own network (Table I's). A few cells of `mor`
+/// blanked under the quantile rule: every row is kept and binned by its observed columns.
+#[test]
+fn naive_rules_make_the_networks_states() {
+    use latentbn::naive::{NaiveBins, StateGaussians};
+    use latentbn::pipeline::PipelineModel;
+    use latentbn::pipeline::config::StateRule;
+    use latentbn::pipeline::discrete::rows_of;
+    let full = Dataset::load(&fixture("real/mfeat")).unwrap();
+    for rule in [StateRule::Kmeans, StateRule::Quantile] {
+        let mut data = full.clone();
+        let mor = data.stream("mor").unwrap();
+        if rule == StateRule::Quantile
+            && let latentbn::dataset::StreamValues::Continuous(x) = &mut data.values[mor]
+        {
+            [3, 40, 41, 100].iter().for_each(|&c| x[c] = f64::NAN);
+        }
+        let mut config = quick();
+        config.states.rule = rule;
+        let model = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap();
+        let rows = data.train_rows();
+        let e = evaluate(&model, &data).unwrap();
+        let c = e.classification.as_ref().expect("Table I");
+        // The discretisers are compared on complete data (k-means' run), not with blanks.
+        let ours = e.discretisers.first();
+        assert_eq!(ours.is_some(), rule == StateRule::Kmeans);
+        if let Some(ours) = ours {
+            assert_eq!(ours.accuracy, Some(c.network.accuracy));
+        }
+        for s in (0..data.manifest.streams.len()).filter(|&s| model.is_continuous(s)) {
+            let m = model.models[s].as_ref().unwrap();
+            let name = &data.manifest.streams[s].name;
+            let k = m.k();
+            assert!(m.naive.is_some() && m.states.is_none(), "{name}");
+            assert_eq!(m.rule_name(), format!("{rule:?}").to_lowercase());
+            assert!(
+                (2..=4).contains(&k) && m.curves().0.is_some(),
+                "{name} K {k}"
+            );
+            assert!(ours.is_none_or(|o| o.states.contains(&(name.clone(), k))));
+            // The training rows' states are the rule's bins of the model-space rows.
+            let y = m.gplvm.y.as_ref();
+            let bins = NaiveBins::fit(rule.naive().unwrap(), y, k, config.seed + s as u64);
+            let hard: Vec<usize> = bins.assign(y).iter().map(|&b| b as usize).collect();
+            let trained = m.assign_training();
+            assert_eq!(trained.hard, hard, "{name}");
+            // A raw observation is binned the same way.
+            let raw = rows_of(&data, s, &rows[..20]);
+            assert_eq!(model.assign(s, raw.as_ref()).unwrap().hard, hard[..20]);
+            // Virtual evidence: each state's Gaussian likelihood, up to the row's factor (a
+            // state hundreds of nats below the row's own is 0).
+            let g = StateGaussians::fit(y, &bins.assign(y), k);
+            let lik = m.state_likelihoods(&trained);
+            let log = g.log_likelihoods(y);
+            for i in [0, 7, 19] {
+                let h = hard[i];
+                for t in 0..k {
+                    let ours = (lik[(i, t)] / lik[(i, h)]).ln();
+                    let direct = log[(i, t)] - log[(i, h)];
+                    if direct > -100.0 {
+                        let close = (ours - direct).abs() < 1e-6 * direct.abs().max(1.0);
+                        assert!(close, "{name} row {i}: {ours} {direct}");
+                    } else {
+                        assert!(ours < -90.0, "{name} row {i}: {ours} {direct}");
+                    }
+                }
+            }
+            // One latent component per state, at its share of the training rows.
+            assert_eq!(m.mixture.len(), k);
+            for t in 0..k {
+                let share = hard.iter().filter(|&&h| h == t).count() as f64 / hard.len() as f64;
+                assert!(
+                    (m.mixture.weights[t] - share).abs() < 1e-9,
+                    "{name} state {t}"
+                );
+            }
+            let mu: Vec<f64> = (0..k).map(|t| (t == 0) as u8 as f64).collect();
+            let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(1);
+            let d = model.decode(s, &mu, 5, &mut rng).unwrap();
+            assert!(d.mean.col(0).iter().all(|v| v.is_finite()));
+        }
+        let dir = scratch_dir("naive-rule");
+        model.save(&dir.join("model.json")).unwrap();
+        let back = PipelineModel::load(&dir.join("model.json")).unwrap();
+        let s = back.stream("pix").unwrap();
+        let raw = rows_of(&data, s, &rows[..30]);
+        assert_eq!(
+            back.assign(s, raw.as_ref()).unwrap().hard,
+            model.assign(s, raw.as_ref()).unwrap().hard
+        );
+    }
+}

@@ -134,7 +134,8 @@ pub fn ui(
                 "Inducing points: the GP's resolution and the latent mixture's components",
             );
     });
-    let merged = m.states.is_some();
+    // The paper's rule has one state per inducing point; every other rule has a K.
+    let merged = m.rule_name() != "inducing";
     if follows_m {
         k = opts.inducing;
     }
@@ -143,7 +144,7 @@ pub fn ui(
             .on_hover_text(if follows_m {
                 "One column: every mixture component is a state, K = M (states.one_column)"
             } else {
-                "The stream's states in the network: groups of mixture components"
+                "The stream's states in the network (states.rule: groups of mixture components, or naive bins)"
             });
     });
     if merged && config.states.automatic && !follows_m {
@@ -220,12 +221,7 @@ pub fn ui(
     {
         action = Action::Retrain(name.to_string());
     }
-    if let Some(curve) = m
-        .states
-        .as_ref()
-        .and_then(|st| st.curve.as_ref())
-        .filter(|c| c.points.len() > 1)
-    {
+    if let Some(curve) = m.curves().0.filter(|c| c.points.len() > 1) {
         let points = curve.points.iter().map(|p| (p.k, p.criterion));
         curve_plot(
             ui,
@@ -235,7 +231,7 @@ pub fn ui(
             false,
         );
     }
-    if let Some(curve) = m.states.as_ref().and_then(|st| st.target_curve.as_ref()) {
+    if let Some(curve) = m.curves().1 {
         let points = curve.points.iter().map(|p| (p.k, p.log_likelihood));
         curve_plot(
             ui,

@@ -278,12 +278,11 @@ pub fn render(
         }
         Figure::Curves => {
             let continuous = || run.model.models.iter().flatten();
-            let choice =
-                if continuous().any(|m| m.states.as_ref().is_some_and(|s| s.curve.is_some())) {
-                    curves::Choice::States
-                } else {
-                    curves::Choice::AutoM
-                };
+            let choice = if continuous().any(|m| m.curves().0.is_some()) {
+                curves::Choice::States
+            } else {
+                curves::Choice::AutoM
+            };
             let streams: Vec<curves::StreamCurves> = run
                 .model
                 .streams
@@ -292,11 +291,8 @@ pub fn render(
                 .filter_map(|(s, m)| {
                     m.as_ref().map(|m| {
                         let (curve, chosen) = match choice {
-                            curves::Choice::States => m
-                                .states
-                                .as_ref()
-                                .and_then(|st| st.curve.as_ref())
-                                .map_or((Vec::new(), None), |c| {
+                            curves::Choice::States => {
+                                m.curves().0.map_or((Vec::new(), None), |c| {
                                     let top = c
                                         .points
                                         .iter()
@@ -306,7 +302,8 @@ pub fn render(
                                         c.points.iter().map(|p| (p.k, p.criterion - top)).collect(),
                                         Some(c.chosen),
                                     )
-                                }),
+                                })
+                            }
                             curves::Choice::AutoM => {
                                 m.auto_m.as_ref().map_or((Vec::new(), None), |a| {
                                     (

@@ -20,7 +20,7 @@
 //! inducing = 12
 //! states = 6           # fixes this stream's number of states
 //! [states]             # the network's states of the continuous streams
-//! rule = "merged"      # "merged": groups of mixture components | "inducing": one per inducing point (the paper)
+//! rule = "merged"      # "merged": groups of mixture components | "inducing": one per inducing point (the paper) | "quantile" | "kmeans" (naive bins of the stream itself)
 //! automatic = true     # choose each stream's number of states K with the network
 //! candidates = [2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32]  # at most the stream's M
 //! count = 8            # K of every stream when not automatic
@@ -58,6 +58,7 @@
 use crate::dataset::{Manifest, StreamKind, StreamSpec};
 use crate::gplvm::SeparationPrior;
 pub use crate::grouping::Merge;
+use crate::naive::NaiveRule;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -180,7 +181,7 @@ pub struct StreamOverrides {
     pub prior_width: Option<f64>,
     pub compare_without_prior: Option<bool>,
     pub fit_rows: Option<usize>,
-    /// The stream's number of states in the network (fixes it; only with the merged rule).
+    /// The stream's number of states in the network (fixes it; not with the paper's rule).
     pub states: Option<usize>,
 }
 
@@ -228,6 +229,28 @@ pub enum StateRule {
     Merged,
     /// One state per inducing point, weights from ψ1 (the paper's discretisation).
     Inducing,
+    /// Equal-frequency bins of the stream's first principal component ([`NaiveRule::Quantile`]).
+    Quantile,
+    /// k-means on the standardised stream ([`NaiveRule::Kmeans`]).
+    Kmeans,
+}
+
+impl StateRule {
+    /// The naive discretiser of a naive rule (`None`: the GP-LVM's states).
+    pub fn naive(self) -> Option<NaiveRule> {
+        match self {
+            StateRule::Quantile => Some(NaiveRule::Quantile),
+            StateRule::Kmeans => Some(NaiveRule::Kmeans),
+            StateRule::Merged | StateRule::Inducing => None,
+        }
+    }
+
+    /// Whether the rule's number of states is chosen (J, then the question) or fixed by
+    /// `states.count` and a stream's `states`: every rule but the paper's, whose states are
+    /// its inducing points.
+    pub fn has_k(self) -> bool {
+        self != StateRule::Inducing
+    }
 }
 
 /// The emission p(x | s) of a merged state in the criterion J ([`super::state_count`]).
@@ -654,7 +677,7 @@ impl PipelineConfig {
         if !(st.coarser_se.is_finite() && st.coarser_se >= 0.0) {
             return bad("states.coarser_se must be a finite number >= 0".into());
         }
-        if st.automatic && st.rule == StateRule::Merged && st.candidates.is_empty() {
+        if st.automatic && st.rule.has_k() && st.candidates.is_empty() {
             return bad("states.candidates is empty".into());
         }
         if let Some((name, _)) = self
@@ -782,6 +805,12 @@ mod tests {
         );
         let e = parse("[streams.dir]\nstates = 0\n").unwrap_err();
         assert!(e.contains("streams.dir.states must be at least 1"), "{e}");
+        let c = parse("[states]\nrule = \"kmeans\"\n").unwrap();
+        assert_eq!(c.states.rule.naive(), Some(NaiveRule::Kmeans));
+        let c = parse("[states]\nrule = \"quantile\"\n").unwrap();
+        assert_eq!(c.states.rule.naive(), Some(NaiveRule::Quantile));
+        assert!(c.states.rule.has_k() && !StateRule::Inducing.has_k());
+        assert_eq!(StateRule::Merged.naive(), None);
         let e = parse("[states]\nrule = \"voronoi\"\n").unwrap_err();
         assert!(e.contains("line 2") && e.contains("unknown variant"), "{e}");
         let p = PipelineConfig::paper();

@@ -44,7 +44,7 @@ use crate::bn::search::Shared;
 use crate::bn::{DiscreteData, Network, Variable};
 use crate::dataset::Dataset;
 use crate::naive::{NaiveBins, NaiveRule, StateGaussians};
-use faer::{Mat, MatRef};
+use faer::Mat;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -231,16 +231,7 @@ impl Judge<'_> {
                         .filter(|ks| automatic && !ks.is_empty())
                         .unwrap_or_else(|| vec![config.states.count.min(m)]),
                 };
-                let seed = config.seed.wrapping_add(s as u64);
-                let mut out: Vec<NaiveBins> = Vec::new();
-                for k in ks {
-                    let b = NaiveBins::fit(rule, y.as_ref(), k, seed);
-                    if out.iter().all(|o| o.k() != b.k()) {
-                        out.push(b);
-                    }
-                }
-                out.sort_by_key(NaiveBins::k);
-                out
+                NaiveBins::candidates(rule, y.as_ref(), &ks, config.seed.wrapping_add(s as u64))
             })
             .collect();
         let streams: Vec<StreamLevels> = self
@@ -249,7 +240,7 @@ impl Judge<'_> {
             .zip(train_rows)
             .zip(&bins)
             .map(|((&s, y), bins)| {
-                let levels: Vec<Level> = bins.iter().map(|b| naive_level(b, y.as_ref())).collect();
+                let levels: Vec<Level> = bins.iter().map(|b| Level::naive(b, y.as_ref())).collect();
                 // Where the model's choice starts: `states.count`, or the nearest K the rule has.
                 let start = (0..levels.len())
                     .min_by_key(|&i| levels[i].k.abs_diff(config.states.count))
@@ -378,12 +369,6 @@ impl Judge<'_> {
     }
 }
 
-/// A naive discretiser's level for J: its states of the rows `y` and its emission term, the
-/// states' Gaussians' Σ_n ln p(y_n | s_n) less ½ ln N per parameter (module doc).
-fn naive_level(bins: &NaiveBins, y: MatRef<'_, f64>) -> Level {
-    Level::gaussian(bins.k(), bins.assign(y), y, 1.0)
-}
-
 fn hard_u32(hard: &[usize]) -> Vec<u32> {
     hard.iter().map(|&k| k as u32).collect()
 }
@@ -432,7 +417,7 @@ mod tests {
         let levels: Vec<Level> = [1, 2, 3, 4, 6]
             .iter()
             .map(|&k| {
-                naive_level(
+                Level::naive(
                     &NaiveBins::fit(NaiveRule::Kmeans, y.as_ref(), k, 0),
                     y.as_ref(),
                 )

@@ -11,6 +11,7 @@ use crate::dataset::{StreamKind, StreamSpec};
 use crate::gplvm::{Assignment, GplvmModel, Posterior};
 use crate::grouping::{Grouping, Hierarchy};
 use crate::mixture::Mixture;
+use crate::naive::{NaiveBins, NaiveRule, StateGaussians};
 use faer::{Mat, MatRef};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -150,6 +151,55 @@ pub struct MergedStates {
     pub target_curve: Option<TargetCurve>,
 }
 
+/// The network's states of a stream by a naive rule (`states.rule = "quantile"` or
+/// `"kmeans"`): bins of the stream's own columns, in the GP-LVM's model space (the columns not
+/// set aside, standardised as the training rows were), and the states' diagonal Gaussians there,
+/// which give a row's likelihood of each state (its virtual evidence). The stream's latent
+/// `mixture` is then one full-covariance Gaussian per state, fitted to the latent means of the
+/// state's training rows, so that answers still go back through the latent space (eq. 9) and
+/// a point of the latent view has states.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NaiveStates {
+    pub bins: NaiveBins,
+    pub emission: StateGaussians,
+    /// How J chose K, when it was chosen from data.
+    pub curve: Option<StatesCurve>,
+    /// How the question then set K, for an evidence stream (`states.refine`).
+    pub target_curve: Option<TargetCurve>,
+}
+
+impl NaiveStates {
+    /// `bins` of the training rows `y` (model space, N×D) with their states' Gaussians, and
+    /// the latent mixture of one Gaussian per state over the rows' latent means `latent`
+    /// (N×Q; a row that observes nothing of the stream is left out, as the mixture of the
+    /// model's own states leaves it).
+    pub fn fit(
+        bins: NaiveBins,
+        y: MatRef<'_, f64>,
+        latent: MatRef<'_, f64>,
+    ) -> Result<(NaiveStates, Mixture), crate::mixture::MixtureError> {
+        let hard = bins.assign(y);
+        let emission = StateGaussians::fit(y, &hard, bins.k());
+        let seen: Vec<usize> = (0..y.nrows())
+            .filter(|&i| y.row(i).iter().any(|v| !v.is_nan()))
+            .collect();
+        let mixture = Mixture::of_groups(
+            Mat::from_fn(seen.len(), latent.ncols(), |i, q| latent[(seen[i], q)]).as_ref(),
+            &seen.iter().map(|&i| hard[i]).collect::<Vec<_>>(),
+            bins.k(),
+        )?;
+        Ok((
+            NaiveStates {
+                bins,
+                emission,
+                curve: None,
+                target_curve: None,
+            },
+            mixture,
+        ))
+    }
+}
+
 /// A continuous stream's discretisation and its way back to the continuous domain.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StreamModel {
@@ -164,37 +214,105 @@ pub struct StreamModel {
     /// How Q was chosen when `latent = "auto"` explored (`None`: fixed, or D ≤ 2).
     #[serde(default)]
     pub latent_choice: Option<LatentChoice>,
-    /// The network's states as groups of the latent mixture's components; `None` is the
-    /// paper's discretisation (one state per inducing point, by ψ1).
+    /// The network's states as groups of the latent mixture's components; `None` (and no
+    /// `naive`) is the paper's discretisation (one state per inducing point, by ψ1).
     #[serde(default)]
     pub states: Option<MergedStates>,
+    /// The network's states by a naive rule of the stream's columns (then `states` is `None`
+    /// and `mixture` has one component per state).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub naive: Option<NaiveStates>,
 }
 
 impl StreamModel {
     /// The number of the stream's states in the network.
     pub fn k(&self) -> usize {
-        self.states.as_ref().map_or(self.gplvm.params.m(), |s| s.k)
+        match (&self.naive, &self.states) {
+            (Some(n), _) => n.bins.k(),
+            (None, Some(s)) => s.k,
+            (None, None) => self.gplvm.params.m(),
+        }
     }
 
-    /// The grouping of mixture components into the network's states.
+    /// The rule that made the stream's states, as `states.rule` names it.
+    pub fn rule_name(&self) -> &'static str {
+        match (&self.naive, &self.states) {
+            (Some(n), _) => match n.bins.rule() {
+                NaiveRule::Quantile => "quantile",
+                NaiveRule::Kmeans => "kmeans",
+            },
+            (None, Some(_)) => "merged",
+            (None, None) => "inducing",
+        }
+    }
+
+    /// How J chose the stream's K, and how the question then set it, when they did.
+    pub fn curves(&self) -> (Option<&StatesCurve>, Option<&TargetCurve>) {
+        match (&self.naive, &self.states) {
+            (Some(n), _) => (n.curve.as_ref(), n.target_curve.as_ref()),
+            (None, Some(s)) => (s.curve.as_ref(), s.target_curve.as_ref()),
+            (None, None) => (None, None),
+        }
+    }
+
+    /// The grouping of mixture components into the network's states (one component per
+    /// state for a naive rule's).
     pub fn grouping(&self) -> Grouping {
-        self.states.as_ref().map_or_else(
-            || Grouping::identity(self.gplvm.params.m()),
-            |s| s.hierarchy.level(s.k).clone(),
-        )
+        match (&self.naive, &self.states) {
+            (None, Some(s)) => s.hierarchy.level(s.k).clone(),
+            _ => Grouping::identity(self.mixture.len()),
+        }
     }
 
     /// States of latent points q(x) = N(mean, diag var) (N×Q each): the summed
     /// responsibilities of each state's mixture components, or with the paper's rule ψ1.
-    /// Training rows, test rows and the explorer's hover all go through here.
+    /// Training rows, test rows and the explorer's hover all go through here, but for a naive
+    /// rule's rows, which have their states from their columns ([`Self::assign_rows`]).
     pub fn assign_latent(&self, mean: MatRef<'_, f64>, var: MatRef<'_, f64>) -> Assignment {
-        match &self.states {
-            None => self.gplvm.assign_latent(mean, var),
-            Some(s) => {
-                let resp = self.mixture.responsibilities(mean, var);
-                Assignment::from_weights(s.hierarchy.level(s.k).weights(resp.as_ref()))
-            }
+        if self.naive.is_none() && self.states.is_none() {
+            return self.gplvm.assign_latent(mean, var);
         }
+        let resp = self.mixture.responsibilities(mean, var);
+        Assignment::from_weights(self.grouping().weights(resp.as_ref()))
+    }
+
+    /// States of rows of the stream: `raw` in the stream's units and `latent`, their q(x*).
+    /// A naive rule bins the columns themselves ([`Self::assign_model_space`]); the GP-LVM's
+    /// states are those of q(x*).
+    pub fn assign_rows(
+        &self,
+        raw: MatRef<'_, f64>,
+        latent: (MatRef<'_, f64>, MatRef<'_, f64>),
+    ) -> Assignment {
+        match &self.naive {
+            Some(_) => self.assign_model_space(self.gplvm.model_space(raw).as_ref()),
+            None => self.assign_latent(latent.0, latent.1),
+        }
+    }
+
+    /// A naive rule's states of rows in the GP-LVM's model space: hard by the bins, weights
+    /// the posterior Λ_s p(y | s) / p(y) under the states' Gaussians (Λ_s the state's share of
+    /// the training rows), so that [`Self::state_likelihoods`] gives back p(y | s).
+    fn assign_model_space(&self, y: MatRef<'_, f64>) -> Assignment {
+        let naive = self.naive.as_ref().expect("a naive rule's states");
+        let log = naive.emission.log_likelihoods(y);
+        let prior = &self.mixture.weights;
+        let mut soft = Mat::zeros(y.nrows(), prior.len());
+        let mut row = vec![0.0; prior.len()];
+        for i in 0..y.nrows() {
+            for (s, r) in row.iter_mut().enumerate() {
+                *r = prior[s].ln() + log[(i, s)];
+            }
+            let norm = crate::mixture::log_sum_exp(&row);
+            (0..row.len()).for_each(|s| soft[(i, s)] = (row[s] - norm).exp());
+        }
+        let hard = naive
+            .bins
+            .assign(y)
+            .into_iter()
+            .map(|s| s as usize)
+            .collect();
+        Assignment { soft, hard }
     }
 
     /// Virtual evidence of latent points (`assignment`, their [`Self::assign_latent`]): the
@@ -216,7 +334,9 @@ impl StreamModel {
     /// The prior Λ_s in a merged state's weights: its components' total mixture weight
     /// (`None` for the paper's ψ1 weights, which have none).
     pub fn state_prior(&self) -> Option<Vec<f64>> {
-        self.states.as_ref()?;
+        if self.naive.is_none() && self.states.is_none() {
+            return None;
+        }
         let grouping = self.grouping();
         let mut prior = vec![0.0; grouping.k];
         for (j, &s) in grouping.of_component.iter().enumerate() {
@@ -227,6 +347,9 @@ impl StreamModel {
 
     /// States of the training rows.
     pub fn assign_training(&self) -> Assignment {
+        if self.naive.is_some() {
+            return self.assign_model_space(self.gplvm.y.as_ref());
+        }
         let p = &self.gplvm.params;
         self.assign_latent(p.x_mean.as_ref(), p.x_var.as_ref())
     }
@@ -519,7 +642,7 @@ impl PipelineModel {
         let (mean, var) = self.place(stream, raw)?;
         Ok(self
             .continuous(stream)?
-            .assign_latent(mean.as_ref(), var.as_ref()))
+            .assign_rows(raw, (mean.as_ref(), var.as_ref())))
     }
 
     /// The posterior over the states of `target` given the evidence.

@@ -64,7 +64,7 @@ use super::model::{StatesCurve, StatesPoint, TargetPoint};
 use crate::bn::search::{FamilyMemo, Shared};
 use crate::bn::{DiscreteData, Variable};
 use crate::grouping::Grouping;
-use crate::naive::StateGaussians;
+use crate::naive::{NaiveBins, StateGaussians};
 use faer::MatRef;
 use rayon::prelude::*;
 
@@ -98,6 +98,13 @@ impl Level {
             mean_max_weight,
             hard,
         }
+    }
+
+    /// A naive discretiser's level (`states.rule = "quantile"` or `"kmeans"`, and the
+    /// report's baselines): its states of the rows `y` (raw units), its emission the states'
+    /// Gaussians over the columns ([`Self::gaussian`]).
+    pub fn naive(bins: &NaiveBins, y: MatRef<'_, f64>) -> Self {
+        Self::gaussian(bins.k(), bins.assign(y), y, 1.0)
     }
 
     /// The level of `grouping` for rows with component responsibilities `resp` (N×M) and

@@ -5,8 +5,8 @@ use super::config::{EvidenceMode, PipelineConfig, ScoreName, StateRule, StreamOp
 use super::discrete::{discretise, rows_of, soft_as_likelihoods};
 use super::error::TrainError;
 use super::model::{
-    AutoMCurve, AutoMPoint, LatentChoice, LearnedNetwork, MergedStates, Pipeline, PipelineModel,
-    SeparationStats, StatesCurve, StreamModel, TargetCurve,
+    AutoMCurve, AutoMPoint, LatentChoice, LearnedNetwork, MergedStates, NaiveStates, Pipeline,
+    PipelineModel, SeparationStats, StatesCurve, StreamModel, TargetCurve,
 };
 use super::selection::{
     HeldOut, argmax, exact_search_for, final_structure, held_out_conditional,
@@ -22,6 +22,7 @@ use crate::gplvm::model::{TrainOptions, fit_subset};
 use crate::gplvm::{GplvmModel, Params, Progress, SeparationPrior, ard};
 use crate::grouping::Hierarchy;
 use crate::mixture::{Mixture, MixtureOptions};
+use crate::naive::NaiveBins;
 use faer::Mat;
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -266,35 +267,50 @@ impl<'a> Session<'a> {
         let without_prior = without_prior_model
             .as_ref()
             .map(|m| SeparationStats::of(m, &m.assign_training()));
-        // The mixture is over the rows that observe the stream (one that does not sits at
-        // the prior's mean, standing for nothing).
-        let seen: Vec<usize> = (0..y.nrows())
-            .filter(|&i| y.row(i).iter().any(|v| !v.is_nan()))
-            .collect();
-        let seen_means = Mat::from_fn(seen.len(), gplvm.params.q(), |i, k| {
-            gplvm.params.x_mean[(seen[i], k)]
-        });
-        let mixture = Mixture::fit(
-            seen_means.as_ref(),
-            gplvm.params.z.as_ref(),
-            &MixtureOptions {
-                fit_means: config.states.fit_means,
-                ..MixtureOptions::default()
-            },
-        )
-        .map_err(|source| TrainError::Mixture {
+        let mixture_error = |source| TrainError::Mixture {
             stream: name.into(),
             source,
-        })?;
-        let states = (config.states.rule == StateRule::Merged).then(|| MergedStates {
-            hierarchy: Hierarchy::of_mixture(&mixture, config.states.merge),
-            k: config
-                .k_fixed(name, spec.columns.len(), gplvm.params.m())
-                .unwrap_or(config.states.count)
-                .clamp(1, gplvm.params.m()),
-            curve: None,
-            target_curve: None,
-        });
+        };
+        // The states' K until the choice (if any): the stream's fixed K, else `states.count`.
+        let k = config
+            .k_fixed(name, spec.columns.len(), gplvm.params.m())
+            .unwrap_or(config.states.count)
+            .clamp(1, gplvm.params.m());
+        let (mixture, states, naive) = match config.states.rule.naive() {
+            Some(rule) => {
+                let bins = NaiveBins::fit(rule, gplvm.y.as_ref(), k, seed);
+                let (naive, mixture) =
+                    NaiveStates::fit(bins, gplvm.y.as_ref(), gplvm.params.x_mean.as_ref())
+                        .map_err(mixture_error)?;
+                (mixture, None, Some(naive))
+            }
+            None => {
+                // The mixture is over the rows that observe the stream (one that does not sits
+                // at the prior's mean, standing for nothing).
+                let seen: Vec<usize> = (0..y.nrows())
+                    .filter(|&i| y.row(i).iter().any(|v| !v.is_nan()))
+                    .collect();
+                let seen_means = Mat::from_fn(seen.len(), gplvm.params.q(), |i, k| {
+                    gplvm.params.x_mean[(seen[i], k)]
+                });
+                let mixture = Mixture::fit(
+                    seen_means.as_ref(),
+                    gplvm.params.z.as_ref(),
+                    &MixtureOptions {
+                        fit_means: config.states.fit_means,
+                        ..MixtureOptions::default()
+                    },
+                )
+                .map_err(mixture_error)?;
+                let states = (config.states.rule == StateRule::Merged).then(|| MergedStates {
+                    hierarchy: Hierarchy::of_mixture(&mixture, config.states.merge),
+                    k,
+                    curve: None,
+                    target_curve: None,
+                });
+                (mixture, states, None)
+            }
+        };
         self.cancelled()?;
         Ok(StreamModel {
             gplvm,
@@ -305,6 +321,7 @@ impl<'a> Session<'a> {
             auto_m,
             latent_choice,
             states,
+            naive,
         })
     }
 
@@ -437,7 +454,7 @@ impl<'a> Session<'a> {
     ) -> Result<PipelineModel, TrainError> {
         let (data, config) = (self.data, &self.config);
         let specs = &data.manifest.streams;
-        let automatic = config.states.rule == StateRule::Merged && config.states.automatic;
+        let automatic = config.states.rule.has_k() && config.states.automatic;
         let weighable = automatic && config.bn.score == ScoreName::Auto;
         let asked = config.evaluate.question(specs);
         let refine = asked.clone().filter(|_| automatic && config.states.refine);
@@ -574,12 +591,14 @@ impl<'a> Session<'a> {
         .map_err(TrainError::Parameters)
     }
 
-    /// Sets each merged stream's number of states by the joint criterion of
-    /// [`super::state_count`] over `states.candidates` (a stream whose K is fixed keeps it), then,
-    /// given a question (target, evidence), each evidence stream's by the validation fold's
-    /// Σ ln p(target | evidence) ([`super::state_count::refine`]). With `only` (a retrain), only
-    /// that stream's K is chosen; the others keep theirs and the curves they were chosen from,
-    /// or take the K the configuration fixes.
+    /// Sets each stream's number of states (merged, or a naive rule's) by the joint criterion
+    /// of [`super::state_count`] over `states.candidates` (a stream whose K is fixed keeps it),
+    /// then, given a question (target, evidence), each evidence stream's by the validation
+    /// fold's Σ ln p(target | evidence) ([`super::state_count::refine`]). With `only` (a
+    /// retrain), only that stream's K is chosen; the others keep theirs and the curves they
+    /// were chosen from, or take the K the configuration fixes. A naive rule's level of K is
+    /// its bins at K of the stream's model-space rows, its emission their Gaussians
+    /// ([`Level::naive`]), as the report's naive baselines are chosen.
     fn choose_states(
         &self,
         models: &mut [Option<StreamModel>],
@@ -589,16 +608,15 @@ impl<'a> Session<'a> {
     ) -> Result<(), TrainError> {
         let config = &self.config;
         let base = discretise(self.data, &self.rows, models, EvidenceMode::Hard);
-        let streams: Vec<StreamLevels> = models
+        let (streams, bins): (Vec<StreamLevels>, Vec<Option<Vec<NaiveBins>>>) = models
             .iter()
             .enumerate()
             .filter_map(|(s, m)| {
                 let m = m.as_ref()?;
-                let merged = m.states.as_ref()?;
+                if m.naive.is_none() && m.states.is_none() {
+                    return None;
+                }
                 let p = &m.gplvm.params;
-                let resp = m
-                    .mixture
-                    .responsibilities(p.x_mean.as_ref(), p.x_var.as_ref());
                 let spec = &self.data.manifest.streams[s];
                 let name = &spec.name;
                 // A fixed K is the stream's only candidate, and so is the current K of a stream
@@ -606,31 +624,55 @@ impl<'a> Session<'a> {
                 // where the choice starts.
                 let (mut ks, from) = match config.k_fixed(name, spec.columns.len(), p.m()) {
                     Some(k) => (vec![], k.clamp(1, p.m())),
-                    None if only.is_some_and(|o| o != s) => (vec![], merged.k),
-                    None => (config.states.candidates_within(p.m()), merged.k),
+                    None if only.is_some_and(|o| o != s) => (vec![], m.k()),
+                    None => (config.states.candidates_within(p.m()), m.k()),
                 };
                 ks.push(from);
                 ks.sort_unstable();
                 ks.dedup();
-                let levels: Vec<Level> = ks
-                    .iter()
-                    .map(|&k| {
-                        Level::merged(
-                            merged.hierarchy.level(k),
-                            resp.as_ref(),
-                            p.x_mean.as_ref(),
-                            config.states.emission,
+                let (levels, bins): (Vec<Level>, _) = match (&m.naive, &m.states) {
+                    (Some(n), _) => {
+                        let y = m.gplvm.y.as_ref();
+                        let seed = config.seed.wrapping_add(s as u64);
+                        let bins = NaiveBins::candidates(n.bins.rule(), y, &ks, seed);
+                        (
+                            bins.iter().map(|b| Level::naive(b, y)).collect(),
+                            Some(bins),
                         )
-                    })
-                    .collect();
-                let start = ks.iter().position(|&k| k == from).expect("the start");
-                Some(StreamLevels {
-                    var: s,
-                    levels,
-                    start,
-                })
+                    }
+                    (None, Some(merged)) => {
+                        let resp = m
+                            .mixture
+                            .responsibilities(p.x_mean.as_ref(), p.x_var.as_ref());
+                        let levels = ks
+                            .iter()
+                            .map(|&k| {
+                                Level::merged(
+                                    merged.hierarchy.level(k),
+                                    resp.as_ref(),
+                                    p.x_mean.as_ref(),
+                                    config.states.emission,
+                                )
+                            })
+                            .collect();
+                        (levels, None)
+                    }
+                    (None, None) => unreachable!("left out above"),
+                };
+                // Where the choice starts: the current K, or the nearest K the bins have.
+                let start = (0..levels.len())
+                    .min_by_key(|&i| levels[i].k.abs_diff(from))
+                    .expect("a level");
+                Some((
+                    StreamLevels {
+                        var: s,
+                        levels,
+                        start,
+                    },
+                    bins,
+                ))
             })
-            .collect();
+            .unzip();
         let search = |d: &DiscreteData, shared: Shared<'_>| {
             learn_structure_shared(config, d, score, Some(shared))
                 .map(|(_, score, fresh)| (score, fresh))
@@ -660,26 +702,49 @@ impl<'a> Session<'a> {
             }
             None => vec![None; streams.len()],
         };
-        for (((st, i), curve), points) in streams.iter().zip(at).zip(curves).zip(target_points) {
+        let streams_and_bins = streams.iter().zip(bins);
+        for ((((st, bins), i), curve), points) in
+            streams_and_bins.zip(at).zip(curves).zip(target_points)
+        {
             let name = &self.data.manifest.streams[st.var].name;
             // A stream the retrain leaves alone keeps its states, unless the configuration
             // now fixes its K (an edit in the explorer); a one-column stream's K = M stays.
             if only.is_some_and(|o| o != st.var) && config.states_fixed(name).is_none() {
                 continue;
             }
-            let merged = models[st.var]
-                .as_mut()
-                .and_then(|m| m.states.as_mut())
-                .expect("a merged stream");
-            merged.k = st.levels[i].k;
-            merged.curve = Some(curve);
-            merged.target_curve = points
+            let k = st.levels[i].k;
+            let target_curve = points
                 .zip(question)
                 .map(|(points, (target, _))| TargetCurve {
                     target: self.data.manifest.streams[*target].name.clone(),
-                    chosen: merged.k,
+                    chosen: k,
                     points,
                 });
+            let m = models[st.var].as_mut().expect("a stream with states");
+            match bins {
+                Some(mut bins) => {
+                    let p = &m.gplvm;
+                    let (mut naive, mixture) = NaiveStates::fit(
+                        bins.swap_remove(i),
+                        p.y.as_ref(),
+                        p.params.x_mean.as_ref(),
+                    )
+                    .map_err(|source| TrainError::Mixture {
+                        stream: name.clone(),
+                        source,
+                    })?;
+                    naive.curve = Some(curve);
+                    naive.target_curve = target_curve;
+                    m.naive = Some(naive);
+                    m.mixture = mixture;
+                }
+                None => {
+                    let merged = m.states.as_mut().expect("a merged stream");
+                    merged.k = k;
+                    merged.curve = Some(curve);
+                    merged.target_curve = target_curve;
+                }
+            }
         }
         Ok(())
     }

@@ -159,15 +159,10 @@ fn streams(model: &PipelineModel, train: &DiscreteData) -> Vec<StreamSummary> {
                 auto_m: m.auto_m.clone(),
                 latent_choice: m.latent_choice.clone(),
                 states: m.k(),
-                state_rule: if m.states.is_some() {
-                    "merged"
-                } else {
-                    "inducing"
-                }
-                .into(),
+                state_rule: m.rule_name().into(),
                 states_mean_max_weight: m.assign_training().mean_max_weight(),
-                states_curve: m.states.as_ref().and_then(|st| st.curve.clone()),
-                target_curve: m.states.as_ref().and_then(|st| st.target_curve.clone()),
+                states_curve: m.curves().0.cloned(),
+                target_curve: m.curves().1.cloned(),
                 target_information: info.map(|i| i.0),
                 target_edge_cost: info.map(|i| i.1),
                 set_aside: (m.gplvm.set_aside.iter())

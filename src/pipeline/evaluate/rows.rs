@@ -67,9 +67,10 @@ pub(super) fn row_states(
                     latent: None,
                 },
                 StreamValues::Continuous(_) => {
-                    let (mean, var) = model.place(s, rows_of(data, s, rows).as_ref())?;
+                    let raw = rows_of(data, s, rows);
+                    let (mean, var) = model.place(s, raw.as_ref())?;
                     let stream = model.continuous(s)?;
-                    let a = stream.assign_latent(mean.as_ref(), var.as_ref());
+                    let a = stream.assign_rows(raw.as_ref(), (mean.as_ref(), var.as_ref()));
                     StreamStates {
                         stream: s,
                         likelihoods: Some(stream.state_likelihoods(&a)),
