@@ -431,6 +431,22 @@ fn naive_rules_make_the_networks_states() {
             let d = model.decode(s, &mu, 5, &mut rng).unwrap();
             assert!(d.mean.col(0).iter().all(|v| v.is_finite()));
         }
+        // The explorer's retrain of one stream with a K of its own: that stream gets it, the
+        // other keeps its states.
+        let mut edit = config.clone();
+        edit.streams.entry("mor".into()).or_default().states = Some(2);
+        let again = latentbn::pipeline::retrain_stream(&data, &edit, &model, "mor", &|_| {
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        let (pix, mor) = (data.stream("pix").unwrap(), data.stream("mor").unwrap());
+        let k = |m: &PipelineModel, s: usize| m.models[s].as_ref().unwrap().k();
+        assert_eq!(k(&again, mor), 2);
+        assert!(again.models[mor].as_ref().unwrap().naive.is_some());
+        assert_eq!(
+            again.models[pix].as_ref().unwrap().naive,
+            model.models[pix].as_ref().unwrap().naive
+        );
         let dir = scratch_dir("naive-rule");
         model.save(&dir.join("model.json")).unwrap();
         let back = PipelineModel::load(&dir.join("model.json")).unwrap();

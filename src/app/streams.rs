@@ -144,9 +144,15 @@ pub fn ui(
             .on_hover_text(if follows_m {
                 "One column: every mixture component is a state, K = M (states.one_column)"
             } else {
-                "The stream's states in the network (states.rule: groups of mixture components, or naive bins)"
+                "The stream's states in the network"
             });
     });
+    if let Some(naive) = &m.naive {
+        ui.label(format!(
+            "states: {} of the columns (states.rule)",
+            naive.bins.rule().name()
+        ));
+    }
     if merged && config.states.automatic && !follows_m {
         ui.checkbox(&mut k_auto, "choose K with the network")
             .on_hover_text(
