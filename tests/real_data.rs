@@ -332,12 +332,20 @@ fn missing_cells_keep_every_row() {
     assert_eq!(counted, expected);
     let mor_gaps = e.missing.iter().find(|m| m.stream == "mor").unwrap();
     assert!(mor_gaps.unobserved_rows >= 4);
-    assert!(
-        e.discretisers.is_empty(),
-        "the naive rules need complete rows"
-    );
     let c = e.classification.as_ref().unwrap();
     assert_eq!(c.test_rows, judged_test);
+    // The discretisers are compared over the observed cells: every rule has a finite
+    // density and an accuracy well above chance (equal-frequency bins of two views' first
+    // principal components, at K ≤ 4, are the weakest), and the first row is Table I's
+    // network on the same rows.
+    assert_eq!(e.discretisers.len(), 5);
+    assert_eq!(e.discretisers[0].accuracy, Some(c.network.accuracy));
+    for d in &e.discretisers {
+        assert!(
+            d.test_density.is_finite() && d.accuracy.unwrap() > 0.3,
+            "{d:?}"
+        );
+    }
     // Far above chance (10 %). The criterion, at most 3 points below the complete
     // data, is measured on the 2 000 digits (bench/real/missing.sh): on this 300-row sample
     // with 60-iteration fits one seed's accuracy moves by ±5 points.
@@ -373,12 +381,8 @@ fn naive_rules_make_the_networks_states() {
         let rows = data.train_rows();
         let e = evaluate(&model, &data).unwrap();
         let c = e.classification.as_ref().expect("Table I");
-        // The discretisers are compared on complete data (k-means' run), not with blanks.
-        let ours = e.discretisers.first();
-        assert_eq!(ours.is_some(), rule == StateRule::Kmeans);
-        if let Some(ours) = ours {
-            assert_eq!(ours.accuracy, Some(c.network.accuracy));
-        }
+        let ours = &e.discretisers[0];
+        assert_eq!(ours.accuracy, Some(c.network.accuracy));
         for s in (0..data.manifest.streams.len()).filter(|&s| model.is_continuous(s)) {
             let m = model.models[s].as_ref().unwrap();
             let name = &data.manifest.streams[s].name;
@@ -389,7 +393,7 @@ fn naive_rules_make_the_networks_states() {
                 (2..=4).contains(&k) && m.curves().0.is_some(),
                 "{name} K {k}"
             );
-            assert!(ours.is_none_or(|o| o.states.contains(&(name.clone(), k))));
+            assert!(ours.states.contains(&(name.clone(), k)));
             // The training rows' states are the rule's bins of the model-space rows.
             let y = m.gplvm.y.as_ref();
             let bins = NaiveBins::fit(rule.naive().unwrap(), y, k, config.seed + s as u64);

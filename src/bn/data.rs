@@ -193,6 +193,20 @@ impl DiscreteData {
         }
     }
 
+    /// Whether variable `v` on row `row` is its column's one state: a hard column, or a soft
+    /// cell with all its weight there (an observed cell of a column whose soft evidence only
+    /// marks missing cells).
+    pub fn one_state(&self, v: usize, row: usize) -> bool {
+        self.soft[v].as_ref().is_none_or(|d| {
+            let r = self.vars[v].card();
+            let k = self.columns[v][row] as usize;
+            d[row * r..(row + 1) * r]
+                .iter()
+                .enumerate()
+                .all(|(s, &p)| p == if s == k { 1.0 } else { 0.0 })
+        })
+    }
+
     /// The rows among `rows` on which every variable is observed.
     pub fn complete_rows(&self, rows: impl IntoIterator<Item = usize>) -> Vec<usize> {
         rows.into_iter()
@@ -391,6 +405,11 @@ impl DiscreteData {
         {
             return self.expected_family_counts(child, parents);
         }
+        self.hard_family_counts(child, parents)
+    }
+
+    /// [`Self::family_counts`] of the hard columns, whatever the soft ones say.
+    fn hard_family_counts(&self, child: usize, parents: &[usize]) -> Vec<f64> {
         let r = self.vars[child].states.len();
         match parents.split_last() {
             // The last parent is the extension of the others' configurations.
@@ -512,15 +531,38 @@ impl DiscreteData {
     /// independent given the row's evidence. Exact for one soft member, an approximation for
     /// several (the network's own dependence between them is not used; EM parameter learning,
     /// [`super::estimate::fit_parameters_em`], does use it).
+    ///
+    /// A soft cell that is one state — its column's — counts as that hard cell: the rows whose
+    /// members are all such (every observed row, when the soft columns only mark missing cells)
+    /// are counted the hard way, in one pass, and only the others are expanded: their hard
+    /// count is taken back out and their product of distributions put in.
     fn expected_family_counts(&self, child: usize, parents: &[usize]) -> Vec<f64> {
         let members: Vec<usize> = parents.iter().copied().chain([child]).collect();
-        let size: usize = members.iter().map(|&v| self.vars[v].card()).product();
-        let mut counts = vec![0.0; size];
+        let n = self.n_rows();
+        let blurred: Vec<usize> = (0..n)
+            .filter(|&row| members.iter().any(|&v| !self.one_state(v, row)))
+            .collect();
+        let weight = |row: usize| self.weights.as_ref().map_or(1.0, |w| w[row]);
+        let expand: Vec<usize>;
+        let (mut counts, rows) = if 2 * blurred.len() < n {
+            let mut counts = self.hard_family_counts(child, parents);
+            for &row in &blurred {
+                let idx = members.iter().fold(0, |idx, &v| {
+                    idx * self.vars[v].card() + self.columns[v][row] as usize
+                });
+                counts[idx] -= weight(row);
+            }
+            (counts, &blurred)
+        } else {
+            let size: usize = members.iter().map(|&v| self.vars[v].card()).product();
+            expand = (0..n).collect();
+            (vec![0.0; size], &expand)
+        };
         let mut cells: Vec<(usize, f64)> = Vec::new();
         let mut next: Vec<(usize, f64)> = Vec::new();
-        for row in 0..self.n_rows() {
+        for &row in rows {
             cells.clear();
-            cells.push((0, self.weights.as_ref().map_or(1.0, |w| w[row])));
+            cells.push((0, weight(row)));
             for &v in &members {
                 let r = self.vars[v].card();
                 next.clear();
@@ -652,6 +694,87 @@ mod tests {
         );
         assert!(e("a,b\n1,~x=0|y=0\n").contains("is not a distribution"));
         assert!(e("a,b\n1,~\n").contains("is not a distribution"));
+    }
+
+    /// Soft columns that mostly hold one state (missing cells marked unobserved, a few real
+    /// distributions, a one-state cell away from its column's state): the counts of the rows
+    /// taken the hard way plus the others expanded equal every row expanded, with and
+    /// without row weights, and whether few or most rows are blurred.
+    #[test]
+    fn mostly_hard_soft_columns_count_as_every_row_expanded() {
+        let (n, cards) = (300usize, [3usize, 4, 2]);
+        let columns: Vec<Vec<u32>> = (0..3)
+            .map(|v| {
+                (0..n)
+                    .map(|i| ((i * (v + 2) + i / 7) % cards[v]) as u32)
+                    .collect()
+            })
+            .collect();
+        let vars = (0..3)
+            .map(|v| Variable {
+                name: format!("v{v}"),
+                states: (0..cards[v]).map(|k| k.to_string()).collect(),
+            })
+            .collect();
+        let expand_all = |d: &DiscreteData, members: &[usize]| {
+            let size: usize = members.iter().map(|&v| cards[v]).product();
+            let mut counts = vec![0.0; size];
+            for i in 0..n {
+                let mut cells = vec![(0usize, d.weights.as_ref().map_or(1.0, |w| w[i]))];
+                for &v in members {
+                    let r = cards[v];
+                    let dist: Vec<f64> = match &d.soft[v] {
+                        Some(w) => w[i * r..(i + 1) * r].to_vec(),
+                        None => (0..r)
+                            .map(|k| (k == d.columns[v][i] as usize) as u8 as f64)
+                            .collect(),
+                    };
+                    cells = cells
+                        .iter()
+                        .flat_map(|&(c, w)| {
+                            dist.iter()
+                                .enumerate()
+                                .map(move |(k, p)| (c * r + k, w * p))
+                        })
+                        .collect();
+                }
+                cells.iter().for_each(|&(c, w)| counts[c] += w);
+            }
+            counts
+        };
+        for blurred_every in [11, 2] {
+            let mut d = DiscreteData {
+                vars: (&vars as &Vec<Variable>).clone(),
+                columns: columns.clone(),
+                weights: None,
+                soft: vec![None; 3],
+            };
+            let observed: Vec<bool> = (0..n)
+                .map(|i| i % blurred_every != 5 % blurred_every)
+                .collect();
+            d.mark_unobserved(0, &observed);
+            d.mark_unobserved(2, &(0..n).map(|i| i % 13 != 1).collect::<Vec<_>>());
+            let w = d.soft[2].as_mut().unwrap();
+            w[2 * 40..2 * 41].copy_from_slice(&[0.3, 0.7]);
+            // A one-state cell on the state its column does not hold.
+            let k = d.columns[2][41] as usize;
+            w[2 * 41 + k] = 0.0;
+            w[2 * 41 + 1 - k] = 1.0;
+            for weights in [None, Some((0..n).map(|i| 0.5 + (i % 4) as f64).collect())] {
+                d.weights = weights;
+                for (child, parents) in [(0, vec![1]), (2, vec![0, 1]), (1, vec![2]), (2, vec![])] {
+                    let members: Vec<usize> = parents.iter().copied().chain([child]).collect();
+                    let ours = d.family_counts(child, &parents);
+                    let all = expand_all(&d, &members);
+                    for (a, b) in ours.iter().zip(&all) {
+                        assert!(
+                            (a - b).abs() < 1e-9,
+                            "{child} {parents:?}: {ours:?} {all:?}"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]

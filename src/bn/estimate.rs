@@ -223,14 +223,38 @@ pub fn fit_parameters_em(
             })
             .collect()
     };
+    // A row on which every variable is one state (hard, or a soft cell all on its column's
+    // state) has its own counts as expected counts at every iteration, and the CPTs' entries
+    // at its cells as its likelihood: those rows are counted once, and only the others go
+    // through the junction tree.
+    let weight = |row: usize| data.weights.as_ref().map_or(1.0, |w| w[row]);
+    let (clean, blurred): (Vec<usize>, Vec<usize>) =
+        (0..rows).partition(|&row| (0..n).all(|v| data.one_state(v, row)));
+    let clean_counts = family_counts(
+        &DiscreteData {
+            vars: data.vars.clone(),
+            columns: data.columns.clone(),
+            weights: Some({
+                let mut w = vec![0.0; rows];
+                clean.iter().for_each(|&row| w[row] = weight(row));
+                w
+            }),
+            soft: vec![None; n],
+        },
+        parents,
+    );
     let mut previous = f64::NEG_INFINITY;
     let (mut iterations, mut converged, mut log_likelihood) = (0, false, f64::NEG_INFINITY);
     while iterations < max_iters {
         let jt = JunctionTree::try_new(&net)?;
-        let mut counts: Vec<Vec<f64>> = net.cpts.iter().map(|t| vec![0.0; t.len()]).collect();
-        let mut ll = 0.0;
-        for row in 0..rows {
-            let w = data.weights.as_ref().map_or(1.0, |w| w[row]);
+        let mut counts = clean_counts.clone();
+        let mut ll: f64 = (clean_counts.iter().zip(&net.cpts))
+            .flat_map(|(c, t)| c.iter().zip(t))
+            .filter(|(c, _)| **c > 0.0)
+            .map(|(c, p)| c * p.ln())
+            .sum();
+        for &row in &blurred {
+            let w = weight(row);
             if w == 0.0 {
                 continue;
             }

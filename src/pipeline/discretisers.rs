@@ -37,7 +37,9 @@ use super::recovery::skeleton_precision_recall;
 use super::selection::{final_structure, held_out_conditional, learn_structure_shared};
 use super::state_count::{Level, StreamLevels, choose, merged_state_names, refine, with_levels};
 use crate::bn::cpdag::shd;
-use crate::bn::estimate::{Estimator, Rows, fit_parameters_with, log_likelihood};
+use crate::bn::estimate::{
+    Estimator, Rows, fit_parameters_em, fit_parameters_with, log_likelihood,
+};
 use crate::bn::inference::Engine;
 use crate::bn::score::Score;
 use crate::bn::search::Shared;
@@ -122,18 +124,18 @@ pub(super) fn compare(
     let mut psi_test = model_test.clone();
     for &s in &continuous {
         let m = model.continuous(s)?;
-        let mth = m.gplvm.params.m();
-        psi_train.vars[s] = Variable {
+        let var = Variable {
             name: psi_train.vars[s].name.clone(),
-            states: merged_state_names(mth),
+            states: merged_state_names(m.gplvm.params.m()),
         };
-        psi_train.columns[s] = hard_u32(&m.gplvm.assign_training().hard);
-        let (mean, var) = inputs.test[s]
+        let column = hard_u32(&m.gplvm.assign_training().hard);
+        set_column(&mut psi_train, s, var.clone(), column);
+        let (mean, q_var) = inputs.test[s]
             .latent
             .as_ref()
             .expect("a continuous stream's q(x*)");
-        let a = m.gplvm.assign_latent(mean.as_ref(), var.as_ref());
-        psi_test.vars[s] = psi_train.vars[s].clone();
+        let a = m.gplvm.assign_latent(mean.as_ref(), q_var.as_ref());
+        psi_test.vars[s] = var;
         psi_test.columns[s] = hard_u32(&a.hard);
     }
     let net = judge.network(&psi_train, score)?;
@@ -181,16 +183,22 @@ impl Judge<'_> {
     }
 
     /// The network `score` learns over `train` as the model's was (its final structure), its
-    /// CPTs estimated as the model's.
+    /// CPTs estimated as the model's: by EM where a stream is unobserved on some rows.
     fn network(&self, train: &DiscreteData, score: Score) -> Result<Network, QueryError> {
         let (parents, _) = final_structure(self.config(), train, score)
             .map_err(|e| QueryError::Search(e.to_string()))?;
         let est = Estimator::Bdeu(self.config().bn.parameter_ess);
+        let rows = Rows::of(score);
+        if train.soft.iter().any(Option::is_some) {
+            return fit_parameters_em(train, &parents, est, rows, "discretiser", 50, 1e-6)
+                .map(|fit| fit.network)
+                .map_err(|e| QueryError::Search(e.to_string()));
+        }
         Ok(fit_parameters_with(
             train,
             &parents,
             est,
-            Rows::of(score),
+            rows,
             "discretiser",
         ))
     }
@@ -305,7 +313,9 @@ impl Judge<'_> {
         Ok((train, test))
     }
 
-    /// A discretiser's scores from its training and test states and its network.
+    /// A discretiser's scores from its training and test states and its network. A stream
+    /// missing on a test row gives no evidence there; the target is judged where it is
+    /// observed, and the density over the rows that observe every stream.
     fn result(
         &self,
         name: &str,
@@ -314,6 +324,11 @@ impl Judge<'_> {
         net: &Network,
     ) -> Result<DiscretiserResult, QueryError> {
         let model = self.model;
+        let mut test = test.clone();
+        for st in self.inputs.test {
+            test.mark_unobserved(st.stream, &st.observed);
+        }
+        let test = &test;
         let (shd, precision, recall) = match self.inputs.truth {
             Some(t) => {
                 let (p, r) = skeleton_precision_recall(&net.parents, t);
@@ -324,25 +339,26 @@ impl Judge<'_> {
         let (accuracy, target_log_likelihood) = match model.config.evaluate.question(&model.streams)
         {
             Some((target, evidence)) => {
-                let e: Vec<_> = (0..test.n_rows())
-                    .map(|r| test.hard_evidence(r, &evidence))
+                let judged = test.observed_rows(target, 0..test.n_rows());
+                let e: Vec<_> = (judged.iter())
+                    .map(|&r| test.hard_evidence(r, &evidence))
                     .collect();
                 let p = posteriors(&Engine::new(net), &e, target)?;
-                let truth: Vec<usize> = test.columns[target].iter().map(|&k| k as usize).collect();
+                let truth: Vec<usize> = (judged.iter())
+                    .map(|&r| test.columns[target][r] as usize)
+                    .collect();
                 let c = Confusion::of_posteriors(&truth, &p, net.vars[target].card());
                 (Some(c.accuracy), c.mean_log_likelihood)
             }
             None => (None, None),
         };
-        let rows: Vec<usize> = (0..test.n_rows()).collect();
+        let rows = test.complete_rows(0..test.n_rows());
         let mut density = log_likelihood(net, test, &rows);
         for (i, &s) in self.continuous.iter().enumerate() {
             let k = train.vars[s].card();
             let g = StateGaussians::fit(self.raw_train[i].as_ref(), &train.columns[s], k);
-            density += g
-                .log_density(self.raw_test[i].as_ref(), &test.columns[s])
-                .iter()
-                .sum::<f64>();
+            let lp = g.log_density(self.raw_test[i].as_ref(), &test.columns[s]);
+            density += rows.iter().map(|&r| lp[r]).sum::<f64>();
         }
         Ok(DiscretiserResult {
             name: name.into(),
@@ -371,6 +387,16 @@ impl Judge<'_> {
 
 fn hard_u32(hard: &[usize]) -> Vec<u32> {
     hard.iter().map(|&k| k as u32).collect()
+}
+
+/// Stream `s` of `d` as `var` with the states `column`; its rows unobserved in `d` stay
+/// unobserved (and no other soft weights are kept: a discretiser's states are hard).
+fn set_column(d: &mut DiscreteData, s: usize, var: Variable, column: Vec<u32>) {
+    let observed: Vec<bool> = (0..d.n_rows()).map(|r| !d.unobserved(s, r)).collect();
+    d.vars[s] = var;
+    d.columns[s] = column;
+    d.soft[s] = None;
+    d.mark_unobserved(s, &observed);
 }
 
 /// Discrete data over `like`'s variables with the given columns (stream order).

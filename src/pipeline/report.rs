@@ -413,7 +413,7 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
         let _ = writeln!(
             out,
             "
-Missing cells, kept and not imputed: {}. A continuous stream's GP-LVM bound takes each row's observed columns; a stream missing on a row is unobserved there in the network (its CPTs by EM) and in the evidence; rows without the target are not judged. The naive discretisers need complete rows and are not compared.",
+Missing cells, kept and not imputed: {}. A continuous stream's GP-LVM bound takes each row's observed columns; a stream missing on a row is unobserved there in the network (its CPTs by EM) and in the evidence; rows without the target are not judged. The discretisers are compared as on complete data: each rule's states over a row's observed cells (k-means' distances and centres, the principal component's least-squares score, the states' Gaussians), a stream missing on a row unobserved in every network (CPTs by EM), the density over the test rows that observe every stream.",
             listed.join("; ")
         );
     }

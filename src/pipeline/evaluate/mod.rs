@@ -118,9 +118,8 @@ pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, Que
     let test_states = test_rows.as_deref().map(|st| discrete_states(model, st));
     let truth = true_network(model, data, &train);
     let missing = missing_cells(data);
-    // The naive rules (bins, k-means) need complete rows: with missing cells they are not run.
     let discretisers = match &test_rows {
-        Some(test) if model.config.evaluate.discretisers && missing.is_empty() => {
+        Some(test) if model.config.evaluate.discretisers => {
             let inputs = Inputs {
                 train: &train,
                 test,
