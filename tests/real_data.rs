@@ -358,7 +358,8 @@ fn missing_cells_keep_every_row() {
 /// bins', a raw observation gets its bin back through `assign`, its virtual evidence is each
 /// state's Gaussian likelihood, the latent mixture has one component per state at its rows'
 /// share, answers decode through the GP, the model survives a save and a load, and the
-/// discretisers' first row is the model's own network (Table I's). A few cells of `mor`
+/// discretisers' first row is the model's own network (Table I's) and equals the report's row
+/// of the same rule. A few cells of `mor`
 /// blanked under the quantile rule: every row is kept and binned by its observed columns.
 #[test]
 fn naive_rules_make_the_networks_states() {
@@ -383,6 +384,25 @@ fn naive_rules_make_the_networks_states() {
         let c = e.classification.as_ref().expect("Table I");
         let ours = &e.discretisers[0];
         assert_eq!(ours.accuracy, Some(c.network.accuracy));
+        // The report's row of the same rule is the run itself: the same states, K chosen by
+        // the same machinery (the J score of the run's pipeline), the same search.
+        let naive = rule.naive().unwrap();
+        let same = (e.discretisers.iter().find(|d| d.name == naive.name())).unwrap();
+        assert_eq!(
+            (
+                &same.states,
+                same.edges,
+                same.accuracy,
+                same.target_log_likelihood
+            ),
+            (
+                &ours.states,
+                ours.edges,
+                ours.accuracy,
+                ours.target_log_likelihood
+            ),
+            "{rule:?}"
+        );
         for s in (0..data.manifest.streams.len()).filter(|&s| model.is_continuous(s)) {
             let m = model.models[s].as_ref().unwrap();
             let name = &data.manifest.streams[s].name;

@@ -9,7 +9,9 @@
 //! Every discretiser's numbers of states are chosen by the model's own machinery: the naive
 //! ones by the criterion J of [`super::state_count`] over `states.candidates` (or `states.count`
 //! when K is not automatic) and, when the run has a question, the evidence streams' K by the
-//! held-out ln p(target | evidence) ([`super::state_count::refine`]); the paper's rule has M states.
+//! held-out ln p(target | evidence) ([`super::state_count::refine`]), both under the score the
+//! model's own K was chosen with (its pipeline's, [`super::model::Pipeline::states_score`]);
+//! the paper's rule has M states.
 //! A naive level's emission term in J is its own density model: Σ_n ln p(y_n | s_n) under a
 //! diagonal Gaussian per state over the standardised columns ([`StateGaussians`]), less
 //! ½ ln N per free parameter — with the network's share of each state, the classification
@@ -87,6 +89,8 @@ pub(super) fn compare(
         return Ok(Vec::new());
     }
     let score = Score::from_display(&model.score).unwrap_or(Score::Bic);
+    // The naive rules' K as the model's own: J and the refinement under its pipeline's score.
+    let j = model.pipeline.states_score(&model.config);
     let train_rows = data.train_rows();
     let test_rows = &data.manifest.split.test;
     let continuous: Vec<usize> = (0..model.streams.len())
@@ -147,7 +151,7 @@ pub(super) fn compare(
     )?);
 
     for rule in [NaiveRule::Quantile, NaiveRule::Kmeans] {
-        let (train, test) = judge.naive(rule, score, &raw_train, &raw_test)?;
+        let (train, test) = judge.naive(rule, j, &raw_train, &raw_test)?;
         let net = judge.network(&train, score)?;
         out.push(judge.result(rule.name(), &train, &test, &net)?);
     }
@@ -162,7 +166,7 @@ pub(super) fn compare(
         .iter()
         .map(|&s| inputs.test[s].latent.as_ref().expect("q(x*)").0.clone())
         .collect();
-    let (train, test) = judge.naive(NaiveRule::Kmeans, score, &latent_train, &latent_test)?;
+    let (train, test) = judge.naive(NaiveRule::Kmeans, j, &latent_train, &latent_test)?;
     let net = judge.network(&train, score)?;
     out.push(judge.result("k-means on the latent means", &train, &test, &net)?);
     Ok(out)
@@ -205,11 +209,11 @@ impl Judge<'_> {
 
     /// A naive discretiser's training and test states of the continuous streams' rows
     /// `train_rows` and `test_rows` (aligned with `continuous`), each stream's K chosen as the
-    /// model's.
+    /// model's: J and the question's refinement under the score `j`.
     fn naive(
         &self,
         rule: NaiveRule,
-        score: Score,
+        j: Score,
         train_rows: &[Mat<f64>],
         test_rows: &[Mat<f64>],
     ) -> Result<(DiscreteData, DiscreteData), QueryError> {
@@ -261,7 +265,7 @@ impl Judge<'_> {
             })
             .collect();
         let search = |d: &DiscreteData, shared: Shared<'_>| {
-            learn_structure_shared(config, d, score, Some(shared)).map(|(_, sc, fresh)| (sc, fresh))
+            learn_structure_shared(config, d, j, Some(shared)).map(|(_, sc, fresh)| (sc, fresh))
         };
         let never = || false;
         let mut at: Vec<usize> = if automatic {
@@ -289,7 +293,7 @@ impl Judge<'_> {
                 .map(|st| evidence.contains(&st.var))
                 .collect();
             let criterion =
-                |d: &DiscreteData| held_out_conditional(config, d, score, target, &evidence);
+                |d: &DiscreteData| held_out_conditional(config, d, j, target, &evidence);
             refine(
                 self.inputs.train,
                 &streams,

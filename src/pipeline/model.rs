@@ -1,7 +1,7 @@
 //! The trained pipeline: one GP-LVM and latent mixture per continuous stream, the network over
 //! all streams, and what it takes to answer questions with them — stored as one sealed file.
 
-use super::config::PipelineConfig;
+use super::config::{PipelineConfig, ScoreName};
 use crate::bn::Network;
 use crate::bn::estimate::Rows;
 use crate::bn::evidence::{Evidence, InferenceError};
@@ -423,6 +423,21 @@ pub enum Pipeline {
     #[default]
     Tables,
     Trees,
+}
+
+impl Pipeline {
+    /// The score of the states' criterion J and of the question's refinement of K under this
+    /// pipeline: for tables the configured score, BIC when it is "auto" (J is a description
+    /// length); for trees BIC-tree. The report's baselines choose their K under it too.
+    pub fn states_score(self, config: &PipelineConfig) -> Score {
+        match (self, config.bn.score) {
+            (Pipeline::Trees, _) => Score::BicTree,
+            (Pipeline::Tables, ScoreName::Auto | ScoreName::Bic) => Score::Bic,
+            (Pipeline::Tables, ScoreName::Bdeu) => Score::Bdeu(config.bn.ess),
+            (Pipeline::Tables, ScoreName::BicTree) => Score::BicTree,
+            (Pipeline::Tables, ScoreName::BdeuTree) => Score::BdeuTree(config.bn.ess),
+        }
+    }
 }
 
 /// The network a run learned over the streams' states, and how it learned it.

@@ -471,10 +471,7 @@ impl<'a> Session<'a> {
         for &pipeline in &pipelines {
             let mut ms = models.clone();
             if automatic {
-                let j = match pipeline {
-                    Pipeline::Tables => self.states_score(),
-                    Pipeline::Trees => Score::BicTree,
-                };
+                let j = pipeline.states_score(config);
                 self.choose_states(&mut ms, j, refine.as_ref(), retrain.map(|r| r.1))?;
             }
             let discrete = discretise(data, &self.rows, &ms, config.bn.evidence);
@@ -747,17 +744,6 @@ impl<'a> Session<'a> {
             }
         }
         Ok(())
-    }
-
-    /// The score of the states' criterion J: the configured one, BIC when it is "auto" (J is
-    /// a description length).
-    fn states_score(&self) -> Score {
-        match self.config.bn.score {
-            ScoreName::Auto | ScoreName::Bic => Score::Bic,
-            ScoreName::Bdeu => Score::Bdeu(self.config.bn.ess),
-            ScoreName::BicTree => Score::BicTree,
-            ScoreName::BdeuTree => Score::BdeuTree(self.config.bn.ess),
-        }
     }
 
     fn exact(&self) -> bool {
