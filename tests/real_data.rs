@@ -68,6 +68,28 @@ fn sachs_sample_beside_the_naive_discretisers() {
     }
 }
 
+/// `states.one_column = "inducing"`: every Sachs protein (one column) has the paper's states,
+/// one per inducing point by ψ1, and the report's ψ1 row is then the model's own network.
+#[test]
+fn one_column_streams_can_have_the_papers_states() {
+    use latentbn::pipeline::config::OneColumn;
+    let data = Dataset::load(&fixture("real/sachs")).unwrap();
+    let mut config = quick();
+    config.states.one_column = OneColumn::Inducing;
+    let model = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap();
+    for m in model.models.iter().flatten() {
+        assert_eq!((m.rule_name(), m.k()), ("inducing", 6));
+        assert!(m.states.is_none() && m.naive.is_none());
+    }
+    let e = evaluate(&model, &data).unwrap();
+    let (ours, paper) = (&e.discretisers[0], &e.discretisers[1]);
+    assert!(paper.name.starts_with("the paper's"));
+    assert_eq!(
+        (&ours.states, ours.edges, ours.shd, ours.test_density),
+        (&paper.states, paper.edges, paper.shd, paper.test_density)
+    );
+}
+
 /// A stream's M bounds every discretiser's K, not only the model's: with the only candidate
 /// above M = 6, each rule falls back to `states.count` as the model does.
 #[test]

@@ -30,7 +30,7 @@
 //! coarser_se = 2.0     # fewer states than J's only when the folds gain more than so many standard errors (0: never)
 //! emission = "auto"    # J's emission of a merged state: "auto" ("rows" for a one-column stream, else "mixture") | "mixture" (its components) | "gaussian" (one Gaussian of the latent means) | "rows" (one of the state's rows)
 //! merge = "auto"       # merge of components into states: "auto" ("ward" for a one-column stream, else "runnalls") | "runnalls" (KL bound) | "ward" (within-state scatter, k-means')
-//! one_column = "components"  # a one-column stream's states: every mixture component, K = M | "chosen" (J, as any stream)
+//! one_column = "components"  # a one-column stream's states: every mixture component, K = M | "inducing" (every inducing point by ψ1, K = M) | "chosen" (J, as any stream)
 //! fit_means = true     # EM moves the mixture's means off the inducing points (false: eq. 8)
 //! [bn]
 //! score = "auto"       # "auto" (tables or trees by the target's held-out likelihood, below) | "bic" | "bdeu" | "bic-tree" | "bdeu-tree" (with ess)
@@ -314,6 +314,9 @@ pub enum OneColumn {
     /// Every mixture component a state, K = M — the intervals the GP's resolution draws along
     /// the line — for the model and the naive rules alike (docs/notebook.md, variant K1).
     Components,
+    /// Every inducing point a state by ψ1 (the paper's rule), K = M; the naive rules' K = M
+    /// (docs/notebook.md, variant P1).
+    Inducing,
 }
 
 impl StatesOptions {
@@ -597,10 +600,26 @@ impl PipelineConfig {
     }
 
     /// The fixed K of stream `name` of `columns` columns and `m` inducing points: its
-    /// overrides', else M for a one-column stream under `one_column = "components"`.
+    /// overrides', else M for a one-column stream under `one_column = "components"` or
+    /// `"inducing"`.
     pub fn k_fixed(&self, name: &str, columns: usize, m: usize) -> Option<usize> {
         self.states_fixed(name)
-            .or((self.states.one_column == OneColumn::Components && columns == 1).then_some(m))
+            .or((self.states.one_column != OneColumn::Chosen && columns == 1).then_some(m))
+    }
+
+    /// Whether stream `name` of `columns` columns has the paper's states, one per inducing
+    /// point by ψ1: under `rule = "inducing"`, and for a one-column stream under the merged
+    /// rule with `one_column = "inducing"` and no K of its own.
+    pub fn psi1_states(&self, name: &str, columns: usize) -> bool {
+        match self.states.rule {
+            StateRule::Inducing => true,
+            StateRule::Merged => {
+                self.states.one_column == OneColumn::Inducing
+                    && columns == 1
+                    && self.states_fixed(name).is_none()
+            }
+            StateRule::Quantile | StateRule::Kmeans => false,
+        }
     }
 
     /// Whether M was set for this stream explicitly (then automatic M leaves it alone).
@@ -841,6 +860,12 @@ mod tests {
         );
         let c = parse("[states]\none_column = \"chosen\"\n").unwrap();
         assert_eq!(c.k_fixed("pmek", 1, 16), None);
+        assert!(!c.psi1_states("pmek", 1));
+        // "inducing": the paper's states for a one-column stream without a K of its own.
+        let c = parse("[states]\none_column = \"inducing\"\n[streams.praf]\nstates = 5\n").unwrap();
+        assert_eq!(c.k_fixed("pmek", 1, 16), Some(16));
+        assert!(c.psi1_states("pmek", 1) && !c.psi1_states("praf", 1));
+        assert!(!c.psi1_states("upos", 3));
         let e = parse("[states]\none_column = \"all\"\n").unwrap_err();
         assert!(e.contains("line 2") && e.contains("unknown variant"), "{e}");
     }

@@ -1,7 +1,7 @@
 //! Training: each continuous stream's GP-LVM (with automatic Q, and M when asked), the latent
 //! mixtures, then the network's structure and parameters over all streams.
 
-use super::config::{EvidenceMode, PipelineConfig, ScoreName, StateRule, StreamOptions};
+use super::config::{EvidenceMode, PipelineConfig, ScoreName, StreamOptions};
 use super::discrete::{discretise, rows_of, soft_as_likelihoods};
 use super::error::TrainError;
 use super::model::{
@@ -302,7 +302,8 @@ impl<'a> Session<'a> {
                     },
                 )
                 .map_err(mixture_error)?;
-                let states = (config.states.rule == StateRule::Merged).then(|| MergedStates {
+                let merged = !config.psi1_states(name, spec.columns.len());
+                let states = merged.then(|| MergedStates {
                     hierarchy: Hierarchy::of_mixture(&mixture, config.states.merge),
                     k,
                     curve: None,
