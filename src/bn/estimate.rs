@@ -351,6 +351,67 @@ mod tests {
         assert_eq!(back, [Rows::Table, Rows::Tree, Rows::BdeuTree(2.0)]);
     }
 
+    /// EM on data whose soft columns mostly mark missing cells (with one real distribution)
+    /// takes the rows that are one state everywhere the hard way: one iteration gives the
+    /// network and log-likelihood of sending every row through the junction tree, with and
+    /// without row weights.
+    #[test]
+    fn em_counts_one_state_rows_as_propagating_every_row() {
+        let n = 120;
+        let mut d = DiscreteData {
+            vars: (0..3)
+                .map(|v| crate::bn::Variable {
+                    name: format!("v{v}"),
+                    states: (0..3).map(|k| k.to_string()).collect(),
+                })
+                .collect(),
+            columns: (0..3)
+                .map(|v| (0..n).map(|i| ((i * (v + 1) + i / 5) % 3) as u32).collect())
+                .collect(),
+            weights: None,
+            soft: vec![None; 3],
+        };
+        d.mark_unobserved(0, &(0..n).map(|i| i % 9 != 2).collect::<Vec<_>>());
+        d.mark_unobserved(2, &(0..n).map(|i| i % 7 != 3).collect::<Vec<_>>());
+        d.soft[2].as_mut().unwrap()[..3].copy_from_slice(&[0.2, 0.5, 0.3]);
+        let parents = vec![vec![], vec![0], vec![0, 1]];
+        let est = Estimator::Bdeu(1.0);
+        for weights in [None, Some((0..n).map(|i| 0.5 + (i % 3) as f64).collect())] {
+            d.weights = weights;
+            let start = from_counts(&d, &parents, family_counts(&d, &parents), est, None, "n");
+            let jt = JunctionTree::try_new(&start).unwrap();
+            let mut counts: Vec<Vec<f64>> = start.cpts.iter().map(|t| vec![0.0; t.len()]).collect();
+            let mut ll = 0.0;
+            for row in 0..n {
+                let w = d.weights.as_ref().map_or(1.0, |w| w[row]);
+                let evidence: Vec<(usize, Evidence)> = (0..3)
+                    .map(|v| match &d.soft[v] {
+                        Some(p) => (v, Evidence::Virtual(p[row * 3..row * 3 + 3].to_vec())),
+                        None => (v, Evidence::Hard(d.columns[v][row] as usize)),
+                    })
+                    .collect();
+                let b = jt.query(&evidence).unwrap();
+                ll += w * b.log_evidence();
+                for (v, c) in counts.iter_mut().enumerate() {
+                    for (x, p) in c.iter_mut().zip(b.family(&jt, v)) {
+                        *x += w * p;
+                    }
+                }
+            }
+            let every_row = from_counts(&d, &parents, counts, est, None, "n");
+            let ours = fit_parameters_em(&d, &parents, est, Rows::Table, "n", 1, 0.0).unwrap();
+            assert!(
+                (ours.log_likelihood - ll).abs() < 1e-9 * ll.abs(),
+                "{} {ll}",
+                ours.log_likelihood
+            );
+            for (a, b) in (ours.network.cpts.iter().flatten()).zip(every_row.cpts.iter().flatten())
+            {
+                assert!((a - b).abs() < 1e-12, "{a} {b}");
+            }
+        }
+    }
+
     #[test]
     fn em_with_hard_data_is_maximum_likelihood_and_soft_data_raises_the_likelihood() {
         let d = DiscreteData::parse_csv("a,b\n0,x\n0,x\n1,y\n1,x\n0,y\n", "d.csv").unwrap();
