@@ -135,7 +135,7 @@ pub fn ui(
             );
     });
     // The paper's rule has one state per inducing point; every other rule has a K.
-    let merged = m.rule_name() != "inducing";
+    let merged = !m.paper_states();
     if follows_m {
         k = opts.inducing;
     }

@@ -193,6 +193,11 @@ impl DiscreteData {
         }
     }
 
+    /// Row `row`'s weight (1 without row weights).
+    pub fn row_weight(&self, row: usize) -> f64 {
+        self.weights.as_ref().map_or(1.0, |w| w[row])
+    }
+
     /// Whether variable `v` on row `row` is its column's one state: a hard column, or a soft
     /// cell with all its weight there (an observed cell of a column whose soft evidence only
     /// marks missing cells).
@@ -542,27 +547,24 @@ impl DiscreteData {
         let blurred: Vec<usize> = (0..n)
             .filter(|&row| members.iter().any(|&v| !self.one_state(v, row)))
             .collect();
-        let weight = |row: usize| self.weights.as_ref().map_or(1.0, |w| w[row]);
-        let expand: Vec<usize>;
         let (mut counts, rows) = if 2 * blurred.len() < n {
             let mut counts = self.hard_family_counts(child, parents);
             for &row in &blurred {
                 let idx = members.iter().fold(0, |idx, &v| {
                     idx * self.vars[v].card() + self.columns[v][row] as usize
                 });
-                counts[idx] -= weight(row);
+                counts[idx] -= self.row_weight(row);
             }
-            (counts, &blurred)
+            (counts, blurred)
         } else {
             let size: usize = members.iter().map(|&v| self.vars[v].card()).product();
-            expand = (0..n).collect();
-            (vec![0.0; size], &expand)
+            (vec![0.0; size], (0..n).collect())
         };
         let mut cells: Vec<(usize, f64)> = Vec::new();
         let mut next: Vec<(usize, f64)> = Vec::new();
-        for &row in rows {
+        for row in rows {
             cells.clear();
-            cells.push((0, weight(row)));
+            cells.push((0, self.row_weight(row)));
             for &v in &members {
                 let r = self.vars[v].card();
                 next.clear();
@@ -710,7 +712,7 @@ mod tests {
                     .collect()
             })
             .collect();
-        let vars = (0..3)
+        let vars: Vec<Variable> = (0..3)
             .map(|v| Variable {
                 name: format!("v{v}"),
                 states: (0..cards[v]).map(|k| k.to_string()).collect(),
@@ -744,7 +746,7 @@ mod tests {
         };
         for blurred_every in [11, 2] {
             let mut d = DiscreteData {
-                vars: (&vars as &Vec<Variable>).clone(),
+                vars: vars.clone(),
                 columns: columns.clone(),
                 weights: None,
                 soft: vec![None; 3],

@@ -227,7 +227,6 @@ pub fn fit_parameters_em(
     // state) has its own counts as expected counts at every iteration, and the CPTs' entries
     // at its cells as its likelihood: those rows are counted once, and only the others go
     // through the junction tree.
-    let weight = |row: usize| data.weights.as_ref().map_or(1.0, |w| w[row]);
     let (clean, blurred): (Vec<usize>, Vec<usize>) =
         (0..rows).partition(|&row| (0..n).all(|v| data.one_state(v, row)));
     let clean_counts = family_counts(
@@ -236,7 +235,7 @@ pub fn fit_parameters_em(
             columns: data.columns.clone(),
             weights: Some({
                 let mut w = vec![0.0; rows];
-                clean.iter().for_each(|&row| w[row] = weight(row));
+                clean.iter().for_each(|&row| w[row] = data.row_weight(row));
                 w
             }),
             soft: vec![None; n],
@@ -254,7 +253,7 @@ pub fn fit_parameters_em(
             .map(|(c, p)| c * p.ln())
             .sum();
         for &row in &blurred {
-            let w = weight(row);
+            let w = data.row_weight(row);
             if w == 0.0 {
                 continue;
             }

@@ -102,7 +102,7 @@ fn of_assignments(
             (Some(m), _, Some(a)) => {
                 vars.push(Variable {
                     name: spec.name.clone(),
-                    states: if m.rule_name() != "inducing" {
+                    states: if !m.paper_states() {
                         merged_state_names(a.soft.ncols())
                     } else {
                         state_names(a.soft.ncols())

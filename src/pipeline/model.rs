@@ -180,11 +180,9 @@ impl NaiveStates {
     ) -> Result<(NaiveStates, Mixture), crate::mixture::MixtureError> {
         let hard = bins.assign(y);
         let emission = StateGaussians::fit(y, &hard, bins.k());
-        let seen: Vec<usize> = (0..y.nrows())
-            .filter(|&i| y.row(i).iter().any(|v| !v.is_nan()))
-            .collect();
+        let (seen, means) = observed_latent(y, latent);
         let mixture = Mixture::of_groups(
-            Mat::from_fn(seen.len(), latent.ncols(), |i, q| latent[(seen[i], q)]).as_ref(),
+            means.as_ref(),
             &seen.iter().map(|&i| hard[i]).collect::<Vec<_>>(),
             bins.k(),
         )?;
@@ -198,6 +196,20 @@ impl NaiveStates {
             mixture,
         ))
     }
+}
+
+/// The rows of `y` that observe the stream (in any column) and their latent means (rows of
+/// `x_mean`): the points a stream's latent mixture is fitted to — a row that observes nothing
+/// sits at the prior's mean, standing for nothing.
+pub(super) fn observed_latent(
+    y: MatRef<'_, f64>,
+    x_mean: MatRef<'_, f64>,
+) -> (Vec<usize>, Mat<f64>) {
+    let seen: Vec<usize> = (0..y.nrows())
+        .filter(|&i| y.row(i).iter().any(|v| !v.is_nan()))
+        .collect();
+    let means = Mat::from_fn(seen.len(), x_mean.ncols(), |i, q| x_mean[(seen[i], q)]);
+    (seen, means)
 }
 
 /// A continuous stream's discretisation and its way back to the continuous domain.
@@ -232,6 +244,12 @@ impl StreamModel {
             (None, Some(s)) => s.k,
             (None, None) => self.gplvm.params.m(),
         }
+    }
+
+    /// Whether the stream has the paper's states, one per inducing point by ψ1 (no K of its
+    /// own: neither merged nor a naive rule's).
+    pub fn paper_states(&self) -> bool {
+        self.naive.is_none() && self.states.is_none()
     }
 
     /// The rule that made the stream's states, as `states.rule` names it.
@@ -269,7 +287,7 @@ impl StreamModel {
     /// Training rows, test rows and the explorer's hover all go through here, but for a naive
     /// rule's rows, which have their states from their columns ([`Self::assign_rows`]).
     pub fn assign_latent(&self, mean: MatRef<'_, f64>, var: MatRef<'_, f64>) -> Assignment {
-        if self.naive.is_none() && self.states.is_none() {
+        if self.paper_states() {
             return self.gplvm.assign_latent(mean, var);
         }
         let resp = self.mixture.responsibilities(mean, var);
@@ -334,7 +352,7 @@ impl StreamModel {
     /// The prior Λ_s in a merged state's weights: its components' total mixture weight
     /// (`None` for the paper's ψ1 weights, which have none).
     pub fn state_prior(&self) -> Option<Vec<f64>> {
-        if self.naive.is_none() && self.states.is_none() {
+        if self.paper_states() {
             return None;
         }
         let grouping = self.grouping();

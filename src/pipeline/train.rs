@@ -6,7 +6,7 @@ use super::discrete::{discretise, rows_of, soft_as_likelihoods};
 use super::error::TrainError;
 use super::model::{
     AutoMCurve, AutoMPoint, LatentChoice, LearnedNetwork, MergedStates, NaiveStates, Pipeline,
-    PipelineModel, SeparationStats, StatesCurve, StreamModel, TargetCurve,
+    PipelineModel, SeparationStats, StatesCurve, StreamModel, TargetCurve, observed_latent,
 };
 use super::selection::{
     HeldOut, argmax, exact_search_for, final_structure, held_out_conditional,
@@ -285,14 +285,7 @@ impl<'a> Session<'a> {
                 (mixture, None, Some(naive))
             }
             None => {
-                // The mixture is over the rows that observe the stream (one that does not sits
-                // at the prior's mean, standing for nothing).
-                let seen: Vec<usize> = (0..y.nrows())
-                    .filter(|&i| y.row(i).iter().any(|v| !v.is_nan()))
-                    .collect();
-                let seen_means = Mat::from_fn(seen.len(), gplvm.params.q(), |i, k| {
-                    gplvm.params.x_mean[(seen[i], k)]
-                });
+                let (_, seen_means) = observed_latent(y.as_ref(), gplvm.params.x_mean.as_ref());
                 let mixture = Mixture::fit(
                     seen_means.as_ref(),
                     gplvm.params.z.as_ref(),
@@ -611,7 +604,7 @@ impl<'a> Session<'a> {
             .enumerate()
             .filter_map(|(s, m)| {
                 let m = m.as_ref()?;
-                if m.naive.is_none() && m.states.is_none() {
+                if m.paper_states() {
                     return None;
                 }
                 let p = &m.gplvm.params;
