@@ -2,7 +2,8 @@
 """docs/results.md from the run directories bench/results.sh writes (their report.json):
 the grasp world's Table I over several worlds, the paper's configuration beside the default,
 a generated world's recovery, the real data sets with every discretiser under the same search,
-and the real data with 2 % of their cells missing. Nothing in the page is typed by hand: rerun
+the model's states against each discretiser paired over every split and world
+(bench/paired.py), and the real data with 2 % of their cells missing. Nothing in the page is typed by hand: rerun
 `bash bench/results.sh` to regenerate it.
 
 Usage: python3 bench/results.py OUT > docs/results.md      (OUT as bench/results.sh left it)
@@ -11,6 +12,8 @@ Usage: python3 bench/results.py OUT > docs/results.md      (OUT as bench/results
 import json
 import os
 import sys
+
+from paired import HEADER as PAIRED_HEADER, paired_rows
 
 
 def load(out, name):
@@ -168,9 +171,12 @@ def real_section(out, seeds):
         "ln p_net(states) + Σ ln N(y | state) with the same per-state Gaussians for every rule "
         "([method.md](method.md)).\n"
     )
+    if len(seeds) > 4:
+        print(f"The first four splits of {len(seeds)}; any run's table: "
+              "`python3 bench/real/table.py RUNDIR…`.\n")
     print(DISCRETISER_HEADER)
     knn = []
-    for s in seeds:
+    for s in seeds[:4]:
         for data in ["sachs", "mfeat"]:
             r = load(out, f"{data}-{s}")
             if r is None:
@@ -235,6 +241,34 @@ def against_naive(out, seeds):
               f"{sum(x[4] for x in question)} of {n} | {sum(x[5] for x in question)} of {n} |\n")
 
 
+def paired_section(out, grasp, real):
+    """The model's states against each discretiser, paired over the runs (bench/paired.py)."""
+    sets = [
+        ("Sachs", [load(out, f"sachs-{s}") for s in real]),
+        ("the digits", [load(out, f"mfeat-{s}") for s in real]),
+        ("the grasp world", [load(out, f"grasp{s}-default") for s in grasp]),
+    ]
+    sets = [(name, [r for r in rs if r and r.get("discretisers")]) for name, rs in sets]
+    rows = paired_rows([(name, rs) for name, rs in sets if len(rs) > 1])
+    if not rows:
+        return
+    print("## The model's states against each discretiser, over every run\n")
+    print(
+        "Per run, the model's row of the discretisers table minus another's, oriented so that "
+        "a positive difference is in the model's favour (fewer SHD; more skeleton F1 or "
+        "accuracy, in points); over the runs, the mean difference, a 95 % interval for it "
+        "(Student's t) and the runs won / tied / lost. *The better naive* is, per run, the "
+        "better of equal-frequency bins and k-means; *5-NN* the report's baseline on the raw "
+        "features. On the grasp world the SHD is to the generator's declared structure, which "
+        "is not a network over the states (issue 28 judges its structure by the held-out "
+        "check instead). `python3 bench/paired.py --set NAME RUNDIR…` makes this table for any "
+        "runs.\n"
+    )
+    print(PAIRED_HEADER)
+    print("\n".join(rows))
+    print()
+
+
 def missing_section(out, seeds):
     lines = []
     for s in seeds:
@@ -280,7 +314,8 @@ def main():
     grasp_section(out, meta["grasp_seeds"])
     recovery_section(out, "generated", meta["generated"])
     real_section(out, meta["real_seeds"])
-    missing_section(out, meta["real_seeds"])
+    paired_section(out, meta["grasp_seeds"], meta["real_seeds"])
+    missing_section(out, meta.get("missing_seeds", meta["real_seeds"]))
 
 
 if __name__ == "__main__":

@@ -6,11 +6,16 @@
 #
 # Usage: bash bench/results.sh [OUT]      (default: out/results; about 20 min on 2 cores)
 # The real data need the network once (bench/real/make_real.py downloads two wheels).
+# More seeds: GRASP_SEEDS="1 2 3 38 39" REAL_SEEDS="0 1 2 3 4 5" (the 2 %-missing runs take
+# MISSING_SEEDS, the first four real seeds unless set). Each run directory already in OUT is
+# kept, so a longer record grows by its new runs only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/results}
-grasp_seeds=(1 2 3)
-real_seeds=(0 1 2 3)
+read -r -a grasp_seeds <<< "${GRASP_SEEDS:-1 2 3}"
+read -r -a real_seeds <<< "${REAL_SEEDS:-0 1 2 3}"
+read -r -a missing_seeds <<< "${MISSING_SEEDS:-${real_seeds[*]:0:4}}"
+
 generated="latentbn streams generate --streams 40 --rows 20000 --seed 1"
 bin=${CARGO_TARGET_DIR:-target}/release/latentbn
 cargo build --release --locked --quiet
@@ -37,18 +42,23 @@ for s in "${real_seeds[@]}"; do
   [ -f "$out/real-$s/mfeat/streams.json" ] || python3 bench/real/make_real.py "$out/real-$s" --seed "$s"
   for set in sachs mfeat; do
     run "$set-$s" "$out/real-$s/$set"
+  done
+done
+for s in "${missing_seeds[@]}"; do
+  for set in sachs mfeat; do
     [ -f "$out/real-$s/$set-na/streams.json" ] ||
       python3 bench/real/blank.py "$out/real-$s/$set" "$out/real-$s/$set-na" --seed "$s"
     run "$set-na-$s" "$out/real-$s/$set-na" --no-comparison
   done
 done
 
-python3 - "$out" "$generated" "${grasp_seeds[*]}" "${real_seeds[*]}" <<'PY'
+python3 - "$out" "$generated" "${grasp_seeds[*]}" "${real_seeds[*]}" "${missing_seeds[*]}" <<'PY'
 import json, os, subprocess, sys, datetime
-out, generated, grasp, real = sys.argv[1:]
+out, generated, grasp, real, missing = sys.argv[1:]
 commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
 json.dump({"date": datetime.date.today().isoformat(), "commit": commit, "cores": os.cpu_count(),
-           "generated": generated, "grasp_seeds": grasp.split(), "real_seeds": real.split()},
+           "generated": generated, "grasp_seeds": grasp.split(), "real_seeds": real.split(),
+           "missing_seeds": missing.split()},
           open(os.path.join(out, "meta.json"), "w"))
 PY
 python3 bench/results.py "$out" > docs/results.md.tmp && mv docs/results.md.tmp docs/results.md
