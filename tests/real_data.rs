@@ -425,6 +425,15 @@ fn naive_rules_make_the_networks_states() {
             ),
             "{rule:?}"
         );
+        // Paired against itself, the same classifications: no evidence of a difference; every
+        // other row gets a p-value, the model's own none.
+        assert_eq!(ours.mcnemar_p, None);
+        assert_eq!(same.mcnemar_p, Some(1.0), "{rule:?}");
+        assert!(
+            e.discretisers[1..]
+                .iter()
+                .all(|d| d.mcnemar_p.is_some_and(|p| p > 0.0 && p <= 1.0))
+        );
         for s in (0..data.manifest.streams.len()).filter(|&s| model.is_continuous(s)) {
             let m = model.models[s].as_ref().unwrap();
             let name = &data.manifest.streams[s].name;

@@ -32,11 +32,11 @@
 
 use super::config::PipelineConfig;
 use super::discrete::rows_of;
-use super::evaluate::classification::Confusion;
+use super::evaluate::classification::{Confusion, mcnemar_exact};
 use super::evaluate::rows::{StreamStates, posteriors};
 use super::model::{PipelineModel, QueryError};
 use super::recovery::skeleton_precision_recall;
-use super::selection::{final_structure, held_out_conditional, learn_structure_shared};
+use super::selection::{argmax, final_structure, held_out_conditional, learn_structure_shared};
 use super::state_count::{Level, StreamLevels, choose, merged_state_names, refine, with_levels};
 use crate::bn::cpdag::shd;
 use crate::bn::estimate::{
@@ -67,8 +67,20 @@ pub struct DiscretiserResult {
     /// The question's target on the test rows (hard evidence), when there is one.
     pub accuracy: Option<f64>,
     pub target_log_likelihood: Option<f64>,
+    /// The exact McNemar p-value of this discretiser's test-row classifications against the
+    /// model's ([`mcnemar_exact`]): whether the two accuracies differ by more than one test
+    /// set allows. None for the model's own row and without a question.
+    #[serde(default)]
+    pub mcnemar_p: Option<f64>,
     /// Mean over the test rows of ln p_net(s) + Σ ln N(y | s) (module doc).
     pub test_density: f64,
+}
+
+/// A discretiser's result with the test rows whose target its network classified right
+/// (those that observe the target, in order), for the paired test against the model's.
+struct Judged {
+    result: DiscretiserResult,
+    correct: Option<Vec<bool>>,
 }
 
 /// What the comparison needs of the evaluation: the model's training states, the test rows'
@@ -169,7 +181,18 @@ pub(super) fn compare(
     let (train, test) = judge.naive(NaiveRule::Kmeans, j, &latent_train, &latent_test)?;
     let net = judge.network(&train, score)?;
     out.push(judge.result("k-means on the latent means", &train, &test, &net)?);
-    Ok(out)
+    let model_correct = out[0].correct.clone();
+    Ok(out
+        .into_iter()
+        .enumerate()
+        .map(|(i, j)| DiscretiserResult {
+            mcnemar_p: match (i, &model_correct, &j.correct) {
+                (1.., Some(a), Some(b)) => Some(mcnemar_exact(a, b)),
+                _ => None,
+            },
+            ..j.result
+        })
+        .collect())
 }
 
 struct Judge<'a> {
@@ -326,7 +349,7 @@ impl Judge<'_> {
         train: &DiscreteData,
         test: &DiscreteData,
         net: &Network,
-    ) -> Result<DiscretiserResult, QueryError> {
+    ) -> Result<Judged, QueryError> {
         let model = self.model;
         let mut test = test.clone();
         for st in self.inputs.test {
@@ -340,22 +363,23 @@ impl Judge<'_> {
             }
             None => (None, None, None),
         };
-        let (accuracy, target_log_likelihood) = match model.config.evaluate.question(&model.streams)
-        {
-            Some((target, evidence)) => {
-                let judged = test.observed_rows(target, 0..test.n_rows());
-                let e: Vec<_> = (judged.iter())
-                    .map(|&r| test.hard_evidence(r, &evidence))
-                    .collect();
-                let p = posteriors(&Engine::new(net), &e, target)?;
-                let truth: Vec<usize> = (judged.iter())
-                    .map(|&r| test.columns[target][r] as usize)
-                    .collect();
-                let c = Confusion::of_posteriors(&truth, &p, net.vars[target].card());
-                (Some(c.accuracy), c.mean_log_likelihood)
-            }
-            None => (None, None),
-        };
+        let (accuracy, target_log_likelihood, correct) =
+            match model.config.evaluate.question(&model.streams) {
+                Some((target, evidence)) => {
+                    let judged = test.observed_rows(target, 0..test.n_rows());
+                    let e: Vec<_> = (judged.iter())
+                        .map(|&r| test.hard_evidence(r, &evidence))
+                        .collect();
+                    let p = posteriors(&Engine::new(net), &e, target)?;
+                    let truth: Vec<usize> = (judged.iter())
+                        .map(|&r| test.columns[target][r] as usize)
+                        .collect();
+                    let c = Confusion::of_posteriors(&truth, &p, net.vars[target].card());
+                    let correct = truth.iter().zip(&p).map(|(&t, p)| argmax(p) == t).collect();
+                    (Some(c.accuracy), c.mean_log_likelihood, Some(correct))
+                }
+                None => (None, None, None),
+            };
         let rows = test.complete_rows(0..test.n_rows());
         let mut density = log_likelihood(net, test, &rows);
         for (i, &s) in self.continuous.iter().enumerate() {
@@ -364,7 +388,7 @@ impl Judge<'_> {
             let lp = g.log_density(self.raw_test[i].as_ref(), &test.columns[s]);
             density += rows.iter().map(|&r| lp[r]).sum::<f64>();
         }
-        Ok(DiscretiserResult {
+        let result = DiscretiserResult {
             name: name.into(),
             states: self
                 .continuous
@@ -384,8 +408,10 @@ impl Judge<'_> {
             }),
             accuracy,
             target_log_likelihood,
+            mcnemar_p: None,
             test_density: density / rows.len().max(1) as f64,
-        })
+        };
+        Ok(Judged { result, correct })
     }
 }
 

@@ -339,9 +339,52 @@ pub(super) fn nearest_neighbours(
         .collect()
 }
 
+/// The exact McNemar test of two classifiers judged on the same rows (`a[i]`, `b[i]`: row i
+/// classified right): the two-sided p-value that the rows one gets right and the other wrong
+/// split as they do by chance, 2 · P(X ≤ min(n₁₀, n₀₁)) for X ~ Binomial(n₁₀ + n₀₁, ½), at most
+/// 1 (McNemar 1947; the exact form, as statsmodels' `mcnemar(exact=True)`). It answers whether
+/// two accuracies on one test set differ by more than the rows they disagree on allow; 1 when
+/// they agree on every row. Summed in logarithms, so a test set of any size is safe.
+pub fn mcnemar_exact(a: &[bool], b: &[bool]) -> f64 {
+    assert_eq!(a.len(), b.len(), "the same rows");
+    let only_a = a.iter().zip(b).filter(|&(&x, &y)| x && !y).count();
+    let only_b = a.iter().zip(b).filter(|&(&x, &y)| !x && y).count();
+    let n = only_a + only_b;
+    let k = only_a.min(only_b);
+    // ln C(n, i) − n ln 2 for i = 0..=k, then log-sum-exp.
+    let mut term = -(n as f64) * std::f64::consts::LN_2;
+    let mut terms = Vec::with_capacity(k + 1);
+    for i in 0..=k {
+        terms.push(term);
+        term += ((n - i) as f64).ln() - ((i + 1) as f64).ln();
+    }
+    let top = terms.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let tail = top + terms.iter().map(|t| (t - top).exp()).sum::<f64>().ln();
+    (2.0 * tail.exp()).min(1.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn mcnemar_is_the_binomial_tail_of_the_disagreements() {
+        // One row only `a` gets right, six only `b`: 2 · (1 + 7) / 2⁷ = 0.125.
+        let a = [true, false, false, false, false, false, false, true, false];
+        let b = [false, true, true, true, true, true, true, true, false];
+        assert!((mcnemar_exact(&a, &b) - 0.125).abs() < 1e-15);
+        assert_eq!(mcnemar_exact(&a, &b), mcnemar_exact(&b, &a));
+        // No disagreement, or an even split: no evidence of a difference.
+        assert_eq!(mcnemar_exact(&a, &a), 1.0);
+        assert_eq!(mcnemar_exact(&[true, false], &[false, true]), 1.0);
+        // Large and lopsided: 2 · 2⁻²⁰⁰⁰ underflows to 0, never NaN.
+        let (x, y) = (vec![true; 2000], vec![false; 2000]);
+        assert_eq!(mcnemar_exact(&x, &y), 0.0);
+        // 10 against 20 of 30 disagreements: statsmodels gives 0.09873714670538905.
+        let x: Vec<bool> = (0..30).map(|i| i < 10).collect();
+        let y: Vec<bool> = x.iter().map(|v| !v).collect();
+        assert!((mcnemar_exact(&x, &y) / 0.09873714670538905 - 1.0).abs() < 1e-12);
+    }
 
     #[test]
     fn confusion_counts_rows_as_truth() {
