@@ -272,6 +272,13 @@ fn results_views_and_the_3d_cell() {
     train_to_end(&mut h);
     h.get_by_label("Table I").click();
     h.run();
+    // Below the matrices, the discretisers under the same search, one row each.
+    h.get_by_label("Discretisers under the same search");
+    let t = h.state().trained.clone().unwrap();
+    assert_eq!(t.evaluation.discretisers.len(), 5);
+    for d in &t.evaluation.discretisers {
+        h.get_by_label(&d.name);
+    }
     h.snapshot("app_table1");
     h.get_by_label("Affordances").click();
     h.run();

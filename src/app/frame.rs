@@ -287,7 +287,8 @@ impl Explorer {
             (
                 View::Confusion,
                 "Table I",
-                "Task classification: network and baseline",
+                "The question's target classified by the network and a baseline, and the \
+                 discretisers under the same search",
             ),
             (
                 View::Affordance,

@@ -1,26 +1,85 @@
-//! The results: Table I (the network's and the baseline's confusion matrices) and Fig. 2 (the
-//! affordance grid); a clicked cell opens in a 3D view with an orbit camera (drag to rotate,
-//! scroll to zoom) and a task selector.
+//! The results: Table I (the network's and the baseline's confusion matrices) with the
+//! discretisers under the same search below it, and Fig. 2 (the affordance grid); a clicked
+//! cell opens in a 3D view with an orbit camera (drag to rotate, scroll to zoom) and a task
+//! selector.
 
 use super::job::Trained;
 use crate::figures::affordance::render_cell;
 use crate::figures::confusion::{self, ConfusionView};
 use crate::figures::headless::Headless;
 use crate::figures::render3d::{Orbit, Renderer3d};
+use crate::pipeline::discretisers::DiscretiserResult;
 use egui::{ColorImage, Sense, TextureHandle, TextureOptions, Ui, WidgetInfo};
 
 /// Side of the 3D view's image, pixels.
 const ORBIT_SIZE: u32 = 512;
 
-/// Table I.
+/// Height of one row of the discretisers' table, points.
+const ROW_HEIGHT: f32 = 20.0;
+
+/// Table I, and below it the discretisers under the same search: whether the model's states
+/// do better on this data than naive ones (the report's table, with its McNemar p).
 pub fn confusion_ui(ui: &mut Ui, t: &Trained) {
-    let Some(c) = &t.evaluation.classification else {
-        ui.label("This run has no classification (no test split or no target stream).");
-        return;
+    let rows = &t.evaluation.discretisers;
+    let table = if rows.is_empty() {
+        0.0
+    } else {
+        ROW_HEIGHT * (rows.len() + 3) as f32
     };
-    let views = ConfusionView::table_one(c, t.model.config.evaluate.neighbours);
-    let rect = ui.available_rect_before_wrap();
-    confusion::paint_pair(&ui.painter_at(rect), rect, &views);
+    match &t.evaluation.classification {
+        Some(c) => {
+            let views = ConfusionView::table_one(c, t.model.config.evaluate.neighbours);
+            let mut rect = ui.available_rect_before_wrap();
+            rect.max.y = (rect.max.y - table).max(rect.min.y + 200.0);
+            confusion::paint_pair(&ui.painter_at(rect), rect, &views);
+            ui.allocate_rect(rect, Sense::hover());
+        }
+        None => {
+            ui.label("This run has no classification (no test split or no target stream).");
+        }
+    }
+    discretisers_ui(ui, rows);
+}
+
+/// The report's *Discretisers under the same search*, K as a range over the streams.
+fn discretisers_ui(ui: &mut Ui, rows: &[DiscretiserResult]) {
+    if rows.is_empty() {
+        return;
+    }
+    ui.strong("Discretisers under the same search")
+        .on_hover_text(
+            "Each rule's states put through the model's search; test rows. McNemar p below \
+             0.05: the rule's accuracy differs from the model's by more than this test set \
+             allows. Where a naive rule does better, [states] rule = \"kmeans\" or \
+             \"quantile\" makes it the run's own states.",
+        );
+    // The columns that apply to this run: SHD and skeleton with a declared structure,
+    // accuracy and McNemar with a question.
+    let structure = rows[0].shd.is_some();
+    let question = rows[0].accuracy.is_some();
+    let shown: Vec<usize> = (0..DiscretiserResult::COLUMNS.len())
+        .filter(|&i| match i {
+            3 | 4 => structure,
+            5..=7 => question,
+            _ => true,
+        })
+        .collect();
+    egui::Grid::new("discretisers")
+        .striped(true)
+        .min_row_height(ROW_HEIGHT)
+        .show(ui, |ui| {
+            for &i in &shown {
+                ui.strong(DiscretiserResult::COLUMNS[i]);
+            }
+            ui.end_row();
+            for r in rows {
+                let cells = r.cells(false);
+                for &i in &shown {
+                    ui.label(&cells[i]);
+                }
+                ui.end_row();
+            }
+        });
 }
 
 /// The 3D view of one affordance cell.

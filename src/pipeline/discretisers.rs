@@ -76,6 +76,66 @@ pub struct DiscretiserResult {
     pub test_density: f64,
 }
 
+impl DiscretiserResult {
+    /// The columns of [`DiscretiserResult::cells`], as the report and the explorer head them.
+    pub const COLUMNS: [&'static str; 9] = [
+        "discretiser",
+        "states K",
+        "edges",
+        "SHD",
+        "skeleton precision / recall / F1",
+        "accuracy",
+        "McNemar p",
+        "mean ln p(target | evidence)",
+        "density",
+    ];
+
+    /// The row as text, "—" where a measure does not apply: K per stream ("fou 16, fac 12")
+    /// or, with `per_stream` false, its range over the streams ("12–16").
+    pub fn cells(&self, per_stream: bool) -> [String; 9] {
+        let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("—".into(), f);
+        let ks = if per_stream {
+            let ks: Vec<String> = (self.states.iter())
+                .map(|(n, k)| format!("{n} {k}"))
+                .collect();
+            ks.join(", ")
+        } else {
+            let lo = self.states.iter().map(|s| s.1).min().unwrap_or(0);
+            let hi = self.states.iter().map(|s| s.1).max().unwrap_or(0);
+            if lo == hi {
+                lo.to_string()
+            } else {
+                format!("{lo}–{hi}")
+            }
+        };
+        let skeleton = match (
+            self.skeleton_precision,
+            self.skeleton_recall,
+            self.skeleton_f1,
+        ) {
+            (Some(p), Some(q), Some(f)) => format!("{p:.2} / {q:.2} / {f:.2}"),
+            _ => "—".into(),
+        };
+        [
+            self.name.clone(),
+            ks,
+            self.edges.to_string(),
+            self.shd.map_or("—".into(), |d| d.to_string()),
+            skeleton,
+            opt(self.accuracy, &|a| format!("{:.1} %", 100.0 * a)),
+            opt(self.mcnemar_p, &|p| {
+                if p < 1e-3 {
+                    "< 0.001".into()
+                } else {
+                    format!("{p:.3}")
+                }
+            }),
+            opt(self.target_log_likelihood, &|l| format!("{l:.3}")),
+            format!("{:.3}", self.test_density),
+        ]
+    }
+}
+
 /// A discretiser's result with the test rows whose target its network classified right
 /// (those that observe the target, in order), for the paired test against the model's.
 struct Judged {

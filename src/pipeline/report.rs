@@ -135,31 +135,14 @@ SHD {}; skeleton precision {:.2}, recall {:.2}. \
 fn discretisers_section(out: &mut String, rows: &[DiscretiserResult]) {
     let _ = writeln!(
         out,
-        "## Discretisers under the same search\n\nEach continuous stream cut by each rule (K chosen as the model's), the network learned with the model's score over those states; test rows. Density: mean ln p_net(states) + Σ ln N(y | state) with per-state diagonal Gaussians over the standardised columns, the same for every rule. McNemar p: the exact test of the rule's test-row classifications against the model's — below 0.05, the two accuracies differ by more than this test set allows.\n\n| discretiser | states K | edges | SHD | skeleton precision / recall / F1 | accuracy | McNemar p | mean ln p(target \\| evidence) | density |\n|---|---|---|---|---|---|---|---|---|"
+        "## Discretisers under the same search\n\nEach continuous stream cut by each rule (K chosen as the model's), the network learned with the model's score over those states; test rows. Density: mean ln p_net(states) + Σ ln N(y | state) with per-state diagonal Gaussians over the standardised columns, the same for every rule. McNemar p: the exact test of the rule's test-row classifications against the model's — below 0.05, the two accuracies differ by more than this test set allows.\n\n| {} |\n|{}",
+        DiscretiserResult::COLUMNS
+            .join(" | ")
+            .replace("(target | evidence)", "(target \\| evidence)"),
+        "---|".repeat(DiscretiserResult::COLUMNS.len())
     );
-    let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("—".into(), f);
     for r in rows {
-        let ks: Vec<String> = r.states.iter().map(|(n, k)| format!("{n} {k}")).collect();
-        let skeleton = match (r.skeleton_precision, r.skeleton_recall, r.skeleton_f1) {
-            (Some(p), Some(q), Some(f)) => format!("{p:.2} / {q:.2} / {f:.2}"),
-            _ => "—".into(),
-        };
-        let _ = writeln!(
-            out,
-            "| {} | {} | {} | {} | {skeleton} | {} | {} | {} | {:.3} |",
-            r.name,
-            ks.join(", "),
-            r.edges,
-            r.shd.map_or("—".into(), |d| d.to_string()),
-            opt(r.accuracy, &|a| format!("{:.1} %", 100.0 * a)),
-            opt(r.mcnemar_p, &|p| if p < 1e-3 {
-                "< 0.001".into()
-            } else {
-                format!("{p:.3}")
-            }),
-            opt(r.target_log_likelihood, &|l| format!("{l:.3}")),
-            r.test_density
-        );
+        let _ = writeln!(out, "| {} |", r.cells(true).join(" | "));
     }
     out.push('\n');
 }
