@@ -231,7 +231,7 @@ pub fn ui(
         let points = curve.points.iter().map(|p| (p.k, p.criterion));
         curve_plot(
             ui,
-            &format!("states K: {} (criterion J against K)", curve.chosen),
+            &format!("K by J: {} (criterion J against K)", curve.chosen),
             points,
             (curve.chosen, m.k()),
             false,
