@@ -13,7 +13,7 @@
 //! prior_width = 0.5    # θ_U, in the kernel's lengthscales
 //! compare_without_prior = true
 //! fit_rows = 4000      # rows a fit is over; the others are placed as new points
-//! wide_columns = 0     # a stream of at least so many columns is fitted at wide_latent and wide_inducing (0: never)
+//! wide_columns = 32    # a stream of at least so many columns is fitted at wide_latent and wide_inducing (0: never)
 //! wide_latent = 4
 //! wide_inducing = 32
 //! [streams.fcfg]       # one stream's overrides (any key of [gplvm], and `states`)
@@ -82,10 +82,11 @@ pub struct StreamOptions {
     pub fit_rows: usize,
     /// A stream of at least this many columns is *wide*: it is fitted at `wide_latent` and
     /// `wide_inducing` in place of `latent` (when that is a number) and `inducing`, unless its
-    /// own overrides set them (0, the default: no stream is wide). For views of hundreds of
-    /// columns, where a latent plane and 16 points hold too little: on the digits `32` raised
-    /// the accuracy on 10 of 12 splits (mean +0.9 points) and lowered it on 2 by up to 1.3, so
-    /// it is not the default (docs/notebook.md, variant W).
+    /// own overrides set them (0: no stream is wide). For views of tens to hundreds of columns,
+    /// where a latent plane and 16 points hold too little: on the digits' 28 splits of the
+    /// record the default 32 raised the accuracy by 0.80 points (interval 0.45–1.14), and on
+    /// eight fresh splits by 0.77, lower on none (docs/notebook.md, variant W). No stream of
+    /// the grasp, generated or Sachs data is this wide.
     pub wide_columns: usize,
     pub wide_latent: usize,
     pub wide_inducing: usize,
@@ -104,7 +105,7 @@ impl Default for StreamOptions {
             prior_width: p.width,
             compare_without_prior: true,
             fit_rows: DEFAULT_FIT_ROWS,
-            wide_columns: 0,
+            wide_columns: 32,
             wide_latent: 4,
             wide_inducing: 32,
         }
@@ -585,6 +586,7 @@ impl PipelineConfig {
         // Two latent dimensions, the paper's Fig. 1, and its M for every stream.
         c.gplvm.latent = Latent::Fixed(2);
         c.gplvm.inducing = 10;
+        c.gplvm.wide_columns = 0;
         c.states.rule = StateRule::Inducing;
         c.states.automatic = false;
         c.states.fit_means = false;
@@ -646,7 +648,8 @@ impl PipelineConfig {
             }
             if g.fit_rows < g.wide_inducing {
                 return bad(format!(
-                    "gplvm.fit_rows must be at least wide_inducing ({})",
+                    "gplvm.fit_rows must be at least wide_inducing ({}), or wide streams off \
+                     (wide_columns = 0)",
                     g.wide_inducing
                 ));
             }
@@ -870,8 +873,8 @@ mod tests {
         assert!(e.contains("line 2") && e.contains("unknown variant"), "{e}");
     }
 
-    /// With `wide_columns` set, a wide stream (at least so many columns) gets the wide Q and M;
-    /// its own overrides still win and "auto" keeps ARD's choice. Off by default.
+    /// A wide stream (at least `wide_columns` columns, 32 by default) gets the wide Q and M; its
+    /// own overrides still win and "auto" keeps ARD's choice; 0 and the paper preset turn it off.
     #[test]
     fn wide_streams_get_more_latent_dimensions_and_inducing_points() {
         let q_m = |c: &PipelineConfig, name: &str, d: usize| {
@@ -880,8 +883,14 @@ mod tests {
         };
         assert_eq!(
             q_m(&PipelineConfig::default(), "pix", 240),
-            (Latent::Fixed(2), 16)
+            (Latent::Fixed(4), 32)
         );
+        assert_eq!(
+            q_m(&PipelineConfig::paper(), "pix", 240),
+            (Latent::Fixed(2), 10)
+        );
+        let off = parse("[gplvm]\nwide_columns = 0\n").unwrap();
+        assert_eq!(q_m(&off, "pix", 240), (Latent::Fixed(2), 16));
         let c = parse("[gplvm]\nwide_columns = 32\n").unwrap();
         assert_eq!(q_m(&c, "dir", 31), (Latent::Fixed(2), 16));
         assert_eq!(q_m(&c, "pix", 32), (Latent::Fixed(4), 32));
@@ -901,7 +910,7 @@ mod tests {
             e.contains("gplvm.fit_rows must be at least wide_inducing (32)"),
             "{e}"
         );
-        assert!(parse("[gplvm]\nfit_rows = 20\n").is_ok());
+        assert!(parse("[gplvm]\nfit_rows = 20\nwide_columns = 0\n").is_ok());
     }
 
     /// A file over a preset: its keys win, the preset keeps the rest, and its errors still
