@@ -475,9 +475,12 @@ fn save_load_and_export_from_the_file_menu() {
 #[cfg(all(unix, not(target_os = "macos")))]
 #[test]
 fn without_a_display_the_explorer_points_to_the_headless_commands() {
+    // Its own settings folder, so that no stored settings of the machine's user add a line.
+    let config = crate::common::scratch("app-no-display");
     for args in [&[][..], &["app", "--fresh"][..]] {
         let out = bin()
             .args(args)
+            .env("XDG_CONFIG_HOME", &config)
             .env_remove("DISPLAY")
             .env_remove("WAYLAND_DISPLAY")
             .env_remove("WAYLAND_SOCKET")

@@ -1,10 +1,13 @@
 //! What the explorer remembers between runs: the data it trains on, the run configuration
 //! (with the per-stream changes made in the streams panel), the view and the folders last
-//! used. Stored as JSON in the user's configuration directory, written atomically.
+//! used. Stored as JSON in the user's configuration directory, written atomically. The
+//! configuration is stored as its changes from this version's defaults (`config_changes`),
+//! so that a later version's new defaults reach a user who did not change those keys.
 
 use crate::grasp::WorldConfig;
 use crate::pipeline::PipelineConfig;
 use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
 use std::path::{Path, PathBuf};
 
 /// Where the data comes from.
@@ -30,6 +33,8 @@ pub enum View {
 #[serde(default)]
 pub struct Settings {
     pub source: Source,
+    /// Stored as its changes from the defaults ([`config_changes`]).
+    #[serde(rename = "config_changes", with = "config_changes")]
     pub config: PipelineConfig,
     pub view: View,
     /// The stream shown in the latent view.
@@ -105,8 +110,22 @@ impl Settings {
                 );
             }
         };
-        match serde_json::from_str(&text) {
-            Ok(s) => (s, None),
+        let parsed = serde_json::from_str::<Value>(&text).and_then(|v| {
+            // Before `config_changes`, the whole configuration was stored: its keys cannot be
+            // told from that version's defaults, so it gives way to this version's.
+            let earlier = v.get("config").is_some() && v.get("config_changes").is_none();
+            serde_json::from_value::<Settings>(v).map(|s| (s, earlier))
+        });
+        match parsed {
+            Ok((s, false)) => (s, None),
+            Ok((s, true)) => (
+                s,
+                Some(format!(
+                    "{}: from an earlier version; the run configuration is reset to this \
+                     version's defaults (the data, view and folders are kept)",
+                    path.display()
+                )),
+            ),
             Err(e) => (
                 Settings::default(),
                 Some(format!(
@@ -124,6 +143,62 @@ impl Settings {
         }
         let json = serde_json::to_vec_pretty(self).map_err(std::io::Error::other)?;
         crate::fsutil::write_atomic(path, &json)
+    }
+}
+
+/// A configuration (de)serialised as its changes from [`PipelineConfig::default`]: the leaves
+/// of its JSON that differ from the default's, merged back onto the default on reading.
+mod config_changes {
+    use super::*;
+
+    pub fn serialize<S: serde::Serializer>(c: &PipelineConfig, s: S) -> Result<S::Ok, S::Error> {
+        let value = serde_json::to_value(c).map_err(serde::ser::Error::custom)?;
+        let default =
+            serde_json::to_value(PipelineConfig::default()).map_err(serde::ser::Error::custom)?;
+        changes(&value, &default)
+            .unwrap_or_else(|| Value::Object(Map::new()))
+            .serialize(s)
+    }
+
+    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<PipelineConfig, D::Error> {
+        let edits = Value::deserialize(d)?;
+        let mut value =
+            serde_json::to_value(PipelineConfig::default()).map_err(serde::de::Error::custom)?;
+        merge(&mut value, &edits);
+        serde_json::from_value(value).map_err(serde::de::Error::custom)
+    }
+
+    /// The parts of `value` that differ from `default` (objects key by key), or None.
+    pub fn changes(value: &Value, default: &Value) -> Option<Value> {
+        match (value, default) {
+            (Value::Object(v), Value::Object(d)) => {
+                let out: Map<String, Value> = (v.iter())
+                    .filter_map(|(k, x)| match d.get(k) {
+                        Some(y) => changes(x, y).map(|c| (k.clone(), c)),
+                        None => Some((k.clone(), x.clone())),
+                    })
+                    .collect();
+                (!out.is_empty()).then_some(Value::Object(out))
+            }
+            _ => (value != default).then(|| value.clone()),
+        }
+    }
+
+    /// `base` with `edits` written over it (objects key by key).
+    pub fn merge(base: &mut Value, edits: &Value) {
+        match (base, edits) {
+            (Value::Object(b), Value::Object(e)) => {
+                for (k, x) in e {
+                    match b.get_mut(k) {
+                        Some(y) => merge(y, x),
+                        None => {
+                            b.insert(k.clone(), x.clone());
+                        }
+                    }
+                }
+            }
+            (b, e) => *b = e.clone(),
+        }
     }
 }
 
@@ -147,6 +222,48 @@ mod tests {
         assert_eq!(fallback, Settings::default());
         assert!(message.unwrap().contains("app.json: ignored"));
         assert_eq!(Settings::load(&dir.join("missing.json")).1, None);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Only the configuration's changes are stored, so a key left at its default follows the
+    /// defaults of the version that reads the file; an earlier version's whole configuration
+    /// gives way to the defaults, with a note, the rest of its settings kept.
+    #[test]
+    fn the_configuration_is_stored_as_its_changes_from_the_defaults() {
+        let dir = std::env::temp_dir().join(format!("latentbn-changes-{}", std::process::id()));
+        let path = dir.join("app.json");
+        let mut s = Settings::default();
+        s.config.gplvm.inducing = 12;
+        s.config.stream_overrides_mut("fcfg").inducing = Some(6);
+        s.save(&path).unwrap();
+        let stored: Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+        let changes = &stored["config_changes"];
+        assert_eq!(changes["gplvm"], serde_json::json!({"inducing": 12}));
+        assert_eq!(changes["streams"]["fcfg"]["inducing"], 6);
+        assert_eq!(changes.as_object().unwrap().len(), 2, "{changes}");
+        assert_eq!(Settings::load(&path), (s, None));
+        // A file that changed one key: every other key is this version's default.
+        let edited = r#"{"view": "Network", "config_changes": {"gplvm": {"iters": 50}}}"#;
+        std::fs::write(&path, edited).unwrap();
+        let (loaded, note) = Settings::load(&path);
+        let mut expected = PipelineConfig::default();
+        expected.gplvm.iters = 50;
+        assert_eq!(
+            (loaded.config, loaded.view, note),
+            (expected, View::Network, None)
+        );
+        // An earlier version's file, its whole configuration stored.
+        let mut old = serde_json::to_value(Settings::default()).unwrap();
+        let mut full = serde_json::to_value(PipelineConfig::default()).unwrap();
+        full["gplvm"]["wide_columns"] = 0.into();
+        old.as_object_mut().unwrap().remove("config_changes");
+        old["config"] = full;
+        old["view"] = "Confusion".into();
+        std::fs::write(&path, old.to_string()).unwrap();
+        let (loaded, note) = Settings::load(&path);
+        assert_eq!(loaded.config, PipelineConfig::default());
+        assert_eq!(loaded.view, View::Confusion);
+        assert!(note.unwrap().contains("from an earlier version"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

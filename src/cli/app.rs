@@ -100,14 +100,14 @@ fn start_with(dir: Option<PathBuf>, settings: &mut Settings) -> anyhow::Result<S
 
 pub fn run(a: AppArgs) -> anyhow::Result<()> {
     let path = a.settings.clone().unwrap_or_else(Settings::default_path);
-    let mut settings = if a.fresh {
-        Settings::default()
+    let (mut settings, problem) = if a.fresh {
+        (Settings::default(), None)
     } else {
         let (s, problem) = Settings::load(&path);
-        if let Some(p) = problem {
+        if let Some(p) = &problem {
             eprintln!("warning: {p}");
         }
-        s
+        (s, problem)
     };
     let start = start_with(a.dir, &mut settings)?;
     check_display()?;
@@ -126,6 +126,10 @@ pub fn run(a: AppArgs) -> anyhow::Result<()> {
                 Start::Train => Explorer::new(settings),
                 Start::Run(dir) => Explorer::with_run(settings, dir),
             };
+            // The settings' note in the status bar too, where a user of the window sees it.
+            if let Some(p) = problem {
+                explorer.message = Some((p, true));
+            }
             // A software adapter (lavapipe, llvmpipe) draws each frame on the CPU cores that
             // train: progress is then redrawn once a second.
             let software = cc
