@@ -337,14 +337,7 @@ impl Judge<'_> {
             .map(|((&s, y), bins)| {
                 let levels: Vec<Level> = bins.iter().map(|b| Level::naive(b, y.as_ref())).collect();
                 // Where the model's choice starts: `states.count`, or the nearest K the rule has.
-                let start = (0..levels.len())
-                    .min_by_key(|&i| levels[i].k.abs_diff(config.states.count))
-                    .expect("a level");
-                StreamLevels {
-                    var: s,
-                    levels,
-                    start,
-                }
+                StreamLevels::starting_near(s, levels, config.states.count)
             })
             .collect();
         let search = |d: &DiscreteData, shared: Shared<'_>| {

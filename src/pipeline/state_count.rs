@@ -184,6 +184,17 @@ pub struct StreamLevels {
     pub start: usize,
 }
 
+impl StreamLevels {
+    /// Stream `var`'s candidate `levels`, the choice starting at the one whose K is nearest
+    /// `k` (the stream's current K, or `states.count`: a rule's bins need not have every K).
+    pub fn starting_near(var: usize, levels: Vec<Level>, k: usize) -> Self {
+        let start = (0..levels.len())
+            .min_by_key(|&i| levels[i].k.abs_diff(k))
+            .expect("a level");
+        StreamLevels { var, levels, start }
+    }
+}
+
 /// Maximises J over the streams' levels. `base` is the network's data with the discrete
 /// streams filled in; `search` returns the score of the best network for some data, reading
 /// family scores from the shared memo (the data's column versions are the streams' level

@@ -651,17 +651,7 @@ impl<'a> Session<'a> {
                     (None, None) => unreachable!("left out above"),
                 };
                 // Where the choice starts: the current K, or the nearest K the bins have.
-                let start = (0..levels.len())
-                    .min_by_key(|&i| levels[i].k.abs_diff(from))
-                    .expect("a level");
-                Some((
-                    StreamLevels {
-                        var: s,
-                        levels,
-                        start,
-                    },
-                    bins,
-                ))
+                Some((StreamLevels::starting_near(s, levels, from), bins))
             })
             .unzip();
         let search = |d: &DiscreteData, shared: Shared<'_>| {
