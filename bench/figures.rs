@@ -3,7 +3,7 @@
 //!
 //!     cargo run --release --example figures -- [RUNDIR]
 //!
-//! The first number fits a model to the oil data (../shared/data/oil, 50 iterations); the second
+//! The first number fits a model to the oil data (tests/fixtures/oil, 50 iterations); the second
 //! needs a run directory from `latentbn run`.
 
 use latentbn::figures::headless::Headless;
@@ -15,7 +15,7 @@ use std::ops::ControlFlow;
 use std::time::Instant;
 
 fn main() -> anyhow::Result<()> {
-    let oil = std::path::Path::new("../shared/data/oil/DataTrn.txt");
+    let oil = std::path::Path::new("tests/fixtures/oil/DataTrn.txt");
     anyhow::ensure!(oil.is_file(), "{} is missing", oil.display());
     let table = latentbn::table::read_numeric(oil)?;
     let opts = TrainOptions {

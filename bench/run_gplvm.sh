@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 py=${1:-../venv/bin/python}
-oil=../shared/data/oil/DataTrn.txt
+oil=tests/fixtures/oil/DataTrn.txt
 cargo build --release --locked --examples --bin latentbn
 ex=${CARGO_TARGET_DIR:-target}/release/examples
 bin=${CARGO_TARGET_DIR:-target}/release/latentbn

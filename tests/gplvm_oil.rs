@@ -1,4 +1,4 @@
-//! Fits on the three-phase oil flow benchmark (`../shared/data/oil`): the objective never
+//! Fits on the three-phase oil flow benchmark (`tests/fixtures/oil`): the objective never
 //! decreases across accepted optimiser steps, and the separation prior of eq. 6 pushes the
 //! inducing points apart (in lengthscales, its metric) compared with the plain Bayesian GP-LVM.
 
@@ -10,9 +10,9 @@ use std::ops::ControlFlow;
 fn oil() -> NumericTable {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../shared/data/oil/DataTrn.txt"
+        "/tests/fixtures/oil/DataTrn.txt"
     );
-    read_numeric(std::path::Path::new(path)).expect("the oil data in ../shared/data/oil")
+    read_numeric(std::path::Path::new(path)).expect("the oil data in tests/fixtures/oil")
 }
 
 /// Q = 2, M = 15, 300 iterations (Fig. 1's setting), recording the objective after each step.
