@@ -27,6 +27,7 @@ fn main() {
     let opts = FitOptions {
         max_iters: iters,
         prior: None,
+        plateau: None,
     };
     let f = fit(&obs, init, &opts, |_| ControlFlow::Continue(())).expect("fit");
     println!(

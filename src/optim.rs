@@ -22,6 +22,17 @@ pub struct LbfgsOptions {
     /// Stop when the relative decrease (f_k − f_{k+1}) / max(|f_k|, |f_{k+1}|, 1) is below this
     /// (scipy's `factr · eps` with `factr = 1e7`).
     pub rel_tol: f64,
+    /// Stop when the objective fell by no more than `tol` over the last `window` accepted
+    /// steps (a warm-started fit that has stopped moving; `None`: never).
+    pub plateau: Option<Plateau>,
+}
+
+/// The plateau rule of [`LbfgsOptions::plateau`]: over `window` steps, a decrease of at most
+/// `tol` (in the objective's units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plateau {
+    pub window: usize,
+    pub tol: f64,
 }
 
 impl Default for LbfgsOptions {
@@ -31,6 +42,7 @@ impl Default for LbfgsOptions {
             memory: 10,
             grad_tol: 1e-5,
             rel_tol: 1e7 * f64::EPSILON,
+            plateau: None,
         }
     }
 }
@@ -49,6 +61,8 @@ pub enum Stop {
     LineSearchFailed,
     /// The callback asked to stop.
     Cancelled,
+    /// The objective moved by less than the plateau rule's tolerance over its window.
+    Plateau,
 }
 
 /// What the callback sees after each accepted step.
@@ -238,6 +252,8 @@ where
     let mut y_hist: Vec<Vec<f64>> = Vec::new();
     let mut rho: Vec<f64> = Vec::new();
     let mut iters = 0;
+    // The objective after each of the last `window` steps (the plateau rule's memory).
+    let mut recent = std::collections::VecDeque::new();
     let finish = |x, value, grad, iters, evaluations, stop| Minimum {
         x,
         value,
@@ -363,6 +379,15 @@ where
                 Stop::CostTolerance,
             ));
         }
+        if let Some(p) = opts.plateau {
+            recent.push_back(previous);
+            if recent.len() > p.window {
+                recent.pop_front();
+            }
+            if recent.len() == p.window && recent[0] - value <= p.tol {
+                return Some(finish(x, value, grad, iters, evaluations, Stop::Plateau));
+            }
+        }
     }
 }
 
@@ -412,6 +437,38 @@ mod tests {
         })
         .unwrap();
         assert!((m.x[0] - 1.0).abs() < 1e-4, "{}", m.x[0]);
+    }
+
+    /// The plateau rule stops once `window` steps together fall by no more than `tol`, and
+    /// never before `window` steps.
+    #[test]
+    fn the_plateau_rule_stops_a_run_that_has_stopped_moving() {
+        let run = |tol: f64| {
+            let mut values = vec![rosenbrock(&[-1.2, 1.0, -0.5, 0.8]).unwrap().0];
+            let opts = LbfgsOptions {
+                rel_tol: 0.0,
+                grad_tol: 0.0,
+                max_iters: 200,
+                plateau: Some(Plateau { window: 5, tol }),
+                ..Default::default()
+            };
+            let m = minimize(vec![-1.2, 1.0, -0.5, 0.8], rosenbrock, &opts, |it| {
+                values.push(it.value);
+                ControlFlow::Continue(())
+            })
+            .unwrap();
+            (m, values)
+        };
+        let (m, _) = run(f64::INFINITY);
+        assert_eq!((m.stop, m.iters), (Stop::Plateau, 5));
+        let (m, values) = run(1e-3);
+        assert_eq!(m.stop, Stop::Plateau);
+        let k = m.iters;
+        assert!(values[k - 5] - values[k] <= 1e-3);
+        assert!(
+            (5..k).all(|j| values[j - 5] - values[j] > 1e-3),
+            "stopped late: {values:?}"
+        );
     }
 
     #[test]

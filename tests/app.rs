@@ -36,14 +36,18 @@ fn scratch(name: &str) -> std::path::PathBuf {
 }
 
 fn harness(settings: Settings) -> Harness<'static, Explorer> {
-    Harness::builder()
-        .with_size(egui::vec2(1280.0, 800.0))
-        .build_ui_state(|ui, e: &mut Explorer| e.ui(ui), Explorer::new(settings))
+    harness_of(Explorer::new(settings))
 }
 
-/// Steps until the job ends (at most `limit`).
+fn harness_of(explorer: Explorer) -> Harness<'static, Explorer> {
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_ui_state(|ui, e: &mut Explorer| e.ui(ui), explorer)
+}
+
+/// Steps until the job ends, its run complete (at most `limit`).
 fn wait(h: &mut Harness<'_, Explorer>, limit: Duration) {
-    step_while(h, limit, Explorer::training);
+    step_while(h, limit, Explorer::working);
 }
 
 /// Steps while `busy` holds, at most `limit`.
@@ -242,6 +246,110 @@ fn a_one_column_streams_k_follows_its_m() {
         .as_ref()
         .unwrap();
     assert_eq!((m.gplvm.params.m(), m.k()), (5, 5));
+}
+
+/// A retrain of one stream after M moved is ready at a glance — its crosses, states, network
+/// and Table I — while the comparison without the prior and the discretisers' searches follow
+/// in the background (saving waits for them); the complete run is kept, and the next launch
+/// reopens it instead of training, unless the configuration changed.
+#[test]
+fn a_retrain_is_ready_at_a_glance_and_the_next_launch_reopens_the_run() {
+    let dir = scratch("app-glance");
+    let mut h = harness(small(&dir));
+    train_to_end(&mut h);
+    let first = h.state().trained.clone().unwrap();
+    assert!(first.complete && !first.evaluation.discretisers.is_empty());
+    let kept = h.state().settings.kept_run();
+    let last = h
+        .state()
+        .settings
+        .last_run
+        .clone()
+        .expect("the run is remembered");
+    assert_eq!(last.dir, kept);
+    assert!(kept.join("model.json").is_file() && kept.join("run.json").is_file());
+
+    let stream = "fcfg";
+    let s = first.model.stream(stream).unwrap();
+    let m = first.model.models[s].as_ref().unwrap().gplvm.params.m() + 2;
+    h.state_mut()
+        .settings
+        .config
+        .stream_overrides_mut(stream)
+        .inducing = Some(m);
+    h.state_mut().retrain_stream(stream);
+    step_while(&mut h, Duration::from_secs(120), Explorer::training);
+    assert!(
+        matches!(h.state().status, Status::Ready),
+        "the retrain failed"
+    );
+    let glance = h.state().trained.clone().unwrap();
+    let g = glance.model.models[s].as_ref().unwrap();
+    if h.state().completing() {
+        // Ready before the comparison: the crosses and the network are there, the rest says
+        // it follows, and saving waits.
+        assert!(!glance.complete);
+        assert!(g.without_prior_model.is_none());
+        assert!(glance.evaluation.discretisers.is_empty());
+        assert!(glance.evaluation.classification.is_some());
+        h.state_mut().settings.view = View::Confusion;
+        h.run();
+        assert!(
+            h.query_by_label_contains("being computed in the background")
+                .is_some(),
+            "the discretisers' table does not say it follows"
+        );
+        h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::S);
+        h.run();
+        assert!(
+            h.query_by_label("Save the run into a directory").is_none(),
+            "saving did not wait for the complete run"
+        );
+    }
+    assert_eq!(g.gplvm.params.m(), m);
+    wait(&mut h, Duration::from_secs(120));
+    let done = h.state().trained.clone().unwrap();
+    let d = done.model.models[s].as_ref().unwrap();
+    assert!(done.complete && d.without_prior_model.is_some());
+    assert_eq!(d.gplvm.params, g.gplvm.params, "completing moved the fit");
+    assert_eq!(done.states.columns, glance.states.columns);
+    assert!(!done.evaluation.discretisers.is_empty());
+    let settings = h.state().settings.clone();
+    assert!(h.state_mut().shutdown(Duration::from_secs(5)));
+    drop(h);
+
+    // The next launch opens the kept run: the retrained stream as it was, no training.
+    let mut h = harness_of(Explorer::resume(settings.clone()));
+    match &h.state().status {
+        Status::Training { stage, .. } => assert!(
+            ["reopening the last run", "loading", "preparing views"].contains(&stage.as_str()),
+            "{stage}"
+        ),
+        _ => panic!("nothing is being opened"),
+    }
+    wait(&mut h, Duration::from_secs(60));
+    assert!(matches!(h.state().status, Status::Ready));
+    assert!(h.state().live_view(stream).is_none());
+    let again = h.state().trained.clone().unwrap();
+    assert_eq!(again.states.columns, done.states.columns);
+    let a = again.model.models[s].as_ref().unwrap();
+    assert_eq!(a.gplvm.params.m(), m);
+    assert_eq!(h.state().settings.last_run, settings.last_run);
+    drop(h);
+
+    // A configuration changed since: trained again.
+    let mut changed = settings;
+    changed.config.states.count += 1;
+    let mut h = harness_of(Explorer::resume(changed));
+    match &h.state().status {
+        Status::Training { stage, .. } => assert!(
+            ["starting", "grasp world", "streams"].contains(&stage.as_str()),
+            "{stage}"
+        ),
+        _ => panic!("not training"),
+    }
+    assert!(h.state_mut().shutdown(Duration::from_secs(5)));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The posterior bars of stream `v` as the network view has them.

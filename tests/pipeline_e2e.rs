@@ -628,7 +628,7 @@ fn training_in_the_background_cancels_within_a_second() {
 
 #[test]
 fn retraining_one_stream_keeps_the_others_and_relearns_the_network() {
-    use latentbn::pipeline::{PipelineConfig, TrainError, retrain_stream};
+    use latentbn::pipeline::{PipelineConfig, Refit, TrainError, retrain_stream};
     use std::ops::ControlFlow;
     let dir = scratch("pipeline-retrain");
     let (data, model, _) = small_run(&dir);
@@ -644,7 +644,7 @@ fn retraining_one_stream_keeps_the_others_and_relearns_the_network() {
     };
     config.stream_overrides_mut("upos").states = Some(upos_k);
     let go = |_: latentbn::pipeline::Event<'_>| ControlFlow::Continue(());
-    let new = retrain_stream(&data, &config, &model, "fcfg", &go).unwrap();
+    let new = retrain_stream(&data, &config, &model, "fcfg", Refit::Fresh, &go).unwrap();
     let s = new.stream("fcfg").unwrap();
     let m = new.models[s].as_ref().unwrap();
     assert_eq!(m.gplvm.params.m(), 7);
@@ -695,7 +695,57 @@ fn retraining_one_stream_keeps_the_others_and_relearns_the_network() {
         .product();
     assert_eq!(new.network.cpts[s].len(), 6 * rows);
     assert!(matches!(
-        retrain_stream(&data, &config, &model, "task", &go),
+        retrain_stream(&data, &config, &model, "task", Refit::Fresh, &go),
         Err(TrainError::UnknownStream(_))
     ));
+}
+
+/// The explorer's warm retrain: the stream's GP-LVM starts from its current fit (its latent
+/// dimension kept, its inducing points resized) and is ready without the comparison fit, which
+/// `complete_stream` adds afterwards — the very fit a fresh retrain makes, since that fit does
+/// not depend on the warm one.
+#[test]
+fn a_warm_retrain_starts_from_the_current_fit_and_the_comparison_follows() {
+    use latentbn::pipeline::{PipelineConfig, Refit, complete_stream, retrain_stream};
+    use std::ops::ControlFlow;
+    let dir = scratch("pipeline-warm");
+    let (data, model, _) = small_run(&dir);
+    let mut config = PipelineConfig::load(&small_config(&dir)).unwrap();
+    let s = model.stream("fcfg").unwrap();
+    let old = &model.models[s].as_ref().unwrap().gplvm;
+    let m = old.params.m() + 2;
+    config.stream_overrides_mut("fcfg").inducing = Some(m);
+    let go = |_: latentbn::pipeline::Event<'_>| ControlFlow::Continue(());
+    let mut warm = retrain_stream(&data, &config, &model, "fcfg", Refit::Warm, &go).unwrap();
+    let fresh = retrain_stream(&data, &config, &model, "fcfg", Refit::Fresh, &go).unwrap();
+    let (w, f) = (
+        warm.models[s].as_ref().unwrap(),
+        fresh.models[s].as_ref().unwrap(),
+    );
+    assert_eq!(w.gplvm.params.m(), m);
+    assert_eq!(w.gplvm.params.q(), old.params.q());
+    assert_eq!(
+        w.latent_choice,
+        model.models[s].as_ref().unwrap().latent_choice
+    );
+    // Warm: the first bound is at least the old optimum's (more inducing points), far above
+    // a fresh fit's PCA start.
+    assert!(w.gplvm.fit.trace[0] >= old.fit.elbo - 1e-9 * old.fit.elbo.abs());
+    assert!(w.gplvm.fit.trace[0] > f.gplvm.fit.trace[0]);
+    assert!(w.without_prior_model.is_none() && w.without_prior.is_none());
+    assert!(f.without_prior_model.is_some());
+    // The network is learned over the warm states.
+    let k = warm.network.vars[s].card();
+    assert_eq!(k, w.k());
+    complete_stream(&data, &config, &mut warm, "fcfg", &go).unwrap();
+    let w = warm.models[s].as_ref().unwrap();
+    assert_eq!(
+        w.without_prior_model.as_ref().unwrap().params,
+        f.without_prior_model.as_ref().unwrap().params
+    );
+    assert_eq!(w.without_prior, f.without_prior);
+    // Completing changes nothing the network or the states read.
+    assert_eq!(warm.network.vars[s].card(), k);
+    // A stream that is not the data's is refused.
+    assert!(complete_stream(&data, &config, &mut warm, "task", &go).is_err());
 }

@@ -490,9 +490,14 @@ fn naive_rules_make_the_networks_states() {
         // other keeps its states.
         let mut edit = config.clone();
         edit.streams.entry("mor".into()).or_default().states = Some(2);
-        let again = latentbn::pipeline::retrain_stream(&data, &edit, &model, "mor", &|_| {
-            ControlFlow::Continue(())
-        })
+        let again = latentbn::pipeline::retrain_stream(
+            &data,
+            &edit,
+            &model,
+            "mor",
+            latentbn::pipeline::Refit::Fresh,
+            &|_| ControlFlow::Continue(()),
+        )
         .unwrap();
         let (pix, mor) = (data.stream("pix").unwrap(), data.stream("mor").unwrap());
         let k = |m: &PipelineModel, s: usize| m.models[s].as_ref().unwrap().k();

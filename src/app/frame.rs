@@ -4,6 +4,7 @@
 use super::files::{self, Answer, Purpose};
 use super::{ERROR, Explorer, Source, Status, View, latent, question, results, streams};
 use egui::{Key, KeyboardShortcut, Modifiers};
+use std::time::Duration;
 
 const OPEN: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
 const LOAD: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::L);
@@ -17,7 +18,7 @@ impl Explorer {
     /// Draws one frame into `ui`.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         self.poll();
-        if self.training() || self.side_job.is_some() {
+        if self.working() || self.side_job.is_some() {
             ui.ctx().request_repaint_after(self.refresh);
         }
         self.shortcuts(ui.ctx());
@@ -56,14 +57,20 @@ impl Explorer {
             return;
         }
         let pressed = |s: &KeyboardShortcut| ctx.input_mut(|i| i.consume_shortcut(s));
+        // As the menu: saving and exporting wait for a complete run.
+        let files = self.trained.as_ref().is_some_and(|t| t.complete) && !self.busy_with_files();
         if pressed(&OPEN) {
             self.ask(Purpose::OpenData);
         } else if pressed(&LOAD) {
             self.ask(Purpose::LoadRun);
         } else if pressed(&SAVE) {
-            self.ask(Purpose::SaveRun);
+            if files {
+                self.ask(Purpose::SaveRun);
+            }
         } else if pressed(&EXPORT) {
-            self.ask(Purpose::ExportAll);
+            if files {
+                self.ask(Purpose::ExportAll);
+            }
         } else if pressed(&QUIT) {
             // As closing the window: the host's exit path stores settings and stops the jobs.
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
@@ -77,7 +84,8 @@ impl Explorer {
     fn menu_bar(&mut self, ui: &mut egui::Ui) {
         egui::MenuBar::new().ui(ui, |ui| {
             let ctx = ui.ctx().clone();
-            let has_run = self.trained.is_some();
+            // Saving and exporting wait for the run to be complete (its comparisons, Fig. 2).
+            let has_run = self.trained.as_ref().is_some_and(|t| t.complete);
             let files_free = !self.busy_with_files();
             ui.menu_button("File", |ui| {
                 let item =
@@ -231,9 +239,25 @@ impl Explorer {
                     }
                 }
                 Status::Ready => {
-                    let ready = ui.label("ready");
-                    if let Some(d) = self.took {
-                        ready.on_hover_text(format!("the last job took {:.1} s", d.as_secs_f64()));
+                    let text = if self.completing() {
+                        "ready · computing the comparisons and Fig. 2 in the background"
+                    } else {
+                        "ready"
+                    };
+                    let ready = ui.label(text);
+                    let took = |d: Duration| format!("{:.1} s", d.as_secs_f64());
+                    match (self.took, self.completed) {
+                        (Some(r), Some(c)) if !self.completing() => {
+                            ready.on_hover_text(format!(
+                                "the last job was ready after {}, complete after {}",
+                                took(r),
+                                took(c)
+                            ));
+                        }
+                        (Some(r), _) => {
+                            ready.on_hover_text(format!("ready after {}", took(r)));
+                        }
+                        _ => {}
                     }
                 }
                 Status::Cancelled => {
@@ -341,6 +365,7 @@ impl Explorer {
         ui.separator();
         ui.heading("Streams");
         let busy = self.training();
+        let so_far = self.streams_so_far();
         let action = streams::ui(
             ui,
             &mut self.settings.config,
@@ -348,6 +373,7 @@ impl Explorer {
             self.settings.stream.as_deref(),
             &mut self.stream_filter,
             busy,
+            &so_far,
         );
         match action {
             streams::Action::None => {}

@@ -1,6 +1,11 @@
 //! The explorer's background jobs: train everything, retrain one stream, load a run — each
 //! ending in a [`Trained`] run with what the views need precomputed (evaluation, training
 //! states, meshes, the affordance cells), so nothing slow happens on the UI thread.
+//!
+//! A training job is ready in two steps: the run at a glance (the GP-LVMs, the states, the
+//! network, Table I) is sent as soon as it exists ([`Progress::Ready`]), and the parts no
+//! view needs at once — the other discretisers' searches, a retrained stream's fit without
+//! the prior, Fig. 2 — are computed after it by the same job, which a new job cancels.
 
 use super::settings::Source;
 use crate::bn::DiscreteData;
@@ -15,10 +20,12 @@ use crate::pipeline::config::EvidenceMode;
 use crate::pipeline::discrete::discretise;
 use crate::pipeline::worker::Context;
 use crate::pipeline::{
-    Evaluation, Event, PipelineConfig, PipelineModel, RunDir, evaluate, retrain_stream, train,
+    Evaluation, Event, Extent, PipelineConfig, PipelineModel, Refit, RunDir, complete_stream,
+    evaluate_to, retrain_stream, train,
 };
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The job's side of the worker.
 pub type Ctx = Context<Progress, Trained>;
@@ -48,13 +55,17 @@ pub enum Progress {
         stream: String,
         view: Box<LatentView>,
     },
+    /// A stream's GP-LVM is fitted (its last latent space was sent before).
+    StreamDone(String),
+    /// The run is ready at a glance: the job goes on to complete it.
+    Ready(Glance),
 }
 
 /// A trained (or loaded) run and what the views draw from it.
 pub struct Trained {
-    pub model: PipelineModel,
+    pub model: Arc<PipelineModel>,
     pub evaluation: Evaluation,
-    pub data: Dataset,
+    pub data: Arc<Dataset>,
     pub data_dir: PathBuf,
     /// The training rows (indices into the dataset) and their states in every stream.
     pub rows: Vec<usize>,
@@ -63,31 +74,24 @@ pub struct Trained {
     pub meshes: Vec<(String, Mesh)>,
     /// Fig. 2's cells, or why there are none.
     pub affordance: Result<AffordanceView, String>,
+    /// False for the run at a glance ([`Progress::Ready`]): its evaluation is
+    /// [`Extent::Glance`]'s and a retrained stream has no fit without the prior yet; the same
+    /// job then sends the complete run.
+    pub complete: bool,
 }
 
-/// Side length of an affordance cell in the app, pixels.
-const CELL: u32 = 192;
+/// What the views say of a part that the job is still computing after "ready".
+pub const IN_BACKGROUND: &str = "being computed in the background (it follows in a few seconds)";
 
 impl Trained {
-    /// Evaluates a freshly trained model on its data and prepares the views.
-    fn new(
-        ctx: &Ctx,
-        model: PipelineModel,
-        data: Dataset,
-        data_dir: PathBuf,
-    ) -> Result<Trained, String> {
-        stage(ctx, "evaluation")?;
-        let evaluation = evaluate(&model, &data).map_err(|e| format!("evaluation: {e}"))?;
-        stage(ctx, "preparing views")?;
-        Ok(Self::with_evaluation(model, evaluation, data, data_dir))
-    }
-
-    /// The views of an evaluated run: training states, meshes, the affordance cells.
+    /// The views of an evaluated run: training states, meshes, the affordance cells (for a
+    /// complete run; a glance's say they follow).
     fn with_evaluation(
-        model: PipelineModel,
+        model: Arc<PipelineModel>,
         evaluation: Evaluation,
-        data: Dataset,
+        data: Arc<Dataset>,
         data_dir: PathBuf,
+        complete: bool,
     ) -> Trained {
         let rows = data.train_rows();
         let states = discretise(&data, &rows, &model.models, EvidenceMode::Hard);
@@ -97,7 +101,11 @@ impl Trained {
             data: Some((&data, &data_dir)),
         };
         let meshes = run.meshes().unwrap_or_default();
-        let affordance = render_affordance(&evaluation, &meshes);
+        let affordance = if complete {
+            render_affordance(&evaluation, &meshes)
+        } else {
+            Err(format!("Fig. 2 is {IN_BACKGROUND}"))
+        };
         Trained {
             model,
             evaluation,
@@ -107,6 +115,7 @@ impl Trained {
             states,
             meshes,
             affordance,
+            complete,
         }
     }
 
@@ -119,6 +128,57 @@ impl Trained {
         }
     }
 }
+
+/// The run at a glance, sent as an event while the job goes on to complete it.
+#[derive(Clone)]
+pub struct Glance(pub Arc<Trained>);
+
+impl std::fmt::Debug for Glance {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Glance({} streams)", self.0.model.streams.len())
+    }
+}
+
+/// A freshly trained model made ready in two steps: evaluated at a glance and sent
+/// ([`Progress::Ready`]: the views are usable from then on), then `complete` (the retrained
+/// stream's fit without the prior, say) and the full evaluation, returned.
+fn ready_then_complete(
+    ctx: &Ctx,
+    model: PipelineModel,
+    data: Arc<Dataset>,
+    data_dir: PathBuf,
+    complete: impl FnOnce(&mut PipelineModel) -> Result<(), String>,
+) -> Result<Trained, String> {
+    stage(ctx, "evaluation")?;
+    let go_on = || !ctx.cancelled();
+    let glance = evaluate_to(&model, &data, Extent::Glance, &go_on)
+        .map_err(|e| format!("evaluation: {e}"))?;
+    let model = Arc::new(model);
+    let ready =
+        Trained::with_evaluation(model.clone(), glance, data.clone(), data_dir.clone(), false);
+    if ctx
+        .send(Progress::Ready(Glance(Arc::new(ready))))
+        .is_break()
+    {
+        return Err("cancelled".into());
+    }
+    stage(ctx, "comparisons")?;
+    let mut model = Arc::unwrap_or_clone(model);
+    complete(&mut model)?;
+    let evaluation =
+        evaluate_to(&model, &data, Extent::Full, &go_on).map_err(|e| format!("evaluation: {e}"))?;
+    stage(ctx, "preparing views")?;
+    Ok(Trained::with_evaluation(
+        Arc::new(model),
+        evaluation,
+        data,
+        data_dir,
+        true,
+    ))
+}
+
+/// Side length of an affordance cell in the app, pixels.
+const CELL: u32 = 192;
 
 /// Fig. 2's cells on an offscreen device.
 fn render_affordance(
@@ -200,16 +260,31 @@ fn forward<'a>(ctx: &'a Ctx) -> impl Fn(Event<'_>) -> ControlFlow<()> + Sync + '
             index,
             of,
         }),
-        Event::StreamDone { .. } => ctx.flow(),
+        Event::StreamDone { stream, .. } => ctx.send(Progress::StreamDone(stream.into())),
     }
 }
 
-/// Trains everything on `source`.
+/// Writes a complete run into `dir` (model.json, evaluation.json and run.json naming its data),
+/// the run the explorer reopens at its next launch; a failure is a warning (the run in the
+/// window is not affected).
+fn keep(dir: &Path, t: &Trained) {
+    let kept = RunDir::save(dir, &t.model, &t.evaluation)
+        .and_then(|()| RunDir::record_data(dir, &t.data_dir));
+    if let Err(e) = kept {
+        eprintln!(
+            "warning: {}: the run is not kept for the next launch: {e}",
+            dir.display()
+        );
+    }
+}
+
+/// Trains everything on `source`; the complete run is kept in `kept`.
 pub fn train_all(
     ctx: &Ctx,
     source: &Source,
     workdir: &Path,
     config: &PipelineConfig,
+    kept: &Path,
 ) -> Result<Trained, String> {
     let (data, dir) = load_source(ctx, source, workdir)?;
     // A question set for other data (stored settings, another dataset opened) gives way to
@@ -220,25 +295,40 @@ pub fn train_all(
         config.evaluate.evidence_groups = None;
     }
     let model = train(&data, &config, &forward(ctx)).map_err(|e| e.to_string())?;
-    Trained::new(ctx, model, data, dir)
+    let t = ready_then_complete(ctx, model, Arc::new(data), dir, |_| Ok(()))?;
+    if !ctx.cancelled() {
+        keep(kept, &t);
+    }
+    Ok(t)
 }
 
-/// Retrains `stream` of `previous` with its options in `config`, then the network.
+/// Retrains `stream` of `previous` with its options in `config`, warm from its current fit,
+/// then the network; ready at a glance, then completed (the stream's fit without the prior,
+/// the full evaluation) and kept in `kept`.
 pub fn train_one(
     ctx: &Ctx,
     previous: &Trained,
     config: &PipelineConfig,
     stream: &str,
+    kept: &Path,
 ) -> Result<Trained, String> {
     let model = retrain_stream(
         &previous.data,
         config,
         &previous.model,
         stream,
+        Refit::Warm,
         &forward(ctx),
     )
     .map_err(|e| e.to_string())?;
-    Trained::new(ctx, model, previous.data.clone(), previous.data_dir.clone())
+    let data = previous.data.clone();
+    let t = ready_then_complete(ctx, model, data.clone(), previous.data_dir.clone(), |m| {
+        complete_stream(&data, config, m, stream, &forward(ctx)).map_err(|e| e.to_string())
+    })?;
+    if !ctx.cancelled() {
+        keep(kept, &t);
+    }
+    Ok(t)
 }
 
 /// Loads a run directory; its data is `dir/data` or the directory its run.json names when
@@ -260,9 +350,10 @@ pub fn load_run(ctx: &Ctx, dir: &Path, data: Option<&Path>) -> Result<Trained, S
     })?;
     stage(ctx, "preparing views")?;
     Ok(Trained::with_evaluation(
-        r.model,
+        Arc::new(r.model),
         r.evaluation,
-        data,
+        Arc::new(data),
         data_dir,
+        true,
     ))
 }

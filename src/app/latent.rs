@@ -78,6 +78,17 @@ impl LatentPanel {
             let (l, r) = rect.split_left_right_at_fraction(0.5);
             self.side(ui, t, s, true, colour_by, l);
             self.side(ui, t, s, false, colour_by, r);
+        } else if compare && !t.complete {
+            // The retrained stream's fit without the prior follows the run at a glance.
+            let (l, r) = rect.split_left_right_at_fraction(0.5);
+            self.side(ui, t, s, true, colour_by, l);
+            ui.painter_at(r).text(
+                r.center(),
+                egui::Align2::CENTER_CENTER,
+                format!("The fit without the prior is {}", super::job::IN_BACKGROUND),
+                egui::FontId::proportional(14.0),
+                ui.visuals().text_color(),
+            );
         } else {
             self.side(ui, t, s, true, colour_by, rect);
         }

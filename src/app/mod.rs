@@ -73,6 +73,8 @@ pub struct Explorer {
     /// When the running job started, and how long the last one took.
     started: Instant,
     pub took: Option<Duration>,
+    /// How long the last job took to complete its run (after "ready", in the background).
+    pub completed: Option<Duration>,
     /// Counts trained runs: views made from an older run are remade.
     generation: u64,
     worker: Option<Worker<Progress, Trained>>,
@@ -91,6 +93,23 @@ pub struct Explorer {
     pub affordance: results::AffordancePanel,
     /// The streams panel's filter (shown when there are many streams).
     stream_filter: String,
+    /// What the running job's run is, for [`Settings::last_run`] once it completes.
+    remember: Remember,
+    /// The streams the running job has fitted (listed before the first run is ready).
+    fitted: std::collections::BTreeSet<String>,
+}
+
+/// What a job's complete run is to the next launch.
+enum Remember {
+    /// Nothing to keep (a job of the tests, or none).
+    Nothing,
+    /// Trained here with the settings' source and configuration; kept in
+    /// [`Settings::kept_run`].
+    Trained,
+    /// The last run, reopened as it was recorded.
+    Reopened(settings::LastRun),
+    /// A run directory loaded by the user.
+    Loaded(std::path::PathBuf),
 }
 
 impl Explorer {
@@ -119,6 +138,7 @@ impl Explorer {
             generation: 0,
             started: Instant::now(),
             took: None,
+            completed: None,
             worker: None,
             retired: None,
             side_job: None,
@@ -129,6 +149,8 @@ impl Explorer {
             network: Default::default(),
             affordance: Default::default(),
             stream_filter: String::new(),
+            remember: Remember::Nothing,
+            fitted: Default::default(),
         }
     }
 
@@ -145,12 +167,15 @@ impl Explorer {
             p.cancel();
         }
         self.live.clear();
+        self.fitted.clear();
         self.status = Status::Training {
             stage: stage.into(),
             detail: None,
             fraction: 0.0,
         };
         self.started = Instant::now();
+        self.completed = None;
+        self.remember = Remember::Nothing;
         self.worker = Some(Worker::spawn(move |ctx| {
             if let Some(mut p) = previous {
                 p.stop(Duration::from_secs(600));
@@ -166,20 +191,59 @@ impl Explorer {
             self.settings.workdir.clone(),
             self.settings.config.clone(),
         );
+        let kept = self.settings.kept_run();
         self.run_job("starting", move |ctx| {
-            job::train_all(ctx, &source, &workdir, &config)
+            job::train_all(ctx, &source, &workdir, &config, &kept)
         });
+        self.remember = Remember::Trained;
     }
 
-    /// Retrains one stream with its options from the streams panel, then the network.
+    /// Retrains one stream with its options from the streams panel, warm from its current
+    /// fit, then the network: ready once the stream, its states, the network and Table I are,
+    /// the rest following in the background.
     pub fn retrain_stream(&mut self, stream: &str) {
         let Some(t) = self.trained.clone() else {
             return;
         };
         let (config, stream) = (self.settings.config.clone(), stream.to_string());
+        let kept = self.settings.kept_run();
         self.run_job("starting", move |ctx| {
-            job::train_one(ctx, &t, &config, &stream)
+            job::train_one(ctx, &t, &config, &stream, &kept)
         });
+        self.remember = Remember::Trained;
+    }
+
+    /// Opens the run last open when it still matches the settings' data and configuration
+    /// ([`settings::LastRun::reopens`]), else trains (what `latentbn app` without a directory
+    /// does). A kept run that no longer loads is trained again, saying why.
+    pub fn resume(settings: Settings) -> Explorer {
+        let last = settings.last_run.clone().filter(|l| {
+            crate::pipeline::RunDir::own_data(&l.dir).is_some_and(|d| l.reopens(&settings, &d))
+        });
+        let mut e = Explorer::idle(settings);
+        let Some(last) = last else {
+            e.retrain();
+            return e;
+        };
+        let (source, workdir, config) = (
+            e.settings.source.clone(),
+            e.settings.workdir.clone(),
+            e.settings.config.clone(),
+        );
+        let kept = e.settings.kept_run();
+        let dir = last.dir.clone();
+        e.run_job("reopening the last run", move |ctx| {
+            match job::load_run(ctx, &dir, None) {
+                Ok(t) => Ok(t),
+                Err(_) if ctx.cancelled() => Err("cancelled".into()),
+                Err(why) => {
+                    eprintln!("warning: the last run did not reopen ({why}); training again");
+                    job::train_all(ctx, &source, &workdir, &config, &kept)
+                }
+            }
+        });
+        e.remember = Remember::Reopened(last);
+        e
     }
 
     /// Opens a data directory and trains on it.
@@ -198,13 +262,35 @@ impl Explorer {
         self.retrain();
     }
 
-    /// Loads a run directory (its data beside it, or the current data).
+    /// Loads a run directory (its data beside it, or the current data); it becomes the run
+    /// the next launch reopens, its data what "Retrain all" trains on.
     pub fn load_run(&mut self, dir: std::path::PathBuf) {
         let data = self.trained.as_ref().map(|t| t.data_dir.clone());
         self.settings.run_dir = dir.clone();
+        let loaded = dir.clone();
         self.run_job("loading", move |ctx| {
             job::load_run(ctx, &dir, data.as_deref())
         });
+        self.remember = Remember::Loaded(loaded);
+    }
+
+    /// Records the run a job completed as the one the next launch reopens.
+    fn remember_run(&mut self, t: &Trained) {
+        let s = &mut self.settings;
+        let (dir, source) = match std::mem::replace(&mut self.remember, Remember::Nothing) {
+            Remember::Nothing => return,
+            Remember::Trained => (s.kept_run(), s.source.clone()),
+            Remember::Reopened(last) => (last.dir, last.source),
+            Remember::Loaded(dir) => {
+                // The run's data is what is trained on from now: the built-in world where the
+                // run was trained on it here, else its data directory.
+                if t.data_dir != s.workdir {
+                    s.source = Source::Directory(t.data_dir.clone());
+                }
+                (dir, s.source.clone())
+            }
+        };
+        s.last_run = Some(settings::LastRun::new(dir, source, &s.config, &t.data_dir));
     }
 
     /// Cancels training: the UI is free at once (status `Cancelled`); the worker stops at its
@@ -215,7 +301,10 @@ impl Explorer {
             w.cancel();
             self.retired = Some(w);
             self.live.clear();
-            self.status = Status::Cancelled;
+            // A run at a glance stays usable when its completion is stopped.
+            if self.training() {
+                self.status = Status::Cancelled;
+            }
         }
     }
 
@@ -228,9 +317,20 @@ impl Explorer {
         retired && files
     }
 
-    /// Whether a training job is running.
+    /// Whether a training job is running (and the run it makes is not ready yet).
     pub fn training(&self) -> bool {
         matches!(self.status, Status::Training { .. })
+    }
+
+    /// Whether the run shown is ready at a glance and its job is still completing it (the
+    /// discretisers' searches, a retrained stream's fit without the prior, Fig. 2).
+    pub fn completing(&self) -> bool {
+        !self.training() && self.worker.is_some()
+    }
+
+    /// Whether any job is running: training, or completing the run shown.
+    pub fn working(&self) -> bool {
+        self.worker.is_some()
     }
 
     /// Whether a file job (save, export, rerun) is running.
@@ -247,6 +347,15 @@ impl Explorer {
     /// The latest latent space of a stream still training.
     pub fn live_view(&self, stream: &str) -> Option<&LatentView> {
         self.live.get(stream).map(|(_, v)| v)
+    }
+
+    /// The streams the running job has shown so far, each with whether its fit is done (the
+    /// streams panel lists them before the first run is ready).
+    pub fn streams_so_far(&self) -> Vec<(String, bool)> {
+        self.live
+            .keys()
+            .map(|s| (s.clone(), self.fitted.contains(s)))
+            .collect()
     }
 
     /// Runs `f` on the trained run on the file worker.
@@ -297,10 +406,22 @@ impl Explorer {
                     }
                     self.live.insert(stream, (Instant::now(), *view));
                 }
+                Report::Event(Progress::StreamDone(stream)) => {
+                    self.fitted.insert(stream);
+                }
+                Report::Event(Progress::Ready(job::Glance(t))) => {
+                    self.took = Some(self.started.elapsed());
+                    self.finished(t, true);
+                }
                 Report::Done(t) => {
                     self.worker = None;
-                    self.took = Some(self.started.elapsed());
-                    self.finished(t);
+                    // A job that sent its glance completes that run; a load is ready at once.
+                    let fresh = self.training();
+                    if fresh {
+                        self.took = Some(self.started.elapsed());
+                    }
+                    self.completed = Some(self.started.elapsed());
+                    self.finished(Arc::new(t), fresh);
                 }
                 Report::Failed(m) => {
                     self.worker = None;
@@ -308,7 +429,9 @@ impl Explorer {
                 }
                 Report::Cancelled => {
                     self.worker = None;
-                    self.status = Status::Cancelled;
+                    if self.training() {
+                        self.status = Status::Cancelled;
+                    }
                 }
             }
         }
@@ -334,7 +457,20 @@ impl Explorer {
         }
     }
 
-    fn finished(&mut self, t: Trained) {
+    /// Installs a run: `fresh` for a new one (views made again, the stream and colouring
+    /// checked against it), else the completion of the run at a glance shown now (the same
+    /// model and network: the views and the evidence stay, remade where they draw what was
+    /// added).
+    fn finished(&mut self, t: Arc<Trained>, fresh: bool) {
+        if t.complete {
+            self.remember_run(&t);
+        }
+        if !fresh {
+            self.trained = Some(t);
+            self.generation += 1;
+            self.log_to_rerun();
+            return;
+        }
         let run = t.run();
         let continuous = run.continuous_streams();
         if self
@@ -375,8 +511,8 @@ impl Explorer {
                         .map(|s| s.name.clone())
                 });
         }
-        let t = Arc::new(t);
-        self.trained = Some(t.clone());
+        let complete = t.complete;
+        self.trained = Some(t);
         self.generation += 1;
         self.latent.reset();
         self.affordance.reset();
@@ -385,6 +521,13 @@ impl Explorer {
         }
         self.live.clear();
         self.status = Status::Ready;
+        if complete {
+            self.log_to_rerun();
+        }
+    }
+
+    /// Logs the run to rerun when the settings ask (a complete run only: once per job).
+    fn log_to_rerun(&mut self) {
         if self.settings.rerun {
             let sink = self.settings.rerun_sink.clone();
             self.side(move |t| files::log_rerun(t, &sink));

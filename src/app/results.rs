@@ -38,6 +38,12 @@ pub fn confusion_ui(ui: &mut Ui, t: &Trained) {
             ui.label("This run has no classification (no test split or no target stream).");
         }
     }
+    if !t.complete && t.model.config.evaluate.discretisers {
+        ui.label(format!(
+            "The discretisers under the same search are {}.",
+            super::job::IN_BACKGROUND
+        ));
+    }
     discretisers_ui(ui, rows);
 }
 

@@ -52,6 +52,73 @@ pub struct Settings {
     /// `connect [ADDR]`).
     pub rerun: bool,
     pub rerun_sink: String,
+    /// The run last open, reopened at the next launch when its data and configuration are
+    /// still the settings' ([`LastRun::reopens`]).
+    pub last_run: Option<LastRun>,
+}
+
+/// The run last open in the explorer — one it trained (kept in [`Settings::kept_run`]) or a
+/// run directory it loaded — with what it was made from, so that `latentbn app` without a
+/// directory opens it again at once instead of training, unless the data or the
+/// configuration changed since.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LastRun {
+    pub dir: PathBuf,
+    pub source: Source,
+    /// The configuration less its per-stream options (JSON, so a later version's keys never
+    /// make the settings unreadable): a per-stream change not yet retrained is what the
+    /// streams panel already shows, not a reason to train everything again.
+    pub config: Value,
+    /// The data directory's files (name, size, modification time in ns) when it was opened.
+    pub stamp: Vec<(String, u64, u128)>,
+}
+
+impl LastRun {
+    pub fn new(dir: PathBuf, source: Source, config: &PipelineConfig, data_dir: &Path) -> LastRun {
+        LastRun {
+            dir,
+            source,
+            config: shared_config(config),
+            stamp: stamp(data_dir),
+        }
+    }
+
+    /// Whether the run reopens under `settings`: the same data source and configuration, its
+    /// data's files unchanged (`data_dir`: the directory its run.json or data/ names), and its
+    /// model file still there.
+    pub fn reopens(&self, settings: &Settings, data_dir: &Path) -> bool {
+        self.source == settings.source
+            && self.config == shared_config(&settings.config)
+            && self.stamp == stamp(data_dir)
+            && self.dir.join("model.json").is_file()
+    }
+}
+
+fn shared_config(c: &PipelineConfig) -> Value {
+    let mut c = c.clone();
+    c.streams.clear();
+    serde_json::to_value(c).unwrap_or(Value::Null)
+}
+
+/// The files directly in `dir` by name, size and modification time (what changes when the data
+/// is rewritten), sorted by name; none for a directory that cannot be read.
+fn stamp(dir: &Path) -> Vec<(String, u64, u128)> {
+    let mut files: Vec<(String, u64, u128)> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let meta = e.metadata().ok().filter(|m| m.is_file())?;
+            let modified = meta.modified().ok()?;
+            let ns = modified
+                .duration_since(std::time::UNIX_EPOCH)
+                .ok()?
+                .as_nanos();
+            Some((e.file_name().to_string_lossy().into_owned(), meta.len(), ns))
+        })
+        .collect();
+    files.sort();
+    files
 }
 
 impl Default for Settings {
@@ -68,6 +135,7 @@ impl Default for Settings {
             export_dir: PathBuf::from("figures"),
             rerun: false,
             rerun_sink: "spawn".into(),
+            last_run: None,
         }
     }
 }
@@ -88,6 +156,13 @@ fn base(var: &str, home_dir: &str) -> PathBuf {
 }
 
 impl Settings {
+    /// Where the explorer keeps the run it trained last (beside the built-in world's
+    /// directory: `$XDG_CACHE_HOME/latentbn/last-run` by default).
+    pub fn kept_run(&self) -> PathBuf {
+        let parent = self.workdir.parent().unwrap_or(Path::new("."));
+        parent.join("last-run")
+    }
+
     /// `$XDG_CONFIG_HOME/latentbn/app.json` (or `~/.config/latentbn/app.json`).
     pub fn default_path() -> PathBuf {
         base("XDG_CONFIG_HOME", ".config")

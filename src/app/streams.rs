@@ -25,6 +25,8 @@ const LISTED: usize = 12;
 
 /// The list of streams (filtered by `filter`: a part of the name or the group) and the
 /// selected stream's options.
+/// Before the first run is ready, the streams fitted so far (`so_far`: name, whether its fit
+/// is done) are listed to pick whose latent space to watch.
 pub fn ui(
     ui: &mut Ui,
     config: &mut PipelineConfig,
@@ -32,10 +34,25 @@ pub fn ui(
     selected: Option<&str>,
     filter: &mut String,
     busy: bool,
+    so_far: &[(String, bool)],
 ) -> Action {
     let mut action = Action::None;
     let Some(t) = trained else {
-        ui.label("The streams appear when the first training finishes.");
+        if so_far.is_empty() {
+            ui.label("The streams appear as they are fitted.");
+        }
+        for (n, done) in so_far {
+            let text = format!("{n}  ({})", if *done { "fitted" } else { "fitting…" });
+            if ui
+                .selectable_label(selected == Some(n.as_str()), text)
+                .on_hover_text(
+                    "Show its latent space as it is fitted; its options follow with the run",
+                )
+                .clicked()
+            {
+                action = Action::Select(n.clone());
+            }
+        }
         return action;
     };
     let names = t.run().continuous_streams();

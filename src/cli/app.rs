@@ -1,6 +1,7 @@
 //! `latentbn app` (and `latentbn` with no command): the interactive explorer in a window
-//! (eframe, wgpu renderer), training in the background from the first frame. Its settings
-//! persist in `$XDG_CONFIG_HOME/latentbn/app.json`.
+//! (eframe, wgpu renderer). It reopens the run last open when its data and configuration are
+//! unchanged, else trains in the background from the first frame. Its settings persist in
+//! `$XDG_CONFIG_HOME/latentbn/app.json`.
 
 use clap::Args;
 use latentbn::app::{Explorer, Settings};
@@ -123,7 +124,7 @@ pub fn run(a: AppArgs) -> anyhow::Result<()> {
         options,
         Box::new(move |cc| {
             let mut explorer = match start {
-                Start::Train => Explorer::new(settings),
+                Start::Train => Explorer::resume(settings),
                 Start::Run(dir) => Explorer::with_run(settings, dir),
             };
             // The settings' note in the status bar too, where a user of the window sees it.

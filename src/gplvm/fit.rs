@@ -4,7 +4,7 @@
 use super::bound::{Observations, bound_and_gradient};
 use super::params::Params;
 use super::prior::SeparationPrior;
-use crate::optim::{Iterate, LbfgsOptions, Stop, minimize};
+use crate::optim::{Iterate, LbfgsOptions, Plateau, Stop, minimize};
 use faer::Mat;
 use std::ops::ControlFlow;
 
@@ -29,6 +29,9 @@ pub struct FitOptions {
     pub max_iters: usize,
     /// The separation prior on the inducing inputs; `None` fits the plain Bayesian GP-LVM.
     pub prior: Option<SeparationPrior>,
+    /// Stop once the objective stops moving ([`Plateau`]); `None`: run to `max_iters` or to
+    /// the optimiser's own tolerances.
+    pub plateau: Option<Plateau>,
 }
 
 /// What a progress callback sees after each accepted optimiser step.
@@ -169,6 +172,7 @@ pub fn fit(
     };
     let lbfgs = LbfgsOptions {
         max_iters: opts.max_iters,
+        plateau: opts.plateau,
         ..LbfgsOptions::default()
     };
     let callback = |it: &Iterate<'_>| {

@@ -17,6 +17,7 @@ pub mod place;
 pub mod posterior;
 pub mod prior;
 pub mod psi;
+pub mod resize;
 pub mod standardise;
 
 pub use assign::{Assignment, assign, mean_separation, min_separation};

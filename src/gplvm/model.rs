@@ -11,9 +11,10 @@ use super::init::pca_init;
 use super::params::Params;
 use super::posterior::Posterior;
 use super::prior::SeparationPrior;
+use super::resize::resize_inducing;
 use super::standardise::Standardisation;
 use crate::linalg::CholeskyError;
-use crate::optim::Stop;
+use crate::optim::{Plateau, Stop};
 use faer::{Mat, MatRef};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -114,9 +115,28 @@ pub enum TrainError {
     TooFewFitRows { fit_rows: usize, m: usize },
     #[error("placing the rows beyond the fitted subset: {0}")]
     Place(CholeskyError),
+    #[error("a warm start needs the model's latent dimension ({from}), not {to}")]
+    WarmLatent { from: usize, to: usize },
     #[error(transparent)]
     Fit(#[from] super::fit::FitError),
 }
+
+/// The plateau rule of a warm-started fit ([`GplvmModel::train_warm`]): stop once the bound
+/// plus the prior rose by at most `per_row` nats per fitted row over the last `window` steps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WarmStop {
+    pub window: usize,
+    pub per_row: f64,
+}
+
+/// The explorer's retrain stops when 20 steps together gain at most 10⁻⁴ nats per fitted row
+/// (0.4 nats over 20 steps at the default 4 000 rows): a warm start begins near an optimum, and
+/// past that point the states no longer move (BENCHMARKS.md, *Retrain*, measures what it costs
+/// in bound against running on to the iteration cap).
+pub const WARM_STOP: WarmStop = WarmStop {
+    window: 20,
+    per_row: 1e-4,
+};
 
 pub use crate::sealed::LoadError;
 
@@ -129,34 +149,7 @@ impl GplvmModel {
         on_iter: impl FnMut(&Progress<'_>) -> ControlFlow<()>,
     ) -> Result<Self, TrainError> {
         let (n, d) = (values.nrows(), values.ncols());
-        if opts.latent_dim == 0 {
-            return Err(TrainError::ZeroLatent);
-        }
-        if opts.inducing == 0 {
-            return Err(TrainError::ZeroInducing);
-        }
-        if opts.inducing > n {
-            return Err(TrainError::TooFewRows {
-                n,
-                m: opts.inducing,
-            });
-        }
-        if let Some(cap) = opts.fit_rows
-            && cap < opts.inducing
-        {
-            return Err(TrainError::TooFewFitRows {
-                fit_rows: cap,
-                m: opts.inducing,
-            });
-        }
-        if let Some(p) = &opts.prior
-            && !(p.beta.is_finite() && p.beta >= 0.0 && p.width.is_finite() && p.width > 0.0)
-        {
-            return Err(TrainError::BadPrior(format!(
-                "strength {} must be ≥ 0 and width {} > 0",
-                p.beta, p.width
-            )));
-        }
+        check_options(opts, n)?;
         if let Some(j) = (0..d).find(|&j| values.col(j).iter().all(|v| v.is_nan())) {
             return Err(TrainError::Unobserved {
                 column: columns[j].clone(),
@@ -186,6 +179,82 @@ impl GplvmModel {
             Some(s) => s.apply(values),
             None => values.to_owned(),
         };
+        Self::fit_from(
+            columns,
+            set_aside,
+            standardisation,
+            y,
+            opts,
+            None,
+            |y_fit, _, rng| pca_init(y_fit, opts.latent_dim, opts.inducing, rng),
+            on_iter,
+        )
+    }
+
+    /// A fit of `opts` warm-started from this model, on its own rows (the explorer's retrain
+    /// after M, the prior or the iterations changed): each fitted row's q(x) where this model
+    /// has it, the inducing inputs resized to `opts.inducing` ([`resize_inducing`]: kept,
+    /// added where the latent density is highest, or the least used removed), σ_f², ℓ and σ²
+    /// as fitted. It stops at `opts.max_iters` steps or at the `stop` plateau (the explorer's
+    /// is [`WARM_STOP`]), whichever comes first. The rows fitted are drawn as [`Self::train`]
+    /// draws them (the same rows for the same seed and `fit_rows`), the rest placed again.
+    pub fn train_warm(
+        &self,
+        opts: &TrainOptions,
+        stop: WarmStop,
+        on_iter: impl FnMut(&Progress<'_>) -> ControlFlow<()>,
+    ) -> Result<Self, TrainError> {
+        check_options(opts, self.y.nrows())?;
+        if opts.latent_dim != self.params.q() {
+            return Err(TrainError::WarmLatent {
+                from: self.params.q(),
+                to: opts.latent_dim,
+            });
+        }
+        let z = resize_inducing(&self.params, opts.inducing);
+        let start = |_: MatRef<'_, f64>, rows: Option<&[usize]>, _: &mut StdRng| {
+            let all: Vec<usize>;
+            let rows = match rows {
+                Some(r) => r,
+                None => {
+                    all = (0..self.params.n()).collect();
+                    &all
+                }
+            };
+            Params {
+                x_mean: rows_of(self.params.x_mean.as_ref(), rows),
+                x_var: rows_of(self.params.x_var.as_ref(), rows),
+                z,
+                ..self.params.clone()
+            }
+        };
+        Self::fit_from(
+            self.columns.clone(),
+            self.set_aside.clone(),
+            self.standardisation.clone(),
+            self.y.clone(),
+            opts,
+            Some(stop),
+            start,
+            on_iter,
+        )
+    }
+
+    /// Fits `opts` to `y` (model space: set-aside columns out, standardised) from the start
+    /// `init` makes of the fitted rows (their values, their indices when a subset, the
+    /// seeded generator), then places the rows beyond the subset.
+    #[allow(clippy::too_many_arguments)]
+    fn fit_from(
+        columns: Vec<String>,
+        set_aside: Vec<ConstantColumn>,
+        standardisation: Option<Standardisation>,
+        y: Mat<f64>,
+        opts: &TrainOptions,
+        plateau: Option<WarmStop>,
+        init: impl FnOnce(MatRef<'_, f64>, Option<&[usize]>, &mut StdRng) -> Params,
+        on_iter: impl FnMut(&Progress<'_>) -> ControlFlow<()>,
+    ) -> Result<Self, TrainError> {
+        let n = y.nrows();
         let mut rng = StdRng::seed_from_u64(opts.seed);
         let subset = opts
             .fit_rows
@@ -195,11 +264,16 @@ impl GplvmModel {
             Some(rows) => rows_of(y.as_ref(), rows),
             None => y.clone(),
         };
-        let init = pca_init(y_fit.as_ref(), opts.latent_dim, opts.inducing, &mut rng);
+        let init = init(y_fit.as_ref(), subset.as_deref(), &mut rng);
+        let fitted = y_fit.nrows();
         let obs = Observations::new(y_fit);
         let fit_opts = FitOptions {
             max_iters: opts.max_iters,
             prior: opts.prior,
+            plateau: plateau.map(|w| Plateau {
+                window: w.window,
+                tol: w.per_row * fitted as f64,
+            }),
         };
         let Fit {
             mut params,
@@ -447,9 +521,112 @@ fn place_rest(
 /// L-BFGS iterations of q(x*) for new rows (those of a test split, or beyond a fitted subset).
 pub const PLACE_ITERS: usize = 200;
 
+/// The options' own checks against a fit of `n` rows.
+fn check_options(opts: &TrainOptions, n: usize) -> Result<(), TrainError> {
+    if opts.latent_dim == 0 {
+        return Err(TrainError::ZeroLatent);
+    }
+    if opts.inducing == 0 {
+        return Err(TrainError::ZeroInducing);
+    }
+    if opts.inducing > n {
+        return Err(TrainError::TooFewRows {
+            n,
+            m: opts.inducing,
+        });
+    }
+    if let Some(cap) = opts.fit_rows
+        && cap < opts.inducing
+    {
+        return Err(TrainError::TooFewFitRows {
+            fit_rows: cap,
+            m: opts.inducing,
+        });
+    }
+    if let Some(p) = &opts.prior
+        && !(p.beta.is_finite() && p.beta >= 0.0 && p.width.is_finite() && p.width > 0.0)
+    {
+        return Err(TrainError::BadPrior(format!(
+            "strength {} must be ≥ 0 and width {} > 0",
+            p.beta, p.width
+        )));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Three clusters of 40 rows seen through a smooth map into four columns.
+    fn clusters() -> Mat<f64> {
+        Mat::from_fn(120, 4, |i, j| {
+            let (c, t) = ((i % 3) as f64, i as f64 * 0.61);
+            let x = [c * 2.0 + 0.2 * t.sin(), (c - 1.0).powi(2) + 0.2 * t.cos()];
+            [x[0], x[1], (x[0] * 0.8).sin(), x[0] * x[1]][j] + 0.01 * (t * 3.1).sin()
+        })
+    }
+
+    /// A warm start begins on the rows the model fitted (its subset, drawn again from the
+    /// seed), with its inducing points and more: adding inducing inputs never lowers the
+    /// collapsed bound, so the first bound is at least the old optimum's. Fewer inducing
+    /// points start from the old ones less the least used; a latent dimension of another
+    /// size is refused.
+    #[test]
+    fn a_warm_start_begins_at_the_old_fit_and_resizes_its_inducing_points() {
+        let opts = TrainOptions {
+            latent_dim: 2,
+            inducing: 5,
+            max_iters: 300,
+            seed: 4,
+            prior: Some(SeparationPrior::default()),
+            standardise: true,
+            fit_rows: Some(90),
+        };
+        let cols: Vec<String> = ["a", "b", "c", "d"].map(String::from).to_vec();
+        let go = |_: &Progress<'_>| ControlFlow::Continue(());
+        let old = GplvmModel::train(cols, clusters().as_ref(), &opts, go).unwrap();
+        for m in [7, 3] {
+            let more = TrainOptions {
+                inducing: m,
+                ..opts.clone()
+            };
+            let mut first_z = None;
+            let warm = old
+                .train_warm(&more, WARM_STOP, |p| {
+                    first_z.get_or_insert_with(|| p.params.z.clone());
+                    ControlFlow::Continue(())
+                })
+                .unwrap();
+            assert_eq!((warm.params.m(), warm.params.n()), (m, 120));
+            assert_eq!(warm.fit.fitted_rows, Some(90));
+            if m > 5 {
+                let start = warm.fit.trace[0];
+                assert!(
+                    start >= old.fit.elbo - 1e-9 * old.fit.elbo.abs(),
+                    "{start} < {}",
+                    old.fit.elbo
+                );
+            }
+            assert!(
+                matches!(
+                    warm.fit.stop,
+                    Stop::Plateau | Stop::CostTolerance | Stop::GradientTolerance
+                ) || warm.fit.iters == more.max_iters,
+                "{:?}",
+                warm.fit.stop
+            );
+            assert!(first_z.is_some());
+        }
+        let wider = TrainOptions {
+            latent_dim: 3,
+            ..opts.clone()
+        };
+        assert!(matches!(
+            old.train_warm(&wider, WARM_STOP, go),
+            Err(TrainError::WarmLatent { from: 2, to: 3 })
+        ));
+    }
 
     #[test]
     fn save_then_load_gives_the_same_model_to_the_last_bit() {

@@ -152,11 +152,20 @@ pub(super) struct Inputs<'a> {
 }
 
 /// The five discretisers side by side (the model's first); empty without test rows.
+/// `go_on` is asked before each rule's search; `false` stops with [`QueryError::Cancelled`].
 pub(super) fn compare(
     model: &PipelineModel,
     data: &Dataset,
     inputs: &Inputs<'_>,
+    go_on: &dyn Fn() -> bool,
 ) -> Result<Vec<DiscretiserResult>, QueryError> {
+    let check = || {
+        if go_on() {
+            Ok(())
+        } else {
+            Err(QueryError::Cancelled)
+        }
+    };
     if inputs.test.is_empty() || inputs.test[0].hard.is_empty() {
         return Ok(Vec::new());
     }
@@ -214,6 +223,7 @@ pub(super) fn compare(
         psi_test.vars[s] = var;
         psi_test.columns[s] = hard_u32(&a.hard);
     }
+    check()?;
     let net = judge.network(&psi_train, score)?;
     out.push(judge.result(
         "the paper's (ψ1, one state per inducing point)",
@@ -223,6 +233,7 @@ pub(super) fn compare(
     )?);
 
     for rule in [NaiveRule::Quantile, NaiveRule::Kmeans] {
+        check()?;
         let (train, test) = judge.naive(rule, j, &raw_train, &raw_test)?;
         let net = judge.network(&train, score)?;
         out.push(judge.result(rule.name(), &train, &test, &net)?);
@@ -238,6 +249,7 @@ pub(super) fn compare(
         .iter()
         .map(|&s| inputs.test[s].latent.as_ref().expect("q(x*)").0.clone())
         .collect();
+    check()?;
     let (train, test) = judge.naive(NaiveRule::Kmeans, j, &latent_train, &latent_test)?;
     let net = judge.network(&train, score)?;
     out.push(judge.result("k-means on the latent means", &train, &test, &net)?);

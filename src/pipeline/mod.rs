@@ -18,7 +18,7 @@ pub mod worker;
 
 pub use config::PipelineConfig;
 pub use error::TrainError;
-pub use evaluate::{Evaluation, evaluate};
+pub use evaluate::{Evaluation, Extent, evaluate, evaluate_to};
 pub use model::PipelineModel;
 pub use rundir::RunDir;
-pub use train::{Event, retrain_stream, train};
+pub use train::{Event, Refit, complete_stream, retrain_stream, train};

@@ -430,6 +430,8 @@ pub enum QueryError {
     Posterior(String),
     #[error("structure search: {0}")]
     Search(String),
+    #[error("cancelled")]
+    Cancelled,
 }
 
 /// How the states and the network of a model were chosen together: with table CPTs (J by

@@ -94,6 +94,22 @@ pub fn train(
     run.network(models, None)
 }
 
+/// How [`retrain_stream`] fits the stream.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refit {
+    /// From the start, as [`train`] fits it (its automatic Q and M, PCA initialisation, the
+    /// configured iterations, the comparison fit without the prior): the stream's GP-LVM is
+    /// the one a fresh run of that configuration trains.
+    Fresh,
+    /// Warm from the stream's current fit ([`GplvmModel::train_warm`]: its inducing points
+    /// kept, added or removed, its rows' latent means, its kernel), stopping when the bound
+    /// stops moving ([`crate::gplvm::model::WARM_STOP`]) — what the explorer's retrain does
+    /// after M or the prior moved. Q stays the stream's current Q unless the configuration
+    /// fixes another (then the fit is fresh); the comparison without the prior is not fitted
+    /// (`None`) and [`complete_stream`] adds it afterwards.
+    Warm,
+}
+
 /// Retrains one continuous stream of a trained model with the stream's options in `config`
 /// (the other streams keep their GP-LVMs and their states), chooses its number of states, then
 /// learns the network over all streams again — what the explorer's "retrain stream" does after
@@ -103,24 +119,17 @@ pub fn retrain_stream(
     config: &PipelineConfig,
     previous: &PipelineModel,
     stream: &str,
+    refit: Refit,
     events: &(dyn Fn(Event<'_>) -> ControlFlow<()> + Sync),
 ) -> Result<PipelineModel, TrainError> {
-    let specs = &data.manifest.streams;
-    if previous.streams.len() != specs.len()
-        || previous
-            .streams
-            .iter()
-            .zip(specs)
-            .any(|(a, b)| a.name != b.name || a.kind != b.kind)
-    {
-        return Err(TrainError::Mismatch);
-    }
-    let s = specs
-        .iter()
-        .position(|x| x.name == stream && x.kind == StreamKind::Continuous)
-        .ok_or_else(|| TrainError::UnknownStream(stream.into()))?;
+    let s = retrained_stream(data, previous, stream)?;
     let run = Session::start(data, config, events)?;
-    let model = run.stream(s)?;
+    let spec = &data.manifest.streams[s];
+    let before = previous.config.stream(&spec.name, spec.columns.len());
+    let model = match (refit, previous.models[s].as_ref()) {
+        (Refit::Warm, Some(from)) => run.stream_from(s, from, &before)?,
+        _ => run.stream(s)?,
+    };
     run.check(events(Event::StreamDone {
         stream,
         done: 1,
@@ -130,6 +139,49 @@ pub fn retrain_stream(
     let mut models = previous.models.clone();
     models[s] = Some(model);
     run.network(models, Some((previous.pipeline, s)))
+}
+
+/// Adds what a warm [`retrain_stream`] leaves out of `stream`: its comparison fit without the
+/// separation prior (Fig. 1's right-hand panel), as a fresh run fits it, when the stream's
+/// options ask for one. The states and the network do not depend on it.
+pub fn complete_stream(
+    data: &Dataset,
+    config: &PipelineConfig,
+    model: &mut PipelineModel,
+    stream: &str,
+    events: &(dyn Fn(Event<'_>) -> ControlFlow<()> + Sync),
+) -> Result<(), TrainError> {
+    let s = retrained_stream(data, model, stream)?;
+    let run = Session::start(data, config, events)?;
+    let m = model.models[s].as_mut().ok_or(TrainError::Mismatch)?;
+    if m.without_prior_model.is_none() {
+        m.without_prior_model = run.without_prior(s, &m.gplvm.options)?;
+        m.without_prior =
+            (m.without_prior_model.as_ref()).map(|g| SeparationStats::of(g, &g.assign_training()));
+    }
+    Ok(())
+}
+
+/// The index of continuous `stream` of `model`, whose streams must be the data's.
+fn retrained_stream(
+    data: &Dataset,
+    model: &PipelineModel,
+    stream: &str,
+) -> Result<usize, TrainError> {
+    let specs = &data.manifest.streams;
+    if model.streams.len() != specs.len()
+        || model
+            .streams
+            .iter()
+            .zip(specs)
+            .any(|(a, b)| a.name != b.name || a.kind != b.kind)
+    {
+        return Err(TrainError::Mismatch);
+    }
+    specs
+        .iter()
+        .position(|x| x.name == stream && x.kind == StreamKind::Continuous)
+        .ok_or_else(|| TrainError::UnknownStream(stream.into()))
 }
 
 /// One training job: the data, the configuration, where events go and whether it was
@@ -225,10 +277,10 @@ impl<'a> Session<'a> {
     /// Stream `s`'s GP-LVM (after the automatic choices of Q, and of M when asked), its
     /// comparison fit without the prior and its latent mixture.
     fn stream(&self, s: usize) -> Result<StreamModel, TrainError> {
-        let (data, config, events) = (self.data, &self.config, self.events);
-        let spec = &data.manifest.streams[s];
+        let config = &self.config;
+        let spec = &self.data.manifest.streams[s];
         let name = spec.name.as_str();
-        let y = rows_of(data, s, &self.rows);
+        let y = rows_of(self.data, s, &self.rows);
         let seed = config.seed.wrapping_add(s as u64);
         let mut opts = config.stream(name, spec.columns.len());
         let (q, latent_choice) = self.choose_latent(&opts, name, &spec.columns, &y, seed)?;
@@ -239,31 +291,106 @@ impl<'a> Session<'a> {
         } else {
             None
         };
-        let fit = |prior: bool, report: bool| {
-            let train_opts = train_options(&opts, q, prior, seed, opts.iters);
-            fit_stream(name, &spec.columns, &y, &train_opts, &|p| {
-                let flow = if report {
-                    events(Event::Iteration {
-                        stream: name,
-                        iter: p.iter,
-                        max: opts.iters,
-                        elbo: p.elbo,
-                        params: p.params,
-                    })
-                } else {
+        let train_opts = train_options(&opts, q, opts.prior, seed, opts.iters);
+        let gplvm = fit_stream(name, &spec.columns, &y, &train_opts, &|p| {
+            self.iteration(s, p)
+        })?;
+        let without_prior_model = self.without_prior(s, &gplvm.options)?;
+        self.finish(s, gplvm, without_prior_model, auto_m, latent_choice)
+    }
+
+    /// Stream `s` fitted warm from `from`, its current model fitted with options `before`
+    /// ([`Refit::Warm`]); a fresh fit ([`Self::stream`]) where the configuration asks for what
+    /// a warm start cannot give: another rule for Q than `before`'s (Q is kept, with how it
+    /// was chosen), or the automatic choice of M.
+    fn stream_from(
+        &self,
+        s: usize,
+        from: &StreamModel,
+        before: &StreamOptions,
+    ) -> Result<StreamModel, TrainError> {
+        let config = &self.config;
+        let spec = &self.data.manifest.streams[s];
+        let name = spec.name.as_str();
+        let opts = config.stream(name, spec.columns.len());
+        let q = from.gplvm.params.q();
+        let other_q = (opts.latent, opts.latent_max) != (before.latent, before.latent_max);
+        let auto_m = config.auto_m.enabled && !config.inducing_fixed(name);
+        if other_q || auto_m || from.gplvm.y.nrows() != self.rows.len() {
+            return self.stream(s);
+        }
+        let seed = config.seed.wrapping_add(s as u64);
+        let train_opts = train_options(&opts, q, opts.prior, seed, opts.iters);
+        let gplvm = (from.gplvm)
+            .train_warm(&train_opts, crate::gplvm::model::WARM_STOP, |p| {
+                if self.iteration(s, p) {
                     ControlFlow::Continue(())
-                };
-                self.check(flow)
+                } else {
+                    ControlFlow::Break(())
+                }
             })
+            .map_err(|source| TrainError::Gplvm {
+                stream: name.into(),
+                source,
+            })?;
+        self.finish(s, gplvm, None, None, from.latent_choice.clone())
+    }
+
+    /// Reports one optimiser step of stream `s`'s fit; whether to go on.
+    fn iteration(&self, s: usize, p: &Progress<'_>) -> bool {
+        let name = &self.data.manifest.streams[s].name;
+        let max = (self.config)
+            .stream(name, self.data.manifest.streams[s].columns.len())
+            .iters;
+        self.check((self.events)(Event::Iteration {
+            stream: name,
+            iter: p.iter,
+            max,
+            elbo: p.elbo,
+            params: p.params,
+        }))
+    }
+
+    /// Stream `s`'s comparison fit without the separation prior (Fig. 1's right-hand panel)
+    /// for its fit of `with`, when its options ask for one and that fit has the prior.
+    fn without_prior(
+        &self,
+        s: usize,
+        with: &crate::gplvm::model::TrainOptions,
+    ) -> Result<Option<GplvmModel>, TrainError> {
+        let spec = &self.data.manifest.streams[s];
+        let opts = self.config.stream(&spec.name, spec.columns.len());
+        if !(opts.compare_without_prior && with.prior.is_some()) {
+            return Ok(None);
+        }
+        let y = rows_of(self.data, s, &self.rows);
+        let plain = crate::gplvm::model::TrainOptions {
+            prior: None,
+            ..with.clone()
         };
-        let gplvm = fit(opts.prior, true)?;
+        fit_stream(&spec.name, &spec.columns, &y, &plain, &|_| {
+            self.check(ControlFlow::Continue(()))
+        })
+        .map(Some)
+    }
+
+    /// Stream `s`'s model around its fitted GP-LVM: the separation figures, the latent
+    /// mixture and the states' rule.
+    fn finish(
+        &self,
+        s: usize,
+        gplvm: GplvmModel,
+        without_prior_model: Option<GplvmModel>,
+        auto_m: Option<AutoMCurve>,
+        latent_choice: Option<LatentChoice>,
+    ) -> Result<StreamModel, TrainError> {
+        let config = &self.config;
+        let spec = &self.data.manifest.streams[s];
+        let name = spec.name.as_str();
+        let seed = config.seed.wrapping_add(s as u64);
+        let y = rows_of(self.data, s, &self.rows);
         let assignment = gplvm.assign_training();
         let with_prior = SeparationStats::of(&gplvm, &assignment);
-        let without_prior_model = if opts.compare_without_prior && opts.prior {
-            Some(fit(false, false)?)
-        } else {
-            None
-        };
         let without_prior = without_prior_model
             .as_ref()
             .map(|m| SeparationStats::of(m, &m.assign_training()));

@@ -120,6 +120,7 @@ pub(super) fn classify(
     train: &DiscreteData,
     test_rows: Option<(&[StreamStates], &DiscreteData)>,
     truth_net: Option<&Network>,
+    with_variants: bool,
 ) -> Result<Option<Classification>, QueryError> {
     let opts = &model.config.evaluate;
     let specs = &data.manifest.streams;
@@ -168,7 +169,10 @@ pub(super) fn classify(
         let p = posteriors(model.engine(), &in_sample, target)?;
         Confusion::of_posteriors(&labels, &p, classes.len())
     };
-    let variants = variants(model, train)?
+    let variants = with_variants
+        .then(|| variants(model, train))
+        .transpose()?
+        .unwrap_or_default()
         .into_iter()
         .map(|(name, score, net)| {
             let names = |vs: Vec<usize>| -> Vec<String> {

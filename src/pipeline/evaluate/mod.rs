@@ -107,8 +107,41 @@ fn missing_cells(data: &Dataset) -> Vec<MissingCells> {
         .collect()
 }
 
+/// How much of the evaluation to compute.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Extent {
+    /// Everything: what `latentbn run` reports.
+    Full,
+    /// What the explorer shows the moment a retrain is ready — Table I, the streams'
+    /// summaries, the structure — without the other discretisers' searches, the other
+    /// scores' networks (Table I's variants), Fig. 2's maps and the recovery against a
+    /// generated world's truth, which a [`Extent::Full`] evaluation of the same model adds
+    /// afterwards (its other parts are the same).
+    Glance,
+}
+
 /// Evaluates a trained model on its dataset.
 pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, QueryError> {
+    evaluate_to(model, data, Extent::Full, &|| true)
+}
+
+/// Evaluates a trained model on its dataset, to `extent`. `go_on` is asked between the parts
+/// (and between the discretisers' searches): `false` stops with [`QueryError::Cancelled`], so
+/// that a job evaluating in the background stops soon after it is cancelled.
+pub fn evaluate_to(
+    model: &PipelineModel,
+    data: &Dataset,
+    extent: Extent,
+    go_on: &dyn Fn() -> bool,
+) -> Result<Evaluation, QueryError> {
+    let full = extent == Extent::Full;
+    let check = || {
+        if go_on() {
+            Ok(())
+        } else {
+            Err(QueryError::Cancelled)
+        }
+    };
     let train = discretise(data, &data.train_rows(), &model.models, EvidenceMode::Hard);
     let test = &data.manifest.split.test;
     let all: Vec<usize> = (0..model.streams.len()).collect();
@@ -119,23 +152,30 @@ pub fn evaluate(model: &PipelineModel, data: &Dataset) -> Result<Evaluation, Que
     let truth = true_network(model, data, &train);
     let missing = missing_cells(data);
     let discretisers = match &test_rows {
-        Some(test) if model.config.evaluate.discretisers => {
+        Some(test) if full && model.config.evaluate.discretisers => {
             let inputs = Inputs {
                 train: &train,
                 test,
                 truth: truth.as_ref().map(|t| t.parents.as_slice()),
             };
-            compare(model, data, &inputs)?
+            compare(model, data, &inputs, go_on)?
         }
         _ => Vec::new(),
     };
     let test_rows = test_rows.as_deref().zip(test_states.as_ref());
+    check()?;
+    let classification = classify(model, data, &train, test_rows, truth.as_ref(), full)?;
+    check()?;
     Ok(Evaluation {
-        classification: classify(model, data, &train, test_rows, truth.as_ref())?,
-        affordance: affordance(model, data)?,
+        classification,
+        affordance: if full { affordance(model, data)? } else { None },
         streams: streams(model, &train),
         structure: structure(model, data, test_states.as_ref(), truth.as_ref()),
-        recovery: recovery(model, data, &train)?,
+        recovery: if full {
+            recovery(model, data, &train)?
+        } else {
+            None
+        },
         discretisers,
         missing,
     })
