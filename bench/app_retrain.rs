@@ -63,7 +63,12 @@ fn main() {
     let second_ready = until(&mut h, start, |e| e.trained.is_some() && !e.working());
     let before = h.state().trained.clone().expect("a run");
     let s = before.model.stream(&stream).expect("a stream");
-    let m0 = before.model.models[s].as_ref().expect("continuous").gplvm.params.m();
+    let m0 = before.model.models[s]
+        .as_ref()
+        .expect("continuous")
+        .gplvm
+        .params
+        .m();
 
     h.state_mut()
         .settings

@@ -352,6 +352,60 @@ fn a_retrain_is_ready_at_a_glance_and_the_next_launch_reopens_the_run() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The M sweep: *Sweep M* fits the stream at each M of the sweep on a worker of its own, the
+/// grid fills as they come, and taking one makes its run the explorer's, the stream's M set.
+#[test]
+fn an_m_sweep_fills_its_grid_and_one_is_taken() {
+    use latentbn::pipeline::sweep::{DEFAULT_MS, feasible};
+    let dir = scratch("app-sweep");
+    let mut h = harness(small(&dir));
+    train_to_end(&mut h);
+    h.get_by_label_contains("fcfg  (").click();
+    h.run();
+    // The button sits below the fold of an 800-pixel window: scrolled to, as a user would.
+    h.get_by_label("Sweep M").scroll_to_me();
+    h.run();
+    h.get_by_label("Sweep M").click();
+    h.run();
+    assert_eq!(h.state().settings.view, View::Sweep);
+    let start = Instant::now();
+    while h.state().sweep.as_ref().is_some_and(|s| s.running()) {
+        assert!(
+            start.elapsed() < Duration::from_secs(180),
+            "the sweep did not end"
+        );
+        h.step();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    h.run();
+    let t = h.state().trained.clone().unwrap();
+    let s = t.model.stream("fcfg").unwrap();
+    let rows = t.model.models[s].as_ref().unwrap().gplvm.fitted_rows();
+    let sweep = h.state().sweep.as_ref().unwrap();
+    assert!(sweep.failed.is_none(), "{:?}", sweep.failed);
+    let ms: Vec<usize> = sweep.done.iter().map(|d| d.m).collect();
+    assert_eq!(ms, feasible(&DEFAULT_MS, rows));
+    for d in &sweep.done {
+        let m = d.model.models[s].as_ref().unwrap();
+        assert_eq!(m.gplvm.params.m(), d.m);
+        assert!(d.cell.caption.contains("per row"), "{}", d.cell.caption);
+    }
+    let taken = sweep.done[1].model.clone();
+    let m = sweep.done[1].m;
+    h.state_mut().take_swept(m);
+    wait(&mut h, Duration::from_secs(120));
+    let now = h.state().trained.clone().unwrap();
+    assert!(now.complete);
+    assert_eq!(h.state().settings.config.streams["fcfg"].inducing, Some(m));
+    assert_eq!(
+        now.model.models[s].as_ref().unwrap().gplvm.params,
+        taken.models[s].as_ref().unwrap().gplvm.params
+    );
+    assert_eq!(now.model.network.parents, taken.network.parents);
+    assert_eq!(h.state().settings.view, View::Latent);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The posterior bars of stream `v` as the network view has them.
 fn marginal(h: &mut Harness<'_, Explorer>, v: usize) -> Vec<f64> {
     h.state_mut().posteriors().unwrap().unwrap()[v].clone()

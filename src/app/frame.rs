@@ -18,7 +18,8 @@ impl Explorer {
     /// Draws one frame into `ui`.
     pub fn ui(&mut self, ui: &mut egui::Ui) {
         self.poll();
-        if self.working() || self.side_job.is_some() {
+        let sweeping = self.sweep.as_ref().is_some_and(|s| s.running());
+        if self.working() || self.side_job.is_some() || sweeping {
             ui.ctx().request_repaint_after(self.refresh);
         }
         self.shortcuts(ui.ctx());
@@ -319,6 +320,12 @@ impl Explorer {
                 "Affordances",
                 "Fig. 2: grasp likelihood per object and task",
             ),
+            (
+                View::Sweep,
+                "M sweep",
+                "A stream at each M side by side (Sweep M in the streams panel); click one to \
+                 take it",
+            ),
         ] {
             ui.selectable_value(&mut self.settings.view, v, name)
                 .on_hover_text(tip);
@@ -382,6 +389,7 @@ impl Explorer {
                 self.settings.view = View::Latent;
             }
             streams::Action::Retrain(s) => self.retrain_stream(&s),
+            streams::Action::Sweep(s) => self.sweep_stream(&s),
         }
     }
 
@@ -428,6 +436,23 @@ impl Explorer {
             View::Network => self.network.ui(ui, &t, self.generation),
             View::Confusion => results::confusion_ui(ui, &t),
             View::Affordance => self.affordance.ui(ui, &t),
+            View::Sweep => {
+                let taken = match &mut self.sweep {
+                    Some(s) => s.ui(ui),
+                    None => {
+                        ui.centered_and_justified(|ui| {
+                            ui.label(
+                                "Pick a stream and press Sweep M in the streams panel: it is \
+                                 fitted at each M, side by side here.",
+                            );
+                        });
+                        None
+                    }
+                };
+                if let Some(m) = taken {
+                    self.take_swept(m);
+                }
+            }
         }
     }
 }

@@ -331,6 +331,26 @@ pub fn train_one(
     Ok(t)
 }
 
+/// Takes `model`, a run made from `previous` by the M sweep with `stream` retrained warm
+/// (`config` holds its M): ready at once, then completed and kept in `kept` as a retrain is.
+pub fn take(
+    ctx: &Ctx,
+    previous: &Trained,
+    model: PipelineModel,
+    config: &PipelineConfig,
+    stream: &str,
+    kept: &Path,
+) -> Result<Trained, String> {
+    let data = previous.data.clone();
+    let t = ready_then_complete(ctx, model, data.clone(), previous.data_dir.clone(), |m| {
+        complete_stream(&data, config, m, stream, &forward(ctx)).map_err(|e| e.to_string())
+    })?;
+    if !ctx.cancelled() {
+        keep(kept, &t);
+    }
+    Ok(t)
+}
+
 /// Loads a run directory; its data is `dir/data` or the directory its run.json names when
 /// there is one, else `data` (the data open now), and must hold the model's streams.
 pub fn load_run(ctx: &Ctx, dir: &Path, data: Option<&Path>) -> Result<Trained, String> {

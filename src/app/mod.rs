@@ -12,6 +12,7 @@
 //! | `settings` | what persists between runs |
 //! | `job` | the training jobs and the prepared run ([`Trained`]) |
 //! | `streams` | the streams panel: Q, M, prior, iterations; retrain one stream |
+//! | `sweep` | the M sweep: one stream at each M side by side, click one to take it |
 //! | `question` | the question panel: the target Table I predicts and its evidence groups |
 //! | `latent` | the latent view: zoom, pan, hover, colour by, with/without prior |
 //! | `network` | the graph with posterior bars and evidence |
@@ -27,6 +28,7 @@ pub mod question;
 pub mod results;
 pub mod settings;
 pub mod streams;
+pub mod sweep;
 
 pub use job::{Progress, Trained};
 pub use settings::{Settings, Source, View};
@@ -97,6 +99,8 @@ pub struct Explorer {
     remember: Remember,
     /// The streams the running job has fitted (listed before the first run is ready).
     fitted: std::collections::BTreeSet<String>,
+    /// The last M sweep, running or done.
+    pub sweep: Option<sweep::Sweep>,
 }
 
 /// What a job's complete run is to the next launch.
@@ -151,6 +155,7 @@ impl Explorer {
             stream_filter: String::new(),
             remember: Remember::Nothing,
             fitted: Default::default(),
+            sweep: None,
         }
     }
 
@@ -165,6 +170,10 @@ impl Explorer {
         let previous = self.worker.take().or_else(|| self.retired.take());
         if let Some(p) = &previous {
             p.cancel();
+        }
+        // Training takes the cores: a sweep in progress stops (its Ms done so far stay).
+        if let Some(s) = &mut self.sweep {
+            s.cancel();
         }
         self.live.clear();
         self.fitted.clear();
@@ -246,6 +255,41 @@ impl Explorer {
         e
     }
 
+    /// Sweeps `stream`'s M on the run shown ([`sweep::Sweep`]) and shows the grid.
+    pub fn sweep_stream(&mut self, stream: &str) {
+        let Some(t) = self.trained.clone() else {
+            return;
+        };
+        // A sweep in progress is dropped: its worker ends at its next step on its own.
+        if let Some(old) = self.sweep.take() {
+            old.cancel();
+        }
+        let config = self.settings.config.clone();
+        self.sweep = Some(sweep::Sweep::start(t, config, stream));
+        self.settings.view = View::Sweep;
+    }
+
+    /// Takes the sweep's run at `m`: the stream's M is set to it and that run becomes the
+    /// explorer's (ready at once, completed in the background).
+    pub fn take_swept(&mut self, m: usize) {
+        let (Some(t), Some(s)) = (self.trained.clone(), self.sweep.as_ref()) else {
+            return;
+        };
+        let Some(done) = s.done.iter().find(|d| d.m == m) else {
+            return;
+        };
+        let (stream, model) = (s.stream.clone(), (*done.model).clone());
+        self.settings.config.stream_overrides_mut(&stream).inducing = Some(m);
+        let config = self.settings.config.clone();
+        let kept = self.settings.kept_run();
+        self.run_job(&format!("taking M = {m}"), move |ctx| {
+            job::take(ctx, &t, model, &config, &stream, &kept)
+        });
+        self.remember = Remember::Trained;
+        self.settings.stream = self.sweep.as_ref().map(|s| s.stream.clone());
+        self.settings.view = View::Latent;
+    }
+
     /// Opens a data directory and trains on it.
     pub fn open_data(&mut self, dir: std::path::PathBuf) {
         self.switch_data(Source::Directory(dir));
@@ -314,7 +358,8 @@ impl Explorer {
         self.cancel();
         let retired = self.retired.take().is_none_or(|mut w| w.stop(timeout));
         let files = self.side_job.take().is_none_or(|mut w| w.stop(timeout));
-        retired && files
+        let sweep = self.sweep.as_mut().is_none_or(|s| s.stop(timeout));
+        retired && files && sweep
     }
 
     /// Whether a training job is running (and the run it makes is not ready yet).
@@ -370,6 +415,9 @@ impl Explorer {
 
     /// Takes the workers' reports without blocking.
     pub fn poll(&mut self) {
+        if let Some(s) = &mut self.sweep {
+            s.poll();
+        }
         while let Some(r) = self.worker.as_ref().and_then(Worker::poll) {
             match r {
                 Report::Event(Progress::Stage(s)) => {
@@ -577,6 +625,7 @@ impl Explorer {
             View::Network => Figure::Bn,
             View::Confusion => Figure::Confusion,
             View::Affordance => Figure::Affordance,
+            View::Sweep => Figure::Latent,
         }
     }
 }

@@ -26,6 +26,8 @@ pub enum View {
     Network,
     Confusion,
     Affordance,
+    /// The M sweep's grid ([`super::sweep`]).
+    Sweep,
 }
 
 /// The explorer's persistent state.

@@ -18,6 +18,8 @@ pub enum Action {
     None,
     Select(String),
     Retrain(String),
+    /// Fit the stream at each M of the sweep, side by side ([`super::sweep`]).
+    Sweep(String),
 }
 
 /// Streams listed before the list scrolls and offers a filter.
@@ -237,13 +239,28 @@ pub fn ui(
             "changed: retrain the stream to see it",
         );
     }
-    if ui
-        .add_enabled(!busy, egui::Button::new(format!("Retrain {name}")))
-        .on_hover_text("Refit this stream's GP-LVM with these options, then the network")
-        .clicked()
-    {
-        action = Action::Retrain(name.to_string());
-    }
+    ui.horizontal(|ui| {
+        if ui
+            .add_enabled(!busy, egui::Button::new(format!("Retrain {name}")))
+            .on_hover_text("Refit this stream's GP-LVM with these options, then the network")
+            .clicked()
+        {
+            action = Action::Retrain(name.to_string());
+        }
+        let ms = crate::pipeline::sweep::DEFAULT_MS
+            .map(|m| m.to_string())
+            .join(", ");
+        if ui
+            .add_enabled(!busy, egui::Button::new("Sweep M"))
+            .on_hover_text(format!(
+                "Retrain this stream at M = {ms} (each warm from its current fit) and show \
+                 them side by side with their numbers; click one to take it"
+            ))
+            .clicked()
+        {
+            action = Action::Sweep(name.to_string());
+        }
+    });
     if let Some(curve) = m.curves().0.filter(|c| c.points.len() > 1) {
         let points = curve.points.iter().map(|p| (p.k, p.criterion));
         curve_plot(

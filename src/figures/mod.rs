@@ -18,6 +18,7 @@ pub mod headless;
 pub mod latent;
 pub mod plot;
 pub mod render3d;
+pub mod sweep;
 
 use crate::dataset::{Dataset, StreamValues};
 use crate::grasp::mesh::Mesh;
@@ -175,17 +176,7 @@ impl<'a> Run<'a> {
         with_prior: bool,
     ) -> Result<latent::LatentView, FigureError> {
         let (gplvm, title) = self.latent_model(stream, with_prior)?;
-        let view = latent::LatentView::new(gplvm, &title, 100).map_err(FigureError::Missing)?;
-        Ok(match (self.data, self.model.target()) {
-            (Some((data, _)), Some(t)) => match &data.values[t] {
-                StreamValues::Discrete(v) => {
-                    let cats = data.train_rows().iter().map(|&r| v[r]).collect();
-                    view.coloured(cats, data.manifest.streams[t].states.clone())
-                }
-                StreamValues::Continuous(_) => view,
-            },
-            _ => view,
-        })
+        latent_view_of(self.model, self.data.map(|d| d.0), gplvm, &title)
     }
 
     /// The learned network laid out, nodes coloured by stream group.
@@ -223,6 +214,27 @@ impl<'a> Run<'a> {
         }
         Ok(out)
     }
+}
+
+/// The latent view of `gplvm` (a stream's fit in `model`) titled `title`, coloured by the
+/// model's target when `data` is at hand.
+pub fn latent_view_of(
+    model: &PipelineModel,
+    data: Option<&Dataset>,
+    gplvm: &crate::gplvm::GplvmModel,
+    title: &str,
+) -> Result<latent::LatentView, FigureError> {
+    let view = latent::LatentView::new(gplvm, title, 100).map_err(FigureError::Missing)?;
+    Ok(match (data, model.target()) {
+        (Some(data), Some(t)) => match &data.values[t] {
+            StreamValues::Discrete(v) => {
+                let cats = data.train_rows().iter().map(|&r| v[r]).collect();
+                view.coloured(cats, data.manifest.streams[t].states.clone())
+            }
+            StreamValues::Continuous(_) => view,
+        },
+        _ => view,
+    })
 }
 
 /// Renders one figure headless.

@@ -41,4 +41,6 @@ pub enum TrainError {
     UnknownStream(String),
     #[error("the model was trained on other streams than the data has")]
     Mismatch,
+    #[error("evaluation: {0}")]
+    Evaluation(String),
 }

@@ -13,6 +13,7 @@ pub mod report;
 pub mod rundir;
 pub mod selection;
 pub mod state_count;
+pub mod sweep;
 pub mod train;
 pub mod worker;
 
