@@ -158,6 +158,9 @@ fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_
     // Q: chosen by ARD (the stream has 3 columns: explored at Q = 3).
     h.get_by_label("by ARD").click();
     h.run();
+    // Below the fold of the panel: scrolled to, as a user would.
+    h.get_by_label(&format!("Retrain {stream}")).scroll_to_me();
+    h.run();
     h.get_by_label(&format!("Retrain {stream}")).click();
     h.step();
     assert!(h.state().training());
@@ -186,6 +189,8 @@ fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_
     );
 
     // Evidence: open the network, click the object-class node, pick a class.
+    h.get_by_label("Network").scroll_to_me();
+    h.run();
     h.get_by_label("Network").click();
     h.run();
     let task = t.model.stream("task").unwrap();
@@ -238,6 +243,8 @@ fn a_one_column_streams_k_follows_its_m() {
     h.run();
     let o = &h.state().settings.config.streams["cvex"];
     assert_eq!((o.inducing, o.states), (Some(5), None));
+    h.get_by_label("Retrain cvex").scroll_to_me();
+    h.run();
     h.get_by_label("Retrain cvex").click();
     h.step();
     train_to_end(&mut h);
@@ -388,7 +395,7 @@ fn an_m_sweep_fills_its_grid_and_one_is_taken() {
     for d in &sweep.done {
         let m = d.model.models[s].as_ref().unwrap();
         assert_eq!(m.gplvm.params.m(), d.m);
-        assert!(d.cell.caption.contains("per row"), "{}", d.cell.caption);
+        assert!(d.cell.caption.contains("/row"), "{}", d.cell.caption);
     }
     let taken = sweep.done[1].model.clone();
     let m = sweep.done[1].m;

@@ -46,18 +46,21 @@ pub fn cell_of(
 /// Height kept under each cell's figure for its caption, points.
 pub const CAPTION: f32 = 34.0;
 
-/// Paints one cell into `rect`: the latent figure, its caption beneath.
+/// Paints one cell into `rect` (nothing outside it): the latent figure, its caption beneath,
+/// wrapped to the cell's width.
 pub fn paint_cell(ctx: &egui::Context, p: &Painter, rect: Rect, cell: &SweepCell) {
+    let p = p.with_clip_rect(rect.intersect(p.clip_rect()));
     let (figure, below) = rect.split_top_bottom_at_y(rect.max.y - CAPTION);
-    latent::paint(ctx, p, figure, &cell.view);
+    latent::paint(ctx, &p, figure, &cell.view);
     p.rect_filled(below, 0.0, super::plot::PAPER);
-    p.text(
-        below.center(),
-        egui::Align2::CENTER_CENTER,
-        &cell.caption,
+    let text = p.layout(
+        cell.caption.clone(),
         egui::FontId::proportional(12.0),
         super::plot::INK,
+        below.width() - 8.0,
     );
+    let at = below.center() - text.size() / 2.0;
+    p.galley(at, text, super::plot::INK);
 }
 
 /// Columns and rows of a grid of `n` cells about as wide as it is tall at `aspect` (width /

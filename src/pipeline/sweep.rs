@@ -95,13 +95,11 @@ impl SweepPoint {
     /// question, whose target is `target`).
     pub fn caption(&self, target: Option<&str>) -> String {
         let mut s = format!(
-            "{} of {} inducing points used · {} away from the rows · bound {:.3} per row",
+            "{} of {} used · {} away from the rows · bound {:.3}/row",
             self.used, self.m, self.away_from_rows, self.bound_per_row
         );
         if let (Some(ll), Some(t)) = (self.held_out, target) {
-            s.push_str(&format!(
-                "\nheld-out ln p({t} | evidence) {ll:.3} per test row"
-            ));
+            s.push_str(&format!("\nheld-out ln p({t} | evidence) {ll:.3}/row"));
         }
         s
     }
