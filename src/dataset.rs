@@ -63,14 +63,75 @@ pub struct ObjectEntry {
     pub mesh: Option<String>,
 }
 
-/// Which rows are held out.
+/// Which rows are held out. In `streams.json` the split may be left out, or given as
+/// `{"seed", "test_fraction"}` alone: the test rows are then drawn when the data is read —
+/// `round(test_fraction · rows)` of them, uniformly without replacement from the seed, so the
+/// same file gives the same split — and written into the dataset a run saves.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, from = "SplitSpec")]
 pub struct Split {
     pub seed: u64,
     pub test_fraction: f64,
     /// Test rows (0-based data rows, increasing).
     pub test: Vec<usize>,
+    /// The manifest named no test rows: they are drawn from `seed` and `test_fraction` once
+    /// the rows are counted ([`Dataset::load`]).
+    #[serde(skip)]
+    pub draw: bool,
+}
+
+/// The test fraction of a split that names none.
+pub const DEFAULT_TEST_FRACTION: f64 = 0.3;
+
+/// A split as `streams.json` may give it.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SplitSpec {
+    #[serde(default)]
+    seed: u64,
+    #[serde(default = "default_test_fraction")]
+    test_fraction: f64,
+    #[serde(default)]
+    test: Option<Vec<usize>>,
+}
+
+fn default_test_fraction() -> f64 {
+    DEFAULT_TEST_FRACTION
+}
+
+impl From<SplitSpec> for Split {
+    fn from(s: SplitSpec) -> Split {
+        Split {
+            seed: s.seed,
+            test_fraction: s.test_fraction,
+            draw: s.test.is_none(),
+            test: s.test.unwrap_or_default(),
+        }
+    }
+}
+
+impl Default for Split {
+    /// No split given: drawn from seed 0 at [`DEFAULT_TEST_FRACTION`].
+    fn default() -> Split {
+        Split {
+            seed: 0,
+            test_fraction: DEFAULT_TEST_FRACTION,
+            test: Vec::new(),
+            draw: true,
+        }
+    }
+}
+
+impl Split {
+    /// The test rows of `rows` data rows drawn from the seed and the fraction (increasing).
+    pub fn drawn(&self, rows: usize) -> Vec<usize> {
+        use rand::SeedableRng;
+        let k = ((self.test_fraction * rows as f64).round() as usize).min(rows);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(self.seed);
+        let mut test = rand::seq::index::sample(&mut rng, rows, k).into_vec();
+        test.sort_unstable();
+        test
+    }
 }
 
 /// The manifest, `streams.json`.
@@ -87,6 +148,7 @@ pub struct Manifest {
     /// CSV column naming each row's object (one of `objects`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub object_column: Option<String>,
+    #[serde(default)]
     pub split: Split,
     /// True structure, as (parent, child) stream names, when known.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -396,6 +458,11 @@ impl Dataset {
         let row_objects = layout
             .get()
             .and_then(|(_, object_at)| object_at.map(|_| objects));
+        let mut manifest = manifest;
+        if manifest.split.draw {
+            manifest.split.test = manifest.split.drawn(rows);
+            manifest.split.draw = false;
+        }
         if let Some(&bad) = manifest.split.test.iter().find(|&&r| r >= rows) {
             return Err(DatasetError::Invalid {
                 file,
@@ -830,6 +897,7 @@ mod tests {
                 seed: 3,
                 test_fraction: 0.34,
                 test: vec![1],
+                draw: false,
             },
             structure: vec![("pos".into(), "task".into())],
             question: None,
@@ -904,6 +972,45 @@ mod tests {
         let back = Dataset::load(&d).unwrap();
         assert_eq!(back, data);
         assert_eq!(back.train_rows(), vec![0, 2]);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    /// A split left out, or given as its seed and fraction alone, is drawn from them when the
+    /// rows are read: the same rows on every read, another seed another draw; a list of test
+    /// rows is kept as given.
+    #[test]
+    fn a_split_without_test_rows_is_drawn_from_its_seed_and_fraction() {
+        let d = scratch("drawn-split");
+        let mut data = tiny();
+        let rows = 60;
+        let StreamValues::Continuous(v) = &mut data.values[0] else {
+            panic!()
+        };
+        *v = (0..rows * 2).map(|i| i as f64 * 0.5).collect();
+        data.values[1] = StreamValues::Discrete((0..rows as u32).map(|i| i % 2).collect());
+        data.rows = rows;
+        data.row_objects = None;
+        data.manifest.objects.clear();
+        data.manifest.object_column = None;
+        data.save(&d).unwrap();
+        let manifest = d.join(MANIFEST);
+        let text = std::fs::read_to_string(&manifest).unwrap();
+        let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let load = |json: &serde_json::Value| {
+            std::fs::write(&manifest, json.to_string()).unwrap();
+            Dataset::load(&d).unwrap().manifest.split
+        };
+        json.as_object_mut().unwrap().remove("split");
+        let none = load(&json);
+        assert_eq!((none.seed, none.test.len()), (0, 18), "{none:?}");
+        assert!(none.test.windows(2).all(|w| w[0] < w[1]) && !none.draw);
+        assert_eq!(load(&json), none, "another read, another split");
+        json["split"] = serde_json::json!({"seed": 5, "test_fraction": 0.5});
+        let drawn = load(&json);
+        assert_eq!(drawn.test.len(), 30);
+        assert_ne!(drawn.test, none.test);
+        json["split"] = serde_json::json!({"seed": 5, "test_fraction": 0.5, "test": [2, 7]});
+        assert_eq!(load(&json).test, vec![2, 7]);
         std::fs::remove_dir_all(&d).unwrap();
     }
 

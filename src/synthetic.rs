@@ -374,6 +374,7 @@ pub fn generate(c: &SyntheticConfig) -> Result<Dataset, String> {
             seed: c.seed,
             test_fraction: c.test_fraction,
             test,
+            draw: false,
         },
         structure,
         question: None,

@@ -161,3 +161,80 @@ fn the_readme_is_a_front_page() {
         "README.md has {lines} lines; the rest belongs in docs/"
     );
 }
+
+/// The fenced blocks of language `lang` of a Markdown text, with the line each starts on.
+fn blocks(text: &str, lang: &str) -> Vec<(usize, String)> {
+    let mut out = Vec::new();
+    let mut open: Option<(usize, String)> = None;
+    for (i, line) in text.lines().enumerate() {
+        let fence = line.trim_start().strip_prefix("```");
+        match (&mut open, fence) {
+            (None, Some(l)) if l.trim() == lang => open = Some((i + 1, String::new())),
+            (Some(_), Some(_)) => out.extend(open.take()),
+            (Some((_, body)), None) => {
+                body.push_str(line);
+                body.push('\n');
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// Every `streams.json` example of the documentation (a JSON block of format
+/// `latentbn-streams`) loads as written, over a CSV of twenty rows with the columns it
+/// declares; and every TOML block is a configuration the library reads. An example a
+/// newcomer copies is then one that works.
+#[test]
+fn every_dataset_and_configuration_example_of_the_documentation_loads() {
+    let mut datasets = 0;
+    for page in pages() {
+        let text = std::fs::read_to_string(&page).unwrap();
+        let name = page.file_name().unwrap().to_string_lossy().into_owned();
+        for (line, body) in blocks(&text, "json") {
+            if !body.contains("latentbn-streams") {
+                continue;
+            }
+            let at = format!("{name}:{line}");
+            let manifest: serde_json::Value =
+                serde_json::from_str(&body).unwrap_or_else(|e| panic!("{at}: not JSON: {e}"));
+            let dir = crate::common::scratch_dir("doc-example");
+            std::fs::write(dir.join("streams.json"), &body).unwrap();
+            let mut header = Vec::new();
+            let mut cells: Vec<Box<dyn Fn(usize) -> String>> = Vec::new();
+            for (k, s) in manifest["streams"].as_array().unwrap().iter().enumerate() {
+                let states: Vec<String> = s["states"]
+                    .as_array()
+                    .map(|a| a.iter().map(|v| v.as_str().unwrap().to_string()).collect())
+                    .unwrap_or_default();
+                for (j, c) in s["columns"].as_array().unwrap().iter().enumerate() {
+                    header.push(c.as_str().unwrap().to_string());
+                    let states = states.clone();
+                    cells.push(if s["kind"] == "discrete" {
+                        Box::new(move |i| states[i % states.len()].clone())
+                    } else {
+                        Box::new(move |i| format!("{}", ((i * 7 + j * 3 + k) as f64 * 0.37).sin()))
+                    });
+                }
+            }
+            let mut csv = header.join(",") + "\n";
+            for i in 0..20 {
+                let row: Vec<String> = cells.iter().map(|f| f(i)).collect();
+                csv += &(row.join(",") + "\n");
+            }
+            std::fs::write(dir.join(manifest["csv"].as_str().unwrap()), csv).unwrap();
+            let data = latentbn::dataset::Dataset::load(&dir)
+                .unwrap_or_else(|e| panic!("{at}: the example does not load: {e}"));
+            assert_eq!(data.rows, 20, "{at}");
+            datasets += 1;
+        }
+        for (line, body) in blocks(&text, "toml") {
+            toml::from_str::<latentbn::pipeline::PipelineConfig>(&body)
+                .unwrap_or_else(|e| panic!("{name}:{line}: not a configuration: {e}"));
+        }
+    }
+    assert!(
+        datasets > 0,
+        "the README's streams.json example was not found"
+    );
+}

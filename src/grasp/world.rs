@@ -216,6 +216,7 @@ fn assemble(config: &WorldConfig, objects: &[Object], grasps: &[LabelledGrasp]) 
             seed: split_seed,
             test_fraction: config.test_fraction,
             test,
+            draw: false,
         },
         structure: TRUE_STRUCTURE
             .iter()

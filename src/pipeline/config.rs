@@ -981,6 +981,7 @@ mod tests {
                 seed: 0,
                 test_fraction: 0.0,
                 test: vec![],
+                draw: false,
             },
             structure: vec![],
             question: Some(Question {
