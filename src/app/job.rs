@@ -321,18 +321,12 @@ pub fn train_one(
         &forward(ctx),
     )
     .map_err(|e| e.to_string())?;
-    let data = previous.data.clone();
-    let t = ready_then_complete(ctx, model, data.clone(), previous.data_dir.clone(), |m| {
-        complete_stream(&data, config, m, stream, &forward(ctx)).map_err(|e| e.to_string())
-    })?;
-    if !ctx.cancelled() {
-        keep(kept, &t);
-    }
-    Ok(t)
+    take(ctx, previous, model, config, stream, kept)
 }
 
-/// Takes `model`, a run made from `previous` by the M sweep with `stream` retrained warm
-/// (`config` holds its M): ready at once, then completed and kept in `kept` as a retrain is.
+/// Takes `model`, a run made from `previous` with `stream` retrained warm (by a retrain, or
+/// by the M sweep; `config` holds its M): ready at once, then completed (the stream's fit
+/// without the prior, the full evaluation) and kept in `kept`.
 pub fn take(
     ctx: &Ctx,
     previous: &Trained,
