@@ -466,6 +466,40 @@ fn run_and_infer_from_the_command_line() {
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
     assert!(v["log_density"].as_f64().unwrap().is_finite(), "{v}");
+    // Soft evidence, a likelihood per state: one-hot on mug is the hard evidence mug, and a
+    // likelihood of the wrong length is one line naming it.
+    let posterior = |flag: &str, spec: &str| {
+        let r = bin()
+            .args(["infer", "--json", "--model"])
+            .arg(&out)
+            .args([flag, spec, "--target", "task", "--samples", "0"])
+            .output()
+            .unwrap();
+        let v = ok_json(&r);
+        let p: Vec<f64> = (v["posterior"].as_object().unwrap().values())
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        p
+    };
+    let model = PipelineModel::load(&out.join("model.json")).unwrap();
+    let obcl = model.stream("obcl").unwrap();
+    let mug = model.state(obcl, "mug").unwrap();
+    let one_hot: Vec<String> = (0..model.network.vars[obcl].card())
+        .map(|k| if k == mug { "1" } else { "0" }.to_string())
+        .collect();
+    let soft = posterior("--soft", &format!("obcl={}", one_hot.join(":")));
+    let hard = posterior("--evidence", "obcl=mug");
+    assert!(
+        soft.iter().zip(&hard).all(|(a, b)| (a - b).abs() < 1e-12),
+        "{soft:?} {hard:?}"
+    );
+    let r = bin()
+        .args(["infer", "--model"])
+        .arg(&out)
+        .args(["--soft", "obcl=0.5:0.5", "--target", "task"])
+        .output()
+        .unwrap();
+    refused(&r, "'obcl': 2 values for");
     // An observed vector is evidence too.
     let r = bin()
         .args(["infer", "--json", "--model"])

@@ -104,6 +104,38 @@ pub fn parse_values(spec: &str) -> Result<BTreeMap<String, Vec<f64>>, QueryError
     Ok(out)
 }
 
+/// Variable `name`'s soft evidence of `values`, one per state of `net`'s variable, checked:
+/// virtual evidence (a likelihood per state) when `virtual_`, else Jeffrey evidence (the
+/// posterior fixed). Values must be finite, ≥ 0 and not all 0.
+pub fn likelihoods(
+    net: &Network,
+    name: &str,
+    values: &[f64],
+    virtual_: bool,
+) -> Result<(usize, Evidence), QueryError> {
+    let v = var(net, name)?;
+    let r = net.vars[v].card();
+    let bad = |message: String| QueryError::BadValues {
+        var: name.to_string(),
+        message,
+    };
+    if values.len() != r {
+        return Err(bad(format!("{} values for {r} states", values.len())));
+    }
+    if values.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+        return Err(bad("values must be finite and ≥ 0".into()));
+    }
+    if values.iter().all(|x| *x == 0.0) {
+        return Err(bad("all values are 0".into()));
+    }
+    let e = if virtual_ {
+        Evidence::Virtual(values.to_vec())
+    } else {
+        Evidence::Marginal(values.to_vec())
+    };
+    Ok((v, e))
+}
+
 impl Query {
     /// The evidence as junction-tree input, checked against the network.
     pub fn evidence(&self, net: &Network) -> Result<Vec<(usize, Evidence)>, QueryError> {
@@ -126,32 +158,11 @@ impl Query {
         let lists = [(&self.soft, true), (&self.marginal, false)];
         for (map, virtual_) in lists {
             for (name, values) in map {
-                let v = var(net, name)?;
+                let (v, e) = likelihoods(net, name, values, virtual_)?;
                 if !seen.insert(v) {
                     return Err(QueryError::Duplicate(name.clone()));
                 }
-                let r = net.vars[v].card();
-                let bad = |message: String| QueryError::BadValues {
-                    var: name.clone(),
-                    message,
-                };
-                if values.len() != r {
-                    return Err(bad(format!("{} values for {r} states", values.len())));
-                }
-                if values.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
-                    return Err(bad("values must be finite and ≥ 0".into()));
-                }
-                if values.iter().all(|x| *x == 0.0) {
-                    return Err(bad("all values are 0".into()));
-                }
-                out.push((
-                    v,
-                    if virtual_ {
-                        Evidence::Virtual(values.clone())
-                    } else {
-                        Evidence::Marginal(values.clone())
-                    },
-                ));
+                out.push((v, e));
             }
         }
         Ok(out)

@@ -4,7 +4,7 @@
 use super::{Progress, print_json};
 use anyhow::Context;
 use clap::Args;
-use latentbn::bn::query::parse_hard;
+use latentbn::bn::query::{likelihoods, parse_hard, parse_values};
 use latentbn::dataset::Dataset;
 use latentbn::grasp::{WorldConfig, generate};
 use latentbn::pipeline::config::EvidenceMode;
@@ -65,6 +65,10 @@ pub struct InferArgs {
     /// NA for a coordinate not observed (upos=0.3:NA:0.9).
     #[arg(long, value_name = "SPEC", default_value = "")]
     evidence: String,
+    /// Soft evidence, a likelihood per state of the stream (its states in the network, as
+    /// `--target` lists them): "obcl=0:0:0.2:0.8:0:0,dir=…".
+    #[arg(long, value_name = "STREAM=l1:l2…", default_value = "")]
+    soft: String,
     /// The stream asked about.
     #[arg(long, value_name = "STREAM")]
     target: String,
@@ -276,7 +280,14 @@ pub(super) fn model_path(p: &Path) -> PathBuf {
 
 pub fn infer(a: InferArgs) -> anyhow::Result<()> {
     let model = PipelineModel::load(&model_path(&a.model))?;
-    let evidence = model.evidence(&parse_hard(&a.evidence)?)?;
+    let mut evidence = model.evidence(&parse_hard(&a.evidence)?)?;
+    for (name, values) in parse_values(&a.soft)? {
+        let (v, e) = likelihoods(&model.network, &name, &values, true)?;
+        if evidence.iter().any(|(s, _)| *s == v) {
+            anyhow::bail!("--soft: '{name}' is observed by --evidence too");
+        }
+        evidence.push((v, e));
+    }
     let target = model.stream(&a.target)?;
     if evidence.iter().any(|(s, _)| *s == target) {
         anyhow::bail!("'{}' is both the target and observed", a.target);
