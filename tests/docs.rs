@@ -238,3 +238,75 @@ fn every_dataset_and_configuration_example_of_the_documentation_loads() {
         "the README's streams.json example was not found"
     );
 }
+
+/// The subcommands a `--help` text lists (its `Commands:` section, less `help`).
+fn subcommands(help: &str) -> Vec<String> {
+    help.lines()
+        .skip_while(|l| !l.starts_with("Commands:"))
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter_map(|l| l.split_whitespace().next().map(str::to_string))
+        .filter(|c| c != "help")
+        .collect()
+}
+
+/// Every flag that a command's `--help` shows, of every command and subcommand, is in
+/// docs/cli.md (as `--flag`): a flag nobody documented fails here.
+#[test]
+fn every_flag_of_the_command_line_is_in_cli_md() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let cli = std::fs::read_to_string(root.join("docs/cli.md")).unwrap();
+    let documented = |flag: &str| {
+        cli.match_indices(flag).any(|(i, _)| {
+            let next = cli[i + flag.len()..].chars().next();
+            next.is_none_or(|c| !(c.is_ascii_alphanumeric() || c == '-'))
+        })
+    };
+    let help = |path: &[String]| {
+        let out = crate::common::bin()
+            .args(path)
+            .arg("--help")
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{path:?} --help failed");
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let mut todo: Vec<Vec<String>> = subcommands(&help(&[]))
+        .into_iter()
+        .map(|c| vec![c])
+        .collect();
+    let (mut missing, mut seen) = (Vec::new(), 0);
+    while let Some(path) = todo.pop() {
+        let text = help(&path);
+        let subs = subcommands(&text);
+        todo.extend(subs.into_iter().map(|s| {
+            let mut p = path.clone();
+            p.push(s);
+            p
+        }));
+        for line in text.lines().skip_while(|l| !l.starts_with("Options:")) {
+            let Some(flag) = line
+                .split_whitespace()
+                .find(|w| w.starts_with("--"))
+                .map(|w| {
+                    w.trim_end_matches(',')
+                        .split('=')
+                        .next()
+                        .unwrap()
+                        .to_string()
+                })
+            else {
+                continue;
+            };
+            if flag == "--help" || flag == "--version" {
+                continue;
+            }
+            seen += 1;
+            if !documented(&flag) {
+                missing.push(format!("{} {flag}", path.join(" ")));
+            }
+        }
+    }
+    assert!(seen > 40, "only {seen} flags found");
+    assert!(missing.is_empty(), "not in docs/cli.md: {missing:?}");
+}

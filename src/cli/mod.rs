@@ -28,7 +28,7 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Bayesian GP-LVM with the separation prior: fit, bound, discretise.
+    /// Bayesian GP-LVM with the separation prior: fit, bound, assign (states).
     Gplvm {
         #[command(subcommand)]
         command: gplvm::GplvmCommand,
