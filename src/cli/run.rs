@@ -26,7 +26,7 @@ pub struct RunArgs {
     /// Output: model.json, report.md/.json, evaluation.json, states.csv, run.json, figures/.
     #[arg(long, value_name = "RUNDIR")]
     out: PathBuf,
-    /// Run configuration (TOML, every key optional; docs/method.md, *Configuration*); with --preset, its keys
+    /// Run configuration (TOML, every key optional; docs/cli.md, *Configuration*); with --preset, its keys
     /// override the preset's.
     #[arg(long, value_name = "FILE.toml")]
     config: Option<PathBuf>,
