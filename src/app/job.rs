@@ -119,6 +119,24 @@ impl Trained {
         }
     }
 
+    /// The complete run of this glance: `model` (this one with what completing added) with
+    /// its full evaluation; the training states and meshes are the glance's, which completing
+    /// does not change, and Fig. 2's cells are rendered now.
+    fn completed(&self, model: Arc<PipelineModel>, evaluation: Evaluation) -> Trained {
+        let affordance = render_affordance(&evaluation, &self.meshes);
+        Trained {
+            model,
+            evaluation,
+            data: self.data.clone(),
+            data_dir: self.data_dir.clone(),
+            rows: self.rows.clone(),
+            states: self.states.clone(),
+            meshes: self.meshes.clone(),
+            affordance,
+            complete: true,
+        }
+    }
+
     /// The figures' view of this run.
     pub fn run(&self) -> crate::figures::Run<'_> {
         crate::figures::Run {
@@ -153,28 +171,23 @@ fn ready_then_complete(
     let go_on = || !ctx.cancelled();
     let glance = evaluate_to(&model, &data, Extent::Glance, &go_on)
         .map_err(|e| format!("evaluation: {e}"))?;
-    let model = Arc::new(model);
-    let ready =
-        Trained::with_evaluation(model.clone(), glance, data.clone(), data_dir.clone(), false);
-    if ctx
-        .send(Progress::Ready(Glance(Arc::new(ready))))
-        .is_break()
-    {
+    let ready = Arc::new(Trained::with_evaluation(
+        Arc::new(model),
+        glance,
+        data,
+        data_dir,
+        false,
+    ));
+    if ctx.send(Progress::Ready(Glance(ready.clone()))).is_break() {
         return Err("cancelled".into());
     }
     stage(ctx, "comparisons")?;
-    let mut model = Arc::unwrap_or_clone(model);
+    let mut model = (*ready.model).clone();
     complete(&mut model)?;
-    let evaluation =
-        evaluate_to(&model, &data, Extent::Full, &go_on).map_err(|e| format!("evaluation: {e}"))?;
+    let evaluation = evaluate_to(&model, &ready.data, Extent::Full, &go_on)
+        .map_err(|e| format!("evaluation: {e}"))?;
     stage(ctx, "preparing views")?;
-    Ok(Trained::with_evaluation(
-        Arc::new(model),
-        evaluation,
-        data,
-        data_dir,
-        true,
-    ))
+    Ok(ready.completed(Arc::new(model), evaluation))
 }
 
 /// Side length of an affordance cell in the app, pixels.

@@ -27,6 +27,7 @@ const LISTED: usize = 12;
 
 /// The list of streams (filtered by `filter`: a part of the name or the group) and the
 /// selected stream's options.
+///
 /// Before the first run is ready, the streams fitted so far (`so_far`: name, whether its fit
 /// is done) are listed to pick whose latent space to watch.
 pub fn ui(

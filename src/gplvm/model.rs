@@ -130,9 +130,10 @@ pub struct WarmStop {
 }
 
 /// The explorer's retrain stops when 20 steps together gain at most 10⁻⁴ nats per fitted row
-/// (0.4 nats over 20 steps at the default 4 000 rows): a warm start begins near an optimum, and
-/// past that point the states no longer move (BENCHMARKS.md, *Retrain*, measures what it costs
-/// in bound against running on to the iteration cap).
+/// (0.4 nats over 20 steps at the default 4 000 rows): a warm start begins near an optimum.
+/// Against running on to the iteration cap it gave up at most 0.001 nats per row on the eight
+/// streams and Ms BENCHMARKS.md (*Explorer*, `bench/warm_stop.rs`) measures, its ψ1 states
+/// agreeing with the cap's at ARI 0.78–1.0.
 pub const WARM_STOP: WarmStop = WarmStop {
     window: 20,
     per_row: 1e-4,
@@ -212,20 +213,17 @@ impl GplvmModel {
             });
         }
         let z = resize_inducing(&self.params, opts.inducing);
+        let p = &self.params;
         let start = |_: MatRef<'_, f64>, rows: Option<&[usize]>, _: &mut StdRng| {
-            let all: Vec<usize>;
-            let rows = match rows {
-                Some(r) => r,
-                None => {
-                    all = (0..self.params.n()).collect();
-                    &all
-                }
+            let (x_mean, x_var) = match rows {
+                Some(r) => (rows_of(p.x_mean.as_ref(), r), rows_of(p.x_var.as_ref(), r)),
+                None => (p.x_mean.clone(), p.x_var.clone()),
             };
             Params {
-                x_mean: rows_of(self.params.x_mean.as_ref(), rows),
-                x_var: rows_of(self.params.x_var.as_ref(), rows),
+                x_mean,
+                x_var,
                 z,
-                ..self.params.clone()
+                ..p.clone()
             }
         };
         Self::fit_from(

@@ -155,7 +155,8 @@ pub fn complete_stream(
     let run = Session::start(data, config, events)?;
     let m = model.models[s].as_mut().ok_or(TrainError::Mismatch)?;
     if m.without_prior_model.is_none() {
-        m.without_prior_model = run.without_prior(s, &m.gplvm.options)?;
+        let y = rows_of(data, s, &run.rows);
+        m.without_prior_model = run.without_prior(s, &y, &m.gplvm.options)?;
         m.without_prior =
             (m.without_prior_model.as_ref()).map(|g| SeparationStats::of(g, &g.assign_training()));
     }
@@ -293,10 +294,10 @@ impl<'a> Session<'a> {
         };
         let train_opts = train_options(&opts, q, opts.prior, seed, opts.iters);
         let gplvm = fit_stream(name, &spec.columns, &y, &train_opts, &|p| {
-            self.iteration(s, p)
+            self.iteration(s, opts.iters, p)
         })?;
-        let without_prior_model = self.without_prior(s, &gplvm.options)?;
-        self.finish(s, gplvm, without_prior_model, auto_m, latent_choice)
+        let without_prior_model = self.without_prior(s, &y, &gplvm.options)?;
+        self.finish(s, &y, gplvm, without_prior_model, auto_m, latent_choice)
     }
 
     /// Stream `s` fitted warm from `from`, its current model fitted with options `before`
@@ -323,7 +324,7 @@ impl<'a> Session<'a> {
         let train_opts = train_options(&opts, q, opts.prior, seed, opts.iters);
         let gplvm = (from.gplvm)
             .train_warm(&train_opts, crate::gplvm::model::WARM_STOP, |p| {
-                if self.iteration(s, p) {
+                if self.iteration(s, opts.iters, p) {
                     ControlFlow::Continue(())
                 } else {
                     ControlFlow::Break(())
@@ -333,15 +334,14 @@ impl<'a> Session<'a> {
                 stream: name.into(),
                 source,
             })?;
-        self.finish(s, gplvm, None, None, from.latent_choice.clone())
+        let y = rows_of(self.data, s, &self.rows);
+        self.finish(s, &y, gplvm, None, None, from.latent_choice.clone())
     }
 
-    /// Reports one optimiser step of stream `s`'s fit; whether to go on.
-    fn iteration(&self, s: usize, p: &Progress<'_>) -> bool {
+    /// Reports one optimiser step of stream `s`'s fit of at most `max` steps; whether to go
+    /// on.
+    fn iteration(&self, s: usize, max: usize, p: &Progress<'_>) -> bool {
         let name = &self.data.manifest.streams[s].name;
-        let max = (self.config)
-            .stream(name, self.data.manifest.streams[s].columns.len())
-            .iters;
         self.check((self.events)(Event::Iteration {
             stream: name,
             iter: p.iter,
@@ -352,10 +352,12 @@ impl<'a> Session<'a> {
     }
 
     /// Stream `s`'s comparison fit without the separation prior (Fig. 1's right-hand panel)
-    /// for its fit of `with`, when its options ask for one and that fit has the prior.
+    /// to its training rows `y`, for its fit of `with`, when its options ask for one and that
+    /// fit has the prior.
     fn without_prior(
         &self,
         s: usize,
+        y: &Mat<f64>,
         with: &crate::gplvm::model::TrainOptions,
     ) -> Result<Option<GplvmModel>, TrainError> {
         let spec = &self.data.manifest.streams[s];
@@ -363,22 +365,22 @@ impl<'a> Session<'a> {
         if !(opts.compare_without_prior && with.prior.is_some()) {
             return Ok(None);
         }
-        let y = rows_of(self.data, s, &self.rows);
         let plain = crate::gplvm::model::TrainOptions {
             prior: None,
             ..with.clone()
         };
-        fit_stream(&spec.name, &spec.columns, &y, &plain, &|_| {
+        fit_stream(&spec.name, &spec.columns, y, &plain, &|_| {
             self.check(ControlFlow::Continue(()))
         })
         .map(Some)
     }
 
-    /// Stream `s`'s model around its fitted GP-LVM: the separation figures, the latent
-    /// mixture and the states' rule.
+    /// Stream `s`'s model around its GP-LVM fitted to its training rows `y`: the separation
+    /// figures, the latent mixture and the states' rule.
     fn finish(
         &self,
         s: usize,
+        y: &Mat<f64>,
         gplvm: GplvmModel,
         without_prior_model: Option<GplvmModel>,
         auto_m: Option<AutoMCurve>,
@@ -388,7 +390,6 @@ impl<'a> Session<'a> {
         let spec = &self.data.manifest.streams[s];
         let name = spec.name.as_str();
         let seed = config.seed.wrapping_add(s as u64);
-        let y = rows_of(self.data, s, &self.rows);
         let assignment = gplvm.assign_training();
         let with_prior = SeparationStats::of(&gplvm, &assignment);
         let without_prior = without_prior_model
