@@ -4,7 +4,8 @@
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
-use std::io::Write;
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::ops::ControlFlow;
 use std::path::Path;
 
 /// A value stored as a sealed file.
@@ -56,6 +57,8 @@ pub enum LoadError {
         what: &'static str,
         detail: String,
     },
+    #[error("{file}: loading cancelled")]
+    Cancelled { file: String },
     #[error("{file}: checksum mismatch (stored {stored}, content {actual}): the file is corrupted")]
     Checksum {
         file: String,
@@ -152,14 +155,151 @@ impl Write for HoldBack<'_> {
     }
 }
 
-/// Reads and checks a sealed file.
+/// Reads and checks a sealed file ([`load_streamed`] without progress).
 pub fn load<T: Sealed>(path: &Path) -> Result<T, LoadError> {
+    load_streamed(path, &mut |_, _| ControlFlow::Continue(()))
+}
+
+/// How often a streamed load reports: every this fraction of the file.
+const REPORT_EVERY: u64 = 200;
+
+/// Reads and checks a sealed file as it streams from disk, never holding its text (a
+/// million-row model is a gigabyte of JSON), calling `progress(bytes read, file size)` about
+/// every half per cent; `Break` stops it ([`LoadError::Cancelled`]). The file's head names its
+/// format and version and its tail holds the checksum, as [`save`] writes them; the bytes
+/// before the tail are hashed as they pass. A file of another shape (hand-edited, or from a
+/// build that wrote the checksum elsewhere) is read whole and checked by [`parse`], which
+/// also words every error about a foreign or old file.
+pub fn load_streamed<T: Sealed>(
+    path: &Path,
+    progress: &mut dyn FnMut(u64, u64) -> ControlFlow<()>,
+) -> Result<T, LoadError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| LoadError::Io {
+    let io = |source| LoadError::Io {
         file: file.clone(),
         source,
+    };
+    let mut f = std::fs::File::open(path).map_err(io)?;
+    let total = f.metadata().map_err(io)?.len();
+    let ends = read_ends(&mut f, total).map_err(io)?;
+    let Some((format, version, stored)) = sealed_ends(&ends.0, &ends.1) else {
+        let text = std::fs::read_to_string(path).map_err(io)?;
+        return parse(&text, &file);
+    };
+    if format != T::FORMAT {
+        return Err(LoadError::Format {
+            file,
+            found: format,
+            expected: T::FORMAT,
+        });
+    }
+    if version != T::VERSION {
+        return Err(LoadError::Version {
+            file,
+            what: T::WHAT,
+            found: version,
+            expected: T::VERSION,
+        });
+    }
+    f.seek(SeekFrom::Start(0)).map_err(io)?;
+    let tail = format!("\"checksum\":\"{stored}\"}}").len() as u64;
+    let mut counted = Counted {
+        inner: f,
+        read: 0,
+        body: total - tail,
+        crc: crc32fast::Hasher::new(),
+        total,
+        next_report: 0,
+        progress,
+        cancelled: false,
+    };
+    let parsed: Result<T, _> =
+        serde_json::from_reader(std::io::BufReader::with_capacity(1 << 20, &mut counted));
+    if counted.cancelled {
+        return Err(LoadError::Cancelled { file });
+    }
+    let value = parsed.map_err(|detail| LoadError::Parse {
+        file: file.clone(),
+        what: T::WHAT,
+        detail: detail.to_string(),
     })?;
-    parse(&text, &file)
+    counted.crc.update(BLANK_END.as_bytes());
+    let actual = format!("crc32:{:08x}", counted.crc.finalize());
+    if value.checksum() != stored || counted.read != total {
+        // The tail was not the checksum the value holds: check the text as a whole.
+        let text = std::fs::read_to_string(path).map_err(io)?;
+        return parse(&text, &file);
+    }
+    if stored != actual {
+        return Err(LoadError::Checksum {
+            file,
+            stored,
+            actual,
+        });
+    }
+    value.check().map_err(|detail| LoadError::Invalid {
+        file,
+        what: T::WHAT,
+        detail,
+    })?;
+    Ok(value)
+}
+
+/// A file's first and last bytes (up to 4 kB and 64 bytes), where [`save`] writes the
+/// format, the version and the checksum.
+fn read_ends(f: &mut std::fs::File, total: u64) -> std::io::Result<(Vec<u8>, Vec<u8>)> {
+    let mut head = Vec::new();
+    Read::by_ref(f).take(4096).read_to_end(&mut head)?;
+    f.seek(SeekFrom::Start(total.saturating_sub(64)))?;
+    let mut tail = Vec::new();
+    f.read_to_end(&mut tail)?;
+    Ok((head, tail))
+}
+
+/// The format, version and stored checksum of a file whose head is
+/// `{"format":"F","version":N,` and whose tail is `"checksum":"C"}`, as [`save`] writes them.
+fn sealed_ends(head: &[u8], tail: &[u8]) -> Option<(String, u32, String)> {
+    let head = std::str::from_utf8(head.get(..head.len().min(512))?).ok()?;
+    let rest = head.strip_prefix("{\"format\":\"")?;
+    let (format, rest) = rest.split_once('"')?;
+    let rest = rest.strip_prefix(",\"version\":")?;
+    let digits = rest.find(|c: char| !c.is_ascii_digit())?;
+    let version = rest[..digits].parse().ok()?;
+    let tail = String::from_utf8_lossy(tail);
+    let field = "\"checksum\":\"";
+    let at = tail.rfind(field)?;
+    let stored = tail[at + field.len()..].strip_suffix("\"}")?;
+    (!stored.contains('"') && !format.contains('\\'))
+        .then(|| (format.to_string(), version, stored.to_string()))
+}
+
+/// A file read through a CRC-32 of its first `body` bytes, reporting how far it is.
+struct Counted<'p> {
+    inner: std::fs::File,
+    read: u64,
+    body: u64,
+    crc: crc32fast::Hasher,
+    total: u64,
+    next_report: u64,
+    progress: &'p mut dyn FnMut(u64, u64) -> ControlFlow<()>,
+    cancelled: bool,
+}
+
+impl Read for Counted<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        let hashed = (self.body.saturating_sub(self.read) as usize).min(n);
+        self.crc.update(&buf[..hashed]);
+        self.read += n as u64;
+        if self.read >= self.next_report {
+            self.next_report = self.read + (self.total / REPORT_EVERY).max(1);
+            if (self.progress)(self.read, self.total).is_break() {
+                self.cancelled = true;
+                return Err(std::io::Error::other("cancelled"));
+            }
+        }
+        Ok(n)
+    }
 }
 
 /// Reads and checks sealed-file text; `file` names the source in errors.
@@ -222,7 +362,7 @@ mod tests {
     use serde::Deserialize;
 
     /// A layout, and the same layout before `added` existed.
-    #[derive(Clone, Serialize, Deserialize)]
+    #[derive(Clone, Debug, Serialize, Deserialize)]
     struct Now {
         format: String,
         version: u32,
@@ -316,5 +456,74 @@ mod tests {
                 Err(LoadError::Checksum { .. })
             ));
         }
+    }
+
+    fn temp(name: &str, text: &str) -> std::path::PathBuf {
+        let path = std::env::temp_dir().join(format!("sealed-{name}-{}.json", std::process::id()));
+        std::fs::write(&path, text).unwrap();
+        path
+    }
+
+    fn now(x: f64) -> Now {
+        Now {
+            format: "latentbn-test".into(),
+            version: 1,
+            x,
+            added: "x".repeat(5000),
+            checksum: String::new(),
+        }
+    }
+
+    /// A streamed load reports its bytes up to the file's size and reads what the text parse
+    /// reads; Break cancels it.
+    #[test]
+    fn a_streamed_load_reports_progress_to_the_end_and_stops_when_told() {
+        let text = sealed_text(&now(0.5));
+        let path = temp("progress", &text);
+        let mut seen = Vec::new();
+        let back: Now = load_streamed(&path, &mut |done, total| {
+            seen.push((done, total));
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert_eq!((back.x, back.added.len()), (0.5, 5000));
+        assert_eq!(back.checksum, parse::<Now>(&text, "t").unwrap().checksum);
+        let total = text.len() as u64;
+        assert!(seen.iter().all(|&(_, t)| t == total));
+        assert_eq!(seen.last().map(|s| s.0), Some(total));
+        assert!(seen.windows(2).all(|w| w[0].0 < w[1].0));
+        let stopped = load_streamed::<Now>(&path, &mut |_, _| ControlFlow::Break(()));
+        assert!(matches!(stopped, Err(LoadError::Cancelled { .. })));
+        std::fs::remove_file(&path).unwrap();
+    }
+
+    /// The streamed path refuses what the text path refuses, with the same errors: a changed
+    /// byte, another version, another format; a file of another shape is read whole.
+    #[test]
+    fn a_streamed_load_refuses_what_the_text_parse_refuses() {
+        let text = sealed_text(&now(0.1));
+        let cases = [
+            ("byte", text.replace("0.1", "0.2")),
+            ("version", text.replace("\"version\":1", "\"version\":7")),
+            ("format", text.replace("latentbn-test", "latentbn-other")),
+        ];
+        for (name, bad) in cases {
+            let path = temp(name, &bad);
+            let streamed = load::<Now>(&path).unwrap_err().to_string();
+            let whole = parse::<Now>(&bad, &path.display().to_string())
+                .unwrap_err()
+                .to_string();
+            assert_eq!(streamed, whole, "{name}");
+            std::fs::remove_file(&path).unwrap();
+        }
+        // Pretty-printed (no sealed head): read whole; its checksum is the compact text's, so
+        // the content check refuses it as the text parse does.
+        let value: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let pretty = serde_json::to_string_pretty(&value).unwrap();
+        let path = temp("pretty", &pretty);
+        let whole = parse::<Now>(&pretty, &path.display().to_string()).map(|v| v.x);
+        let streamed = load::<Now>(&path).map(|v| v.x);
+        assert_eq!(format!("{streamed:?}"), format!("{whole:?}"));
+        std::fs::remove_file(&path).unwrap();
     }
 }

@@ -329,7 +329,7 @@ fn a_retrain_is_ready_at_a_glance_and_the_next_launch_reopens_the_run() {
     let mut h = harness_of(Explorer::resume(settings.clone()));
     match &h.state().status {
         Status::Training { stage, .. } => assert!(
-            ["reopening the last run", "loading", "preparing views"].contains(&stage.as_str()),
+            stage == "reopening the last run" || stage.starts_with("loading"),
             "{stage}"
         ),
         _ => panic!("nothing is being opened"),

@@ -2,7 +2,7 @@
 //! view and the keyboard shortcuts, drawn from the [`Explorer`]'s state.
 
 use super::files::{self, Answer, Purpose};
-use super::{ERROR, Explorer, Source, Status, View, latent, question, results, streams};
+use super::{ERROR, Explorer, Source, Status, View, job, latent, question, results, streams};
 use egui::{Key, KeyboardShortcut, Modifiers};
 use std::time::Duration;
 
@@ -226,9 +226,15 @@ impl Explorer {
                     // which in software rendering takes a core away from training.
                     ui.add(egui::ProgressBar::new(*fraction).desired_width(80.0))
                         .on_hover_text("How far the latest fit is");
+                    // A load's stages say so themselves ("loading …").
+                    let doing = if stage.starts_with(job::LOADING) {
+                        ""
+                    } else {
+                        "training: "
+                    };
                     let text = match detail {
-                        Some(d) => format!("training: {stage} · {d}"),
-                        None => format!("training: {stage}"),
+                        Some(d) => format!("{doing}{stage} · {d}"),
+                        None => format!("{doing}{stage}"),
                     };
                     ui.label(text);
                     if ui

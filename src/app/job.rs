@@ -27,6 +27,9 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+/// How a load's stages begin (the status bar says "loading", not "training").
+pub const LOADING: &str = "loading";
+
 /// The job's side of the worker.
 pub type Ctx = Context<Progress, Trained>;
 
@@ -54,6 +57,11 @@ pub enum Progress {
     Latent {
         stream: String,
         view: Box<LatentView>,
+    },
+    /// A run directory loads: the part being read and the fraction of it done.
+    Loading {
+        part: String,
+        done: f64,
     },
     /// A stream's GP-LVM is fitted (its last latent space was sent before).
     StreamDone(String),
@@ -361,9 +369,15 @@ pub fn take(
 /// Loads a run directory; its data is `dir/data` or the directory its run.json names when
 /// there is one, else `data` (the data open now), and must hold the model's streams.
 pub fn load_run(ctx: &Ctx, dir: &Path, data: Option<&Path>) -> Result<Trained, String> {
-    stage(ctx, "loading")?;
+    stage(ctx, &format!("{LOADING} {}", dir.display()))?;
     let own = RunDir::own_data(dir);
-    let r = RunDir::load(dir, own.as_deref().or(data)).map_err(|e| e.to_string())?;
+    let r = RunDir::load_with(dir, own.as_deref().or(data), &mut |part, done| {
+        ctx.send(Progress::Loading {
+            part: part.into(),
+            done,
+        })
+    })
+    .map_err(|e| e.to_string())?;
     let (data, data_dir) = r.data.ok_or_else(|| match RunDir::recorded_data(dir) {
         Some(d) => format!(
             "{}: its data is no longer at {} (named in run.json); open the dataset, then the run",
@@ -375,7 +389,7 @@ pub fn load_run(ctx: &Ctx, dir: &Path, data: Option<&Path>) -> Result<Trained, S
             dir.display()
         ),
     })?;
-    stage(ctx, "preparing views")?;
+    stage(ctx, &format!("{LOADING}: preparing views"))?;
     Ok(Trained::with_evaluation(
         Arc::new(r.model),
         r.evaluation,

@@ -4,6 +4,7 @@
 
 use super::job::Trained;
 use crate::figures::latent::{self, LatentView, Window};
+use crate::gplvm::Posterior;
 use egui::{Rect, Sense, Ui};
 use std::collections::HashMap;
 
@@ -21,6 +22,8 @@ pub struct LatentPanel {
     rects: HashMap<(usize, bool), Rect>,
     /// What the views were made for: the run's generation and the colouring stream.
     made_for: Option<(u64, Option<String>)>,
+    /// The GP posteriors of the streams' fits without the prior, built once per run.
+    without: HashMap<usize, Posterior>,
 }
 
 impl LatentPanel {
@@ -29,6 +32,7 @@ impl LatentPanel {
         self.views.clear();
         self.windows.clear();
         self.rects.clear();
+        self.without.clear();
         self.made_for = None;
     }
 
@@ -48,6 +52,17 @@ impl LatentPanel {
         let axes = latent::plot_area(*rect, view, *window);
         let v = view.points.get(i)?;
         Some(axes.to_screen(v[0], v[1]))
+    }
+
+    /// The plot area of a side as last drawn (where a test or a bench points).
+    pub fn plot_rect(&self, stream: usize, with_prior: bool) -> Option<Rect> {
+        let key = (stream, with_prior);
+        let (view, rect, window) = (
+            self.views.get(&key)?,
+            self.rects.get(&key)?,
+            self.windows.get(&key)?,
+        );
+        Some(latent::plot_area(*rect, view, *window).rect)
     }
 
     /// The view of a side, once drawn.
@@ -111,7 +126,7 @@ impl LatentPanel {
             Sense::click_and_drag(),
         );
         if !self.views.contains_key(&key) {
-            match make_view(t, s, with_prior, colour_by, None) {
+            match make_view(t, s, with_prior, colour_by, None, &mut self.without) {
                 Ok(v) => {
                     self.windows.insert(key, (v.x, v.y));
                     self.views.insert(key, v);
@@ -167,7 +182,7 @@ impl LatentPanel {
             ui.ctx().request_repaint();
         } else if window != (view.x, view.y) && !response.dragged() {
             // The pointer is still: the background follows the window (one GP prediction).
-            if let Ok(v) = make_view(t, s, with_prior, colour_by, Some(window)) {
+            if let Ok(v) = make_view(t, s, with_prior, colour_by, Some(window), &mut self.without) {
                 self.views.insert(key, v);
             }
         }
@@ -176,14 +191,7 @@ impl LatentPanel {
         latent::paint_window(ui.ctx(), &painter, rect, view, window);
         if let Some(p) = response.hover_pos() {
             let axes = latent::plot_area(rect, view, window);
-            let nearest = view
-                .points
-                .iter()
-                .enumerate()
-                .map(|(i, v)| (i, axes.to_screen(v[0], v[1]).distance(p)))
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((i, d)) = nearest.filter(|(_, d)| *d <= PICK) {
-                let _ = d;
+            if let Some(i) = view.nearest(&axes, p, PICK) {
                 response.on_hover_ui_at_pointer(|ui| row_tooltip(ui, t, i));
             }
         }
@@ -202,13 +210,25 @@ fn make_view(
     with_prior: bool,
     colour_by: Option<&str>,
     window: Option<Window>,
+    without: &mut HashMap<usize, Posterior>,
 ) -> Result<LatentView, String> {
     let (gplvm, title) = t
         .run()
         .latent_model(s, with_prior)
         .map_err(|e| e.to_string())?;
-    let post = gplvm.posterior().map_err(|e| e.to_string())?;
-    let view = LatentView::in_window(gplvm, &post, &title, GRID, window);
+    // The fit with the prior has its posterior in the model (its Ψ statistics cost a pass over
+    // every row: at 10⁶ rows, half a second a zoom); the comparison fit's is built once.
+    let post = if with_prior {
+        t.model.gp_posterior(s).map_err(|e| e.to_string())?
+    } else {
+        match without.entry(s) {
+            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(gplvm.posterior().map_err(|e| e.to_string())?)
+            }
+        }
+    };
+    let view = LatentView::in_window(gplvm, post, &title, GRID, window);
     Ok(
         match colour_by.and_then(|c| t.states.vars.iter().position(|v| v.name == c)) {
             Some(c) => view.coloured(t.states.columns[c].clone(), t.states.vars[c].states.clone()),

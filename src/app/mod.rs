@@ -312,7 +312,7 @@ impl Explorer {
         let data = self.trained.as_ref().map(|t| t.data_dir.clone());
         self.settings.run_dir = dir.clone();
         let loaded = dir.clone();
-        self.run_job("loading", move |ctx| {
+        self.run_job(job::LOADING, move |ctx| {
             job::load_run(ctx, &dir, data.as_deref())
         });
         self.remember = Remember::Loaded(loaded);
@@ -421,8 +421,10 @@ impl Explorer {
         while let Some(r) = self.worker.as_ref().and_then(Worker::poll) {
             match r {
                 Report::Event(Progress::Stage(s)) => {
-                    if let Status::Training { stage, .. } = &mut self.status {
+                    // A new stage: the last one's detail no longer applies.
+                    if let Status::Training { stage, detail, .. } = &mut self.status {
                         *stage = s;
+                        *detail = None;
                     }
                 }
                 Report::Event(Progress::Iteration {
@@ -434,6 +436,9 @@ impl Explorer {
                     format!("{stream} iteration {iter}/{max} · bound {elbo:.1}"),
                     iter as f32 / max.max(1) as f32,
                 ),
+                Report::Event(Progress::Loading { part, done }) => {
+                    self.step_done(format!("{part} {:.0} %", 100.0 * done), done as f32)
+                }
                 Report::Event(Progress::Candidate {
                     stream,
                     m,

@@ -2,13 +2,14 @@
 //! predictive variance as a grey background (darker: more certain), the training points, and
 //! the inducing points as red crosses.
 
+use super::density::{self, DENSE, PointIndex};
 use super::plot::{Axes, CATEGORY, CROSS, INK, PAPER, cross, font, legend, mix};
 use crate::gplvm::{GplvmModel, Params, Posterior};
 use egui::{
     Align2, Color32, ColorImage, Painter, Pos2, Rect, TextureHandle, TextureOptions, pos2, vec2,
 };
 use faer::{Mat, MatRef};
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
 
 /// A latent window: the ranges of the two dimensions shown.
 pub type Window = ((f64, f64), (f64, f64));
@@ -33,6 +34,45 @@ pub struct LatentView {
     pub log_variance: Vec<f64>,
     /// The background uploaded once (painting every frame must not re-upload it).
     texture: Uploaded,
+    /// The rows as shaded bins for the window last painted (many rows, [`density`]).
+    binned: Binned,
+    /// The rows bucketed for picking, made on the first pick.
+    index: OnceLock<PointIndex>,
+}
+
+/// How the rows of a window are drawn.
+enum Drawn {
+    /// Shaded bins.
+    Bins(TextureHandle),
+    /// A dot per row: these rows (`None`: every row).
+    Dots(Option<Vec<u32>>),
+}
+
+/// The shaded bins of the window last painted: a texture rebinned only when the window or the
+/// plot's size changes.
+#[derive(Default)]
+struct Binned(Mutex<BinnedState>);
+
+#[derive(Default)]
+struct BinnedState {
+    /// The window and plot size binned (as bits, compared exactly).
+    made_for: Option<[u64; 6]>,
+    /// The rows inside that window when at most [`DENSE`] (drawn as dots), else `None`.
+    rows: Option<Vec<u32>>,
+    texture: Option<TextureHandle>,
+}
+
+impl Clone for Binned {
+    /// A copy bins again on its first paint.
+    fn clone(&self) -> Self {
+        Binned::default()
+    }
+}
+
+impl std::fmt::Debug for Binned {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("binned")
+    }
 }
 
 /// A texture made on first paint.
@@ -157,6 +197,8 @@ impl LatentView {
             grid: 0,
             log_variance: Vec::new(),
             texture: Uploaded::default(),
+            binned: Binned::default(),
+            index: OnceLock::new(),
         }
     }
 
@@ -189,6 +231,64 @@ impl LatentView {
     pub fn coloured(mut self, categories: Vec<u32>, names: Vec<String>) -> Self {
         self.colour_by = Some((categories, names));
         self
+    }
+
+    /// The colour row `i` is drawn in: its category's, grey when its colouring stream is
+    /// missing, ink when the view is not coloured.
+    fn row_colour(&self, i: usize) -> Color32 {
+        match &self.colour_by {
+            Some((cats, _)) if cats[i] == crate::dataset::MISSING => mix(INK, PAPER, 0.6),
+            Some((cats, _)) => CATEGORY[cats[i] as usize % CATEGORY.len()],
+            None => INK,
+        }
+    }
+
+    /// The training row drawn nearest screen position `at` within `radius` points, for a
+    /// figure drawn through `axes` (the rows are indexed on the first call).
+    pub fn nearest(&self, axes: &Axes, at: Pos2, radius: f32) -> Option<usize> {
+        self.index
+            .get_or_init(|| PointIndex::new(&self.points))
+            .nearest(&self.points, axes, at, radius)
+    }
+
+    /// How the rows in `axes`' window are drawn: shaded bins when it holds more than
+    /// [`DENSE`] of them, else dots for the rows inside it (binned again only when the window
+    /// or the plot's size changed; a view of at most [`DENSE`] rows draws them all).
+    fn rows_drawn(&self, ctx: &egui::Context, axes: &Axes) -> Drawn {
+        if self.points.len() <= DENSE {
+            return Drawn::Dots(None);
+        }
+        let key = [
+            axes.x.0.to_bits(),
+            axes.x.1.to_bits(),
+            axes.y.0.to_bits(),
+            axes.y.1.to_bits(),
+            axes.rect.width().to_bits() as u64,
+            axes.rect.height().to_bits() as u64,
+        ];
+        let mut state = self.binned.0.lock().unwrap_or_else(|e| e.into_inner());
+        if state.made_for != Some(key) {
+            let b = density::bin(&self.points, |i| self.row_colour(i), axes);
+            state.made_for = Some(key);
+            state.rows = b.rows;
+            if state.rows.is_none() {
+                match &mut state.texture {
+                    Some(t) => t.set(b.image, TextureOptions::NEAREST),
+                    None => {
+                        state.texture = Some(ctx.load_texture(
+                            format!("latent-density-{}", self.title),
+                            b.image,
+                            TextureOptions::NEAREST,
+                        ))
+                    }
+                }
+            }
+        }
+        match (&state.rows, &state.texture) {
+            (Some(rows), _) => Drawn::Dots(Some(rows.clone())),
+            (None, Some(t)) => Drawn::Bins(t.clone()),
+            (None, None) => unreachable!("a dense window has its texture"),
+        }
     }
 
     /// The grey-scale background: low variance dark, high light.
@@ -272,14 +372,27 @@ pub fn paint_window(
     } else {
         inside.rect_filled(axes.rect, 0.0, Color32::from_gray(235));
     }
-    for (i, v) in view.points.iter().enumerate() {
-        let colour = match &view.colour_by {
-            // A row whose colouring stream is missing is drawn grey.
-            Some((cats, _)) if cats[i] == crate::dataset::MISSING => mix(INK, PAPER, 0.6),
-            Some((cats, _)) => CATEGORY[cats[i] as usize % CATEGORY.len()],
-            None => INK,
-        };
-        inside.circle_filled(axes.to_screen(v[0], v[1]), 1.8, colour);
+    let drawn = view.rows_drawn(ctx, &axes);
+    let dense = matches!(drawn, Drawn::Bins(_));
+    match drawn {
+        Drawn::Bins(texture) => {
+            inside.image(
+                texture.id(),
+                axes.rect,
+                Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0)),
+                Color32::WHITE,
+            );
+        }
+        Drawn::Dots(rows) => {
+            let dot = |i: usize| {
+                let v = view.points[i];
+                inside.circle_filled(axes.to_screen(v[0], v[1]), 1.8, view.row_colour(i));
+            };
+            match rows {
+                Some(rows) => rows.iter().for_each(|&i| dot(i as usize)),
+                None => (0..view.points.len()).for_each(dot),
+            }
+        }
     }
     // Crosses beyond the frame sit on its edge, smaller and paler.
     let beyond = view.beyond();
@@ -319,8 +432,13 @@ pub fn paint_window(
     }
     let outside = beyond.iter().filter(|&&b| b).count();
     let note = format!(
-        "{} points · {} inducing points (red crosses){}",
+        "{} points{} · {} inducing points (red crosses){}",
         view.points.len(),
+        if dense {
+            " (shaded by how many lie in each bin)"
+        } else {
+            ""
+        },
         view.inducing.len(),
         if outside > 0 {
             format!("; {outside} beyond the rows, pale at the frame's edge")
@@ -380,4 +498,69 @@ pub fn inducing_on_screen(rect: Rect, view: &LatentView) -> Vec<egui::Pos2> {
     view.inducing_in_frame()
         .map(|u| axes.to_screen(u[0], u[1]))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A view of `n` rows spread evenly over [−1, 1]² (a low-discrepancy sequence).
+    fn view(n: usize) -> LatentView {
+        let points = (0..n)
+            .map(|i| {
+                let (u, v) = (
+                    (i as f64 * 0.618_033_988_749_895).fract(),
+                    (i as f64 * 0.754_877_666_246_693).fract(),
+                );
+                [2.0 * u - 1.0, 2.0 * v - 1.0]
+            })
+            .collect();
+        LatentView {
+            title: "t".into(),
+            dims: [0, 1],
+            x: (-1.0, 1.0),
+            y: (-1.0, 1.0),
+            points,
+            colour_by: None,
+            inducing: Vec::new(),
+            grid: 0,
+            log_variance: Vec::new(),
+            texture: Uploaded::default(),
+            binned: Binned::default(),
+            index: OnceLock::new(),
+        }
+    }
+
+    #[test]
+    fn many_rows_are_shaded_bins_until_a_zoom_leaves_few_enough_for_dots() {
+        let ctx = egui::Context::default();
+        let rect = Rect::from_min_size(pos2(0.0, 0.0), vec2(800.0, 600.0));
+        let v = view(3 * DENSE);
+        let whole = axes(rect, &v, (v.x, v.y));
+        assert!(matches!(v.rows_drawn(&ctx, &whole), Drawn::Bins(_)));
+        // A quarter of the area holds about 3/4 DENSE rows: dots, exactly the rows inside.
+        let window = ((-1.0, 0.0), (-1.0, 0.0));
+        let zoomed = axes(rect, &v, window);
+        let Drawn::Dots(Some(rows)) = v.rows_drawn(&ctx, &zoomed) else {
+            panic!("a window of a quarter of the rows is drawn as dots");
+        };
+        let inside: Vec<u32> = (0..v.points.len() as u32)
+            .filter(|&i| {
+                let p = v.points[i as usize];
+                p[0] >= -1.0 && p[0] < 0.0 && p[1] > -1.0 && p[1] <= 0.0
+            })
+            .collect();
+        assert_eq!(rows, inside);
+        assert!(
+            rows.len() > DENSE / 2 && rows.len() <= DENSE,
+            "{}",
+            rows.len()
+        );
+        // Back out: bins again, and a view of few rows draws every row.
+        assert!(matches!(v.rows_drawn(&ctx, &whole), Drawn::Bins(_)));
+        assert!(matches!(
+            view(100).rows_drawn(&ctx, &whole),
+            Drawn::Dots(None)
+        ));
+    }
 }

@@ -13,6 +13,7 @@
 pub mod affordance;
 pub mod confusion;
 pub mod curves;
+pub mod density;
 pub mod graph;
 pub mod headless;
 pub mod latent;

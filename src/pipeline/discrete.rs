@@ -9,6 +9,7 @@ use crate::bn::{DiscreteData, Variable};
 use crate::dataset::{Dataset, StreamValues};
 use crate::gplvm::Assignment;
 use faer::Mat;
+use rayon::prelude::*;
 
 /// The state names of a continuous stream with one state per inducing point (M of them).
 pub fn state_names(m: usize) -> Vec<String> {
@@ -25,7 +26,8 @@ pub fn rows_of(data: &Dataset, stream: usize, rows: &[usize]) -> Mat<f64> {
 }
 
 /// The discrete data the network learns from: discrete streams as they are, continuous ones
-/// as their training rows' hard states (and their soft assignments when asked).
+/// as their training rows' hard states (and their soft assignments when asked), the streams
+/// assigned in parallel (a run reopened at 10⁶ rows spends its seconds here).
 pub fn discretise(
     data: &Dataset,
     rows: &[usize],
@@ -33,7 +35,7 @@ pub fn discretise(
     mode: EvidenceMode,
 ) -> DiscreteData {
     let assignments = models
-        .iter()
+        .par_iter()
         .map(|m| m.as_ref().map(StreamModel::assign_training))
         .collect();
     of_assignments(data, rows, models, assignments, mode)

@@ -21,5 +21,5 @@ pub use config::PipelineConfig;
 pub use error::TrainError;
 pub use evaluate::{Evaluation, Extent, evaluate, evaluate_to};
 pub use model::PipelineModel;
-pub use rundir::RunDir;
+pub use rundir::{OnLoad, RunDir};
 pub use train::{Event, Refit, complete_stream, retrain_stream, train};

@@ -2,6 +2,7 @@
 //! all streams, and what it takes to answer questions with them — stored as one sealed file.
 
 use super::config::{PipelineConfig, ScoreName};
+use super::rundir::OnLoad;
 use crate::bn::Network;
 use crate::bn::estimate::Rows;
 use crate::bn::evidence::{Evidence, InferenceError};
@@ -14,7 +15,9 @@ use crate::mixture::Mixture;
 use crate::naive::{NaiveBins, NaiveRule, StateGaussians};
 use faer::{Mat, MatRef};
 use rand::Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::ops::ControlFlow;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -525,28 +528,34 @@ impl PipelineModel {
             checksum: String::new(),
             runtime: None,
         };
-        m.prepare()?;
+        m.prepare(&mut |_, _| ControlFlow::Continue(()))
+            .map_err(|e| e.unwrap_or_else(|| "cancelled".into()))?;
         Ok(m)
     }
 
     /// Rebuilds the inference engine (the junction tree, or per-query elimination where the
-    /// tree would be too large), the GP posteriors and the mixtures' factors.
-    fn prepare(&mut self) -> Result<(), String> {
-        let mut posteriors = Vec::with_capacity(self.models.len());
-        for (s, m) in self.streams.iter().zip(&mut self.models) {
-            posteriors.push(match m {
-                None => None,
+    /// tree would be too large), the GP posteriors and the mixtures' factors, the streams in
+    /// parallel; `progress` hears of the start and the end (it cannot stop the streams once
+    /// started); `Err(None)`: cancelled by it.
+    fn prepare(&mut self, progress: OnLoad<'_>) -> Result<(), Option<String>> {
+        if progress("posteriors", 0.0).is_break() {
+            return Err(None);
+        }
+        let posteriors = self
+            .streams
+            .par_iter()
+            .zip(&mut self.models)
+            .map(|(s, m)| match m {
+                None => Ok(None),
                 Some(m) => {
-                    m.mixture
-                        .prepare()
-                        .map_err(|e| format!("stream '{}': {e}", s.name))?;
-                    Some(
-                        m.gplvm
-                            .posterior()
-                            .map_err(|e| format!("stream '{}': {e}", s.name))?,
-                    )
+                    let named = |e: &dyn std::fmt::Display| format!("stream '{}': {e}", s.name);
+                    m.mixture.prepare().map_err(|e| named(&e))?;
+                    m.gplvm.posterior().map(Some).map_err(|e| named(&e))
                 }
-            });
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        if progress("posteriors", 1.0).is_break() {
+            return Err(None);
         }
         self.network.validate()?;
         self.runtime = Some(Arc::new(Runtime {
@@ -574,15 +583,28 @@ impl PipelineModel {
 
     /// Reads, checks and prepares a model file.
     pub fn load(path: &Path) -> Result<Self, crate::sealed::LoadError> {
-        let mut model: Self = crate::sealed::load(path)?;
-        model
-            .prepare()
-            .map_err(|detail| crate::sealed::LoadError::Invalid {
-                file: path.display().to_string(),
+        Self::load_with(path, &mut |_, _| ControlFlow::Continue(()))
+    }
+
+    /// [`Self::load`] telling `progress` how far it is: `("model.json", bytes read / size)` as
+    /// the file streams in, then `("posteriors", streams done / streams)`; `Break` cancels.
+    pub fn load_with(path: &Path, progress: OnLoad<'_>) -> Result<Self, crate::sealed::LoadError> {
+        let file = path.display().to_string();
+        let name = path
+            .file_name()
+            .map_or(file.clone(), |n| n.to_string_lossy().into_owned());
+        let mut model: Self = crate::sealed::load_streamed(path, &mut |done, total| {
+            progress(&name, done as f64 / total.max(1) as f64)
+        })?;
+        match model.prepare(progress) {
+            Ok(()) => Ok(model),
+            Err(None) => Err(crate::sealed::LoadError::Cancelled { file }),
+            Err(Some(detail)) => Err(crate::sealed::LoadError::Invalid {
+                file,
                 what: "pipeline model",
                 detail,
-            })?;
-        Ok(model)
+            }),
+        }
     }
 
     /// Index of a stream by name.
@@ -678,6 +700,15 @@ impl PipelineModel {
         Ok(self
             .continuous(stream)?
             .assign_rows(raw, (mean.as_ref(), var.as_ref())))
+    }
+
+    /// The GP posterior of a continuous stream's GP-LVM (with the prior), built when the model
+    /// was loaded or trained: what its latent figure's variance background predicts from.
+    pub fn gp_posterior(&self, stream: usize) -> Result<&Posterior, QueryError> {
+        self.continuous(stream)?;
+        Ok(self.runtime().posteriors[stream]
+            .as_ref()
+            .expect("continuous streams have posteriors"))
     }
 
     /// The posterior over the states of `target` given the evidence.

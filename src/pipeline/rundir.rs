@@ -4,7 +4,12 @@
 
 use super::{Evaluation, PipelineModel};
 use crate::dataset::Dataset;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+
+/// Where a load reports how far it is: the part being read (`model.json`, `posteriors`,
+/// `evaluation.json`, `data`) and the fraction of it done; `Break` cancels the load.
+pub type OnLoad<'a> = &'a mut dyn FnMut(&str, f64) -> ControlFlow<()>;
 
 /// A loaded run directory.
 pub struct RunDir {
@@ -84,36 +89,67 @@ impl RunDir {
     /// own, [`RunDir::own_data`], when it has one), which must hold the model's streams
     /// ([`PipelineModel::check_data`]).
     pub fn load(dir: &Path, data: Option<&Path>) -> Result<RunDir, RunDirError> {
-        let model = PipelineModel::load(&dir.join("model.json"))?;
-        let path = dir.join("evaluation.json");
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(&path).map_err(|source| RunDirError::Read {
-            file: file.clone(),
-            source,
-        })?;
-        let evaluation = serde_json::from_str(&text).map_err(|e| RunDirError::Evaluation {
-            file,
-            detail: e.to_string(),
-        })?;
+        Self::load_with(dir, data, &mut |_, _| ControlFlow::Continue(()))
+    }
+
+    /// [`RunDir::load`] telling `progress` how far it is ([`OnLoad`]): the model as it streams
+    /// in ([`PipelineModel::load_with`]), then the evaluation; the data is read meanwhile on a
+    /// thread of its own (at 10⁶ rows the model's JSON and the data's CSV take a core each for
+    /// seconds). An unreadable model is reported before unreadable data.
+    pub fn load_with(
+        dir: &Path,
+        data: Option<&Path>,
+        progress: OnLoad<'_>,
+    ) -> Result<RunDir, RunDirError> {
         let data_dir = data.map(Path::to_path_buf).or_else(|| Self::own_data(dir));
-        let data = if let Some(data_dir) = data_dir {
-            let dataset = Dataset::load(&data_dir)?;
-            // The figures and the explorer index the data by the model's streams.
-            model
-                .check_data(&dataset)
-                .map_err(|detail| RunDirError::Mismatch {
-                    data: data_dir.display().to_string(),
-                    dir: dir.display().to_string(),
-                    detail,
-                })?;
-            Some((dataset, data_dir))
-        } else {
-            None
+        let (model, evaluation, dataset) = std::thread::scope(|scope| {
+            let dataset = data_dir
+                .as_deref()
+                .map(|d| scope.spawn(move || Dataset::load(d)));
+            let model = PipelineModel::load_with(&dir.join("model.json"), progress);
+            let evaluation = model
+                .is_ok()
+                .then(|| Self::load_evaluation(&dir.join("evaluation.json"), progress));
+            let dataset = dataset.map(|h| h.join().expect("the data's reader does not panic"));
+            (model, evaluation, dataset)
+        });
+        let model = model?;
+        let evaluation = evaluation.expect("read after a model")?;
+        let data = match (data_dir, dataset) {
+            (Some(data_dir), Some(dataset)) => {
+                let dataset = dataset?;
+                // The figures and the explorer index the data by the model's streams.
+                model
+                    .check_data(&dataset)
+                    .map_err(|detail| RunDirError::Mismatch {
+                        data: data_dir.display().to_string(),
+                        dir: dir.display().to_string(),
+                        detail,
+                    })?;
+                Some((dataset, data_dir))
+            }
+            _ => None,
         };
         Ok(RunDir {
             model,
             evaluation,
             data,
+        })
+    }
+
+    /// Reads `path`, a run's evaluation.json.
+    fn load_evaluation(path: &Path, progress: OnLoad<'_>) -> Result<Evaluation, RunDirError> {
+        let file = path.display().to_string();
+        if progress("evaluation.json", 0.0).is_break() {
+            return Err(crate::sealed::LoadError::Cancelled { file }.into());
+        }
+        let text = std::fs::read_to_string(path).map_err(|source| RunDirError::Read {
+            file: file.clone(),
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|e| RunDirError::Evaluation {
+            file,
+            detail: e.to_string(),
         })
     }
 }
