@@ -16,6 +16,7 @@ mod grasp_world;
 mod jtree_pgmpy;
 mod kill_save;
 mod mixture_sklearn;
+mod network_export;
 mod pipeline_e2e;
 mod prop_bn;
 mod prop_gplvm;

@@ -364,11 +364,23 @@ fn run_and_infer_from_the_command_line() {
         "report.json",
         "report.md",
         "states.csv",
+        "network.bif",
+        "network.graphml",
     ] {
         assert!(out.join(f).is_file(), "{f}");
     }
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(md.contains("## Table I") && md.contains("## Fig. 1"));
+    // The network written for other tools is the model's, to the last bit.
+    let model = latentbn::pipeline::PipelineModel::load(&out.join("model.json")).unwrap();
+    let bif = latentbn::bn::bif::read_bif(&out.join("network.bif")).unwrap();
+    assert_eq!(
+        (&bif.parents, &bif.cpts),
+        (&model.network.parents, &model.network.cpts)
+    );
+    let graphml = std::fs::read_to_string(out.join("network.graphml")).unwrap();
+    let edges: usize = model.network.parents.iter().map(Vec::len).sum();
+    assert_eq!(graphml.matches("<edge ").count(), edges);
 
     // The training rows placed anew with the run's fitted models (as a shard of rows would
     // be) get the states the fits gave them, but for a few near a boundary.

@@ -490,17 +490,67 @@ pub fn read_bif(path: &Path) -> Result<Network, BifError> {
     parse_bif(&text, &file)
 }
 
+/// `name` as a BIF word that pgmpy's and bnlearn's readers take: Unicode letters and digits,
+/// `-`, `_` and `.`; any other character becomes `_` (an empty name `_`).
+fn bif_word(name: &str) -> String {
+    let w: String = name
+        .chars()
+        .map(|c| {
+            if c.is_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if w.is_empty() { "_".into() } else { w }
+}
+
+/// `names` as distinct BIF words ([`bif_word`]; a word already taken gets `_2`, `_3`, …).
+fn bif_words(names: &[String]) -> Vec<String> {
+    let mut taken = std::collections::HashSet::new();
+    names
+        .iter()
+        .map(|n| {
+            let base = bif_word(n);
+            let mut w = base.clone();
+            let mut k = 1;
+            while !taken.insert(w.clone()) {
+                k += 1;
+                w = format!("{base}_{k}");
+            }
+            w
+        })
+        .collect()
+}
+
 /// BIF text of a network: `table` for variables without parents, one `(states) values;` row
 /// per parent configuration otherwise. Values are written in Rust's shortest round-trip form,
-/// so reading the text back gives the same network to the last bit.
+/// so reading the text back gives the same network to the last bit. A name that other readers
+/// would not take (a space, a bracket: [`bif_word`]) is written as a BIF word, and a comment at
+/// the top says what it stands for.
 pub fn to_bif(net: &Network) -> String {
-    let mut s = format!("network {} {{\n}}\n", net.name);
-    for v in &net.vars {
+    let var_names: Vec<String> = net.vars.iter().map(|v| v.name.clone()).collect();
+    let vars = bif_words(&var_names);
+    let states: Vec<Vec<String>> = net.vars.iter().map(|v| bif_words(&v.states)).collect();
+    let mut s = String::new();
+    for (v, var) in net.vars.iter().enumerate() {
+        if vars[v] != var.name {
+            s += &format!("// variable {} is {:?}\n", vars[v], var.name);
+        }
+        for (w, name) in states[v].iter().zip(&var.states) {
+            if w != name {
+                s += &format!("// state {} of {} is {:?}\n", w, vars[v], name);
+            }
+        }
+    }
+    s += &format!("network {} {{\n}}\n", bif_word(&net.name));
+    for (v, var) in net.vars.iter().enumerate() {
         s += &format!(
             "variable {} {{\n  type discrete [ {} ] {{ {} }};\n}}\n",
-            v.name,
-            v.card(),
-            v.states.join(", ")
+            vars[v],
+            var.card(),
+            states[v].join(", ")
         );
     }
     let join = |vals: &[f64]| {
@@ -515,24 +565,24 @@ pub fn to_bif(net: &Network) -> String {
         if ps.is_empty() {
             s += &format!(
                 "probability ( {} ) {{\n  table {};\n}}\n",
-                var.name,
+                vars[v],
                 join(&net.cpts[v])
             );
             continue;
         }
-        let names: Vec<&str> = ps.iter().map(|&p| net.vars[p].name.as_str()).collect();
-        s += &format!("probability ( {} | {} ) {{\n", var.name, names.join(", "));
+        let names: Vec<&str> = ps.iter().map(|&p| vars[p].as_str()).collect();
+        s += &format!("probability ( {} | {} ) {{\n", vars[v], names.join(", "));
         let cards: Vec<usize> = ps.iter().map(|&p| net.vars[p].card()).collect();
         for j in 0..net.configs(v) {
             let mut rest = j;
-            let mut states = vec![""; ps.len()];
+            let mut row = vec![""; ps.len()];
             for i in (0..ps.len()).rev() {
-                states[i] = net.vars[ps[i]].states[rest % cards[i]].as_str();
+                row[i] = states[ps[i]][rest % cards[i]].as_str();
                 rest /= cards[i];
             }
             s += &format!(
                 "  ({}) {};\n",
-                states.join(", "),
+                row.join(", "),
                 join(&net.cpts[v][j * r..(j + 1) * r])
             );
         }
@@ -565,6 +615,24 @@ mod tests {
         let back = parse_bif(&text, "t2.bif").unwrap();
         assert_eq!(back, net);
         assert_eq!(to_bif(&back), text);
+    }
+
+    /// Names other readers would refuse are written as BIF words, distinct, with a comment
+    /// naming what each stands for; the values are unchanged.
+    #[test]
+    fn names_other_readers_refuse_are_written_as_words_and_said() {
+        let mut net = parse_bif(ASIA_PART, "t.bif").unwrap();
+        net.vars[0].name = "grip force (N)".into();
+        net.vars[1].states = vec!["a b".into(), "a_b".into(), "".into()];
+        let text = to_bif(&net);
+        assert!(text.starts_with(
+            "// variable grip_force__N_ is \"grip force (N)\"\n\
+             // state a_b of b is \"a b\"\n// state a_b_2 of b is \"a_b\"\n// state _ of b is \"\"\n"
+        ));
+        let back = parse_bif(&text, "back.bif").unwrap();
+        assert_eq!(back.vars[0].name, "grip_force__N_");
+        assert_eq!(back.vars[1].states, vec!["a_b", "a_b_2", "_"]);
+        assert_eq!((back.parents, back.cpts), (net.parents, net.cpts));
     }
 
     #[test]

@@ -11,6 +11,7 @@ pub mod elimination;
 pub mod estimate;
 pub mod evidence;
 pub mod exact;
+pub mod graphml;
 pub mod inference;
 pub mod jtree;
 mod layout;

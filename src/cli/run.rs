@@ -23,7 +23,7 @@ pub struct RunArgs {
     /// A dataset (streams.json + CSV); default: the grasp world, into RUNDIR/data.
     #[arg(long, value_name = "DIR")]
     data: Option<PathBuf>,
-    /// Output: model.json, report.md/.json, evaluation.json, states.csv, run.json, figures/.
+    /// Output: model.json, report.md/.json, evaluation.json, states.csv, network.bif/.graphml, run.json, figures/.
     #[arg(long, value_name = "RUNDIR")]
     out: PathBuf,
     /// Run configuration (TOML, every key optional; docs/cli.md, *Configuration*); with --preset, its keys
@@ -207,6 +207,26 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     write("evaluation.json", &serde_json::to_vec(&evaluation)?)?;
     let states = discretise(&data, &data.train_rows(), &model.models, EvidenceMode::Hard);
     write("states.csv", states.to_csv().as_bytes())?;
+    // The network for other tools: BIF (pgmpy, bnlearn, GeNIe) and GraphML (networkx, Gephi).
+    write(
+        "network.bif",
+        latentbn::bn::bif::to_bif(&model.network).as_bytes(),
+    )?;
+    let facts: Vec<_> = model
+        .streams
+        .iter()
+        .map(|s| latentbn::bn::graphml::NodeFacts {
+            group: &s.group,
+            kind: match s.kind {
+                latentbn::dataset::StreamKind::Continuous => "continuous",
+                latentbn::dataset::StreamKind::Discrete => "discrete",
+            },
+        })
+        .collect();
+    write(
+        "network.graphml",
+        latentbn::bn::graphml::to_graphml(&model.network, &facts).as_bytes(),
+    )?;
     let mut report = reports(&seconds)?;
     let run = latentbn::figures::Run {
         model: &model,
