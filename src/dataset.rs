@@ -251,6 +251,8 @@ pub struct Dataset {
     pub rows: usize,
     /// Loaded from [`Manifest::truth`] when the manifest names it.
     pub truth: Option<Truth>,
+    /// Whether the CSV's first column had no name (pandas' index) and was left out.
+    pub index_column: bool,
 }
 
 /// Why a dataset cannot be loaded or saved; one line naming the place.
@@ -376,7 +378,9 @@ impl Dataset {
             .collect();
         let mut objects = Vec::new();
         let mut rows = 0;
-        let start = |header: &[String]| -> Result<(), DatasetError> {
+        let index_column = std::cell::Cell::new(false);
+        let start = |header: &[String], index: bool| -> Result<(), DatasetError> {
+            index_column.set(index);
             let column = |name: &str, what: &str| {
                 header
                     .iter()
@@ -479,6 +483,7 @@ impl Dataset {
             row_objects,
             rows,
             truth,
+            index_column: index_column.get(),
         })
     }
 
@@ -629,11 +634,11 @@ fn load_truth(
         let index = state_lookup(&v.states);
         let mut column = Vec::with_capacity(rows);
         for (line, cells) in &grid.rows {
-            let Some(&k) = index.get(cells[col]) else {
+            let Some(&k) = index.get(&cells[col]) else {
                 return Err(DatasetError::Row {
                     file: csv_file.clone(),
                     line: *line,
-                    message: format!("'{}' is not a state of '{}'", cells[col], v.name),
+                    message: format!("'{}' is not a state of '{}'", &cells[col], v.name),
                 });
             };
             column.push(k);
@@ -907,6 +912,7 @@ mod tests {
         };
         Dataset {
             manifest,
+            index_column: false,
             values: vec![
                 StreamValues::Continuous(vec![0.1, -2.5, 1e-9, 3.0, 7.25, 0.0]),
                 StreamValues::Discrete(vec![1, 0, 1]),

@@ -1,12 +1,19 @@
 //! Rows of text cells from a data file, with their line numbers: the layer under both the
 //! numeric tables of continuous streams and the discrete data of networks.
 //!
-//! A first line that contains a comma makes the file comma-separated with a header row of column
-//! names (cells are trimmed, surrounding double quotes dropped). Otherwise the columns are
-//! separated by whitespace, and — where the caller allows it — the first line is a header only
-//! when one of its fields is not a number; without one the columns are named `x1`, `x2`, ….
-//! Blank lines are skipped. Errors name the file and line.
+//! The separator is read from the first non-blank line: a comma there makes the file
+//! comma-separated, else a semicolon semicolon-separated (as spreadsheets write CSV where the
+//! comma is the decimal mark) — both read by the `csv` crate as RFC 4180 has it (a quoted
+//! cell may hold the separator, a doubled quote or a line break), with a header row of column
+//! names and every cell trimmed. Otherwise the columns are separated by whitespace (spaces or
+//! tabs), and — where the caller allows it — the first line is a header only when one of its
+//! fields is not a number; without one the columns are named `x1`, `x2`, ….
+//!
+//! A header whose first name alone is empty is pandas' `to_csv()` with its index: that column
+//! holds row labels, not data, and is left out ([`Grid::index_column`] says so). Blank lines
+//! are skipped. Errors name the file and line.
 
+use csv::StringRecord;
 use std::path::Path;
 
 /// Whether the first line must be a header.
@@ -14,17 +21,19 @@ use std::path::Path;
 pub enum Header {
     /// Always a header.
     Required,
-    /// A header in comma-separated files; in whitespace-separated ones only when a field of
-    /// the first line is not a number.
+    /// A header in delimited files; in whitespace-separated ones only when a field of the
+    /// first line is not a number.
     Auto,
 }
 
-/// A header and the data rows as (line number, cells), the cells borrowed from the text (a
+/// A header and the data rows as (line number, cells), each row's cells in one buffer (a
 /// 20 000-row file is a few million cells: one allocation each cost more than the parse).
 #[derive(Clone, Debug)]
-pub struct Grid<'a> {
+pub struct Grid {
     pub header: Vec<String>,
-    pub rows: Vec<(usize, Vec<&'a str>)>,
+    pub rows: Vec<(usize, StringRecord)>,
+    /// Whether a first column without a name (pandas' index) was left out.
+    pub index_column: bool,
 }
 
 /// Why a file gives no grid; one line naming the place.
@@ -34,6 +43,12 @@ pub enum GridError {
     Io {
         file: String,
         source: std::io::Error,
+    },
+    #[error("{file}:{line}: {message}")]
+    Csv {
+        file: String,
+        line: usize,
+        message: String,
     },
     #[error("{file}: no data rows")]
     Empty { file: String },
@@ -58,159 +73,333 @@ pub fn read_text(path: &Path) -> Result<String, GridError> {
     })
 }
 
-/// What the first line says of a file: its separator and column names, and whether the first
-/// line was data (a whitespace-separated file without a header).
+/// How a file's columns are separated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Separator {
+    /// A delimiter byte, the cells read by the `csv` crate.
+    Delimited(u8),
+    /// Runs of spaces or tabs.
+    Whitespace,
+}
+
+impl Separator {
+    /// The separator a file's first non-blank line shows.
+    fn of(first: &str) -> Self {
+        if first.contains(',') {
+            Separator::Delimited(b',')
+        } else if first.contains(';') {
+            Separator::Delimited(b';')
+        } else {
+            Separator::Whitespace
+        }
+    }
+}
+
+/// What the first record says of a file: its column names, whether it was data (a
+/// whitespace-separated file without a header) and whether its first column is pandas' index.
 struct Layout {
-    comma: bool,
     names: Vec<String>,
     first_is_data: bool,
+    index_column: bool,
 }
 
 impl Layout {
-    fn of(first: &str, file: &str, header: Header) -> Result<Self, GridError> {
-        let comma = first.contains(',');
-        let head = split(comma, first, 0);
-        let has_header =
-            comma || header == Header::Required || head.iter().any(|c| c.parse::<f64>().is_err());
-        let names = if has_header {
-            if let Some(i) = head.iter().position(|c| c.is_empty()) {
-                return Err(GridError::EmptyName {
-                    file: file.into(),
-                    index: i + 1,
-                });
-            }
-            if let Some((i, _)) = head
-                .iter()
-                .enumerate()
-                .find(|(i, n)| head[..*i].contains(n))
-            {
-                return Err(GridError::DuplicateName {
-                    file: file.into(),
-                    name: head[i].to_string(),
-                });
-            }
-            head.into_iter().map(str::to_string).collect()
-        } else {
-            (1..=head.len()).map(|i| format!("x{i}")).collect()
-        };
+    fn of(
+        sep: Separator,
+        head: &StringRecord,
+        file: &str,
+        header: Header,
+    ) -> Result<Self, GridError> {
+        let has_header = matches!(sep, Separator::Delimited(_))
+            || header == Header::Required
+            || head.iter().any(|c| c.parse::<f64>().is_err());
+        if !has_header {
+            return Ok(Self {
+                names: (1..=head.len()).map(|i| format!("x{i}")).collect(),
+                first_is_data: true,
+                index_column: false,
+            });
+        }
+        let mut head: Vec<&str> = head.iter().collect();
+        let index_column = head.len() > 1 && head[0].is_empty();
+        if index_column {
+            head.remove(0);
+        }
+        if let Some(i) = head.iter().position(|c| c.is_empty()) {
+            return Err(GridError::EmptyName {
+                file: file.into(),
+                index: i + 1 + index_column as usize,
+            });
+        }
+        if let Some((i, _)) = head
+            .iter()
+            .enumerate()
+            .find(|(i, n)| head[..*i].contains(n))
+        {
+            return Err(GridError::DuplicateName {
+                file: file.into(),
+                name: head[i].to_string(),
+            });
+        }
         Ok(Self {
-            comma,
-            names,
-            first_is_data: !has_header,
+            names: head.into_iter().map(str::to_string).collect(),
+            first_is_data: false,
+            index_column,
         })
     }
 
-    /// The cells of data line `no`, as many as the header's.
-    fn cells<'a>(&self, no: usize, l: &'a str, file: &str) -> Result<Vec<&'a str>, GridError> {
-        let cells = split(self.comma, l, self.names.len());
-        if cells.len() != self.names.len() {
+    /// The cells of data record `record` (from line `no`), as many as the header's, the
+    /// index column left out.
+    fn cells(
+        &self,
+        no: usize,
+        record: StringRecord,
+        file: &str,
+    ) -> Result<StringRecord, GridError> {
+        let found = record.len() - self.index_column as usize;
+        if record.len() < self.index_column as usize || found != self.names.len() {
             return Err(GridError::Ragged {
                 file: file.into(),
                 line: no,
-                found: cells.len(),
+                found,
                 expected: self.names.len(),
             });
         }
-        Ok(cells)
+        Ok(if self.index_column {
+            record.iter().skip(1).collect()
+        } else {
+            record
+        })
     }
 }
 
-/// A line's cells, the vector sized for `width` up front (growing it cell by cell was two
-/// fifths of reading 5 000 ALARM rows).
-fn split(comma: bool, l: &str, width: usize) -> Vec<&str> {
-    let mut cells = Vec::with_capacity(width);
-    if comma {
-        cells.extend(l.split(',').map(|c| c.trim().trim_matches('"')));
-    } else {
-        cells.extend(l.split_whitespace());
+/// A record with its surrounding double quotes dropped from each cell (a header written
+/// `a, "b"`: the space before the quote makes the quote the cell's text to RFC 4180).
+fn unquoted(record: StringRecord) -> StringRecord {
+    if !record
+        .iter()
+        .any(|c| c.len() >= 2 && c.starts_with('"') && c.ends_with('"'))
+    {
+        return record;
     }
-    cells
+    record
+        .iter()
+        .map(|c| {
+            c.strip_prefix('"')
+                .and_then(|c| c.strip_suffix('"'))
+                .unwrap_or(c)
+        })
+        .collect()
 }
 
-/// A line without its line ending, or `None` for a blank line.
-fn content(l: &str) -> Option<&str> {
-    let l = l.trim_end_matches(['\n', '\r']);
-    (!l.trim().is_empty()).then_some(l)
+/// The line breaks a reader has passed and not yet been asked about: where each begins (the
+/// `\r` of a `\r\n`) and the byte after it.
+#[derive(Default)]
+struct Breaks {
+    ahead: std::collections::VecDeque<(u64, u64)>,
+    /// Line breaks before the first of `ahead`.
+    behind: usize,
+    read: u64,
+    /// Whether the last byte read was a `\r`.
+    cr: bool,
+}
+
+impl Breaks {
+    /// The 1-based line where a record said to start at byte `byte` begins (asked in
+    /// increasing order). The csv crate starts a record right after the last one's line
+    /// break, so the blank lines it skipped lie at that start: they are stepped over.
+    fn line_at(&mut self, mut byte: u64) -> usize {
+        while let Some(&(start, end)) = self.ahead.front() {
+            if start > byte {
+                break;
+            }
+            if start == byte {
+                byte = end;
+            }
+            self.ahead.pop_front();
+            self.behind += 1;
+        }
+        self.behind + 1
+    }
+}
+
+/// A reader noting every line break that passes through it.
+struct Counted<R> {
+    inner: R,
+    breaks: std::rc::Rc<std::cell::RefCell<Breaks>>,
+}
+
+impl<R: std::io::Read> std::io::Read for Counted<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        let mut b = self.breaks.borrow_mut();
+        let at = b.read;
+        for (i, &c) in buf[..n].iter().enumerate() {
+            if c == b'\n' {
+                let cr = if i > 0 { buf[i - 1] == b'\r' } else { b.cr };
+                let here = at + i as u64;
+                b.ahead.push_back((here - cr as u64, here + 1));
+            }
+        }
+        if n > 0 {
+            b.cr = buf[n - 1] == b'\r';
+        }
+        b.read += n as u64;
+        Ok(n)
+    }
+}
+
+/// Whether a record is a blank line (no cells, or one empty cell after trimming).
+fn blank(record: &StringRecord) -> bool {
+    record.iter().all(str::is_empty) && record.len() <= 1
+}
+
+/// The records of `reader` (the file `file`) with their line numbers, blank lines left out,
+/// each passed to `each`; the separator is sniffed from the first non-blank line.
+fn records<R: std::io::BufRead, E: From<GridError>>(
+    mut reader: R,
+    file: &str,
+    mut each: impl FnMut(usize, StringRecord, Separator) -> Result<(), E>,
+) -> Result<(), E> {
+    let io = |source| GridError::Io {
+        file: file.to_string(),
+        source,
+    };
+    // The first non-blank line decides the separator; it is read again as a record.
+    let mut skipped = 0;
+    let mut first = String::new();
+    loop {
+        first.clear();
+        if reader.read_line(&mut first).map_err(io)? == 0 {
+            return Ok(());
+        }
+        if !first.trim().is_empty() {
+            break;
+        }
+        skipped += 1;
+    }
+    let sep = Separator::of(&first);
+    let chained = std::io::Read::chain(std::io::Cursor::new(first.into_bytes()), reader);
+    match sep {
+        Separator::Delimited(delimiter) => {
+            // The csv crate's line numbers leave blank lines out: a record's line is counted
+            // from its first byte instead, by the line breaks passed before it.
+            let breaks = std::rc::Rc::new(std::cell::RefCell::new(Breaks::default()));
+            let counted = Counted {
+                inner: chained,
+                breaks: breaks.clone(),
+            };
+            let line_at = |byte: u64| breaks.borrow_mut().line_at(byte) + skipped;
+            let mut csv = csv::ReaderBuilder::new()
+                .delimiter(delimiter)
+                .has_headers(false)
+                .flexible(true)
+                .trim(csv::Trim::All)
+                .from_reader(counted);
+            let mut record = StringRecord::new();
+            loop {
+                let more = csv.read_record(&mut record).map_err(|e| {
+                    let line = e.position().map_or(0, |p| line_at(p.byte()));
+                    GridError::Csv {
+                        file: file.to_string(),
+                        line,
+                        message: match e.kind() {
+                            csv::ErrorKind::Utf8 { .. } => "not UTF-8 text".to_string(),
+                            _ => e.to_string(),
+                        },
+                    }
+                })?;
+                if !more {
+                    return Ok(());
+                }
+                if blank(&record) {
+                    continue;
+                }
+                let line = record.position().map_or(0, |p| line_at(p.byte()));
+                each(line, unquoted(std::mem::take(&mut record)), sep)?;
+            }
+        }
+        Separator::Whitespace => {
+            let mut no = skipped;
+            for line in std::io::BufRead::lines(chained) {
+                let line = line.map_err(io)?;
+                no += 1;
+                if line.trim().is_empty() {
+                    continue;
+                }
+                each(no, line.split_whitespace().collect(), sep)?;
+            }
+            Ok(())
+        }
+    }
 }
 
 /// Splits `text` into a header and rows; `file` names the source in errors.
-pub fn parse_grid<'a>(text: &'a str, file: &str, header: Header) -> Result<Grid<'a>, GridError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter_map(|(i, l)| content(l).map(|l| (i + 1, l)));
-    let Some((first_no, first)) = lines.next() else {
+pub fn parse_grid(text: &str, file: &str, header: Header) -> Result<Grid, GridError> {
+    let mut layout: Option<Layout> = None;
+    let mut rows = Vec::new();
+    records(text.as_bytes(), file, |no, record, sep| {
+        match &layout {
+            None => {
+                let l = Layout::of(sep, &record, file, header)?;
+                if l.first_is_data {
+                    rows.push((no, l.cells(no, record, file)?));
+                }
+                layout = Some(l);
+            }
+            Some(l) => rows.push((no, l.cells(no, record, file)?)),
+        }
+        Ok::<(), GridError>(())
+    })?;
+    let Some(layout) = layout.filter(|_| !rows.is_empty()) else {
         return Err(GridError::Empty { file: file.into() });
     };
-    let layout = Layout::of(first, file, header)?;
-    let mut rows = Vec::new();
-    if layout.first_is_data {
-        rows.push((first_no, layout.cells(first_no, first, file)?));
-    }
-    for (no, l) in lines {
-        rows.push((no, layout.cells(no, l, file)?));
-    }
-    if rows.is_empty() {
-        return Err(GridError::Empty { file: file.into() });
-    }
     Ok(Grid {
         header: layout.names,
         rows,
+        index_column: layout.index_column,
     })
 }
 
-/// [`parse_grid`] of the file at `path`, streamed: `start` gets the header, then `row` each
-/// data row's line number and cells in turn, so that neither the text nor the cells of a
-/// million-row file are ever held whole.
+/// [`parse_grid`] of the file at `path`, streamed: `start` gets the header and whether an
+/// index column was left out, then `row` each data row's line number and cells in turn, so
+/// that neither the text nor the cells of a million-row file are ever held whole.
 pub fn read_rows<E: From<GridError>>(
     path: &Path,
     header: Header,
-    start: impl FnOnce(&[String]) -> Result<(), E>,
+    start: impl FnOnce(&[String], bool) -> Result<(), E>,
     mut row: impl FnMut(usize, &[&str]) -> Result<(), E>,
 ) -> Result<(), E> {
-    use std::io::BufRead;
     let file = path.display().to_string();
-    let io = |source| GridError::Io {
-        file: file.clone(),
-        source,
-    };
-    let mut reader =
-        std::io::BufReader::with_capacity(1 << 20, std::fs::File::open(path).map_err(io)?);
-    let mut buf = String::new();
-    let mut read = 0;
-    // The next non-blank line into `buf`, and its number.
-    let mut next = |buf: &mut String| -> Result<Option<usize>, GridError> {
-        loop {
-            buf.clear();
-            if reader.read_line(buf).map_err(io)? == 0 {
-                return Ok(None);
-            }
-            read += 1;
-            if content(buf).is_some() {
-                return Ok(Some(read));
-            }
-        }
-    };
-    let Some(first_no) = next(&mut buf)? else {
-        return Err(GridError::Empty { file }.into());
-    };
-    let layout = Layout::of(content(&buf).unwrap_or_default(), &file, header)?;
-    start(&layout.names)?;
+    let reader = std::io::BufReader::with_capacity(
+        1 << 20,
+        std::fs::File::open(path).map_err(|source| GridError::Io {
+            file: file.clone(),
+            source,
+        })?,
+    );
+    let mut layout: Option<Layout> = None;
+    let mut start = Some(start);
     let mut rows = 0;
-    if layout.first_is_data {
-        row(
-            first_no,
-            &layout.cells(first_no, content(&buf).unwrap_or_default(), &file)?,
-        )?;
+    let mut pass = |no: usize, record: StringRecord, l: &Layout| -> Result<(), E> {
+        let record = l.cells(no, record, &file)?;
+        let cells: Vec<&str> = record.iter().collect();
+        row(no, &cells)?;
         rows += 1;
-    }
-    while let Some(no) = next(&mut buf)? {
-        row(
-            no,
-            &layout.cells(no, content(&buf).unwrap_or_default(), &file)?,
-        )?;
-        rows += 1;
-    }
+        Ok(())
+    };
+    records(reader, &file, |no, record, sep| match &layout {
+        None => {
+            let l = Layout::of(sep, &record, &file, header)?;
+            (start.take().expect("one header"))(&l.names, l.index_column)?;
+            if l.first_is_data {
+                pass(no, record, &l)?;
+            }
+            layout = Some(l);
+            Ok(())
+        }
+        Some(l) => pass(no, record, l),
+    })?;
     if rows == 0 {
         return Err(GridError::Empty { file }.into());
     }
@@ -225,7 +414,8 @@ mod tests {
     fn layouts_and_errors() {
         let g = parse_grid("a, \"b\"\n1,2\n\n3,4\n", "t.csv", Header::Auto).unwrap();
         assert_eq!(g.header, vec!["a", "b"]);
-        assert_eq!(g.rows[1], (4, vec!["3", "4"]));
+        assert_eq!(g.rows[1].0, 4);
+        assert_eq!(g.rows[1].1.iter().collect::<Vec<_>>(), vec!["3", "4"]);
         let g = parse_grid("1 2\n3 4\n", "t.txt", Header::Auto).unwrap();
         assert_eq!((g.header.len(), g.rows.len()), (2, 2));
         let g = parse_grid("p q\n3 4\n", "t.txt", Header::Auto).unwrap();
@@ -245,6 +435,50 @@ mod tests {
             "d.csv:1: the header has an empty column name (column 2)"
         );
         assert_eq!(e("a,a\n1,2\n"), "d.csv:1: column name 'a' appears twice");
+    }
+
+    /// Files that pandas and spreadsheets write: quoted cells holding the separator, a
+    /// doubled quote or a line break; pandas' unnamed index column; `;` as the separator.
+    #[test]
+    fn quoted_cells_a_pandas_index_and_semicolons() {
+        let cells = |g: &Grid, r: usize| -> Vec<String> {
+            g.rows[r].1.iter().map(str::to_string).collect()
+        };
+        let g = parse_grid(
+            "name,note\n\"Smith, J\",\"said \"\"hi\"\"\"\n\"two\nlines\",x\nlast,y\n",
+            "q.csv",
+            Header::Required,
+        )
+        .unwrap();
+        assert_eq!(g.header, vec!["name", "note"]);
+        assert_eq!(cells(&g, 0), vec!["Smith, J", "said \"hi\""]);
+        assert_eq!(cells(&g, 1), vec!["two\nlines", "x"]);
+        // Line numbers are where each row starts: the third row follows a two-line cell.
+        assert_eq!(
+            g.rows.iter().map(|r| r.0).collect::<Vec<_>>(),
+            vec![2, 3, 5]
+        );
+        assert!(!g.index_column);
+        // pandas' `df.to_csv("f.csv")`: an index column with an empty header cell.
+        let g = parse_grid(",a,b\n0,1.5,x\n1,2.5,y\n", "p.csv", Header::Required).unwrap();
+        assert_eq!(
+            (g.header.clone(), g.index_column),
+            (vec!["a".into(), "b".into()], true)
+        );
+        assert_eq!(cells(&g, 1), vec!["2.5", "y"]);
+        // An empty name elsewhere is still refused, naming its column.
+        let e = parse_grid(",a,\n0,1,2\n", "p.csv", Header::Required).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "p.csv:1: the header has an empty column name (column 3)"
+        );
+        // Semicolons (a spreadsheet where the comma is the decimal mark), an empty cell kept.
+        let g = parse_grid("a;b\n1;\n\n3;4\n", "s.csv", Header::Auto).unwrap();
+        assert_eq!(g.header, vec!["a", "b"]);
+        assert_eq!(
+            (cells(&g, 0), g.rows[1].0),
+            (vec!["1".into(), "".into()], 4)
+        );
     }
 
     /// Streamed rows are the parsed grid's rows, line numbers and errors included.
@@ -271,7 +505,7 @@ mod tests {
             let got = read_rows::<GridError>(
                 &path,
                 header,
-                |h| {
+                |h, _| {
                     names = h.to_vec();
                     Ok(())
                 },

@@ -400,6 +400,7 @@ pub fn generate(c: &SyntheticConfig) -> Result<Dataset, String> {
     };
     Ok(Dataset {
         manifest,
+        index_column: false,
         values,
         row_objects: None,
         rows: c.rows,

@@ -310,3 +310,40 @@ fn every_flag_of_the_command_line_is_in_cli_md() {
     assert!(seen > 40, "only {seen} flags found");
     assert!(missing.is_empty(), "not in docs/cli.md: {missing:?}");
 }
+
+/// The dataset directory under examples/, written by pandas as docs/data-format.md's recipe
+/// does (examples/make_sensors.py): its index column left out and said so, its quoted state
+/// holding a comma read whole, its empty cells missing, its split drawn.
+#[test]
+fn the_examples_dataset_written_by_pandas_loads() {
+    use latentbn::dataset::{Dataset, MISSING, StreamValues};
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/sensors");
+    let d = Dataset::load(&dir).unwrap();
+    assert!(
+        d.index_column,
+        "pandas' index column is said to be left out"
+    );
+    assert_eq!(d.rows, 240);
+    assert_eq!(d.manifest.split.test.len(), 72);
+    let grip = d
+        .manifest
+        .streams
+        .iter()
+        .position(|s| s.name == "grip")
+        .unwrap();
+    assert_eq!(
+        d.manifest.streams[grip].states,
+        vec!["pinch, precision", "power"]
+    );
+    let StreamValues::Discrete(g) = &d.values[grip] else {
+        panic!("grip is discrete")
+    };
+    assert!(g.iter().all(|&k| k != MISSING && k < 2));
+    assert!(g.contains(&0) && g.contains(&1));
+    let StreamValues::Continuous(force) = &d.values[0] else {
+        panic!("force is continuous")
+    };
+    // Every 17th row's f2 was NaN in pandas: an empty cell, missing here.
+    let missing = force.chunks(3).filter(|r| r[1].is_nan()).count();
+    assert_eq!(missing, 240usize.div_ceil(17));
+}

@@ -490,8 +490,8 @@ pub fn read_bif(path: &Path) -> Result<Network, BifError> {
     parse_bif(&text, &file)
 }
 
-/// `name` as a BIF word that pgmpy's and bnlearn's readers take: Unicode letters and digits,
-/// `-`, `_` and `.`; any other character becomes `_` (an empty name `_`).
+/// `name` as a variable's name that pgmpy's reader takes in a `probability ( … )` line:
+/// Unicode letters and digits, `-`, `_` and `.`; any other character becomes `_`.
 fn bif_word(name: &str) -> String {
     let w: String = name
         .chars()
@@ -506,13 +506,33 @@ fn bif_word(name: &str) -> String {
     if w.is_empty() { "_".into() } else { w }
 }
 
-/// `names` as distinct BIF words ([`bif_word`]; a word already taken gets `_2`, `_3`, …).
-fn bif_words(names: &[String]) -> Vec<String> {
+/// `name` as a state's name that BIF readers (pgmpy's, bnlearn's, ours) split no further: a
+/// space or one of `{}()[],;|` becomes `_`, as does the `/` of a `//` or `/*` (a comment).
+/// Published networks' states (`<5`, `>=7.5`, `Asy/Patch`) stay as they are.
+fn bif_state(name: &str) -> String {
+    let chars: Vec<char> = name.chars().collect();
+    let w: String = chars
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| {
+            let comment = c == '/' && matches!(chars.get(i + 1), Some('/' | '*'));
+            if c.is_whitespace() || "{}()[],;|".contains(c) || comment {
+                '_'
+            } else {
+                c
+            }
+        })
+        .collect();
+    if w.is_empty() { "_".into() } else { w }
+}
+
+/// `names` made distinct BIF names by `rule` (a name already taken gets `_2`, `_3`, …).
+fn bif_words(names: &[String], rule: fn(&str) -> String) -> Vec<String> {
     let mut taken = std::collections::HashSet::new();
     names
         .iter()
         .map(|n| {
-            let base = bif_word(n);
+            let base = rule(n);
             let mut w = base.clone();
             let mut k = 1;
             while !taken.insert(w.clone()) {
@@ -527,12 +547,16 @@ fn bif_words(names: &[String]) -> Vec<String> {
 /// BIF text of a network: `table` for variables without parents, one `(states) values;` row
 /// per parent configuration otherwise. Values are written in Rust's shortest round-trip form,
 /// so reading the text back gives the same network to the last bit. A name that other readers
-/// would not take (a space, a bracket: [`bif_word`]) is written as a BIF word, and a comment at
-/// the top says what it stands for.
+/// would not take ([`bif_word`] for variables, [`bif_state`] for states) is written with `_`
+/// in their place, and a comment at the top says what it stands for.
 pub fn to_bif(net: &Network) -> String {
     let var_names: Vec<String> = net.vars.iter().map(|v| v.name.clone()).collect();
-    let vars = bif_words(&var_names);
-    let states: Vec<Vec<String>> = net.vars.iter().map(|v| bif_words(&v.states)).collect();
+    let vars = bif_words(&var_names, bif_word);
+    let states: Vec<Vec<String>> = net
+        .vars
+        .iter()
+        .map(|v| bif_words(&v.states, bif_state))
+        .collect();
     let mut s = String::new();
     for (v, var) in net.vars.iter().enumerate() {
         if vars[v] != var.name {
@@ -624,6 +648,7 @@ mod tests {
         let mut net = parse_bif(ASIA_PART, "t.bif").unwrap();
         net.vars[0].name = "grip force (N)".into();
         net.vars[1].states = vec!["a b".into(), "a_b".into(), "".into()];
+        assert_eq!(bif_state("<5 / >=7.5 // x"), "<5_/_>=7.5__/_x");
         let text = to_bif(&net);
         assert!(text.starts_with(
             "// variable grip_force__N_ is \"grip force (N)\"\n\

@@ -115,7 +115,7 @@ fn distinct_states<'a>(cells: impl Iterator<Item = &'a str>) -> Vec<String> {
 }
 
 /// The cells of a data file, every one non-empty.
-fn read_raw<'a>(text: &'a str, file: &str) -> Result<Grid<'a>, DataError> {
+fn read_raw(text: &str, file: &str) -> Result<Grid, DataError> {
     let grid = parse_grid(text, file, Header::Required)?;
     for (line, cells) in &grid.rows {
         if let Some(j) = cells.iter().position(|c| c.is_empty()) {
@@ -286,7 +286,7 @@ impl DiscreteData {
             .enumerate()
             .map(|(j, name)| Variable {
                 name: name.clone(),
-                states: ordered_states(distinct_states(raw.rows.iter().map(|(_, r)| r[j]))),
+                states: ordered_states(distinct_states(raw.rows.iter().map(|(_, r)| &r[j]))),
             })
             .collect();
         let cols: Vec<usize> = (0..vars.len()).collect();
@@ -317,7 +317,7 @@ impl DiscreteData {
 
     /// Encodes column `cols[v]` of the raw cells against `vars[v]`'s states.
     fn from_raw(
-        raw: &Grid<'_>,
+        raw: &Grid,
         file: &str,
         vars: Vec<Variable>,
         cols: &[usize],
@@ -338,7 +338,7 @@ impl DiscreteData {
             let mut col = Vec::with_capacity(n);
             let mut dist: Option<Vec<f64>> = None;
             for (row, (line, cells)) in raw.rows.iter().enumerate() {
-                let cell = cells[j];
+                let cell = &cells[j];
                 match parse_cell(cell) {
                     Some(Cell::Hard(s)) => {
                         let k = *index.get(s).ok_or_else(|| unknown(*line, s))?;

@@ -134,6 +134,12 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             (Dataset::load(&dir)?, dir)
         }
     };
+    if data.index_column {
+        eprintln!(
+            "note: {}: its first column has no name (pandas' index): read as row labels, left out",
+            data_dir.join(&data.manifest.csv).display()
+        );
+    }
     latentbn::pipeline::RunDir::record_data(&a.out, &data_dir)
         .with_context(|| format!("{}: cannot write", a.out.join("run.json").display()))?;
     let continuous = data

@@ -242,6 +242,7 @@ fn assemble(config: &WorldConfig, objects: &[Object], grasps: &[LabelledGrasp]) 
     };
     Dataset {
         manifest,
+        index_column: false,
         values,
         row_objects: Some(grasps.iter().map(|g| g.object).collect()),
         rows: n,
