@@ -104,12 +104,7 @@ struct Layout {
 }
 
 impl Layout {
-    fn of(
-        sep: Separator,
-        head: &StringRecord,
-        file: &str,
-        header: Header,
-    ) -> Result<Self, GridError> {
+    fn of(sep: Separator, head: &[&str], file: &str, header: Header) -> Result<Self, GridError> {
         let has_header = matches!(sep, Separator::Delimited(_))
             || header == Header::Required
             || head.iter().any(|c| c.parse::<f64>().is_err());
@@ -120,7 +115,7 @@ impl Layout {
                 index_column: false,
             });
         }
-        let mut head: Vec<&str> = head.iter().collect();
+        let mut head: Vec<&str> = head.to_vec();
         let index_column = head.len() > 1 && head[0].is_empty();
         if index_column {
             head.remove(0);
@@ -148,48 +143,35 @@ impl Layout {
         })
     }
 
-    /// The cells of data record `record` (from line `no`), as many as the header's, the
-    /// index column left out.
-    fn cells(
+    /// The cells of a data row (from line `no`), as many as the header's, the index column
+    /// left out.
+    fn cells<'c>(
         &self,
         no: usize,
-        record: StringRecord,
+        row: &'c [&'c str],
         file: &str,
-    ) -> Result<StringRecord, GridError> {
-        let found = record.len() - self.index_column as usize;
-        if record.len() < self.index_column as usize || found != self.names.len() {
+    ) -> Result<&'c [&'c str], GridError> {
+        let cells = &row[(self.index_column as usize).min(row.len())..];
+        if cells.len() != self.names.len() {
             return Err(GridError::Ragged {
                 file: file.into(),
                 line: no,
-                found,
+                found: cells.len(),
                 expected: self.names.len(),
             });
         }
-        Ok(if self.index_column {
-            record.iter().skip(1).collect()
-        } else {
-            record
-        })
+        Ok(cells)
     }
 }
 
-/// A record with its surrounding double quotes dropped from each cell (a header written
-/// `a, "b"`: the space before the quote makes the quote the cell's text to RFC 4180).
-fn unquoted(record: StringRecord) -> StringRecord {
-    if !record
-        .iter()
-        .any(|c| c.len() >= 2 && c.starts_with('"') && c.ends_with('"'))
-    {
-        return record;
-    }
-    record
-        .iter()
-        .map(|c| {
-            c.strip_prefix('"')
-                .and_then(|c| c.strip_suffix('"'))
-                .unwrap_or(c)
-        })
-        .collect()
+/// A delimited cell as the grid holds it: trimmed of spaces, and of one pair of surrounding
+/// double quotes (a header written `a, "b"`: the space before the quote makes the quote the
+/// cell's text to RFC 4180).
+fn clean(c: &str) -> &str {
+    let c = c.trim();
+    c.strip_prefix('"')
+        .and_then(|c| c.strip_suffix('"'))
+        .unwrap_or(c)
 }
 
 /// The line breaks a reader has passed and not yet been asked about: where each begins (the
@@ -249,9 +231,9 @@ impl<R: std::io::Read> std::io::Read for Counted<R> {
     }
 }
 
-/// Whether a record is a blank line (no cells, or one empty cell after trimming).
-fn blank(record: &StringRecord) -> bool {
-    record.iter().all(str::is_empty) && record.len() <= 1
+/// Whether a row is a blank line (no cells, or one empty cell after trimming).
+fn blank(row: &[&str]) -> bool {
+    row.len() <= 1 && row.iter().all(|c| c.is_empty())
 }
 
 /// The records of `reader` (the file `file`) with their line numbers, blank lines left out,
@@ -259,7 +241,7 @@ fn blank(record: &StringRecord) -> bool {
 fn records<R: std::io::BufRead, E: From<GridError>>(
     mut reader: R,
     file: &str,
-    mut each: impl FnMut(usize, StringRecord, Separator) -> Result<(), E>,
+    mut each: impl FnMut(usize, &[&str], Separator) -> Result<(), E>,
 ) -> Result<(), E> {
     let io = |source| GridError::Io {
         file: file.to_string(),
@@ -294,7 +276,6 @@ fn records<R: std::io::BufRead, E: From<GridError>>(
                 .delimiter(delimiter)
                 .has_headers(false)
                 .flexible(true)
-                .trim(csv::Trim::All)
                 .from_reader(counted);
             let mut record = StringRecord::new();
             loop {
@@ -312,11 +293,12 @@ fn records<R: std::io::BufRead, E: From<GridError>>(
                 if !more {
                     return Ok(());
                 }
-                if blank(&record) {
+                let row: Vec<&str> = record.iter().map(clean).collect();
+                if blank(&row) {
                     continue;
                 }
                 let line = record.position().map_or(0, |p| line_at(p.byte()));
-                each(line, unquoted(std::mem::take(&mut record)), sep)?;
+                each(line, &row, sep)?;
             }
         }
         Separator::Whitespace => {
@@ -327,7 +309,7 @@ fn records<R: std::io::BufRead, E: From<GridError>>(
                 if line.trim().is_empty() {
                     continue;
                 }
-                each(no, line.split_whitespace().collect(), sep)?;
+                each(no, &line.split_whitespace().collect::<Vec<_>>(), sep)?;
             }
             Ok(())
         }
@@ -338,16 +320,17 @@ fn records<R: std::io::BufRead, E: From<GridError>>(
 pub fn parse_grid(text: &str, file: &str, header: Header) -> Result<Grid, GridError> {
     let mut layout: Option<Layout> = None;
     let mut rows = Vec::new();
-    records(text.as_bytes(), file, |no, record, sep| {
+    let owned = |cells: &[&str]| cells.iter().copied().collect::<StringRecord>();
+    records(text.as_bytes(), file, |no, row, sep| {
         match &layout {
             None => {
-                let l = Layout::of(sep, &record, file, header)?;
+                let l = Layout::of(sep, row, file, header)?;
                 if l.first_is_data {
-                    rows.push((no, l.cells(no, record, file)?));
+                    rows.push((no, owned(l.cells(no, row, file)?)));
                 }
                 layout = Some(l);
             }
-            Some(l) => rows.push((no, l.cells(no, record, file)?)),
+            Some(l) => rows.push((no, owned(l.cells(no, row, file)?))),
         }
         Ok::<(), GridError>(())
     })?;
@@ -381,24 +364,22 @@ pub fn read_rows<E: From<GridError>>(
     let mut layout: Option<Layout> = None;
     let mut start = Some(start);
     let mut rows = 0;
-    let mut pass = |no: usize, record: StringRecord, l: &Layout| -> Result<(), E> {
-        let record = l.cells(no, record, &file)?;
-        let cells: Vec<&str> = record.iter().collect();
-        row(no, &cells)?;
+    let mut pass = |no: usize, cells: &[&str], l: &Layout| -> Result<(), E> {
+        row(no, l.cells(no, cells, &file)?)?;
         rows += 1;
         Ok(())
     };
-    records(reader, &file, |no, record, sep| match &layout {
+    records(reader, &file, |no, cells, sep| match &layout {
         None => {
-            let l = Layout::of(sep, &record, &file, header)?;
+            let l = Layout::of(sep, cells, &file, header)?;
             (start.take().expect("one header"))(&l.names, l.index_column)?;
             if l.first_is_data {
-                pass(no, record, &l)?;
+                pass(no, cells, &l)?;
             }
             layout = Some(l);
             Ok(())
         }
-        Some(l) => pass(no, record, l),
+        Some(l) => pass(no, cells, l),
     })?;
     if rows == 0 {
         return Err(GridError::Empty { file }.into());
