@@ -12,15 +12,9 @@
 use egui_kittest::Harness;
 use latentbn::app::{Explorer, Settings, View};
 
-/// One CPU frame: the egui pass and the tessellation of its output; milliseconds.
-fn cpu_frame(h: &mut Harness<'_, Explorer>) -> f64 {
-    let t = Instant::now();
-    h.step();
-    let out = h.output().clone();
-    let triangles = h.ctx.tessellate(out.shapes, out.pixels_per_point);
-    assert!(!triangles.is_empty());
-    t.elapsed().as_secs_f64() * 1e3
-}
+#[path = "frame.rs"]
+mod frame;
+use frame::cpu_frame;
 use std::time::{Duration, Instant};
 
 fn summary(name: &str, ms: &mut [f64]) {

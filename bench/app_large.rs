@@ -18,15 +18,9 @@ use std::time::{Duration, Instant};
 #[global_allocator]
 static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
-/// One CPU frame: the egui pass and the tessellation of its output; milliseconds.
-fn cpu_frame(h: &mut Harness<'_, Explorer>) -> f64 {
-    let t = Instant::now();
-    h.step();
-    let out = h.output().clone();
-    let triangles = h.ctx.tessellate(out.shapes, out.pixels_per_point);
-    assert!(!triangles.is_empty());
-    t.elapsed().as_secs_f64() * 1e3
-}
+#[path = "frame.rs"]
+mod frame;
+use frame::cpu_frame;
 
 /// Median and worst of `ms`.
 fn spread(ms: &mut [f64]) -> (f64, f64) {
