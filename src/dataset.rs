@@ -38,6 +38,16 @@ pub enum StreamKind {
     Discrete,
 }
 
+impl StreamKind {
+    /// The kind as `streams.json` writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            StreamKind::Continuous => "continuous",
+            StreamKind::Discrete => "discrete",
+        }
+    }
+}
+
 /// One stream as the manifest describes it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -524,6 +524,14 @@ fn save_load_and_export_from_the_file_menu() {
     assert!(
         dir.join("saved/model.json").is_file() && dir.join("saved/data/streams.json").is_file()
     );
+    // With the network for other tools, as `latentbn run` writes it.
+    let saved = latentbn::bn::bif::read_bif(&dir.join("saved/network.bif")).unwrap();
+    let t = h.state().trained.clone().unwrap();
+    assert_eq!(
+        (&saved.parents, &saved.cpts),
+        (&t.model.network.parents, &t.model.network.cpts)
+    );
+    assert!(dir.join("saved/network.graphml").is_file());
     // The saved run is what `latentbn infer` reads.
     let out = bin()
         .args(["infer", "--model"])

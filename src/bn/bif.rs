@@ -490,47 +490,41 @@ pub fn read_bif(path: &Path) -> Result<Network, BifError> {
     parse_bif(&text, &file)
 }
 
+/// `name` with `_` for each character that `refused(c, next)` refuses (an empty name `_`).
+fn replaced(name: &str, refused: impl Fn(char, Option<char>) -> bool) -> String {
+    let mut chars = name.chars().peekable();
+    let mut w = String::with_capacity(name.len());
+    while let Some(c) = chars.next() {
+        w.push(if refused(c, chars.peek().copied()) {
+            '_'
+        } else {
+            c
+        });
+    }
+    if w.is_empty() { "_".into() } else { w }
+}
+
 /// `name` as a variable's name that pgmpy's reader takes in a `probability ( … )` line:
 /// Unicode letters and digits, `-`, `_` and `.`; any other character becomes `_`.
 fn bif_word(name: &str) -> String {
-    let w: String = name
-        .chars()
-        .map(|c| {
-            if c.is_alphanumeric() || "-_.".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    if w.is_empty() { "_".into() } else { w }
+    replaced(name, |c, _| !(c.is_alphanumeric() || "-_.".contains(c)))
 }
 
 /// `name` as a state's name that BIF readers (pgmpy's, bnlearn's, ours) split no further: a
 /// space or one of `{}()[],;|` becomes `_`, as does the `/` of a `//` or `/*` (a comment).
 /// Published networks' states (`<5`, `>=7.5`, `Asy/Patch`) stay as they are.
 fn bif_state(name: &str) -> String {
-    let chars: Vec<char> = name.chars().collect();
-    let w: String = chars
-        .iter()
-        .enumerate()
-        .map(|(i, &c)| {
-            let comment = c == '/' && matches!(chars.get(i + 1), Some('/' | '*'));
-            if c.is_whitespace() || "{}()[],;|".contains(c) || comment {
-                '_'
-            } else {
-                c
-            }
-        })
-        .collect();
-    if w.is_empty() { "_".into() } else { w }
+    replaced(name, |c, next| {
+        c.is_whitespace()
+            || "{}()[],;|".contains(c)
+            || (c == '/' && matches!(next, Some('/' | '*')))
+    })
 }
 
 /// `names` made distinct BIF names by `rule` (a name already taken gets `_2`, `_3`, …).
-fn bif_words(names: &[String], rule: fn(&str) -> String) -> Vec<String> {
+fn bif_words<'n>(names: impl Iterator<Item = &'n String>, rule: fn(&str) -> String) -> Vec<String> {
     let mut taken = std::collections::HashSet::new();
     names
-        .iter()
         .map(|n| {
             let base = rule(n);
             let mut w = base.clone();
@@ -550,12 +544,11 @@ fn bif_words(names: &[String], rule: fn(&str) -> String) -> Vec<String> {
 /// would not take ([`bif_word`] for variables, [`bif_state`] for states) is written with `_`
 /// in their place, and a comment at the top says what it stands for.
 pub fn to_bif(net: &Network) -> String {
-    let var_names: Vec<String> = net.vars.iter().map(|v| v.name.clone()).collect();
-    let vars = bif_words(&var_names, bif_word);
+    let vars = bif_words(net.vars.iter().map(|v| &v.name), bif_word);
     let states: Vec<Vec<String>> = net
         .vars
         .iter()
-        .map(|v| bif_words(&v.states, bif_state))
+        .map(|v| bif_words(v.states.iter(), bif_state))
         .collect();
     let mut s = String::new();
     for (v, var) in net.vars.iter().enumerate() {

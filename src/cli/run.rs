@@ -213,26 +213,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     write("evaluation.json", &serde_json::to_vec(&evaluation)?)?;
     let states = discretise(&data, &data.train_rows(), &model.models, EvidenceMode::Hard);
     write("states.csv", states.to_csv().as_bytes())?;
-    // The network for other tools: BIF (pgmpy, bnlearn, GeNIe) and GraphML (networkx, Gephi).
-    write(
-        "network.bif",
-        latentbn::bn::bif::to_bif(&model.network).as_bytes(),
-    )?;
-    let facts: Vec<_> = model
-        .streams
-        .iter()
-        .map(|s| latentbn::bn::graphml::NodeFacts {
-            group: &s.group,
-            kind: match s.kind {
-                latentbn::dataset::StreamKind::Continuous => "continuous",
-                latentbn::dataset::StreamKind::Discrete => "discrete",
-            },
-        })
-        .collect();
-    write(
-        "network.graphml",
-        latentbn::bn::graphml::to_graphml(&model.network, &facts).as_bytes(),
-    )?;
+    latentbn::pipeline::RunDir::write_network(&a.out, &model)
+        .with_context(|| format!("{}: cannot write the network", a.out.display()))?;
     let mut report = reports(&seconds)?;
     let run = latentbn::figures::Run {
         model: &model,

@@ -9,7 +9,7 @@ use egui::{
     Align2, Color32, ColorImage, Painter, Pos2, Rect, TextureHandle, TextureOptions, pos2, vec2,
 };
 use faer::{Mat, MatRef};
-use std::sync::{Mutex, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// A latent window: the ranges of the two dimensions shown.
 pub type Window = ((f64, f64), (f64, f64));
@@ -45,7 +45,7 @@ enum Drawn {
     /// Shaded bins.
     Bins(TextureHandle),
     /// A dot per row: these rows (`None`: every row).
-    Dots(Option<Vec<u32>>),
+    Dots(Option<Arc<[u32]>>),
 }
 
 /// The shaded bins of the window last painted: a texture rebinned only when the window or the
@@ -58,7 +58,7 @@ struct BinnedState {
     /// The window and plot size binned (as bits, compared exactly).
     made_for: Option<[u64; 6]>,
     /// The rows inside that window when at most [`DENSE`] (drawn as dots), else `None`.
-    rows: Option<Vec<u32>>,
+    rows: Option<Arc<[u32]>>,
     texture: Option<TextureHandle>,
 }
 
@@ -270,7 +270,7 @@ impl LatentView {
         if state.made_for != Some(key) {
             let b = density::bin(&self.points, |i| self.row_colour(i), axes);
             state.made_for = Some(key);
-            state.rows = b.rows;
+            state.rows = b.rows.map(Arc::from);
             if state.rows.is_none() {
                 match &mut state.texture {
                     Some(t) => t.set(b.image, TextureOptions::NEAREST),
@@ -285,7 +285,7 @@ impl LatentView {
             }
         }
         match (&state.rows, &state.texture) {
-            (Some(rows), _) => Drawn::Dots(Some(rows.clone())),
+            (Some(rows), _) => Drawn::Dots(Some(Arc::clone(rows))),
             (None, Some(t)) => Drawn::Bins(t.clone()),
             (None, None) => unreachable!("a dense window has its texture"),
         }
@@ -550,7 +550,7 @@ mod tests {
                 p[0] >= -1.0 && p[0] < 0.0 && p[1] > -1.0 && p[1] <= 0.0
             })
             .collect();
-        assert_eq!(rows, inside);
+        assert_eq!(&rows[..], &inside[..]);
         assert!(
             rows.len() > DENSE / 2 && rows.len() <= DENSE,
             "{}",

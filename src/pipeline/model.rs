@@ -586,8 +586,9 @@ impl PipelineModel {
         Self::load_with(path, &mut |_, _| ControlFlow::Continue(()))
     }
 
-    /// [`Self::load`] telling `progress` how far it is: `("model.json", bytes read / size)` as
-    /// the file streams in, then `("posteriors", streams done / streams)`; `Break` cancels.
+    /// [`Self::load`] telling `progress` how far it is: `(file name, bytes read / size)` as
+    /// the file streams in, then `("posteriors", 0)` and `("posteriors", 1)` around the GP
+    /// posteriors built in parallel; `Break` cancels.
     pub fn load_with(path: &Path, progress: OnLoad<'_>) -> Result<Self, crate::sealed::LoadError> {
         let file = path.display().to_string();
         let name = path

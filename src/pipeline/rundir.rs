@@ -8,7 +8,7 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 /// Where a load reports how far it is: the part being read (`model.json`, `posteriors`,
-/// `evaluation.json`, `data`) and the fraction of it done; `Break` cancels the load.
+/// `evaluation.json`) and the fraction of it done; `Break` cancels the load.
 pub type OnLoad<'a> = &'a mut dyn FnMut(&str, f64) -> ControlFlow<()>;
 
 /// A loaded run directory.
@@ -77,12 +77,37 @@ impl RunDir {
     }
 
     /// Writes `dir/model.json` and `dir/evaluation.json` (each atomically), the part of a run
-    /// directory that [`RunDir::load`] needs; creates `dir`.
+    /// directory that [`RunDir::load`] needs, and the network for other tools
+    /// ([`RunDir::write_network`]); creates `dir`.
     pub fn save(dir: &Path, model: &PipelineModel, evaluation: &Evaluation) -> std::io::Result<()> {
         std::fs::create_dir_all(dir)?;
         model.save(&dir.join("model.json"))?;
         let json = serde_json::to_vec(evaluation).map_err(std::io::Error::other)?;
-        crate::fsutil::write_atomic(&dir.join("evaluation.json"), &json)
+        crate::fsutil::write_atomic(&dir.join("evaluation.json"), &json)?;
+        Self::write_network(dir, model)
+    }
+
+    /// Writes the model's network for other tools, each file atomically: `dir/network.bif`
+    /// (pgmpy, bnlearn, GeNIe) and `dir/network.graphml` (networkx, Gephi) with each node's
+    /// stream group and kind.
+    pub fn write_network(dir: &Path, model: &PipelineModel) -> std::io::Result<()> {
+        let network = &model.network;
+        crate::fsutil::write_atomic(
+            &dir.join("network.bif"),
+            crate::bn::bif::to_bif(network).as_bytes(),
+        )?;
+        let facts: Vec<_> = model
+            .streams
+            .iter()
+            .map(|s| crate::bn::graphml::NodeFacts {
+                group: &s.group,
+                kind: s.kind.name(),
+            })
+            .collect();
+        crate::fsutil::write_atomic(
+            &dir.join("network.graphml"),
+            crate::bn::graphml::to_graphml(network, &facts).as_bytes(),
+        )
     }
 
     /// Reads `dir/model.json`, `dir/evaluation.json` and the dataset (`data`, else the run's
@@ -110,7 +135,8 @@ impl RunDir {
             let evaluation = model
                 .is_ok()
                 .then(|| Self::load_evaluation(&dir.join("evaluation.json"), progress));
-            let dataset = dataset.map(|h| h.join().expect("the data's reader does not panic"));
+            let dataset =
+                dataset.map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
             (model, evaluation, dataset)
         });
         let model = model?;
