@@ -1,6 +1,7 @@
 //! Junction-tree marginals equal pgmpy 1.1.2's VariableElimination to 1e-9 on random queries
 //! with and without hard evidence, and P(evidence) with them, (fixtures by tests/fixtures/bn/make_fixtures.py).
 
+use crate::common::pgmpy_evidence;
 use latentbn::bn::bif::read_bif;
 use latentbn::bn::evidence::Evidence;
 use latentbn::bn::jtree::JunctionTree;
@@ -21,20 +22,7 @@ fn marginals_match_pgmpy_on_five_networks() {
         )
         .unwrap();
         for q in queries.as_array().unwrap() {
-            let evidence: Vec<(usize, Evidence)> = q["evidence"]
-                .as_object()
-                .unwrap()
-                .iter()
-                .map(|(var, state)| {
-                    let v = net.index_of(var).unwrap();
-                    let k = net.vars[v]
-                        .states
-                        .iter()
-                        .position(|s| s == state.as_str().unwrap())
-                        .unwrap();
-                    (v, Evidence::Hard(k))
-                })
-                .collect();
+            let evidence = pgmpy_evidence(&net, q);
             let t = net.index_of(q["target"].as_str().unwrap()).unwrap();
             let result = jt.query(&evidence);
             let p_ev = q["p_evidence"].as_f64().unwrap();

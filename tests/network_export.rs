@@ -4,8 +4,8 @@
 //! states, groups and edges (fixtures by tests/fixtures/bn/make_export_fixtures.py, from the
 //! default run on the built-in grasp world).
 
+use crate::common::pgmpy_evidence;
 use latentbn::bn::bif::{read_bif, to_bif};
-use latentbn::bn::evidence::Evidence;
 use latentbn::bn::graphml::{NodeFacts, to_graphml};
 use latentbn::bn::jtree::JunctionTree;
 use serde_json::Value;
@@ -26,19 +26,7 @@ fn pgmpy_reads_the_written_bif_to_the_answers_of_our_junction_tree() {
     let jt = JunctionTree::new(&net);
     let (mut checked, mut impossible) = (0, 0);
     for q in json("grasp_network_queries.json").as_array().unwrap() {
-        let state = |v: usize, s: &Value| {
-            let s = s.as_str().unwrap();
-            net.vars[v].states.iter().position(|x| x == s).unwrap()
-        };
-        let evidence: Vec<(usize, Evidence)> = q["evidence"]
-            .as_object()
-            .unwrap()
-            .iter()
-            .map(|(var, s)| {
-                let v = net.index_of(var).unwrap();
-                (v, Evidence::Hard(state(v, s)))
-            })
-            .collect();
+        let evidence = pgmpy_evidence(&net, q);
         let t = net.index_of(q["target"].as_str().unwrap()).unwrap();
         let p_ev = q["p_evidence"].as_f64().unwrap();
         let result = jt.query(&evidence);
@@ -55,7 +43,7 @@ fn pgmpy_reads_the_written_bif_to_the_answers_of_our_junction_tree() {
         let theirs = q["marginal"].as_object().unwrap();
         assert_eq!(theirs.len(), m.len());
         for (s, p) in theirs {
-            let k = state(t, &Value::String(s.clone()));
+            let k = net.vars[t].states.iter().position(|x| x == s).unwrap();
             let p = p.as_f64().unwrap();
             assert!((m[k] - p).abs() < 1e-9, "{q}: ours {} pgmpy {p}", m[k]);
         }

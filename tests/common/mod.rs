@@ -107,3 +107,25 @@ pub fn refused(out: &Output, needle: &str) -> String {
     assert!(err.contains(needle), "'{err}' lacks '{needle}'");
     err
 }
+
+/// The hard evidence of a pgmpy query fixture (`{"evidence": {variable: state, …}}`) as our
+/// engine takes it, by the network's names.
+pub fn pgmpy_evidence(
+    net: &latentbn::bn::network::Network,
+    query: &serde_json::Value,
+) -> Vec<(usize, latentbn::bn::evidence::Evidence)> {
+    query["evidence"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .map(|(var, state)| {
+            let v = net.index_of(var).unwrap();
+            let k = net.vars[v]
+                .states
+                .iter()
+                .position(|s| s == state.as_str().unwrap())
+                .unwrap();
+            (v, latentbn::bn::evidence::Evidence::Hard(k))
+        })
+        .collect()
+}
