@@ -83,15 +83,28 @@ enum Separator {
 }
 
 impl Separator {
-    /// The separator a file's first non-blank line shows.
+    /// The separator a file's first non-blank line shows: a comma, else a semicolon, else
+    /// single tabs (pandas' `to_csv(sep="\t")`: two tabs in a row are an empty cell), else runs
+    /// of whitespace — which a first line holding spaces or two tabs in a row (columns
+    /// aligned by hand) is read as.
     fn of(first: &str) -> Self {
-        if first.contains(',') {
+        let line = first.trim_end_matches(['\r', '\n']);
+        let aligned = line.contains(' ') || line.contains("\t\t");
+        if line.contains(',') {
             Separator::Delimited(b',')
-        } else if first.contains(';') {
+        } else if line.contains(';') {
             Separator::Delimited(b';')
+        } else if line.contains('\t') && !aligned {
+            Separator::Delimited(b'\t')
         } else {
             Separator::Whitespace
         }
+    }
+
+    /// Whether the first line must be a header: a comma- or semicolon-separated file has
+    /// one; a file of whitespace or tabs may be numbers alone (NumPy's `savetxt`).
+    fn header_required(self) -> bool {
+        matches!(self, Separator::Delimited(d) if d != b'\t')
     }
 }
 
@@ -105,7 +118,7 @@ struct Layout {
 
 impl Layout {
     fn of(sep: Separator, head: &[&str], file: &str, header: Header) -> Result<Self, GridError> {
-        let has_header = matches!(sep, Separator::Delimited(_))
+        let has_header = sep.header_required()
             || header == Header::Required
             || head.iter().any(|c| c.parse::<f64>().is_err());
         if !has_header {
@@ -459,6 +472,33 @@ mod tests {
         assert_eq!(
             (cells(&g, 0), g.rows[1].0),
             (vec!["1".into(), "".into()], 4)
+        );
+    }
+
+    /// Tab-separated files: pandas' `to_csv(sep="\t")` with its index and an empty cell,
+    /// NumPy's `savetxt(delimiter="\t")` without a header; columns aligned with tabs and
+    /// spaces are still read as runs of whitespace.
+    #[test]
+    fn tabs_keep_their_empty_cells() {
+        let cells = |g: &Grid, r: usize| -> Vec<String> {
+            g.rows[r].1.iter().map(str::to_string).collect()
+        };
+        let g = parse_grid("\ta\tb\n0\t1.5\t\n1\t\tx\n", "p.tsv", Header::Required).unwrap();
+        assert_eq!(
+            (g.header.clone(), g.index_column),
+            (vec!["a".into(), "b".into()], true)
+        );
+        assert_eq!(cells(&g, 0), vec!["1.5", ""]);
+        assert_eq!(cells(&g, 1), vec!["", "x"]);
+        let g = parse_grid("1\t2\n3\t4\n", "n.tsv", Header::Auto).unwrap();
+        assert_eq!(
+            (g.header.clone(), g.rows.len()),
+            (vec!["x1".into(), "x2".into()], 2)
+        );
+        let g = parse_grid("p \tq\n3\t\t4\n", "a.txt", Header::Auto).unwrap();
+        assert_eq!(
+            (g.header.clone(), cells(&g, 0)),
+            (vec!["p".into(), "q".into()], vec!["3".into(), "4".into()])
         );
     }
 

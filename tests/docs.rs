@@ -347,3 +347,89 @@ fn the_examples_dataset_written_by_pandas_loads() {
     let missing = force.chunks(3).filter(|r| r[1].is_nan()).count();
     assert_eq!(missing, 240usize.div_ceil(17));
 }
+
+/// The `<!-- fact:ID -->VALUE<!-- /fact -->` spans of a text: (line, id, value).
+fn fact_spans(text: &str) -> Vec<(usize, String, String)> {
+    const OPEN: &str = "<!-- fact:";
+    const CLOSE: &str = "<!-- /fact -->";
+    let mut out = Vec::new();
+    let mut rest = text;
+    while let Some(a) = rest.find(OPEN) {
+        let line = text[..text.len() - rest.len() + a].lines().count().max(1);
+        let after = &rest[a + OPEN.len()..];
+        let (id, tail) = after
+            .split_once(" -->")
+            .expect("a fact span's opening ends in -->");
+        let (value, tail) = tail.split_once(CLOSE).expect("a fact span is closed");
+        out.push((line, id.to_string(), value.to_string()));
+        rest = tail;
+    }
+    out
+}
+
+/// One number per fact: every page that quotes a measured figure quotes bench/current.json's
+/// (the spans `python3 bench/current.py` rewrites), and BENCHMARKS.md's current-figures table
+/// holds every fact's value.
+#[test]
+fn every_quoted_figure_is_the_current_one() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root.join("bench/current.json")).expect("bench/current.json"),
+    )
+    .expect("bench/current.json is JSON");
+    let facts: std::collections::BTreeMap<String, String> = json["facts"]
+        .as_array()
+        .expect("a list of facts")
+        .iter()
+        .map(|f| {
+            let s = |k: &str| {
+                f[k].as_str()
+                    .unwrap_or_else(|| panic!("{k} of {f}"))
+                    .to_string()
+            };
+            (s("id"), s("value"))
+        })
+        .collect();
+    let mut bad = Vec::new();
+    let mut quoted = 0;
+    for page in pages() {
+        let text = std::fs::read_to_string(&page).expect("a page");
+        for (line, id, value) in fact_spans(&text) {
+            quoted += 1;
+            match facts.get(&id) {
+                None => bad.push(format!("{}:{line}: no fact '{id}'", page.display())),
+                Some(v) if *v != value => bad.push(format!(
+                    "{}:{line}: '{id}' quoted as '{value}', current '{v}'",
+                    page.display()
+                )),
+                Some(_) => {}
+            }
+        }
+    }
+    let bench = std::fs::read_to_string(root.join("BENCHMARKS.md")).expect("BENCHMARKS.md");
+    let table = bench
+        .split_once("<!-- current:begin -->")
+        .and_then(|(_, t)| t.split_once("<!-- current:end -->"))
+        .map(|(t, _)| t)
+        .expect("BENCHMARKS.md's current-figures block");
+    for (id, v) in &facts {
+        if !table.contains(&format!("**{v}**")) {
+            bad.push(format!("BENCHMARKS.md's current table lacks '{id}' ({v})"));
+        }
+    }
+    assert!(quoted >= 8, "only {quoted} quoted figures found");
+    assert!(bad.is_empty(), "run python3 bench/current.py: {bad:?}");
+}
+
+#[test]
+fn a_fact_span_is_read_with_its_line() {
+    let spans =
+        fact_spans("a\nb <!-- fact:x -->1 s<!-- /fact --> c <!-- fact:y -->2<!-- /fact -->");
+    assert_eq!(
+        spans,
+        vec![
+            (2, "x".to_string(), "1 s".to_string()),
+            (2, "y".to_string(), "2".to_string())
+        ]
+    );
+}

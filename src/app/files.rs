@@ -95,7 +95,7 @@ impl Dialog {
 /// the built-in world, the data beside them so the directory is complete).
 pub fn save_run(t: &Trained, dir: &Path, copy_data: bool) -> Result<String, String> {
     RunDir::save(dir, &t.model, &t.evaluation)
-        .and_then(|()| RunDir::record_data(dir, &t.data_dir))
+        .and_then(|()| RunDir::record_data(dir, &t.data_dir, &t.data.manifest.split))
         .map_err(|e| format!("{}: cannot write: {e}", dir.display()))?;
     let data = dir.join("data");
     if copy_data && data != t.data_dir {

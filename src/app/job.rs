@@ -14,6 +14,7 @@ use crate::figures::affordance::{self, AffordanceView};
 use crate::figures::headless::Headless;
 use crate::figures::latent::LatentView;
 use crate::figures::render3d::Renderer3d;
+use crate::gplvm::assign;
 use crate::grasp::generate_cancellable;
 use crate::grasp::mesh::Mesh;
 use crate::pipeline::config::EvidenceMode;
@@ -53,10 +54,13 @@ pub enum Progress {
         index: usize,
         of: usize,
     },
-    /// A training stream's latent space after `iter` steps (no background yet).
+    /// A training stream's latent space after `iter` steps (no background yet), and how many
+    /// of its inducing points own a row's ψ1 state (`in_use`): the most states K can be once
+    /// the network chooses it, shown while the fit runs.
     Latent {
         stream: String,
         view: Box<LatentView>,
+        in_use: usize,
     },
     /// A run directory loads: the part being read and the fraction of it done.
     Loading {
@@ -257,10 +261,15 @@ fn forward<'a>(ctx: &'a Ctx) -> impl Fn(Event<'_>) -> ControlFlow<()> + Sync + '
             params,
         } => {
             if iter % LIVE_EVERY == 0 {
-                let view = LatentView::live(params, &format!("{stream}: training, step {iter}"));
+                let in_use = assign(params).states_used();
+                let m = params.m();
+                let title = format!(
+                    "{stream}: training, step {iter} · {in_use} of {m} inducing points own rows"
+                );
                 ctx.send(Progress::Latent {
                     stream: stream.into(),
-                    view: Box::new(view),
+                    view: Box::new(LatentView::live(params, &title)),
+                    in_use,
                 })?;
             }
             ctx.send(Progress::Iteration {
@@ -290,7 +299,7 @@ fn forward<'a>(ctx: &'a Ctx) -> impl Fn(Event<'_>) -> ControlFlow<()> + Sync + '
 /// window is not affected).
 fn keep(dir: &Path, t: &Trained) {
     let kept = RunDir::save(dir, &t.model, &t.evaluation)
-        .and_then(|()| RunDir::record_data(dir, &t.data_dir));
+        .and_then(|()| RunDir::record_data(dir, &t.data_dir, &t.data.manifest.split));
     if let Err(e) = kept {
         eprintln!(
             "warning: {}: the run is not kept for the next launch: {e}",

@@ -61,6 +61,14 @@ const ERROR: egui::Color32 = egui::Color32::from_rgb(200, 30, 30);
 /// How often the UI redraws while a job runs (on a GPU; see [`Explorer::refresh`]).
 pub const REFRESH: Duration = Duration::from_millis(250);
 
+/// A training stream's latest latent space: when it came, the view, and the inducing points
+/// owning a row's ψ1 state.
+struct Live {
+    at: Instant,
+    view: LatentView,
+    in_use: usize,
+}
+
 /// The explorer: data, training, views.
 pub struct Explorer {
     pub settings: Settings,
@@ -85,7 +93,7 @@ pub struct Explorer {
     retired: Option<Worker<Progress, Trained>>,
     side_job: Option<Worker<(), String>>,
     /// The latest latent space of each stream while it trains, and when it came.
-    live: BTreeMap<String, (Instant, LatentView)>,
+    live: BTreeMap<String, Live>,
     /// The stream whose moving latent space is shown when the selected one has none: kept
     /// while it keeps moving (two streams train at once; switching would flicker).
     live_stream: Option<String>,
@@ -391,15 +399,26 @@ impl Explorer {
 
     /// The latest latent space of a stream still training.
     pub fn live_view(&self, stream: &str) -> Option<&LatentView> {
-        self.live.get(stream).map(|(_, v)| v)
+        self.live.get(stream).map(|l| &l.view)
     }
 
-    /// The streams the running job has shown so far, each with whether its fit is done (the
-    /// streams panel lists them before the first run is ready).
-    pub fn streams_so_far(&self) -> Vec<(String, bool)> {
+    /// How many of a training stream's inducing points own a row's ψ1 state at its latest
+    /// step: the most states K can be when the network chooses it at "ready".
+    pub fn live_in_use(&self, stream: &str) -> Option<usize> {
+        self.live.get(stream).map(|l| l.in_use)
+    }
+
+    /// The streams the running job has shown so far (the streams panel lists them before the
+    /// first run is ready, and a retrained stream's line shows its fit as it goes).
+    pub fn streams_so_far(&self) -> Vec<streams::Fitting> {
         self.live
-            .keys()
-            .map(|s| (s.clone(), self.fitted.contains(s)))
+            .iter()
+            .map(|(s, l)| streams::Fitting {
+                name: s.clone(),
+                done: self.fitted.contains(s),
+                m: l.view.inducing.len(),
+                in_use: l.in_use,
+            })
             .collect()
     }
 
@@ -448,16 +467,27 @@ impl Explorer {
                     format!("{stream}: automatic M, trying M = {m} ({}/{of})", index + 1),
                     index as f32 / of.max(1) as f32,
                 ),
-                Report::Event(Progress::Latent { stream, view }) => {
+                Report::Event(Progress::Latent {
+                    stream,
+                    view,
+                    in_use,
+                }) => {
                     let stale = self.live_stream.as_ref().is_none_or(|s| {
                         self.live
                             .get(s)
-                            .is_none_or(|(at, _)| at.elapsed() > Duration::from_secs(1))
+                            .is_none_or(|l| l.at.elapsed() > Duration::from_secs(1))
                     });
                     if stale {
                         self.live_stream = Some(stream.clone());
                     }
-                    self.live.insert(stream, (Instant::now(), *view));
+                    self.live.insert(
+                        stream,
+                        Live {
+                            at: Instant::now(),
+                            view: *view,
+                            in_use,
+                        },
+                    );
                 }
                 Report::Event(Progress::StreamDone(stream)) => {
                     self.fitted.insert(stream);

@@ -22,6 +22,24 @@ pub enum Action {
     Sweep(String),
 }
 
+/// A stream the running job is fitting or has fitted: its M and how many of its inducing
+/// points own a row's ψ1 state at the latest step (the most states K can be).
+#[derive(Clone, Debug)]
+pub struct Fitting {
+    pub name: String,
+    pub done: bool,
+    pub m: usize,
+    pub in_use: usize,
+}
+
+impl Fitting {
+    /// What the streams list says of the fit.
+    fn label(&self) -> String {
+        let how = if self.done { "fitted" } else { "fitting…" };
+        format!("M = {}, K ≤ {}, {how}", self.m, self.in_use)
+    }
+}
+
 /// Streams listed before the list scrolls and offers a filter.
 const LISTED: usize = 12;
 
@@ -29,7 +47,8 @@ const LISTED: usize = 12;
 /// selected stream's options.
 ///
 /// Before the first run is ready, the streams fitted so far (`so_far`: name, whether its fit
-/// is done) are listed to pick whose latent space to watch.
+/// is done) are listed to pick whose latent space to watch; while a stream is retrained its
+/// line shows its fit's M and the inducing points in use instead of the last run's M and K.
 pub fn ui(
     ui: &mut Ui,
     config: &mut PipelineConfig,
@@ -37,15 +56,16 @@ pub fn ui(
     selected: Option<&str>,
     filter: &mut String,
     busy: bool,
-    so_far: &[(String, bool)],
+    so_far: &[Fitting],
 ) -> Action {
     let mut action = Action::None;
     let Some(t) = trained else {
         if so_far.is_empty() {
             ui.label("The streams appear as they are fitted.");
         }
-        for (n, done) in so_far {
-            let text = format!("{n}  ({})", if *done { "fitted" } else { "fitting…" });
+        for f in so_far {
+            let n = &f.name;
+            let text = format!("{n}  ({})", f.label());
             if ui
                 .selectable_label(selected == Some(n.as_str()), text)
                 .on_hover_text(
@@ -81,7 +101,10 @@ pub fn ui(
                 continue;
             }
             let m = t.model.models[s].as_ref().expect("continuous");
-            let text = format!("{n}  ({group}, M = {}, K = {})", m.gplvm.params.m(), m.k());
+            let text = match so_far.iter().find(|f| f.name == n && busy) {
+                Some(f) => format!("{n}  ({group}, {})", f.label()),
+                None => format!("{n}  ({group}, M = {}, K = {})", m.gplvm.params.m(), m.k()),
+            };
             if ui
                 .selectable_label(selected == Some(n), text)
                 .on_hover_text(&t.model.streams[s].description)

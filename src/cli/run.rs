@@ -140,7 +140,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             data_dir.join(&data.manifest.csv).display()
         );
     }
-    latentbn::pipeline::RunDir::record_data(&a.out, &data_dir)
+    latentbn::pipeline::RunDir::record_data(&a.out, &data_dir, &data.manifest.split)
         .with_context(|| format!("{}: cannot write", a.out.join("run.json").display()))?;
     let continuous = data
         .manifest

@@ -3,7 +3,7 @@
 //! `infer` read back.
 
 use super::{Evaluation, PipelineModel};
-use crate::dataset::Dataset;
+use crate::dataset::{Dataset, Split};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
@@ -41,28 +41,48 @@ pub enum RunDirError {
     },
 }
 
-/// The file of a run directory that names the dataset directory it was trained on.
+/// The file of a run directory that names the dataset directory it was trained on and the
+/// rows it held out.
 pub const SOURCE: &str = "run.json";
 
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Source {
     /// The dataset directory, absolute.
     data: PathBuf,
+    /// The split the run used, its test rows listed: `streams.json`'s `split` as written, so a
+    /// split drawn from a seed can be given again as it was (runs before it have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    split: Option<Split>,
 }
 
 impl RunDir {
     /// Writes `dir/run.json` naming `data` (made absolute), the dataset directory the run was
-    /// trained on, so the run opens with its data from wherever it is opened.
-    pub fn record_data(dir: &Path, data: &Path) -> std::io::Result<()> {
+    /// trained on, so the run opens with its data from wherever it is opened, and its `split`
+    /// with the test rows listed (a value `streams.json` takes), so a drawn split can be
+    /// repeated.
+    pub fn record_data(dir: &Path, data: &Path, split: &Split) -> std::io::Result<()> {
         let data = std::fs::canonicalize(data)?;
-        let json = serde_json::to_vec_pretty(&Source { data }).map_err(std::io::Error::other)?;
+        let source = Source {
+            data,
+            split: Some(split.clone()),
+        };
+        let json = serde_json::to_vec(&source).map_err(std::io::Error::other)?;
         crate::fsutil::write_atomic(&dir.join(SOURCE), &json)
     }
 
     /// The dataset directory `dir/run.json` names, when it names one.
     pub fn recorded_data(dir: &Path) -> Option<PathBuf> {
+        Self::source(dir).map(|s| s.data)
+    }
+
+    /// The split `dir/run.json` records, when it records one.
+    pub fn recorded_split(dir: &Path) -> Option<Split> {
+        Self::source(dir).and_then(|s| s.split)
+    }
+
+    fn source(dir: &Path) -> Option<Source> {
         let text = std::fs::read_to_string(dir.join(SOURCE)).ok()?;
-        serde_json::from_str::<Source>(&text).ok().map(|s| s.data)
+        serde_json::from_str(&text).ok()
     }
 
     /// The run's own dataset directory: `dir/data` when it holds a dataset, else the one
@@ -177,5 +197,39 @@ impl RunDir {
             file,
             detail: e.to_string(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A split drawn from a seed is recorded with its rows, and given back as `streams.json`'s
+    /// `split` it names the same rows without drawing again.
+    #[test]
+    fn run_json_records_the_split_as_streams_json_takes_it() {
+        let dir = std::env::temp_dir().join(format!("latentbn-split-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut split = Split {
+            seed: 7,
+            test_fraction: 0.25,
+            ..Split::default()
+        };
+        split.test = split.drawn(40);
+        split.draw = false;
+        RunDir::record_data(&dir, &dir, &split).unwrap();
+        let recorded = RunDir::recorded_split(&dir).expect("a split in run.json");
+        assert_eq!(recorded, split);
+        assert_eq!(recorded.test.len(), 10);
+        let text = std::fs::read_to_string(dir.join(SOURCE)).unwrap();
+        let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let again: Split = serde_json::from_value(json["split"].clone()).unwrap();
+        assert!(!again.draw, "listed rows are not drawn again");
+        assert_eq!(again.test, split.test);
+        assert_eq!(
+            RunDir::recorded_data(&dir),
+            Some(std::fs::canonicalize(&dir).unwrap())
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
