@@ -78,13 +78,15 @@ fn main() {
     let start = Instant::now();
     h.state_mut().retrain_stream(&stream);
     let crosses = until(&mut h, start, |e| e.live_view(&stream).is_some());
+    // The inducing points owning rows (K at most) come with the crosses; the first count.
+    let in_use = h.state().live_in_use(&stream).unwrap_or(0);
     let ready = until(&mut h, start, |e| !e.training());
     let after = h.state().trained.clone().expect("a run");
     let k = after.model.network.vars[s].card();
     let complete = until(&mut h, start, |e| !e.working());
     let _ = std::fs::remove_dir_all(&dir);
     println!(
-        "{{\"first_launch\": {{\"first_stream_listed_s\": {first_stream:.1}, \"ready_s\": {first_ready:.1}, \"complete_s\": {first_complete:.1}}}, \"second_launch_ready_s\": {second_ready:.2}, \"retrain\": {{\"stream\": \"{stream}\", \"m\": [{m0}, {m}], \"k\": [{}, {k}], \"crosses_move_s\": {crosses:.2}, \"ready_s\": {ready:.2}, \"complete_s\": {complete:.2}}}}}",
+        "{{\"first_launch\": {{\"first_stream_listed_s\": {first_stream:.1}, \"ready_s\": {first_ready:.1}, \"complete_s\": {first_complete:.1}}}, \"second_launch_ready_s\": {second_ready:.2}, \"retrain\": {{\"stream\": \"{stream}\", \"m\": [{m0}, {m}], \"k\": [{}, {k}], \"crosses_move_s\": {crosses:.2}, \"k_at_most_first\": {in_use}, \"ready_s\": {ready:.2}, \"complete_s\": {complete:.2}}}}}",
         before.model.network.vars[s].card()
     );
 }

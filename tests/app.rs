@@ -285,7 +285,23 @@ fn a_retrain_is_ready_at_a_glance_and_the_next_launch_reopens_the_run() {
         .stream_overrides_mut(stream)
         .inducing = Some(m);
     h.state_mut().retrain_stream(stream);
-    step_while(&mut h, Duration::from_secs(120), Explorer::training);
+    // While it fits, the stream's line shows the new M and the inducing points owning rows.
+    let start = Instant::now();
+    let mut saw_k = false;
+    while h.state().training() {
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "the retrain hangs"
+        );
+        h.step();
+        if let Some(k) = h.state().live_in_use(stream) {
+            assert!((1..=m).contains(&k), "{k} of {m} inducing points in use");
+            saw_k |= h
+                .query_by_label_contains(&format!("M = {m}, K ≤ {k}, fitting"))
+                .is_some();
+        }
+    }
+    assert!(saw_k, "the stream's line never showed K while fitting");
     assert!(
         matches!(h.state().status, Status::Ready),
         "the retrain failed"
