@@ -1,6 +1,7 @@
 //! The documentation's links: every relative link and image in README.md, the top-level
 //! records and docs/ names a file that exists, and an anchor names a heading of its page
-//! (GitHub's slugs), so a page moved or a heading renamed breaks a test, not a reader's click.
+//! (GitHub's slugs), so a page moved or a heading renamed breaks a test, not a reader's click;
+//! its examples load, its flags exist, and every figure it quotes is the current one.
 
 use std::path::{Path, PathBuf};
 
