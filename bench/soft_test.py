@@ -4,17 +4,11 @@ each run's Table I with hard evidence (the headline) and soft (the report's `sof
 paired. Usage: python3 bench/soft_test.py OUT"""
 
 import glob
-import json
 import math
 import os
 import sys
 
-from results import pattern
-
-
-def load(path):
-    with open(os.path.join(path, "report.json")) as f:
-        return json.load(f)
+from results import load, pattern
 
 
 def interval(d):
@@ -39,9 +33,9 @@ def main():
     digits = []
     for path in sorted(glob.glob(os.path.join(out, "*-*/"))):
         name = os.path.basename(path.rstrip("/"))
-        if not os.path.exists(os.path.join(path, "report.json")):
+        r = load(out, name)
+        if r is None:
             continue
-        r = load(path)
         hard, soft = r["accuracy"], r["soft_evidence"]["accuracy"]
         worst = min(worst, soft - hard)
         pat = ""

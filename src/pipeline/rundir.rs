@@ -75,11 +75,7 @@ impl RunDir {
         Self::source(dir).map(|s| s.data)
     }
 
-    /// The split `dir/run.json` records, when it records one.
-    pub fn recorded_split(dir: &Path) -> Option<Split> {
-        Self::source(dir).and_then(|s| s.split)
-    }
-
+    /// `dir/run.json`, when it is there and readable.
     fn source(dir: &Path) -> Option<Source> {
         let text = std::fs::read_to_string(dir.join(SOURCE)).ok()?;
         serde_json::from_str(&text).ok()
@@ -218,7 +214,9 @@ mod tests {
         split.test = split.drawn(40);
         split.draw = false;
         RunDir::record_data(&dir, &dir, &split).unwrap();
-        let recorded = RunDir::recorded_split(&dir).expect("a split in run.json");
+        let recorded = RunDir::source(&dir)
+            .and_then(|s| s.split)
+            .expect("a split in run.json");
         assert_eq!(recorded, split);
         assert_eq!(recorded.test.len(), 10);
         let text = std::fs::read_to_string(dir.join(SOURCE)).unwrap();
