@@ -24,9 +24,17 @@ fn harness(e: Explorer) -> Harness<'static, Explorer> {
         .build_ui_state(|ui, e: &mut Explorer| e.ui(ui), e)
 }
 
-/// Frames until `done` holds; seconds since `start`.
+/// Frames until `done` holds; seconds since `start`. Each new stage of the job is written to
+/// stderr with its time (where the wait goes).
 fn until(h: &mut Harness<'_, Explorer>, start: Instant, done: impl Fn(&Explorer) -> bool) -> f64 {
+    let mut last = String::new();
     while !done(h.state()) {
+        if let latentbn::app::Status::Training { stage, .. } = &h.state().status
+            && *stage != last
+        {
+            eprintln!("{:7.2} s  {stage}", start.elapsed().as_secs_f64());
+            last.clone_from(stage);
+        }
         assert!(
             start.elapsed() < Duration::from_secs(1200),
             "no end in sight"

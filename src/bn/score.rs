@@ -109,12 +109,17 @@ impl Score {
                 let aj = ess / q as f64;
                 let ajk = ess / (q * r) as f64;
                 let (lg_aj, lg_ajk) = (lgamma(aj), lgamma(ajk));
+                // An empty cell (or parent configuration) adds lnΓ(α) − lnΓ(α) = 0 exactly:
+                // skipped, most of a large family's cells are empty (lnΓ was a fifth of a
+                // retrain's structure searches).
                 let mut s = 0.0;
                 for row in counts.chunks(r) {
                     let nj: f64 = row.iter().sum();
-                    s += lg_aj - lgamma(nj + aj);
-                    for &c in row {
-                        s += lgamma(c + ajk) - lg_ajk;
+                    if nj > 0.0 {
+                        s += lg_aj - lgamma(nj + aj);
+                        for &c in row.iter().filter(|&&c| c > 0.0) {
+                            s += lgamma(c + ajk) - lg_ajk;
+                        }
                     }
                 }
                 s

@@ -157,8 +157,13 @@ impl Grower<'_> {
                 let ak = a / self.r as f64;
                 let n: f64 = counts.iter().sum();
                 let lg_ak = lgamma(ak);
+                // An empty cell adds lnΓ(α_k) − lnΓ(α_k) = 0 exactly: skipped.
                 lgamma(a) - lgamma(n + a)
-                    + counts.iter().map(|&c| lgamma(c + ak) - lg_ak).sum::<f64>()
+                    + counts
+                        .iter()
+                        .filter(|&&c| c > 0.0)
+                        .map(|&c| lgamma(c + ak) - lg_ak)
+                        .sum::<f64>()
             }
         }
     }
