@@ -20,6 +20,11 @@
 //! | [`grasp`], [`synthetic`] | the built-in grasp world; worlds whose truth is known |
 //! | [`figures`], [`app`] | the paper's figures (egui + wgpu, headless PNG); the explorer |
 //!
+//! Features: `figures` (the figures and the explorer: egui, wgpu, winit), `cli` (the `latentbn`
+//! binary; turns on `figures`), `rerun` (logging to the rerun viewer); all on by default. With
+//! `default-features = false` the library is the method alone and compiles none of egui, wgpu,
+//! winit or the rerun SDK.
+//!
 //! The library without the command line — load a dataset, train, ask a question:
 //!
 //! ```
@@ -49,9 +54,11 @@
 //! # }
 //! ```
 
+#[cfg(feature = "figures")]
 pub mod app;
 pub mod bn;
 pub mod dataset;
+#[cfg(feature = "figures")]
 pub mod figures;
 pub mod fsutil;
 pub mod gplvm;

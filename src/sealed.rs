@@ -230,19 +230,7 @@ pub fn load_streamed<T: Sealed>(
         let text = std::fs::read_to_string(path).map_err(io)?;
         return parse(&text, &file);
     }
-    if stored != actual {
-        return Err(LoadError::Checksum {
-            file,
-            stored,
-            actual,
-        });
-    }
-    value.check().map_err(|detail| LoadError::Invalid {
-        file,
-        what: T::WHAT,
-        detail,
-    })?;
-    Ok(value)
+    verified(value, file, stored, actual)
 }
 
 /// A file's first and last bytes (up to 4 kB and 64 bytes), where [`save`] writes the
@@ -337,6 +325,17 @@ pub fn parse<T: Sealed>(text: &str, file: &str) -> Result<T, LoadError> {
         Some(sum) => sum,
         None => content_checksum(&value).map_err(parse)?,
     };
+    verified(value, file, stored, actual)
+}
+
+/// A loaded value's last checks: the checksum it holds (`stored`, empty when it has none)
+/// against the one its file gives (`actual`), then its own [`Sealed::check`].
+fn verified<T: Sealed>(
+    value: T,
+    file: String,
+    stored: String,
+    actual: String,
+) -> Result<T, LoadError> {
     if stored != actual {
         return Err(LoadError::Checksum {
             file,

@@ -69,6 +69,15 @@ fn train_to_end(h: &mut Harness<'_, Explorer>) {
     h.run();
 }
 
+/// The small world trained to the end in a fresh scratch folder `name` (removed by the test
+/// when it is done).
+fn trained(name: &str) -> (std::path::PathBuf, Harness<'static, Explorer>) {
+    let dir = scratch(name);
+    let mut h = harness(small(&dir));
+    train_to_end(&mut h);
+    (dir, h)
+}
+
 #[test]
 fn trains_in_the_background_while_frames_keep_coming_and_cancel_stops_it() {
     let dir = scratch("app-train");
@@ -117,9 +126,7 @@ fn trains_in_the_background_while_frames_keep_coming_and_cancel_stops_it() {
 
 #[test]
 fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_posteriors() {
-    let dir = scratch("app-tune");
-    let mut h = harness(small(&dir));
-    train_to_end(&mut h);
+    let (dir, mut h) = trained("app-tune");
     let stream = h
         .state()
         .settings
@@ -229,9 +236,7 @@ fn the_m_slider_and_retrain_change_the_red_crosses_and_a_node_state_changes_the_
 /// K follows the M slider, there is no K choice to switch on, and an edit of M does not fix K.
 #[test]
 fn a_one_column_streams_k_follows_its_m() {
-    let dir = scratch("app-one-column");
-    let mut h = harness(small(&dir));
-    train_to_end(&mut h);
+    let (dir, mut h) = trained("app-one-column");
     h.get_by_label_contains("cvex  (").click();
     h.run();
     assert_eq!(h.state().settings.stream.as_deref(), Some("cvex"));
@@ -253,6 +258,7 @@ fn a_one_column_streams_k_follows_its_m() {
         .as_ref()
         .unwrap();
     assert_eq!((m.gplvm.params.m(), m.k()), (5, 5));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A retrain of one stream after M moved is ready at a glance — its crosses, states, network
@@ -261,9 +267,7 @@ fn a_one_column_streams_k_follows_its_m() {
 /// reopens it instead of training, unless the configuration changed.
 #[test]
 fn a_retrain_is_ready_at_a_glance_and_the_next_launch_reopens_the_run() {
-    let dir = scratch("app-glance");
-    let mut h = harness(small(&dir));
-    train_to_end(&mut h);
+    let (dir, mut h) = trained("app-glance");
     let first = h.state().trained.clone().unwrap();
     assert!(first.complete && !first.evaluation.discretisers.is_empty());
     let kept = h.state().settings.kept_run();
@@ -380,9 +384,7 @@ fn a_retrain_is_ready_at_a_glance_and_the_next_launch_reopens_the_run() {
 #[test]
 fn an_m_sweep_fills_its_grid_and_one_is_taken() {
     use latentbn::pipeline::sweep::{DEFAULT_MS, feasible};
-    let dir = scratch("app-sweep");
-    let mut h = harness(small(&dir));
-    train_to_end(&mut h);
+    let (dir, mut h) = trained("app-sweep");
     h.get_by_label_contains("fcfg  (").click();
     h.run();
     // The button sits below the fold of an 800-pixel window: scrolled to, as a user would.
@@ -452,9 +454,7 @@ fn other_data_is_coloured_by_its_own_target() {
 
 #[test]
 fn results_views_and_the_3d_cell() {
-    let dir = scratch("app-results");
-    let mut h = harness(small(&dir));
-    train_to_end(&mut h);
+    let (dir, mut h) = trained("app-results");
     h.get_by_label("Table I").click();
     h.run();
     // Below the matrices, the discretisers under the same search, one row each.
@@ -523,9 +523,7 @@ fn file_job(h: &mut Harness<'_, Explorer>) -> (String, bool) {
 #[test]
 fn save_load_and_export_from_the_file_menu() {
     use latentbn::app::files::Purpose;
-    let dir = scratch("app-files");
-    let mut h = harness(small(&dir));
-    train_to_end(&mut h);
+    let (dir, mut h) = trained("app-files");
     let before = h.state().trained.clone().unwrap();
     // Ctrl+S opens the dialog on the folder last used; Save confirms.
     h.state_mut().settings.run_dir = dir.join("saved");

@@ -446,6 +446,19 @@ mod tests {
     use crate::bn::score::Score;
     use faer::Mat;
 
+    /// The tests' structure search: exact, BIC, at most one parent; its score.
+    fn exact_bic(d: &DiscreteData, _: Shared<'_>) -> Result<(f64, FamilyMemo), TrainError> {
+        let opts = crate::bn::exact::ExactOptions {
+            score: Score::Bic,
+            max_parents: 1,
+            blacklist: vec![],
+            whitelist: vec![],
+        };
+        crate::bn::exact::exact_search(d, &opts)
+            .map(|r| (r.1, FamilyMemo::default()))
+            .map_err(|e| TrainError::Search(e.to_string()))
+    }
+
     /// A stream whose four components are two clusters of two, beside a discrete variable
     /// that is the cluster: J keeps two states (the cluster), neither one (loses what the
     /// variable tells) nor four (blurred states the network has to pay for).
@@ -489,18 +502,7 @@ mod tests {
             levels,
             start: 3,
         }];
-        let search = |d: &DiscreteData, _: Shared<'_>| -> Result<_, TrainError> {
-            let opts = crate::bn::exact::ExactOptions {
-                score: Score::Bic,
-                max_parents: 1,
-                blacklist: vec![],
-                whitelist: vec![],
-            };
-            crate::bn::exact::exact_search(d, &opts)
-                .map(|r| (r.1, FamilyMemo::default()))
-                .map_err(|e| TrainError::Search(e.to_string()))
-        };
-        let chosen = choose(&base, &streams, 2, &search, &|| false).unwrap();
+        let chosen = choose(&base, &streams, 2, &exact_bic, &|| false).unwrap();
         // Hill climbing through the shared memo gives the curve it gives without one: the
         // memo keeps each level's families apart.
         let climb = |d: &DiscreteData, shared: Option<Shared<'_>>| {
@@ -549,17 +551,6 @@ mod tests {
             weights: None,
             soft: vec![None],
         };
-        let search = |d: &DiscreteData, _: Shared<'_>| -> Result<_, TrainError> {
-            let opts = crate::bn::exact::ExactOptions {
-                score: Score::Bic,
-                max_parents: 1,
-                blacklist: vec![],
-                whitelist: vec![],
-            };
-            crate::bn::exact::exact_search(d, &opts)
-                .map(|r| (r.1, FamilyMemo::default()))
-                .map_err(|e| TrainError::Search(e.to_string()))
-        };
         let curve = |emission: Emission| {
             let levels: Vec<Level> = [1, 2, 4, 8]
                 .iter()
@@ -570,7 +561,7 @@ mod tests {
                 levels,
                 start: 0,
             }];
-            choose(&base, &streams, 2, &search, &|| false).unwrap()[0]
+            choose(&base, &streams, 2, &exact_bic, &|| false).unwrap()[0]
                 .1
                 .clone()
         };
