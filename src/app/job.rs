@@ -14,7 +14,7 @@ use crate::figures::affordance::{self, AffordanceView};
 use crate::figures::headless::Headless;
 use crate::figures::latent::LatentView;
 use crate::figures::render3d::Renderer3d;
-use crate::gplvm::assign;
+use crate::gplvm::assign::inducing_in_use;
 use crate::grasp::generate_cancellable;
 use crate::grasp::mesh::Mesh;
 use crate::pipeline::config::EvidenceMode;
@@ -261,7 +261,7 @@ fn forward<'a>(ctx: &'a Ctx) -> impl Fn(Event<'_>) -> ControlFlow<()> + Sync + '
             params,
         } => {
             if iter % LIVE_EVERY == 0 {
-                let in_use = assign(params).states_used();
+                let in_use = inducing_in_use(params);
                 let m = params.m();
                 let title = format!(
                     "{stream}: training, step {iter} · {in_use} of {m} inducing points own rows"

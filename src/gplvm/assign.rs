@@ -45,11 +45,22 @@ impl Assignment {
 
     /// Number of distinct hard states, i.e. inducing points that own at least one point.
     pub fn states_used(&self) -> usize {
-        let m = self.soft.ncols();
-        let mut used = vec![false; m];
-        self.hard.iter().for_each(|&k| used[k] = true);
-        used.iter().filter(|&&u| u).count()
+        owners(&self.hard, self.soft.ncols())
     }
+}
+
+/// How many of `m` states own at least one of the rows' `hard` states.
+fn owners(hard: &[usize], m: usize) -> usize {
+    let mut used = vec![false; m];
+    hard.iter().for_each(|&k| used[k] = true);
+    used.iter().filter(|&&u| u).count()
+}
+
+/// Row `i`'s heaviest state of log weights `logp` (ties: the first) and its log weight.
+fn heaviest(logp: MatRef<'_, f64>, i: usize) -> (usize, f64) {
+    (0..logp.ncols())
+        .map(|k| (k, logp[(i, k)]))
+        .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a })
 }
 
 /// States of the rows of q(X) in `p` (computed in log space, so far-away points still get a
@@ -60,9 +71,7 @@ pub fn assign(p: &Params) -> Assignment {
     let mut soft = Mat::<f64>::zeros(n, m);
     let mut hard = vec![0; n];
     for i in 0..n {
-        let (best, top) = (0..m)
-            .map(|k| (k, logp[(i, k)]))
-            .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
+        let (best, top) = heaviest(logp.as_ref(), i);
         hard[i] = best;
         let total: f64 = (0..m).map(|k| (logp[(i, k)] - top).exp()).sum();
         for k in 0..m {
@@ -70,6 +79,16 @@ pub fn assign(p: &Params) -> Assignment {
         }
     }
     Assignment { soft, hard }
+}
+
+/// How many inducing points own a row's hard state in `p` — [`Assignment::states_used`] of
+/// [`assign`], without the soft weights (the explorer counts it every few steps of a fit).
+pub fn inducing_in_use(p: &Params) -> usize {
+    let logp = log_psi1(&psi_inputs(p));
+    let hard: Vec<usize> = (0..logp.nrows())
+        .map(|i| heaviest(logp.as_ref(), i).0)
+        .collect();
+    owners(&hard, logp.ncols())
 }
 
 /// Smallest distance between two inducing points, measured in lengthscales:
@@ -137,6 +156,7 @@ mod tests {
         let a = assign(&p);
         assert_eq!(a.hard, vec![0, 0, 1, 1]);
         assert_eq!(a.states_used(), 2);
+        assert_eq!(inducing_in_use(&p), 2);
         for i in 0..4 {
             let s: f64 = a.soft.row(i).iter().sum();
             assert!((s - 1.0).abs() < 1e-12);
