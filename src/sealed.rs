@@ -106,27 +106,37 @@ const BLANK: &str = "\"checksum\":\"\"";
 /// never held as text, nor copied (a loaded value still carrying its file's checksum is copied
 /// once, blank).
 pub fn save<T: Sealed>(value: &T, path: &Path) -> std::io::Result<()> {
+    crate::fsutil::write_atomic_with(path, |w| write(value, w))
+}
+
+/// The sealed text of `value`, as [`save`] writes it (the Python package pickles models so).
+pub fn to_text<T: Sealed>(value: &T) -> std::io::Result<String> {
+    let mut bytes = Vec::new();
+    write(value, &mut bytes)?;
+    String::from_utf8(bytes).map_err(std::io::Error::other)
+}
+
+/// Writes `value` sealed with its checksum to `w` ([`save`]).
+fn write<T: Sealed>(value: &T, w: &mut dyn Write) -> std::io::Result<()> {
     if !value.checksum().is_empty() {
         let mut blank = value.clone();
         blank.checksum_mut().clear();
-        return save(&blank, path);
+        return write(&blank, w);
     }
-    crate::fsutil::write_atomic_with(path, |w| {
-        let mut sink = HoldBack {
-            inner: w,
-            crc: crc32fast::Hasher::new(),
-            tail: Vec::with_capacity(2 * BLANK_END.len()),
-        };
-        serde_json::to_writer(&mut sink, value).map_err(std::io::Error::other)?;
-        if sink.tail != BLANK_END.as_bytes() {
-            return Err(std::io::Error::other(format!(
-                "a {} does not end with its checksum field",
-                T::WHAT
-            )));
-        }
-        let crc = sink.crc.finalize();
-        write!(sink.inner, "\"checksum\":\"crc32:{crc:08x}\"}}")
-    })
+    let mut sink = HoldBack {
+        inner: w,
+        crc: crc32fast::Hasher::new(),
+        tail: Vec::with_capacity(2 * BLANK_END.len()),
+    };
+    serde_json::to_writer(&mut sink, value).map_err(std::io::Error::other)?;
+    if sink.tail != BLANK_END.as_bytes() {
+        return Err(std::io::Error::other(format!(
+            "a {} does not end with its checksum field",
+            T::WHAT
+        )));
+    }
+    let crc = sink.crc.finalize();
+    write!(sink.inner, "\"checksum\":\"crc32:{crc:08x}\"}}")
 }
 
 /// A writer that hashes everything and passes all but the last [`BLANK_END`]'s length of
@@ -405,8 +415,8 @@ mod tests {
     }
 
     /// The streamed file is the checksum of the blank serialisation written into it: the bytes
-    /// of serialising the value with its checksum set, and it loads back; a loaded value (its
-    /// checksum set) saves to the same bytes.
+    /// of serialising the value with its checksum set (as `to_text` gives them), and it loads
+    /// back; a loaded value (its checksum set) saves to the same bytes.
     #[test]
     fn save_streams_the_sealed_serialisation() {
         let now = Now {
@@ -420,6 +430,7 @@ mod tests {
         save(&now, &path).unwrap();
         let written = std::fs::read_to_string(&path).unwrap();
         assert_eq!(written, sealed_text(&now));
+        assert_eq!(to_text(&now).unwrap(), written);
         let back: Now = load(&path).unwrap();
         assert!(back.checksum.starts_with("crc32:"));
         save(&back, &path).unwrap();

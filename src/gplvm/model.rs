@@ -409,6 +409,11 @@ impl GplvmModel {
         crate::sealed::save(self, path)
     }
 
+    /// The model file's text, sealed with its checksum, as [`Self::save`] writes it.
+    pub fn to_text(&self) -> std::io::Result<String> {
+        crate::sealed::to_text(self)
+    }
+
     /// Reads and checks a model file.
     pub fn load(path: &Path) -> Result<Self, LoadError> {
         crate::sealed::load(path)
