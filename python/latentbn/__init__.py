@@ -1,9 +1,24 @@
 """latentbn: Bayesian networks over high-dimensional observation streams, discretised by
 sparse variational GP-LVMs (Ek, Song & Kragic). The same library as the `latentbn` command
-line, built by maturin from the crate beside this package.
+line, built by maturin from the crate beside this package (docs/python.md).
 """
 
-from ._latentbn import GplvmFit, LatentbnError
+import json
+
+from ._latentbn import GplvmFit, LatentbnError, Model, load_model
+from ._latentbn import train as _train
 from .discretiser import GPLVMDiscretiser
 
-__all__ = ["GPLVMDiscretiser", "GplvmFit", "LatentbnError"]
+
+def train(data, config=None, callback=None):
+    """Trains the pipeline on a dataset directory (``streams.json`` and its CSV).
+
+    ``config`` holds the TOML configuration file's keys as a dict (``{"gplvm": {"inducing":
+    8}}``; missing keys take their defaults, an unknown key is a ``LatentbnError``);
+    ``callback(stage)`` is called at each stage. Returns a :class:`Model`.
+    """
+    text = None if config is None else json.dumps(config)
+    return _train(str(data), text, callback)
+
+
+__all__ = ["GPLVMDiscretiser", "GplvmFit", "LatentbnError", "Model", "load_model", "train"]

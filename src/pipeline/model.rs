@@ -594,11 +594,32 @@ impl PipelineModel {
         let name = path
             .file_name()
             .map_or(file.clone(), |n| n.to_string_lossy().into_owned());
-        let mut model: Self = crate::sealed::load_streamed(path, &mut |done, total| {
+        let model: Self = crate::sealed::load_streamed(path, &mut |done, total| {
             progress(&name, done as f64 / total.max(1) as f64)
         })?;
-        match model.prepare(progress) {
-            Ok(()) => Ok(model),
+        model.prepared(file, progress)
+    }
+
+    /// The model file's text, sealed with its checksum, as [`Self::save`] writes it (the
+    /// Python package pickles a model so).
+    pub fn to_text(&self) -> std::io::Result<String> {
+        crate::sealed::to_text(self)
+    }
+
+    /// Reads, checks and prepares model-file text; `file` names the source in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Self, crate::sealed::LoadError> {
+        let model: Self = crate::sealed::parse(text, file)?;
+        model.prepared(file.to_string(), &mut |_, _| ControlFlow::Continue(()))
+    }
+
+    /// This model read from `file`, prepared ([`Self::prepare`]).
+    fn prepared(
+        mut self,
+        file: String,
+        progress: OnLoad<'_>,
+    ) -> Result<Self, crate::sealed::LoadError> {
+        match self.prepare(progress) {
+            Ok(()) => Ok(self),
             Err(None) => Err(crate::sealed::LoadError::Cancelled { file }),
             Err(Some(detail)) => Err(crate::sealed::LoadError::Invalid {
                 file,

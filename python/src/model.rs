@@ -1,0 +1,222 @@
+//! A trained pipeline from Python: `train` on a dataset directory with the TOML file's keys as
+//! a dict, `load_model` of a run's model.json, and the network's questions (`query`) with
+//! hard, observed-vector or soft evidence, as `latentbn infer` asks them.
+
+use crate::{CHECK_EVERY, error};
+use latentbn::bn::query::likelihoods;
+use latentbn::dataset::Dataset;
+use latentbn::pipeline::{Event, PipelineConfig, PipelineModel, train as train_pipeline};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyString};
+use std::collections::BTreeMap;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// A trained pipeline (`latentbn::pipeline::PipelineModel`): the streams' GP-LVMs, their
+/// states and the network over them. Pickles as its model file's sealed text.
+#[pyclass(module = "latentbn._latentbn", name = "Model", frozen)]
+pub struct Model {
+    model: PipelineModel,
+}
+
+/// A run directory's model.json, or the file itself.
+fn model_file(path: &Path) -> PathBuf {
+    if path.is_dir() {
+        path.join("model.json")
+    } else {
+        path.to_path_buf()
+    }
+}
+
+#[pymethods]
+impl Model {
+    /// The streams (the network's nodes), in the data's order.
+    #[getter]
+    fn streams(&self) -> Vec<String> {
+        self.model.streams.iter().map(|s| s.name.clone()).collect()
+    }
+
+    /// The states of `stream`.
+    fn states(&self, stream: &str) -> PyResult<Vec<String>> {
+        let s = self.model.stream(stream).map_err(error)?;
+        Ok(self.model.network.vars[s].states.clone())
+    }
+
+    /// The network's edges as (parent, child) names.
+    fn edges(&self) -> Vec<(String, String)> {
+        let net = &self.model.network;
+        (0..net.vars.len())
+            .flat_map(|c| {
+                net.parents[c]
+                    .iter()
+                    .map(move |&p| (net.vars[p].name.clone(), net.vars[c].name.clone()))
+            })
+            .collect()
+    }
+
+    /// The parents of `stream`, in the order its CPT's rows enumerate them.
+    fn parents(&self, stream: &str) -> PyResult<Vec<String>> {
+        let s = self.model.stream(stream).map_err(error)?;
+        let net = &self.model.network;
+        Ok(net.parents[s]
+            .iter()
+            .map(|&p| net.vars[p].name.clone())
+            .collect())
+    }
+
+    /// p(stream | parents) as an array of (parent configurations × states): row j is the
+    /// configuration whose last parent varies fastest (pgmpy's and BIF's order).
+    fn cpt<'py>(&self, py: Python<'py>, stream: &str) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let s = self.model.stream(stream).map_err(error)?;
+        let net = &self.model.network;
+        let r = net.vars[s].card();
+        let rows = net.cpts[s].len() / r;
+        Ok(Array2::from_shape_fn((rows, r), |(j, k)| net.cpts[s][j * r + k]).into_pyarray(py))
+    }
+
+    /// p(target | evidence) by state name. `evidence` maps a stream to a state name or, for a
+    /// continuous stream, an observed vector in its units (placed through its GP-LVM); `soft`
+    /// maps a stream to a likelihood per state (virtual evidence).
+    #[pyo3(signature = (target, evidence=None, soft=None))]
+    fn query(
+        &self,
+        py: Python<'_>,
+        target: &str,
+        evidence: Option<&Bound<'_, PyDict>>,
+        soft: Option<BTreeMap<String, Vec<f64>>>,
+    ) -> PyResult<BTreeMap<String, f64>> {
+        let mut pairs = BTreeMap::new();
+        if let Some(e) = evidence {
+            for (k, v) in e.iter() {
+                let name: String = k.extract()?;
+                let value = if v.is_instance_of::<PyString>() {
+                    v.extract::<String>()?
+                } else {
+                    let x: Vec<f64> = v.extract().map_err(|_| {
+                        error(format!(
+                            "evidence '{name}': a state name or a vector of numbers"
+                        ))
+                    })?;
+                    // Rust's f64 Display is the shortest text that reads back to the same value.
+                    x.iter()
+                        .map(|v| v.to_string())
+                        .collect::<Vec<_>>()
+                        .join(":")
+                };
+                pairs.insert(name, value);
+            }
+        }
+        let model = &self.model;
+        py.detach(|| {
+            let mut ev = model.evidence(&pairs).map_err(error)?;
+            for (name, values) in soft.unwrap_or_default() {
+                let (v, e) = likelihoods(&model.network, &name, &values, true).map_err(error)?;
+                if ev.iter().any(|(s, _)| *s == v) {
+                    return Err(error(format!(
+                        "'{name}' is given as evidence and as soft evidence"
+                    )));
+                }
+                ev.push((v, e));
+            }
+            let t = model.stream(target).map_err(error)?;
+            if ev.iter().any(|(s, _)| *s == t) {
+                return Err(error(format!("'{target}' is both the target and observed")));
+            }
+            let p = model.posterior(&ev, t).map_err(error)?;
+            Ok(model.network.vars[t]
+                .states
+                .iter()
+                .cloned()
+                .zip(p)
+                .collect())
+        })
+    }
+
+    /// Writes the model file (what `latentbn infer --model` and `latentbn states` read).
+    fn save(&self, path: PathBuf) -> PyResult<()> {
+        self.model
+            .save(&path)
+            .map_err(|e| error(format!("{}: {e}", path.display())))
+    }
+
+    /// The model file's sealed text.
+    fn to_json(&self) -> PyResult<String> {
+        self.model.to_text().map_err(error)
+    }
+
+    /// A model from its file's text (checked and prepared as a model file is).
+    #[staticmethod]
+    fn from_json(text: &str) -> PyResult<Self> {
+        PipelineModel::parse(text, "the model text")
+            .map(|model| Model { model })
+            .map_err(error)
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let from_json = py.get_type::<Model>().getattr("from_json")?;
+        Ok((from_json, (self.to_json()?,)))
+    }
+}
+
+/// Reads a run directory's model.json (or a model file).
+#[pyfunction]
+pub fn load_model(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
+    let file = model_file(&path);
+    py.detach(|| PipelineModel::load(&file))
+        .map(|model| Model { model })
+        .map_err(error)
+}
+
+/// Trains the pipeline on a dataset directory (`streams.json` and its CSV) with `config`, the
+/// keys of the TOML configuration file as a dict (docs/cli.md; missing keys take their
+/// defaults). `callback(stage)` is called at each stage; Ctrl-C stops the training.
+#[pyfunction]
+#[pyo3(signature = (data, config=None, callback=None))]
+pub fn train(
+    py: Python<'_>,
+    data: PathBuf,
+    config: Option<String>,
+    callback: Option<Py<PyAny>>,
+) -> PyResult<Model> {
+    let config: PipelineConfig = match config {
+        Some(json) => {
+            serde_json::from_str(&json).map_err(|e| error(format!("the configuration: {e}")))?
+        }
+        None => PipelineConfig::default(),
+    };
+    let stopped: Mutex<Option<PyErr>> = Mutex::new(None);
+    let trained = py.detach(|| {
+        let data = Dataset::load(&data).map_err(|e| e.to_string())?;
+        let events = |e: Event<'_>| -> ControlFlow<()> {
+            // The GIL is taken at each stage, and every few optimiser steps for Ctrl-C only.
+            let stage = match e {
+                Event::Stage(s) => Some(s.to_string()),
+                Event::StreamDone { stream, .. } => Some(format!("{stream} fitted")),
+                Event::Iteration { iter, .. } if iter % CHECK_EVERY == 0 => None,
+                _ => return ControlFlow::Continue(()),
+            };
+            let outcome = Python::attach(|py| {
+                py.check_signals()?;
+                match (&callback, stage) {
+                    (Some(f), Some(s)) => f.call1(py, (s,)).map(drop),
+                    _ => Ok(()),
+                }
+            });
+            match outcome {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(e) => {
+                    *stopped.lock().expect("one error") = Some(e);
+                    ControlFlow::Break(())
+                }
+            }
+        };
+        train_pipeline(&data, &config, &events).map_err(|e| e.to_string())
+    });
+    if let Some(e) = stopped.into_inner().expect("one error") {
+        return Err(e);
+    }
+    trained.map(|model| Model { model }).map_err(error)
+}
