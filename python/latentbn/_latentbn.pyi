@@ -1,5 +1,5 @@
 from os import PathLike
-from typing import Callable, Mapping, Optional, Sequence, Union
+from typing import Any, Callable, Mapping, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -54,6 +54,7 @@ class Model:
         evidence: Optional[Mapping[str, Union[str, Sequence[float]]]] = None,
         soft: Optional[Mapping[str, Sequence[float]]] = None,
     ) -> dict[str, float]: ...
+    def to_pgmpy(self) -> Any: ...
     def save(self, path: Union[str, PathLike[str]]) -> None: ...
     def to_json(self) -> str: ...
     @staticmethod

@@ -135,6 +135,15 @@ impl Model {
         })
     }
 
+    /// The network as pgmpy's `DiscreteBayesianNetwork` (pgmpy installed): the same nodes,
+    /// edges, state names and CPTs.
+    fn to_pgmpy<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
+        slf.py()
+            .import("latentbn._pgmpy")?
+            .getattr("to_pgmpy")?
+            .call1((slf,))
+    }
+
     /// Writes the model file (what `latentbn infer --model` and `latentbn states` read).
     fn save(&self, path: PathBuf) -> PyResult<()> {
         self.model

@@ -101,3 +101,22 @@ def test_errors_name_what_is_wrong(model, tmp_path):
         latentbn.train(tmp_path)
     with pytest.raises(latentbn.LatentbnError, match="model.json"):
         latentbn.load_model(tmp_path)
+
+
+def test_pgmpy_answers_as_we_do(model):
+    from pgmpy.inference import VariableElimination
+
+    net = model.to_pgmpy()
+    assert sorted(net.edges()) == sorted(model.edges())
+    ve = VariableElimination(net)
+    rng = np.random.default_rng(7)
+    names = model.streams
+    for _ in range(100):
+        target = names[rng.integers(len(names))]
+        others = [n for n in names if n != target]
+        observed = rng.choice(others, size=rng.integers(0, len(others) + 1), replace=False)
+        evidence = {v: model.states(v)[rng.integers(len(model.states(v)))] for v in observed}
+        ours = model.query(target, evidence)
+        theirs = ve.query([target], evidence=evidence, show_progress=False)
+        want = [theirs.get_value(**{target: s}) for s in model.states(target)]
+        np.testing.assert_allclose([ours[s] for s in model.states(target)], want, atol=1e-9)
