@@ -326,3 +326,92 @@ fn learning_with_tree_cpts_ties_rows_and_reports_its_score() {
         assert!(rescored >= asia_score(table, &learned), "{tree}");
     }
 }
+
+/// `bn learn --counts`: a table of configurations and their counts — whole, or as two
+/// partitions' tables one after the other (a configuration in both) — learns the network the
+/// rows learn, to the byte of the BIF, by hill climbing (ALARM) and by the exact search (Asia);
+/// a counts table without its column or with a bad count is refused, and the bootstrap
+/// refuses counts.
+#[test]
+fn learning_from_merged_counts_is_learning_from_the_rows() {
+    fn count<'a>(rows: &[&'a str]) -> std::collections::BTreeMap<&'a str, usize> {
+        let mut c = std::collections::BTreeMap::new();
+        rows.iter().for_each(|&r| *c.entry(r).or_default() += 1);
+        c
+    }
+    /// A counts table of `parts`, each partition's configurations in reverse order.
+    fn table(header: &str, parts: &[&[&str]]) -> String {
+        let mut out = format!("{header},count\n");
+        for part in parts {
+            for (row, n) in count(part).iter().rev() {
+                out.push_str(&format!("{row},{n}\n"));
+            }
+        }
+        out
+    }
+    let dir = scratch_dir("bn-counts");
+    for (sample, method) in [
+        ("bn/alarm_sample.csv", "hc"),
+        ("bn/asia_sample.csv", "exact"),
+    ] {
+        let rows_csv = fixture(sample);
+        let text = std::fs::read_to_string(&rows_csv).unwrap();
+        let mut lines = text.lines();
+        let header = lines.next().unwrap();
+        let body: Vec<&str> = lines.collect();
+        let (a, b) = body.split_at(body.len() / 3);
+        assert!(count(a).keys().any(|k| count(b).contains_key(k)));
+        let whole = dir.join("counts.csv");
+        let parts = dir.join("parts.csv");
+        std::fs::write(&whole, table(header, &[&body])).unwrap();
+        std::fs::write(&parts, table(header, &[a, b])).unwrap();
+        let learn = |flag: &str, data: &Path, out: &Path| {
+            let run = bin()
+                .args(["bn", "learn", "--json", "--method", method, flag])
+                .arg(data)
+                .arg("--out")
+                .arg(out)
+                .output()
+                .unwrap();
+            let score = ok_json(&run)["score"].as_f64().unwrap();
+            (score, std::fs::read(out).unwrap())
+        };
+        let (s0, bif0) = learn("--csv", &rows_csv, &dir.join("rows.bif"));
+        for data in [&whole, &parts] {
+            let (s, bif) = learn("--counts", data, &dir.join("counts.bif"));
+            assert!(
+                (s - s0).abs() <= 1e-9 * s0.abs(),
+                "{sample}: {s} against {s0}"
+            );
+            assert!(
+                bif == bif0,
+                "{sample}: {} learns another network",
+                data.display()
+            );
+        }
+    }
+    let rows_csv = fixture("bn/asia_sample.csv");
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "asia,tub,count\nno,no,x\n").unwrap();
+    let out = dir.join("never.bif");
+    for (data, says) in [
+        (&rows_csv, "no 'count' column"),
+        (&bad, "bad.csv:2: 'count' is 'x'"),
+    ] {
+        let run = bin()
+            .args(["bn", "learn", "--counts"])
+            .arg(data)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        refused(&run, says);
+        assert!(!out.exists());
+    }
+    let run = bin()
+        .args(["bn", "bootstrap", "--counts"])
+        .arg(dir.join("counts.csv"))
+        .output();
+    refused(&run.unwrap(), "the bootstrap resamples rows");
+    let _ = std::fs::remove_dir_all(&dir);
+}

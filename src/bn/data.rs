@@ -53,6 +53,16 @@ pub enum DataError {
     #[error("{file}: the network's variable '{name}' is not a column of the data")]
     MissingColumn { file: String, name: String },
     #[error(
+        "{file}: no '{COUNT_COLUMN}' column (a counts table is the variables' state columns and a '{COUNT_COLUMN}' per row)"
+    )]
+    NoCountColumn { file: String },
+    #[error("{file}:{line}: '{COUNT_COLUMN}' is '{cell}', not a finite number ≥ 0")]
+    BadCount {
+        file: String,
+        line: usize,
+        cell: String,
+    },
+    #[error(
         "{file}:{line}: column '{column}': '{cell}' is not a distribution (~state=weight|…, weights ≥ 0, not all 0)"
     )]
     BadSoft {
@@ -62,6 +72,9 @@ pub enum DataError {
         cell: String,
     },
 }
+
+/// The column of a counts table ([`DiscreteData::parse_counts`]) that holds each row's count.
+pub const COUNT_COLUMN: &str = "count";
 
 /// A family's rows without its last parent, as [`DiscreteData::family_rows`] combines them.
 pub struct FamilyRows {
@@ -279,7 +292,51 @@ impl DiscreteData {
 
     /// Parses CSV text of state names; `file` names the source in errors.
     pub fn parse_csv(text: &str, file: &str) -> Result<Self, DataError> {
-        let raw = read_raw(text, file)?;
+        Self::from_grid(&read_raw(text, file)?, file)
+    }
+
+    /// Reads a counts table ([`Self::parse_counts`]).
+    pub fn read_counts(path: &Path) -> Result<Self, DataError> {
+        let file = path.display().to_string();
+        let text = read_text(path)?;
+        Self::parse_counts(&text, &file)
+    }
+
+    /// Parses a counts table: the variables' state columns and a [`COUNT_COLUMN`], each row
+    /// a configuration and how many rows had it. Its rows weighted by their counts are the
+    /// sufficient statistics of every family score and of the CPTs, so a table merged from
+    /// many partitions (counts of a configuration summed, in any order) learns what the rows
+    /// themselves learn (`bn learn --counts`, the reduce of a run past one machine).
+    pub fn parse_counts(text: &str, file: &str) -> Result<Self, DataError> {
+        let mut raw = read_raw(text, file)?;
+        let j = (raw.header.iter().position(|h| h == COUNT_COLUMN))
+            .ok_or_else(|| DataError::NoCountColumn { file: file.into() })?;
+        raw.header.remove(j);
+        let mut weights = Vec::with_capacity(raw.rows.len());
+        for (line, cells) in &mut raw.rows {
+            let cell = cells.get(j).unwrap_or_default().to_string();
+            let w = (cell.trim().parse::<f64>().ok())
+                .filter(|w| w.is_finite() && *w >= 0.0)
+                .ok_or_else(|| DataError::BadCount {
+                    file: file.into(),
+                    line: *line,
+                    cell: cell.clone(),
+                })?;
+            weights.push(w);
+            *cells = cells
+                .iter()
+                .enumerate()
+                .filter(|&(k, _)| k != j)
+                .map(|(_, c)| c)
+                .collect();
+        }
+        let mut d = Self::from_grid(&raw, file)?;
+        d.weights = Some(weights);
+        Ok(d)
+    }
+
+    /// The data of a grid of state names, each column's states as they occur (ordered).
+    fn from_grid(raw: &Grid, file: &str) -> Result<Self, DataError> {
         let vars: Vec<Variable> = raw
             .header
             .iter()
@@ -290,7 +347,7 @@ impl DiscreteData {
             })
             .collect();
         let cols: Vec<usize> = (0..vars.len()).collect();
-        Self::from_raw(&raw, file, vars, &cols)
+        Self::from_raw(raw, file, vars, &cols)
     }
 
     /// Re-reads CSV text against declared variables (a network's): columns are matched by name
@@ -667,6 +724,35 @@ mod tests {
         for (child, parents) in families {
             assert_eq!(d.family_counts(child, parents), brute(&d, child, parents));
         }
+    }
+
+    /// A counts table is its configurations weighted by their counts: the same family counts
+    /// as the rows it stands for; a missing column or a bad count names the place.
+    #[test]
+    fn a_counts_table_is_its_rows_weighted() {
+        let rows = DiscreteData::parse_csv("a,b\nx,u\nx,u\ny,u\nx,v\nx,u\n", "rows").unwrap();
+        let counts =
+            DiscreteData::parse_counts("b,count,a\nu,3,x\nu,1,y\nv,1,x\nv,0,y\n", "c").unwrap();
+        assert_eq!(counts.vars[1].name, "a");
+        assert_eq!(counts.weights.as_deref(), Some(&[3.0, 1.0, 1.0, 0.0][..]));
+        let (a_r, b_r) = (rows.index_of("a").unwrap(), rows.index_of("b").unwrap());
+        let (a_c, b_c) = (counts.index_of("a").unwrap(), counts.index_of("b").unwrap());
+        assert_eq!(
+            rows.family_counts(b_r, &[a_r]),
+            counts.family_counts(b_c, &[a_c])
+        );
+        assert_eq!(rows.total_weight(), counts.total_weight());
+        let err = |text: &str| {
+            DiscreteData::parse_counts(text, "t.csv")
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(err("a,b\nx,u\n").starts_with("t.csv: no 'count' column"));
+        assert_eq!(
+            err("a,count\nx,2\ny,-1\n"),
+            "t.csv:3: 'count' is '-1', not a finite number ≥ 0"
+        );
+        assert!(err("a,count\nx,NaN\n").starts_with("t.csv:2: 'count' is 'NaN'"));
     }
 
     #[test]

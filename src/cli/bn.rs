@@ -96,8 +96,16 @@ pub enum ParamsName {
 #[derive(Args, Debug)]
 pub struct SearchArgs {
     /// Data: CSV, a header of names, cells state names or soft `~s1=w1|s2=w2…`.
-    #[arg(long, value_name = "DATA.csv")]
-    csv: PathBuf,
+    #[arg(
+        long,
+        value_name = "DATA.csv",
+        required_unless_present = "counts",
+        conflicts_with = "counts"
+    )]
+    csv: Option<PathBuf>,
+    /// Data as counts: the state columns and a `count` per row (tables merged from partitions).
+    #[arg(long, value_name = "COUNTS.csv")]
+    counts: Option<PathBuf>,
     /// The score the search maximises.
     #[arg(long, value_enum, default_value = "bic")]
     score: ScoreName,
@@ -134,7 +142,11 @@ impl SearchArgs {
     /// The data and the hill-climbing options these flags describe.
     fn load(&self) -> anyhow::Result<(DiscreteData, SearchOptions)> {
         let s = score_of(self.score, self.ess)?;
-        let data = DiscreteData::read_csv(&self.csv)?;
+        let data = match (&self.csv, &self.counts) {
+            (Some(csv), _) => DiscreteData::read_csv(csv)?,
+            (None, Some(counts)) => DiscreteData::read_counts(counts)?,
+            (None, None) => bail!("give the data with --csv or --counts"),
+        };
         let mut opts = SearchOptions::new(s);
         opts.max_parents = self.max_parents;
         opts.tabu = self.tabu;
@@ -433,6 +445,12 @@ fn shd_cmd(a: ShdArgs) -> anyhow::Result<()> {
 fn bootstrap(a: BootstrapArgs) -> anyhow::Result<()> {
     if a.resamples == 0 {
         bail!("--resamples 0: need at least one resample");
+    }
+    if let Some(c) = &a.search.counts {
+        bail!(
+            "--counts {}: the bootstrap resamples rows; give them with --csv",
+            c.display()
+        );
     }
     let (data, opts) = a.search.load()?;
     let arcs = arc_strength(&data, &opts, a.resamples, a.search.seed)?;
