@@ -95,7 +95,7 @@ pub enum ParamsName {
 /// Data and search settings shared by `learn` and `bootstrap`.
 #[derive(Args, Debug)]
 pub struct SearchArgs {
-    /// Data: CSV, a header of names, cells state names or soft `~s1=w1|s2=w2…`.
+    /// Data: CSV, a header of names, cells states or soft `~s1=w1|s2=w2…`.
     #[arg(
         long,
         value_name = "DATA.csv",
@@ -103,7 +103,7 @@ pub struct SearchArgs {
         conflicts_with = "counts"
     )]
     csv: Option<PathBuf>,
-    /// Data as counts: the state columns and a `count` per row (tables merged from partitions).
+    /// Data as counts: state columns, a `count` per row (tables add).
     #[arg(long, value_name = "COUNTS.csv")]
     counts: Option<PathBuf>,
     /// The score the search maximises.
@@ -121,7 +121,7 @@ pub struct SearchArgs {
     /// Restarts from the best DAG, perturbed.
     #[arg(long, value_name = "R", default_value_t = 4)]
     restarts: usize,
-    /// Steps past a local optimum before a climb ends (0: as pgmpy).
+    /// Steps past a local optimum (0: stop there, as pgmpy).
     #[arg(long, value_name = "K", default_value_t = 10)]
     escape: usize,
     /// Parallel searches, each with own tie-breaks; best kept.
@@ -171,7 +171,7 @@ pub struct LearnArgs {
     /// hc: hill climbing; exact: DP.
     #[arg(long, value_enum, default_value = "hc")]
     method: Method,
-    /// CPTs: maximum likelihood or BDeu posterior mean (ess 5).
+    /// CPTs: MLE or BDeu mean.
     #[arg(long, value_enum, default_value = "bayes")]
     params: ParamsName,
     /// Most EM iterations for CPTs of soft-evidence data.
