@@ -52,10 +52,21 @@ fn wait(h: &mut Harness<'_, Explorer>, limit: Duration) {
 
 /// Steps while `busy` holds, at most `limit`.
 fn step_while(h: &mut Harness<'_, Explorer>, limit: Duration, busy: fn(&Explorer) -> bool) {
+    watch_while(h, limit, busy, |_| {});
+}
+
+/// Steps while `busy` holds, at most `limit`, handing `each` the harness after every frame.
+fn watch_while<'a>(
+    h: &mut Harness<'a, Explorer>,
+    limit: Duration,
+    busy: fn(&Explorer) -> bool,
+    mut each: impl FnMut(&Harness<'a, Explorer>),
+) {
     let start = Instant::now();
     while busy(h.state()) {
         assert!(start.elapsed() < limit, "the job did not end in {limit:?}");
         h.step();
+        each(h);
         std::thread::sleep(Duration::from_millis(5));
     }
 }
@@ -82,19 +93,12 @@ fn trained(name: &str) -> (std::path::PathBuf, Harness<'static, Explorer>) {
 fn trains_in_the_background_while_frames_keep_coming_and_cancel_stops_it() {
     let dir = scratch("app-train");
     let mut h = harness(small(&dir));
-    let start = Instant::now();
     let mut frames = 0;
     let mut saw_live = false;
-    while h.state().training() {
-        assert!(
-            start.elapsed() < Duration::from_secs(180),
-            "training did not finish"
-        );
-        h.step();
+    watch_while(&mut h, Duration::from_secs(180), Explorer::training, |h| {
         frames += 1;
         saw_live |= h.state().live_view("fcfg").is_some();
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    });
     assert!(matches!(h.state().status, Status::Ready), "training failed");
     assert!(frames > 10, "only {frames} frames while training");
     assert!(saw_live, "no intermediate latent state reached the UI");
@@ -290,21 +294,15 @@ fn a_retrain_is_ready_at_a_glance_and_the_next_launch_reopens_the_run() {
         .inducing = Some(m);
     h.state_mut().retrain_stream(stream);
     // While it fits, the stream's line shows the new M and the inducing points owning rows.
-    let start = Instant::now();
     let mut saw_k = false;
-    while h.state().training() {
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "the retrain hangs"
-        );
-        h.step();
+    watch_while(&mut h, Duration::from_secs(120), Explorer::training, |h| {
         if let Some(k) = h.state().live_in_use(stream) {
             assert!((1..=m).contains(&k), "{k} of {m} inducing points in use");
             saw_k |= h
                 .query_by_label_contains(&format!("M = {m}, K ≤ {k}, fitting"))
                 .is_some();
         }
-    }
+    });
     assert!(saw_k, "the stream's line never showed K while fitting");
     assert!(
         matches!(h.state().status, Status::Ready),
