@@ -1,7 +1,7 @@
 //! A stream's Bayesian GP-LVM from Python: `fit_gplvm` on a numpy array, and the fitted
 //! model's latent space, states and new rows placed (the estimator's native half).
 
-use crate::{CHECK_EVERY, error};
+use crate::{CHECK_EVERY, Reduced, error, reduce_by_text};
 use faer::{Mat, MatRef};
 use latentbn::gplvm::model::{GplvmModel, TrainOptions};
 use latentbn::gplvm::{Assignment, SeparationPrior};
@@ -118,9 +118,8 @@ impl GplvmFit {
             .map_err(error)
     }
 
-    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
-        let from_json = py.get_type::<GplvmFit>().getattr("from_json")?;
-        Ok((from_json, (self.to_json()?,)))
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py>> {
+        reduce_by_text::<Self>(py, self.to_json()?)
     }
 }
 

@@ -28,6 +28,17 @@ fn error(e: impl std::fmt::Display) -> PyErr {
     LatentbnError::new_err(e.to_string())
 }
 
+/// What a class that pickles as its model file's text returns from `__reduce__`:
+/// `(C.from_json, (text,))`.
+type Reduced<'py> = (Bound<'py, PyAny>, (String,));
+
+fn reduce_by_text<'py, C: pyo3::PyTypeInfo>(
+    py: Python<'py>,
+    text: String,
+) -> PyResult<Reduced<'py>> {
+    Ok((py.get_type::<C>().getattr("from_json")?, (text,)))
+}
+
 #[pymodule]
 fn _latentbn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<gplvm::GplvmFit>()?;

@@ -2,7 +2,7 @@
 //! a dict, `load_model` of a run's model.json, and the network's questions (`query`) with
 //! hard, observed-vector or soft evidence, as `latentbn infer` asks them.
 
-use crate::{CHECK_EVERY, error};
+use crate::{CHECK_EVERY, Reduced, error, reduce_by_text};
 use latentbn::bn::query::likelihoods;
 use latentbn::dataset::Dataset;
 use latentbn::pipeline::{Event, PipelineConfig, PipelineModel, train as train_pipeline};
@@ -164,9 +164,8 @@ impl Model {
             .map_err(error)
     }
 
-    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
-        let from_json = py.get_type::<Model>().getattr("from_json")?;
-        Ok((from_json, (self.to_json()?,)))
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Reduced<'py>> {
+        reduce_by_text::<Self>(py, self.to_json()?)
     }
 }
 
