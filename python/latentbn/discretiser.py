@@ -108,10 +108,15 @@ class GPLVMDiscretiser(TransformerMixin, BaseEstimator):
         self.training_states_ = self.model_.training_states()[0]
         return self
 
-    def _states(self, X):
+    def _rows(self, X):
+        """New rows checked against the fit: their columns, NaN allowed (missing)."""
         check_is_fitted(self)
         X = validate_data(self, X, dtype=np.float64, ensure_all_finite="allow-nan", reset=False)
-        return self.model_.states_of(np.ascontiguousarray(X))
+        return np.ascontiguousarray(X)
+
+    def _states(self, X):
+        rows = self._rows(X)  # before model_ is read: an unfitted estimator says so
+        return self.model_.states_of(rows)
 
     def transform(self, X):
         """Each row's hard state (the index of its inducing point), shape (n_samples, 1)."""
@@ -125,9 +130,8 @@ class GPLVMDiscretiser(TransformerMixin, BaseEstimator):
 
     def place(self, X):
         """q(x*) of new rows: latent means and variances, each (n_samples, latent_dim)."""
-        check_is_fitted(self)
-        X = validate_data(self, X, dtype=np.float64, ensure_all_finite="allow-nan", reset=False)
-        return self.model_.place(np.ascontiguousarray(X))
+        rows = self._rows(X)
+        return self.model_.place(rows)
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
