@@ -88,30 +88,29 @@ impl Model {
         evidence: Option<&Bound<'_, PyDict>>,
         soft: Option<BTreeMap<String, Vec<f64>>>,
     ) -> PyResult<BTreeMap<String, f64>> {
-        let mut pairs = BTreeMap::new();
+        let (mut names, mut vectors) = (BTreeMap::new(), Vec::new());
         if let Some(e) = evidence {
             for (k, v) in e.iter() {
                 let name: String = k.extract()?;
-                let value = if v.is_instance_of::<PyString>() {
-                    v.extract::<String>()?
+                if v.is_instance_of::<PyString>() {
+                    names.insert(name, v.extract::<String>()?);
                 } else {
                     let x: Vec<f64> = v.extract().map_err(|_| {
                         error(format!(
                             "evidence '{name}': a state name or a vector of numbers"
                         ))
                     })?;
-                    // Rust's f64 Display is the shortest text that reads back to the same value.
-                    x.iter()
-                        .map(|v| v.to_string())
-                        .collect::<Vec<_>>()
-                        .join(":")
-                };
-                pairs.insert(name, value);
+                    vectors.push((name, x));
+                }
             }
         }
         let model = &self.model;
         py.detach(|| {
-            let mut ev = model.evidence(&pairs).map_err(error)?;
+            let mut ev = model.evidence(&names).map_err(error)?;
+            for (name, x) in &vectors {
+                let s = model.stream(name).map_err(error)?;
+                ev.push((s, model.observed(s, x).map_err(error)?));
+            }
             for (name, values) in soft.unwrap_or_default() {
                 let (v, e) = likelihoods(&model.network, &name, &values, true).map_err(error)?;
                 if ev.iter().any(|(s, _)| *s == v) {

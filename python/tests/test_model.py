@@ -79,8 +79,15 @@ def test_soft_and_observed_vector_evidence(model):
     # An observed vector in the stream's units: a distribution over the digits.
     row = np.loadtxt(MFEAT / "data.csv", delimiter=",", skiprows=1, max_rows=1)
     columns = (MFEAT / "data.csv").read_text().splitlines()[0].split(",")
-    p = model.query("digit", {"mor": [row[i] for i, c in enumerate(columns) if c.startswith("mor")]})
+    mor = [row[i] for i, c in enumerate(columns) if c.startswith("mor")]
+    p = model.query("digit", {"mor": mor})
     assert abs(sum(p.values()) - 1.0) < 1e-9
+    # NaN is a missing cell, as in the CLI's "NA"; an infinite value or nothing observed is not.
+    p = model.query("digit", {"mor": [np.nan] + mor[1:]})
+    assert abs(sum(p.values()) - 1.0) < 1e-9
+    for bad in ([np.inf] + mor[1:], [np.nan] * len(mor)):
+        with pytest.raises(latentbn.LatentbnError, match="finite values"):
+            model.query("digit", {"mor": bad})
 
 
 def test_a_model_saves_loads_and_pickles_to_the_same_answers(model, tmp_path):

@@ -427,6 +427,8 @@ pub enum QueryError {
         expected: usize,
         found: usize,
     },
+    #[error("stream '{0}': an observation needs finite values (NaN: a missing cell), at least one")]
+    BadObservation(String),
     #[error(transparent)]
     Inference(#[from] InferenceError),
     #[error("the GP posterior of stream '{0}' is not positive definite")]
@@ -831,13 +833,26 @@ impl PipelineModel {
                     .collect();
                 match numbers {
                     Some(v) if self.is_continuous(s) && v.iter().any(|x| !x.is_nan()) => {
-                        let row = Mat::from_fn(1, v.len(), |_, j| v[j]);
-                        Ok((s, Evidence::Hard(self.assign(s, row.as_ref())?.hard[0])))
+                        Ok((s, self.observed(s, &v)?))
                     }
                     _ => Err(self.state(s, value).expect_err("not a state")),
                 }
             })
             .collect()
+    }
+
+    /// Evidence on continuous `stream` from an observed vector in its units (NaN: a missing
+    /// cell; at least one observed): the state its q(x*) is assigned.
+    pub fn observed(&self, stream: usize, values: &[f64]) -> Result<Evidence, QueryError> {
+        let name = || self.streams[stream].name.clone();
+        if !self.is_continuous(stream) {
+            return Err(QueryError::NotContinuous(name()));
+        }
+        if values.iter().any(|x| x.is_infinite()) || values.iter().all(|x| x.is_nan()) {
+            return Err(QueryError::BadObservation(name()));
+        }
+        let row = Mat::from_fn(1, values.len(), |_, j| values[j]);
+        Ok(Evidence::Hard(self.assign(stream, row.as_ref())?.hard[0]))
     }
 
     /// Whether a stream is continuous.
