@@ -2,7 +2,7 @@
 //! saved and loaded answers to the last bit; `latentbn run` and `latentbn infer` as a user
 //! calls them, and their one-line errors.
 
-use crate::common::{bin, ok_json, refused, scratch, small_config, small_run, small_world};
+use crate::common::{SMALL, bin, ok_json, refused, scratch, small_config, small_run, small_world};
 use latentbn::bn::evidence::Evidence;
 use latentbn::pipeline::report::report_json;
 use latentbn::pipeline::{PipelineModel, evaluate};
@@ -794,4 +794,60 @@ fn a_warm_retrain_starts_from_the_current_fit_and_the_comparison_follows() {
     assert_eq!(warm.network.vars[s].card(), k);
     // A stream that is not the data's is refused.
     assert!(complete_stream(&data, &config, &mut warm, "task", &go).is_err());
+}
+
+/// `auto_m.criterion = "held-out"`: every candidate carries its held-out bound per row and the
+/// paired error to the best, the chosen M is the smallest within that error of the best (the
+/// one-standard-error rule), the stream is fitted at it, and the report shows the curve.
+#[test]
+fn the_held_out_sweep_takes_the_smallest_m_within_an_error_of_the_best() {
+    let dir = scratch("held-out-m");
+    let data = small_world(&dir.join("data"));
+    let text = SMALL.replace(
+        "[auto_m]\nenabled = true\ncandidates = [3, 5]",
+        "[auto_m]\nenabled = true\ncriterion = \"held-out\"\ncandidates = [3, 5, 8]",
+    );
+    assert_ne!(text, SMALL);
+    let path = dir.join("held-out.toml");
+    std::fs::write(&path, text).unwrap();
+    let config = latentbn::pipeline::PipelineConfig::load(&path).unwrap();
+    let model = latentbn::pipeline::train(&data, &config, &|_| std::ops::ControlFlow::Continue(()))
+        .unwrap();
+    let mut chose = Vec::new();
+    for (spec, m) in data.manifest.streams.iter().zip(&model.models) {
+        let Some(m) = m else { continue };
+        let curve = m.auto_m.as_ref().unwrap();
+        assert!(curve.held_out(), "{}", spec.name);
+        let ms: Vec<usize> = curve.points.iter().map(|p| p.m).collect();
+        assert_eq!(ms, [3, 5, 8], "{}", spec.name);
+        let best = (curve.points.iter())
+            .map(|p| p.held_out.unwrap())
+            .fold(f64::MIN, f64::max);
+        let first = (curve.points.iter())
+            .find(|p| best - p.held_out.unwrap() <= p.held_out_se.unwrap())
+            .unwrap();
+        assert_eq!(curve.chosen, first.m, "{}: {:?}", spec.name, curve.points);
+        assert_eq!(m.gplvm.params.m(), curve.chosen, "{}", spec.name);
+        // The best candidate's error against itself is 0; the others' are positive.
+        for p in &curve.points {
+            let se = p.held_out_se.unwrap();
+            assert!(
+                se >= 0.0 && (se == 0.0) == (p.held_out == Some(best)),
+                "{p:?}"
+            );
+        }
+        chose.push(curve.chosen);
+    }
+    assert!(!chose.is_empty());
+    let e = evaluate(&model, &data).unwrap();
+    let md = latentbn::pipeline::report::report_markdown(&e, &[]);
+    assert!(
+        md.contains("held-out bound per row ± its paired error"),
+        "{md}"
+    );
+    let shown = format!("**{}** (3: ", chose[0]);
+    assert!(
+        md.contains(&shown) && md.contains(" used, ") && md.contains(" ± "),
+        "{md}"
+    );
 }

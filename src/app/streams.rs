@@ -309,13 +309,17 @@ pub fn ui(
         );
     }
     if let Some(curve) = &m.auto_m {
-        let points = curve.points.iter().map(|q| (q.m, q.states_used as f64));
+        let read = if curve.held_out() {
+            "held-out bound per row less the best's, against M"
+        } else {
+            "states used against M"
+        };
         curve_plot(
             ui,
-            &format!("automatic M: {} (states used against M)", curve.chosen),
-            points,
+            &format!("automatic M: {} ({read})", curve.chosen),
+            curve.read().into_iter(),
             (curve.chosen, trained_m),
-            true,
+            !curve.held_out(),
         );
         if !auto
             && ui

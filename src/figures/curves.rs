@@ -28,6 +28,8 @@ pub enum Choice {
     States,
     /// States used against M, with the diagonal.
     AutoM,
+    /// The held-out bound per row less the best's, against M.
+    HeldOutM,
 }
 
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -90,7 +92,7 @@ pub fn paint(p: &Painter, rect: Rect, streams: &[StreamCurves], choice: Choice) 
             );
             axes
         }
-        Choice::States => {
+        Choice::States | Choice::HeldOutM => {
             let y = range(streams.iter().flat_map(|s| s.choice.iter().map(|q| q.1)));
             Axes::inside(right, 110.0, (0.0, x_max + 1.0), (y.0, y.1.max(0.0)))
         }
@@ -116,6 +118,12 @@ pub fn paint(p: &Painter, rect: Rect, streams: &[StreamCurves], choice: Choice) 
             "automatic M: states used",
             "M (inducing points)",
             "states used",
+        ),
+        Choice::HeldOutM => axes.draw(
+            p,
+            "automatic M: held-out bound (the chosen M: large dot)",
+            "M (inducing points)",
+            "bound − best (nats per row)",
         ),
         Choice::States => axes.draw(
             p,

@@ -293,6 +293,8 @@ pub fn render(
             let continuous = || run.model.models.iter().flatten();
             let choice = if continuous().any(|m| m.curves().0.is_some()) {
                 curves::Choice::States
+            } else if continuous().any(|m| m.auto_m.as_ref().is_some_and(|a| a.held_out())) {
+                curves::Choice::HeldOutM
             } else {
                 curves::Choice::AutoM
             };
@@ -317,17 +319,10 @@ pub fn render(
                                     )
                                 })
                             }
-                            curves::Choice::AutoM => {
-                                m.auto_m.as_ref().map_or((Vec::new(), None), |a| {
-                                    (
-                                        a.points
-                                            .iter()
-                                            .map(|p| (p.m, p.states_used as f64))
-                                            .collect(),
-                                        Some(a.chosen),
-                                    )
-                                })
-                            }
+                            curves::Choice::AutoM | curves::Choice::HeldOutM => m
+                                .auto_m
+                                .as_ref()
+                                .map_or((Vec::new(), None), |a| (a.read(), Some(a.chosen))),
                         };
                         curves::StreamCurves {
                             name: s.name.clone(),

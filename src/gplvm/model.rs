@@ -9,6 +9,7 @@ use super::bound::Observations;
 use super::fit::{Fit, FitOptions, Progress, fit};
 use super::init::pca_init;
 use super::params::Params;
+use super::place::RowPlacer;
 use super::posterior::Posterior;
 use super::prior::SeparationPrior;
 use super::resize::resize_inducing;
@@ -359,6 +360,22 @@ impl GplvmModel {
         Ok(post.infer(y.as_ref(), self.y.as_ref(), &self.params, PLACE_ITERS))
     }
 
+    /// Each new raw row's bound at its placed q(x*) (the per-point L(μ*, S*) of
+    /// [`super::place`], the model held fixed): a lower bound on ln p(y* | model) for a row the
+    /// model was not fitted to, in the standardised units of its fit. Models fitted to the same
+    /// rows are compared on the same held-out rows by it (`auto_m.criterion = "held-out"`).
+    pub fn held_out_bound(&self, raw: MatRef<'_, f64>) -> Result<Vec<f64>, CholeskyError> {
+        let y = self.model_space(raw);
+        let post = self.posterior()?;
+        let (mean, var) = post.infer(y.as_ref(), self.y.as_ref(), &self.params, PLACE_ITERS);
+        let placer = RowPlacer::new(&post);
+        let row =
+            |m: &Mat<f64>, i: usize| -> Vec<f64> { (0..m.ncols()).map(|j| m[(i, j)]).collect() };
+        Ok((0..y.nrows())
+            .map(|i| placer.bound(&row(&y, i), &row(&mean, i), &row(&var, i)).0)
+            .collect())
+    }
+
     /// Raw rows in the space the model was fitted in: its columns not set aside, standardised
     /// as the training rows were.
     pub fn model_space(&self, raw: MatRef<'_, f64>) -> Mat<f64> {
@@ -568,6 +585,54 @@ mod tests {
             let x = [c * 2.0 + 0.2 * t.sin(), (c - 1.0).powi(2) + 0.2 * t.cos()];
             [x[0], x[1], (x[0] * 0.8).sin(), x[0] * x[1]][j] + 0.01 * (t * 3.1).sin()
         })
+    }
+
+    /// The held-out bound is each new row's per-point bound in the ψ-statistics form at the
+    /// q(x*) placement gives it (rows in the model's units), and rows like the fitted ones score
+    /// higher than rows unlike them.
+    #[test]
+    fn the_held_out_bound_is_the_per_point_bound_at_the_placed_rows() {
+        let y = clusters();
+        let opts = TrainOptions {
+            latent_dim: 2,
+            inducing: 6,
+            max_iters: 200,
+            seed: 2,
+            prior: Some(SeparationPrior::default()),
+            standardise: true,
+            fit_rows: None,
+        };
+        let cols: Vec<String> = ["a", "b", "c", "d"].map(String::from).to_vec();
+        let fitted = Mat::from_fn(90, 4, |i, j| y[(i, j)]);
+        let model =
+            GplvmModel::train(cols, fitted.as_ref(), &opts, |_| ControlFlow::Continue(())).unwrap();
+        let mut held = Mat::from_fn(30, 4, |i, j| y[(90 + i, j)]);
+        held[(3, 1)] = f64::NAN;
+        let bounds = model.held_out_bound(held.as_ref()).unwrap();
+        let (mean, var) = model.infer_new(held.as_ref()).unwrap();
+        let post = model.posterior().unwrap();
+        let units = model.model_space(held.as_ref());
+        for (i, b) in bounds.iter().enumerate() {
+            let (want, _, _) = crate::gplvm::posterior::tests::new_point_bound(
+                &post,
+                units.subrows(i, 1),
+                mean.subrows(i, 1),
+                var.subrows(i, 1),
+            );
+            // The two forms sum terms of the size of β‖y*‖² that nearly cancel.
+            assert!(
+                (b - want).abs() < 1e-7 * want.abs().max(1.0),
+                "row {i}: {b} {want}"
+            );
+        }
+        // Rows far from every cluster are worse explained than the clusters' own.
+        let far = Mat::from_fn(30, 4, |i, j| held[(i, j)] + 5.0);
+        let worse = model.held_out_bound(far.as_ref()).unwrap();
+        let mean_of = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        assert!(
+            mean_of(&worse) < mean_of(&bounds) - 1.0,
+            "{worse:?} {bounds:?}"
+        );
     }
 
     /// A warm start begins on the rows the model fitted (its subset, drawn again from the

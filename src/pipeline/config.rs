@@ -40,8 +40,9 @@
 //! bootstrap = 0        # resamples: the final structure keeps the pairs joined in at least half (0: off)
 //! evidence = "hard"    # "hard" | "soft" (EM with each row's state likelihoods as virtual evidence)
 //! parameter_ess = 1.0  # BDeu smoothing of the CPTs
-//! [auto_m]             # choosing M by inducing points used (off: M is the GP's resolution)
+//! [auto_m]             # choosing each stream's M from a sweep (off: M is the GP's resolution)
 //! enabled = false
+//! criterion = "used"   # "used": the largest M whose points are nearly all states | "held-out": the smallest M within a standard error of the best held-out bound
 //! candidates = [4, 6, 8, 10, 12, 16]
 //! iters = 300
 //! used_fraction = 0.9
@@ -380,20 +381,37 @@ impl Default for BnOptions {
     }
 }
 
-/// Choosing M per stream automatically (`auto_m`: the largest M whose inducing points are nearly all states in use).
+/// Choosing M per stream automatically from a sweep of fits at each candidate M.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AutoMOptions {
     pub enabled: bool,
+    pub criterion: MCriterion,
     pub candidates: Vec<usize>,
     pub iters: usize,
+    /// With `criterion = "used"`: the share of a candidate's inducing points that must be
+    /// some training row's hard state.
     pub used_fraction: f64,
+}
+
+/// What the sweep of M reads to choose.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MCriterion {
+    /// The largest M whose inducing points are nearly all used as states (`used_fraction`).
+    #[default]
+    Used,
+    /// The smallest M whose bound on held-out rows is within one standard error of the best
+    /// candidate's (`pipeline::train`'s `held_out_m`): the resolution the stream's own rows
+    /// support.
+    HeldOut,
 }
 
 impl Default for AutoMOptions {
     fn default() -> Self {
         AutoMOptions {
             enabled: false,
+            criterion: MCriterion::Used,
             candidates: vec![4, 6, 8, 10, 12, 16],
             iters: 300,
             used_fraction: 0.9,
@@ -871,6 +889,16 @@ mod tests {
         assert!(!c.psi1_states("upos", 3));
         let e = parse("[states]\none_column = \"all\"\n").unwrap_err();
         assert!(e.contains("line 2") && e.contains("unknown variant"), "{e}");
+    }
+
+    /// The M sweep's criterion: states used by default, "held-out" by name, nothing else.
+    #[test]
+    fn the_m_sweep_reads_states_used_or_the_held_out_bound() {
+        assert_eq!(PipelineConfig::default().auto_m.criterion, MCriterion::Used);
+        let held = parse("[auto_m]\nenabled = true\ncriterion = \"held-out\"\n").unwrap();
+        assert_eq!(held.auto_m.criterion, MCriterion::HeldOut);
+        let e = parse("[auto_m]\ncriterion = \"best\"\n").unwrap_err();
+        assert!(e.contains("unknown variant"), "{e}");
     }
 
     /// A wide stream (at least `wide_columns` columns, 32 by default) gets the wide Q and M; its

@@ -22,6 +22,11 @@ pub enum TrainError {
         stream: String,
         source: crate::gplvm::model::TrainError,
     },
+    #[error("stream '{stream}': placing the held-out rows of the M sweep: {source}")]
+    HeldOut {
+        stream: String,
+        source: crate::linalg::CholeskyError,
+    },
     #[error("stream '{stream}': mixture: {source}")]
     Mixture {
         stream: String,

@@ -78,6 +78,12 @@ pub struct AutoMPoint {
     pub states_used: usize,
     pub elbo_per_point: f64,
     pub min_separation: f64,
+    /// The mean bound per held-out row (`auto_m.criterion = "held-out"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub held_out: Option<f64>,
+    /// The standard error of the held-out rows' paired differences to the best candidate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub held_out_se: Option<f64>,
 }
 
 /// The automatic choice of Q for one stream (`latent = "auto"`): the exploratory fit's
@@ -97,6 +103,24 @@ pub struct LatentChoice {
 pub struct AutoMCurve {
     pub chosen: usize,
     pub points: Vec<AutoMPoint>,
+}
+
+impl AutoMCurve {
+    /// Whether the choice read the held-out bound (`auto_m.criterion = "held-out"`).
+    pub fn held_out(&self) -> bool {
+        self.points.iter().any(|p| p.held_out.is_some())
+    }
+
+    /// The curve the choice read, against M: each candidate's mean held-out bound per row
+    /// less the best's (0 at the best; the criterion "held-out"), else its states used.
+    pub fn read(&self) -> Vec<(usize, f64)> {
+        let best = (self.points.iter())
+            .filter_map(|p| p.held_out)
+            .fold(f64::NEG_INFINITY, f64::max);
+        (self.points.iter())
+            .map(|p| (p.m, p.held_out.map_or(p.states_used as f64, |h| h - best)))
+            .collect()
+    }
 }
 
 /// One candidate number of states K of a stream, with the other streams at their choice.

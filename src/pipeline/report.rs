@@ -307,7 +307,7 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
     }
     let _ = writeln!(
         out,
-        "## Fig. 1: inducing points with and without the separation prior\n\naway from rows: inducing points more than one lengthscale from every training row.\n\n| stream | M | Q | states used | away from rows | min sep. | mean sep. | mean max resp. | without prior: states used | away from rows | min sep. | mean sep. | mean max resp. | automatic M (M: states used) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "## Fig. 1: inducing points with and without the separation prior\n\naway from rows: inducing points more than one lengthscale from every training row.\n\n| stream | M | Q | states used | away from rows | min sep. | mean sep. | mean max resp. | without prior: states used | away from rows | min sep. | mean sep. | mean max resp. | automatic M (M: states used, held-out bound per row ± its paired error) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for s in &e.streams {
         let w = &s.with_prior;
@@ -328,7 +328,12 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
             let pts: Vec<String> = a
                 .points
                 .iter()
-                .map(|p| format!("{}: {}", p.m, p.states_used))
+                .map(|p| match (p.held_out, p.held_out_se) {
+                    (Some(h), Some(se)) => {
+                        format!("{}: {} used, {h:.3} ± {se:.3}", p.m, p.states_used)
+                    }
+                    _ => format!("{}: {}", p.m, p.states_used),
+                })
                 .collect();
             format!("**{}** ({})", a.chosen, pts.join(", "))
         });

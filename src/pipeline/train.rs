@@ -1,7 +1,7 @@
 //! Training: each continuous stream's GP-LVM (with automatic Q, and M when asked), the latent
 //! mixtures, then the network's structure and parameters over all streams.
 
-use super::config::{EvidenceMode, PipelineConfig, ScoreName, StreamOptions};
+use super::config::{EvidenceMode, MCriterion, PipelineConfig, ScoreName, StreamOptions};
 use super::discrete::{discretise, rows_of, soft_as_likelihoods};
 use super::error::TrainError;
 use super::model::{
@@ -496,12 +496,16 @@ impl<'a> Session<'a> {
         ))
     }
 
-    /// Automatic M: fit each candidate M (with the stream's prior setting, `auto_m.iters`
-    /// iterations) and take the largest M whose inducing points are nearly all used as states —
-    /// at least `used_fraction` of them are the hard state of some training row. With the
-    /// separation prior, inducing points beyond the data's clusters are left empty or crowd
-    /// together, so states-used stops growing with M; this is the elbow of that curve. When no
-    /// candidate qualifies, the smallest is taken.
+    /// Automatic M: fit each candidate M (with the stream's Q, prior and seed, `auto_m.iters`
+    /// iterations) and choose by `auto_m.criterion`:
+    /// - `used`: the largest M whose inducing points are nearly all used as states — at least
+    ///   `used_fraction` of them are the hard state of some training row. With the separation
+    ///   prior, inducing points beyond the data's clusters are left empty or crowd together,
+    ///   so states-used stops growing with M; this is the elbow of that curve. When no
+    ///   candidate qualifies, the smallest is taken.
+    /// - `held-out`: the fits are over the sweep's rows of [`held_out_split`], each held-out
+    ///   row placed with the model fixed and its bound read ([`GplvmModel::held_out_bound`]);
+    ///   the smallest M within a standard error of the best ([`one_se_choice`]).
     fn choose_m(
         &self,
         opts: &StreamOptions,
@@ -512,16 +516,21 @@ impl<'a> Session<'a> {
         seed: u64,
     ) -> Result<AutoMCurve, TrainError> {
         let config = &self.config;
+        let split = (config.auto_m.criterion == MCriterion::HeldOut)
+            .then(|| held_out_split(y, seed))
+            .filter(|(_, held)| held.nrows() > 0);
+        let fit_y = split.as_ref().map_or(y, |(fit, _)| fit);
         let mut candidates: Vec<usize> = config
             .auto_m
             .candidates
             .iter()
             .copied()
-            .filter(|&m| m <= y.nrows())
+            .filter(|&m| m <= fit_y.nrows())
             .collect();
         candidates.sort_unstable();
         candidates.dedup();
         let mut points = Vec::with_capacity(candidates.len());
+        let mut held_out = Vec::with_capacity(candidates.len());
         for (index, &m) in candidates.iter().enumerate() {
             let of = candidates.len();
             if !self.check((self.events)(Event::Candidate {
@@ -536,26 +545,50 @@ impl<'a> Session<'a> {
                 inducing: m,
                 ..opts.clone()
             };
-            let train_opts = train_options(&o, q, opts.prior, seed, config.auto_m.iters);
-            let model = fit_stream(name, columns, y, &train_opts, &|_| {
+            let mut train_opts = train_options(&o, q, opts.prior, seed, config.auto_m.iters);
+            if split.is_some() {
+                train_opts.fit_rows = None;
+            }
+            let model = fit_stream(name, columns, fit_y, &train_opts, &|_| {
                 self.check(ControlFlow::Continue(()))
             })?;
+            if let Some((_, held)) = &split {
+                held_out.push(model.held_out_bound(held.as_ref()).map_err(|source| {
+                    TrainError::HeldOut {
+                        stream: name.into(),
+                        source,
+                    }
+                })?);
+            }
             let a = model.assign_training();
             points.push(AutoMPoint {
                 m,
                 states_used: a.states_used(),
                 elbo_per_point: model.fit.elbo / model.fitted_rows() as f64,
                 min_separation: model.min_separation(),
+                held_out: None,
+                held_out_se: None,
             });
         }
-        let chosen = points
-            .iter()
-            .filter(|p| p.states_used as f64 >= config.auto_m.used_fraction * p.m as f64)
-            .map(|p| p.m)
-            .max()
-            .or(candidates.first().copied())
-            .unwrap_or(opts.inducing);
-        Ok(AutoMCurve { chosen, points })
+        let chosen = if split.is_some() && !points.is_empty() {
+            let choice = one_se_choice(&held_out);
+            for (p, (mean, se)) in points.iter_mut().zip(choice.curve) {
+                (p.held_out, p.held_out_se) = (Some(mean), Some(se));
+            }
+            Some(points[choice.chosen].m)
+        } else {
+            points
+                .iter()
+                .filter(|p| p.states_used as f64 >= config.auto_m.used_fraction * p.m as f64)
+                .map(|p| p.m)
+                .max()
+        };
+        Ok(AutoMCurve {
+            chosen: chosen
+                .or(candidates.first().copied())
+                .unwrap_or(opts.inducing),
+            points,
+        })
     }
 
     /// The network's structure and parameters over all streams (after choosing the streams'
@@ -902,6 +935,86 @@ fn explore_rows(y: &Mat<f64>, take: usize, seed: u64) -> Vec<usize> {
     rows
 }
 
+/// Rows held out of a stream's M sweep (`auto_m.criterion = "held-out"`): a fifth of its
+/// training rows, at most this many — enough for the error of a mean bound per row to be a
+/// small fraction of the differences between Ms.
+pub const HELD_OUT_ROWS: usize = 1000;
+/// The sweep's fits are over at most this many of the other rows: each candidate is fitted,
+/// so the sweep costs about as much as one fit of the default 4 000 rows at M = 32.
+pub const SWEEP_FIT_ROWS: usize = 2000;
+
+/// A stream's training rows `y` split for its held-out M sweep, by the stream's seed: the
+/// rows the candidates are fitted to and the rows they are judged on (none with fewer than two
+/// rows). A column that only held-out rows observe has its first such row moved to the fitted
+/// ones, so that every candidate fits every column the stream's fit does.
+fn held_out_split(y: &Mat<f64>, seed: u64) -> (Mat<f64>, Mat<f64>) {
+    let (n, d) = (y.nrows(), y.ncols());
+    let take = if n < 2 {
+        0
+    } else {
+        (n / 5).clamp(1, HELD_OUT_ROWS)
+    };
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut held = vec![false; n];
+    for i in fit_subset(n, take, &mut rng) {
+        held[i] = true;
+    }
+    for j in 0..d {
+        let seen = |i: usize| !y[(i, j)].is_nan();
+        if !(0..n).any(|i| !held[i] && seen(i))
+            && let Some(i) = (0..n).find(|&i| seen(i))
+        {
+            held[i] = false;
+        }
+    }
+    let mut rest: Vec<usize> = (0..n).filter(|&i| !held[i]).collect();
+    if rest.len() > SWEEP_FIT_ROWS {
+        let keep = explore_rows(&rows_of_mat(y, &rest), SWEEP_FIT_ROWS, seed);
+        rest = keep.into_iter().map(|i| rest[i]).collect();
+    }
+    let held: Vec<usize> = (0..n).filter(|&i| held[i]).collect();
+    (rows_of_mat(y, &rest), rows_of_mat(y, &held))
+}
+
+fn rows_of_mat(y: &Mat<f64>, rows: &[usize]) -> Mat<f64> {
+    Mat::from_fn(rows.len(), y.ncols(), |i, j| y[(rows[i], j)])
+}
+
+/// The held-out M sweep's choice: per candidate the mean held-out bound per row and the
+/// standard error of its paired per-row difference to the best candidate, and the chosen
+/// candidate — the first (smallest M) whose mean is within that error of the best's (the
+/// one-standard-error rule, Breiman et al. 1984): the fewest inducing points the held-out
+/// rows cannot tell from the best.
+struct OneSe {
+    curve: Vec<(f64, f64)>,
+    chosen: usize,
+}
+
+/// [`OneSe`] of `bounds` (one vector of per-row bounds per candidate, in increasing M, each
+/// over the same rows).
+fn one_se_choice(bounds: &[Vec<f64>]) -> OneSe {
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let means: Vec<f64> = bounds.iter().map(|b| mean(b)).collect();
+    let best = (0..means.len())
+        .max_by(|&a, &b| means[a].total_cmp(&means[b]))
+        .unwrap_or(0);
+    let curve: Vec<(f64, f64)> = bounds
+        .iter()
+        .zip(&means)
+        .map(|(b, &m)| {
+            let d: Vec<f64> = bounds[best].iter().zip(b).map(|(x, y)| x - y).collect();
+            let dm = mean(&d);
+            let n = d.len() as f64;
+            let var = d.iter().map(|x| (x - dm).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+            (m, (var / n.max(1.0)).sqrt())
+        })
+        .collect();
+    let chosen = (0..curve.len())
+        .find(|&i| means[best] - curve[i].0 <= curve[i].1)
+        .unwrap_or(best);
+    OneSe { curve, chosen }
+}
+
 /// Rows of the exploratory fit that chooses Q (`latent = "auto"`): ARD's lengthscales are a
 /// few numbers, and a fit over fewer rows leans on the prior, so the dimensions it keeps are
 /// the ones the data insist on; it costs about half a fit of the default 4 000 rows at Q = 2.
@@ -931,6 +1044,63 @@ fn train_options(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The one-standard-error rule takes the smallest candidate whose mean is within the
+    /// paired error of the best's: a candidate below the best by one constant (error 0) is
+    /// out, one below by less than its noise is in.
+    #[test]
+    fn the_held_out_choice_is_the_smallest_within_a_standard_error() {
+        let noise = |i: usize| if i % 2 == 0 { 0.5 } else { -0.5 };
+        let best: Vec<f64> = (0..100).map(|i| -1.0 + noise(i) * 0.1).collect();
+        let far: Vec<f64> = best.iter().map(|b| b - 0.2).collect();
+        let near: Vec<f64> = (0..100)
+            .map(|i| best[i] - 0.01 + noise(i / 2) * 0.3)
+            .collect();
+        let c = one_se_choice(&[far.clone(), near.clone(), best.clone()]);
+        assert_eq!(c.chosen, 1, "{:?}", c.curve);
+        // far is 0.2 below everywhere: its paired error is 0.
+        assert!((c.curve[0].0 - (-1.2)).abs() < 1e-12 && c.curve[0].1 < 1e-12);
+        // near's differences ±0.15 about 0.01: the error is their sd over √100.
+        let se = c.curve[1].1;
+        assert!(
+            (se - 0.15 * (100.0f64 / 99.0).sqrt() / 10.0).abs() < 1e-9,
+            "{se}"
+        );
+        assert_eq!(c.curve[2].1, 0.0);
+        // Without the noisy candidate the best is taken.
+        assert_eq!(one_se_choice(&[far, best]).chosen, 1);
+    }
+
+    /// The held-out split: a fifth of the rows held out (at most HELD_OUT_ROWS), the rest
+    /// fitted (at most SWEEP_FIT_ROWS), disjoint; a column seen only in held-out rows is
+    /// moved to the fitted ones.
+    #[test]
+    fn the_held_out_split_is_disjoint_and_fits_every_column() {
+        let y = Mat::from_fn(50, 2, |i, j| {
+            if j == 1 && i != 13 {
+                f64::NAN
+            } else {
+                i as f64
+            }
+        });
+        for seed in 0..20 {
+            let (fit, held) = held_out_split(&y, seed);
+            assert!((9..=10).contains(&held.nrows()), "{}", held.nrows());
+            assert_eq!(fit.nrows() + held.nrows(), 50);
+            assert!(
+                (0..fit.nrows()).any(|i| !fit[(i, 1)].is_nan()),
+                "seed {seed}"
+            );
+            let mut ids: Vec<f64> = (0..fit.nrows()).map(|i| fit[(i, 0)]).collect();
+            ids.extend((0..held.nrows()).map(|i| held[(i, 0)]));
+            ids.sort_by(f64::total_cmp);
+            assert_eq!(ids, (0..50).map(|i| i as f64).collect::<Vec<_>>());
+        }
+        let big = Mat::from_fn(20_000, 1, |i, _| i as f64);
+        let (fit, held) = held_out_split(&big, 1);
+        assert_eq!((fit.nrows(), held.nrows()), (SWEEP_FIT_ROWS, HELD_OUT_ROWS));
+        assert_eq!(held_out_split(&Mat::zeros(1, 1), 0).1.nrows(), 0);
+    }
 
     /// The exploratory fit's rows: `take` distinct rows, in order, and a column observed in one
     /// row only brings that row in when the draw missed it.
