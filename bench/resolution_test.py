@@ -158,7 +158,8 @@ def main():
     record(runs)
     for label in labels[1:]:
         lines, ok = judge(runs["base"], runs[label], label)
-        print(f"**{label}**: {'every line holds' if ok else 'not adopted'}")
+        verdict = "no runs" if not lines else "every line holds" if ok else "not adopted"
+        print(f"**{label}**: {verdict}")
         for line in lines:
             print("- " + line)
         print()
