@@ -6,7 +6,7 @@
 use super::job::Trained;
 use crate::figures::plot::{CROSS, INK};
 use crate::pipeline::PipelineConfig;
-use crate::pipeline::config::{Latent, StreamOverrides};
+use crate::pipeline::config::{Latent, MCriterion, StreamOverrides};
 use egui::{Sense, Stroke, Ui, vec2};
 
 /// Largest M the slider offers.
@@ -203,9 +203,15 @@ pub fn ui(
             );
     }
     if config.auto_m.enabled {
-        ui.checkbox(&mut auto, "choose M automatically").on_hover_text(
-            "Fit each candidate M and take the largest whose inducing points are nearly all used",
-        );
+        ui.checkbox(&mut auto, "choose M automatically")
+            .on_hover_text(match config.auto_m.criterion {
+                MCriterion::Used => {
+                    "Fit each candidate M and take the largest whose inducing points are nearly all used"
+                }
+                MCriterion::HeldOut => {
+                    "Fit each candidate M on most rows and take the smallest whose bound on the others is within an error of the best"
+                }
+            });
     }
     ui.checkbox(&mut opts.prior, "separation prior on U")
         .on_hover_text("p(U): pushes the inducing points apart so each becomes a cluster centre");
