@@ -298,6 +298,23 @@ pub enum DatasetError {
 }
 
 impl Manifest {
+    /// A manifest from its JSON text, checked; `file` names it in messages.
+    pub fn parse(text: &str, file: &str) -> Result<Manifest, DatasetError> {
+        let manifest: Manifest = serde_json::from_str(text).map_err(|e| DatasetError::Json {
+            file: file.to_string(),
+            line: e.line(),
+            column: e.column(),
+            message: e
+                .to_string()
+                .split(" at line ")
+                .next()
+                .unwrap_or_default()
+                .to_string(),
+        })?;
+        validate_manifest(&manifest, file)?;
+        Ok(manifest)
+    }
+
     /// The groups of the streams other than `stream`'s own group, in manifest order: a
     /// target's evidence groups when the data's question does not name them.
     pub fn other_groups(&self, stream: &str) -> Vec<String> {
@@ -349,18 +366,7 @@ impl Dataset {
                 file: file.clone(),
                 source,
             })?;
-        let manifest: Manifest = serde_json::from_str(&text).map_err(|e| DatasetError::Json {
-            file: file.clone(),
-            line: e.line(),
-            column: e.column(),
-            message: e
-                .to_string()
-                .split(" at line ")
-                .next()
-                .unwrap_or_default()
-                .to_string(),
-        })?;
-        validate_manifest(&manifest, &file)?;
+        let manifest = Manifest::parse(&text, &file)?;
         let csv_path = dir.join(&manifest.csv);
         let csv_file = csv_path.display().to_string();
         // The CSV is read row by row into each stream's columnar values: neither its text nor
@@ -472,17 +478,7 @@ impl Dataset {
         let row_objects = layout
             .get()
             .and_then(|(_, object_at)| object_at.map(|_| objects));
-        let mut manifest = manifest;
-        if manifest.split.draw {
-            manifest.split.test = manifest.split.drawn(rows);
-            manifest.split.draw = false;
-        }
-        if let Some(&bad) = manifest.split.test.iter().find(|&&r| r >= rows) {
-            return Err(DatasetError::Invalid {
-                file,
-                message: format!("split: test row {bad} is beyond the {rows} data rows"),
-            });
-        }
+        let manifest = split_rows(manifest, rows, &file)?;
         let truth = match &manifest.truth {
             None => None,
             Some(files) => Some(load_truth(dir, files, &manifest, rows)?),
@@ -494,6 +490,127 @@ impl Dataset {
             rows,
             truth,
             index_column: index_column.get(),
+        })
+    }
+
+    /// A dataset from columns in memory (a data frame's: numpy arrays from Python) and a
+    /// manifest, checked as [`Self::load`] checks a directory's: every column a stream names
+    /// must be there with `rows` values; a continuous one holds numbers (NaN is a missing
+    /// cell, an infinite value is refused), a discrete one state names (`None` or a missing
+    /// mark is a missing cell). `source` names the data in messages (`frame: column 'x', row 3:
+    /// …`). The manifest's `csv` is the file [`Self::save`] would write; a manifest naming
+    /// truth files needs a directory and is refused.
+    pub fn from_columns(
+        manifest: Manifest,
+        source: &str,
+        rows: usize,
+        columns: &HashMap<String, Column>,
+    ) -> Result<Dataset, DatasetError> {
+        validate_manifest(&manifest, source)?;
+        let bad = |message: String| DatasetError::Invalid {
+            file: source.to_string(),
+            message,
+        };
+        if manifest.truth.is_some() {
+            return Err(bad("truth files need a dataset directory".into()));
+        }
+        let column = |name: &str| -> Result<&Column, DatasetError> {
+            let c = columns
+                .get(name)
+                .ok_or_else(|| bad(format!("column '{name}' is missing")))?;
+            if c.len() != rows {
+                return Err(bad(format!(
+                    "column '{name}' has {} values for {rows} rows",
+                    c.len()
+                )));
+            }
+            Ok(c)
+        };
+        let mut values = Vec::with_capacity(manifest.streams.len());
+        for s in &manifest.streams {
+            match s.kind {
+                StreamKind::Continuous => {
+                    let cols: Vec<&[f64]> = (s.columns.iter())
+                        .map(|name| match column(name)? {
+                            Column::Numbers(v) => Ok(v.as_slice()),
+                            Column::Texts(_) => Err(bad(format!(
+                                "column '{name}' of continuous stream '{}' holds text, not numbers",
+                                s.name
+                            ))),
+                        })
+                        .collect::<Result<_, _>>()?;
+                    let mut data = Vec::with_capacity(rows * cols.len());
+                    for r in 0..rows {
+                        for (c, name) in cols.iter().zip(&s.columns) {
+                            if c[r].is_infinite() {
+                                return Err(bad(format!(
+                                    "column '{name}', row {r}: {} is not a finite number",
+                                    c[r]
+                                )));
+                            }
+                            data.push(c[r]);
+                        }
+                    }
+                    values.push(StreamValues::Continuous(data));
+                }
+                StreamKind::Discrete => {
+                    let name = &s.columns[0];
+                    let lookup = state_lookup(&s.states);
+                    let Column::Texts(cells) = column(name)? else {
+                        return Err(bad(format!(
+                            "column '{name}' of discrete stream '{}' holds numbers: give its states' names",
+                            s.name
+                        )));
+                    };
+                    let data = (cells.iter().enumerate())
+                        .map(|(r, cell)| match cell.as_deref() {
+                            None => Ok(MISSING),
+                            Some(text) => match lookup.get(text) {
+                                Some(&v) => Ok(v),
+                                None if MISSING_MARKS.contains(&text) => Ok(MISSING),
+                                None => Err(bad(format!(
+                                    "column '{name}', row {r}: '{text}' is not a state of stream '{}' ({})",
+                                    s.name,
+                                    s.states.join(", ")
+                                ))),
+                            },
+                        })
+                        .collect::<Result<_, _>>()?;
+                    values.push(StreamValues::Discrete(data));
+                }
+            }
+        }
+        let row_objects = match &manifest.object_column {
+            None => None,
+            Some(name) => {
+                let Column::Texts(cells) = column(name)? else {
+                    return Err(bad(format!(
+                        "object column '{name}' holds numbers, not names"
+                    )));
+                };
+                let by_name: HashMap<&str, usize> = (manifest.objects.iter().enumerate())
+                    .map(|(k, o)| (o.name.as_str(), k))
+                    .collect();
+                let objects = (cells.iter().enumerate())
+                    .map(|(r, cell)| {
+                        let text = cell.as_deref().unwrap_or("");
+                        by_name.get(text).copied().ok_or_else(|| {
+                            bad(format!(
+                                "column '{name}', row {r}: object '{text}' is not in the manifest's objects"
+                            ))
+                        })
+                    })
+                    .collect::<Result<_, _>>()?;
+                Some(objects)
+            }
+        };
+        Ok(Dataset {
+            manifest: split_rows(manifest, rows, source)?,
+            values,
+            row_objects,
+            rows,
+            truth: None,
+            index_column: false,
         })
     }
 
@@ -659,6 +776,46 @@ fn load_truth(
 }
 
 /// Checks the manifest on its own: names, kinds, states, split, structure.
+/// One column of a data frame in memory ([`Dataset::from_columns`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Column {
+    /// A continuous stream's column; NaN is a missing cell.
+    Numbers(Vec<f64>),
+    /// A discrete stream's column (state names) or the object column; `None` is missing.
+    Texts(Vec<Option<String>>),
+}
+
+impl Column {
+    /// Its number of values.
+    pub fn len(&self) -> usize {
+        match self {
+            Column::Numbers(v) => v.len(),
+            Column::Texts(v) => v.len(),
+        }
+    }
+
+    /// Whether it has no values.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// The manifest with its split's test rows drawn when it names none, and checked against the
+/// `rows` the data has.
+fn split_rows(mut manifest: Manifest, rows: usize, file: &str) -> Result<Manifest, DatasetError> {
+    if manifest.split.draw {
+        manifest.split.test = manifest.split.drawn(rows);
+        manifest.split.draw = false;
+    }
+    if let Some(&bad) = manifest.split.test.iter().find(|&&r| r >= rows) {
+        return Err(DatasetError::Invalid {
+            file: file.to_string(),
+            message: format!("split: test row {bad} is beyond the {rows} data rows"),
+        });
+    }
+    Ok(manifest)
+}
+
 fn validate_manifest(m: &Manifest, file: &str) -> Result<(), DatasetError> {
     let bad = |message: String| DatasetError::Invalid {
         file: file.to_string(),
@@ -938,6 +1095,81 @@ mod tests {
             std::env::temp_dir().join(format!("latentbn-dataset-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         d
+    }
+
+    /// A dataset from columns in memory is the dataset its directory loads as, missing cells
+    /// and a drawn split alike; every bad column is refused naming the column (and row).
+    #[test]
+    fn columns_in_memory_are_the_dataset_a_directory_holds() {
+        let data = tiny();
+        let texts = |v: &[&str]| Column::Texts(v.iter().map(|t| Some(t.to_string())).collect());
+        let columns = |pos_y: Column, task: Column| -> HashMap<String, Column> {
+            [
+                ("pos_x".to_string(), Column::Numbers(vec![0.1, 1e-9, 7.25])),
+                ("pos_y".into(), pos_y),
+                ("task".into(), task),
+                ("object".into(), texts(&["cup", "cup", "cup"])),
+            ]
+            .into_iter()
+            .collect()
+        };
+        let good = columns(
+            Column::Numbers(vec![-2.5, 3.0, 0.0]),
+            texts(&["b", "a", "b"]),
+        );
+        let made = Dataset::from_columns(data.manifest.clone(), "frame", 3, &good).unwrap();
+        assert_eq!(made, data);
+        // Missing cells: NaN, None and the CSV's marks.
+        let blanks = columns(
+            Column::Numbers(vec![f64::NAN, 3.0, 0.0]),
+            Column::Texts(vec![None, Some("NA".into()), Some("b".into())]),
+        );
+        let made = Dataset::from_columns(data.manifest.clone(), "frame", 3, &blanks).unwrap();
+        assert_eq!(
+            (
+                made.values[0].missing_cells(),
+                made.values[1].missing_cells()
+            ),
+            (1, 2)
+        );
+        // A split left to be drawn is drawn from its seed, as loading does.
+        let mut drawn = data.manifest.clone();
+        drawn.split = Split::default();
+        let made = Dataset::from_columns(drawn.clone(), "frame", 3, &good).unwrap();
+        assert_eq!(made.manifest.split.test, drawn.split.drawn(3));
+        let refused = |cols: &HashMap<String, Column>, rows: usize| {
+            Dataset::from_columns(data.manifest.clone(), "frame", rows, cols)
+                .unwrap_err()
+                .to_string()
+        };
+        let mut short = good.clone();
+        short.remove("pos_y");
+        assert_eq!(refused(&short, 3), "frame: column 'pos_y' is missing");
+        assert_eq!(
+            refused(&good, 4),
+            "frame: column 'pos_x' has 3 values for 4 rows"
+        );
+        let inf = columns(
+            Column::Numbers(vec![0.0, f64::INFINITY, 0.0]),
+            texts(&["a", "a", "a"]),
+        );
+        assert_eq!(
+            refused(&inf, 3),
+            "frame: column 'pos_y', row 1: inf is not a finite number"
+        );
+        let words = columns(texts(&["x", "y", "z"]), texts(&["a", "a", "a"]));
+        assert!(refused(&words, 3).contains("holds text, not numbers"));
+        let state = columns(Column::Numbers(vec![0.0; 3]), texts(&["a", "c", "a"]));
+        assert_eq!(
+            refused(&state, 3),
+            "frame: column 'task', row 1: 'c' is not a state of stream 'task' (a, b)"
+        );
+        let numbers = columns(Column::Numbers(vec![0.0; 3]), Column::Numbers(vec![0.0; 3]));
+        assert!(refused(&numbers, 3).contains("give its states' names"));
+        let mut truth = data.manifest.clone();
+        truth.truth = Some(TruthFiles::default());
+        let e = Dataset::from_columns(truth, "frame", 3, &good).unwrap_err();
+        assert_eq!(e.to_string(), "frame: truth files need a dataset directory");
     }
 
     /// Blank, `NA`, `N/A` and `NaN` are missing cells; `NA` stays a state of a discrete stream

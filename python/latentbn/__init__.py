@@ -5,20 +5,32 @@ line, built by maturin from the crate beside this package (docs/python.md).
 
 import json
 
-from ._latentbn import GplvmFit, LatentbnError, Model, load_model
+from ._latentbn import Dataset, GplvmFit, LatentbnError, Model, load_dataset, load_model
 from ._latentbn import train as _train
+from .data import dataset
 from .discretiser import GPLVMDiscretiser
 
 
 def train(data, config=None, callback=None):
-    """Trains the pipeline on a dataset directory (``streams.json`` and its CSV).
+    """Trains the pipeline on ``data``: a :class:`Dataset` (:func:`dataset` of a DataFrame or
+    numpy arrays, :func:`load_dataset`) or a dataset directory (``streams.json`` and its CSV).
 
     ``config`` holds the TOML configuration file's keys as a dict (``{"gplvm": {"inducing":
     8}}``; missing keys take their defaults, an unknown key is a ``LatentbnError``);
     ``callback(stage)`` is called at each stage. Returns a :class:`Model`.
     """
     text = None if config is None else json.dumps(config)
-    return _train(str(data), text, callback)
+    return _train(data if isinstance(data, Dataset) else str(data), text, callback)
 
 
-__all__ = ["GPLVMDiscretiser", "GplvmFit", "LatentbnError", "Model", "load_model", "train"]
+__all__ = [
+    "Dataset",
+    "GPLVMDiscretiser",
+    "GplvmFit",
+    "LatentbnError",
+    "Model",
+    "dataset",
+    "load_dataset",
+    "load_model",
+    "train",
+]

@@ -1,12 +1,13 @@
-//! `latentbn._latentbn`: the native half of the Python package — a stream's Bayesian GP-LVM
-//! ([`gplvm`]) and a trained pipeline with its network's questions ([`model`]) over numpy
-//! arrays. The scikit-learn estimator around the GP-LVM is Python (`latentbn/discretiser.py`);
+//! `latentbn._latentbn`: the native half of the Python package — datasets from directories
+//! or columns in memory ([`dataset`]), a stream's Bayesian GP-LVM ([`gplvm`]) and a trained
+//! pipeline with its network's questions ([`model`]) over numpy arrays. The scikit-learn estimator around the GP-LVM is Python (`latentbn/discretiser.py`);
 //! this module holds no policy.
 //!
 //! Long calls release the GIL and take it back every few optimiser steps only to run the
 //! progress callback and to look for Ctrl-C (`KeyboardInterrupt` stops them). Errors are
 //! [`LatentbnError`] with the library's one-line message, as the command line prints it.
 
+mod dataset;
 mod gplvm;
 mod model;
 
@@ -41,8 +42,11 @@ fn reduce_by_text<'py, C: pyo3::PyTypeInfo>(
 
 #[pymodule]
 fn _latentbn(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<dataset::Dataset>()?;
     m.add_class::<gplvm::GplvmFit>()?;
     m.add_class::<model::Model>()?;
+    m.add_function(wrap_pyfunction!(dataset::dataset_from_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::load_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(gplvm::fit_gplvm, m)?)?;
     m.add_function(wrap_pyfunction!(model::load_model, m)?)?;
     m.add_function(wrap_pyfunction!(model::train, m)?)?;

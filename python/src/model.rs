@@ -2,9 +2,10 @@
 //! a dict, `load_model` of a run's model.json, and the network's questions (`query`) with
 //! hard, observed-vector or soft evidence, as `latentbn infer` asks them.
 
+use crate::dataset::Dataset;
 use crate::{CHECK_EVERY, Reduced, error, reduce_by_text};
 use latentbn::bn::query::likelihoods;
-use latentbn::dataset::Dataset;
+use latentbn::dataset::Dataset as Data;
 use latentbn::pipeline::{Event, PipelineConfig, PipelineModel, train as train_pipeline};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
@@ -177,17 +178,26 @@ pub fn load_model(py: Python<'_>, path: PathBuf) -> PyResult<Model> {
         .map_err(error)
 }
 
-/// Trains the pipeline on a dataset directory (`streams.json` and its CSV) with `config`, the
-/// keys of the TOML configuration file as a dict (docs/cli.md; missing keys take their
-/// defaults). `callback(stage)` is called at each stage; Ctrl-C stops the training.
+/// Trains the pipeline on `data` — a [`Dataset`] or a dataset directory (`streams.json` and
+/// its CSV) — with `config`, the keys of the TOML configuration file as a dict (docs/cli.md;
+/// missing keys take their defaults). `callback(stage)` is called at each stage; Ctrl-C stops
+/// the training.
 #[pyfunction]
 #[pyo3(signature = (data, config=None, callback=None))]
 pub fn train(
     py: Python<'_>,
-    data: PathBuf,
+    data: &Bound<'_, PyAny>,
     config: Option<String>,
     callback: Option<Py<PyAny>>,
 ) -> PyResult<Model> {
+    enum Source {
+        Given(Data),
+        Directory(PathBuf),
+    }
+    let source = match data.cast::<Dataset>() {
+        Ok(d) => Source::Given(d.get().data.clone()),
+        Err(_) => Source::Directory(data.extract()?),
+    };
     let config: PipelineConfig = match config {
         Some(json) => {
             serde_json::from_str(&json).map_err(|e| error(format!("the configuration: {e}")))?
@@ -196,7 +206,10 @@ pub fn train(
     };
     let stopped: Mutex<Option<PyErr>> = Mutex::new(None);
     let trained = py.detach(|| {
-        let data = Dataset::load(&data).map_err(|e| e.to_string())?;
+        let data = match source {
+            Source::Given(d) => d,
+            Source::Directory(p) => Data::load(&p).map_err(|e| e.to_string())?,
+        };
         let events = |e: Event<'_>| -> ControlFlow<()> {
             // The GIL is taken at each stage, and every few optimiser steps for Ctrl-C only.
             let stage = match e {
