@@ -5,7 +5,17 @@ line, built by maturin from the crate beside this package (docs/python.md).
 
 import json
 
-from ._latentbn import Dataset, GplvmFit, LatentbnError, Model, load_dataset, load_model
+from ._latentbn import (
+    Dataset,
+    GplvmFit,
+    LatentbnError,
+    Model,
+    Run,
+    load_dataset,
+    load_model,
+    load_run,
+)
+from ._latentbn import run as _run
 from ._latentbn import train as _train
 from .data import dataset
 from .discretiser import GPLVMDiscretiser
@@ -23,14 +33,27 @@ def train(data, config=None, callback=None):
     return _train(data if isinstance(data, Dataset) else str(data), text, callback)
 
 
+def run(data, config=None, callback=None):
+    """Trains and evaluates the pipeline as ``latentbn run --no-figures`` does: a :class:`Run`
+    with its ``model``, its report (``report()``: report.json's dict) and its ``dataset``;
+    ``run.save(dir)`` writes the run directory the command line and the explorer open
+    (``latentbn app DIR``), :func:`load_run` reads one back. Arguments as :func:`train`'s.
+    """
+    text = None if config is None else json.dumps(config)
+    return _run(data if isinstance(data, Dataset) else str(data), text, callback)
+
+
 __all__ = [
     "Dataset",
     "GPLVMDiscretiser",
     "GplvmFit",
     "LatentbnError",
     "Model",
+    "Run",
     "dataset",
     "load_dataset",
     "load_model",
+    "load_run",
+    "run",
     "train",
 ]

@@ -1,6 +1,7 @@
 //! `latentbn._latentbn`: the native half of the Python package — datasets from directories
-//! or columns in memory ([`dataset`]), a stream's Bayesian GP-LVM ([`gplvm`]) and a trained
-//! pipeline with its network's questions ([`model`]) over numpy arrays. The scikit-learn estimator around the GP-LVM is Python (`latentbn/discretiser.py`);
+//! or columns in memory ([`dataset`]), a stream's Bayesian GP-LVM ([`gplvm`]), a trained
+//! pipeline with its network's questions ([`model`]) and a whole evaluated run saved as the
+//! command line's run directory ([`run`]), over numpy arrays. The scikit-learn estimator around the GP-LVM is Python (`latentbn/discretiser.py`);
 //! this module holds no policy.
 //!
 //! Long calls release the GIL and take it back every few optimiser steps only to run the
@@ -10,6 +11,7 @@
 mod dataset;
 mod gplvm;
 mod model;
+mod run;
 
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
@@ -45,11 +47,15 @@ fn _latentbn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<dataset::Dataset>()?;
     m.add_class::<gplvm::GplvmFit>()?;
     m.add_class::<model::Model>()?;
+    m.add_class::<run::Run>()?;
     m.add_function(wrap_pyfunction!(dataset::dataset_from_columns, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::load_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(gplvm::fit_gplvm, m)?)?;
     m.add_function(wrap_pyfunction!(model::load_model, m)?)?;
     m.add_function(wrap_pyfunction!(model::train, m)?)?;
+    m.add_function(wrap_pyfunction!(run::run, m)?)?;
+    m.add_function(wrap_pyfunction!(run::load_run, m)?)?;
+    m.add_function(wrap_pyfunction!(run::run_from_parts, m)?)?;
     m.add("LatentbnError", m.py().get_type::<LatentbnError>())?;
     Ok(())
 }

@@ -23,6 +23,12 @@ pub struct Model {
     model: PipelineModel,
 }
 
+impl From<PipelineModel> for Model {
+    fn from(model: PipelineModel) -> Self {
+        Model { model }
+    }
+}
+
 /// A run directory's model.json, or the file itself.
 fn model_file(path: &Path) -> PathBuf {
     if path.is_dir() {
@@ -190,10 +196,24 @@ pub fn train(
     config: Option<String>,
     callback: Option<Py<PyAny>>,
 ) -> PyResult<Model> {
-    enum Source {
-        Given(Data),
-        Directory(PathBuf),
-    }
+    fit(py, data, config, callback, |_, _| Ok(())).map(|(model, _, ())| Model { model })
+}
+
+/// The data of a `train` or `run` call: a [`Dataset`] or a dataset directory.
+enum Source {
+    Given(Data),
+    Directory(PathBuf),
+}
+
+/// Trains the pipeline as [`train`] describes, then runs `then(model, data)` with the GIL
+/// still released (the evaluation of `run`); the model, the data and what `then` gave.
+pub(crate) fn fit<T: Send>(
+    py: Python<'_>,
+    data: &Bound<'_, PyAny>,
+    config: Option<String>,
+    callback: Option<Py<PyAny>>,
+    then: impl FnOnce(&PipelineModel, &Data) -> Result<T, String> + Send,
+) -> PyResult<(PipelineModel, Data, T)> {
     let source = match data.cast::<Dataset>() {
         Ok(d) => Source::Given(d.get().data.clone()),
         Err(_) => Source::Directory(data.extract()?),
@@ -205,7 +225,7 @@ pub fn train(
         None => PipelineConfig::default(),
     };
     let stopped: Mutex<Option<PyErr>> = Mutex::new(None);
-    let trained = py.detach(|| {
+    let trained = py.detach(|| -> Result<_, String> {
         let data = match source {
             Source::Given(d) => d,
             Source::Directory(p) => Data::load(&p).map_err(|e| e.to_string())?,
@@ -233,10 +253,12 @@ pub fn train(
                 }
             }
         };
-        train_pipeline(&data, &config, &events).map_err(|e| e.to_string())
+        let model = train_pipeline(&data, &config, &events).map_err(|e| e.to_string())?;
+        let extra = then(&model, &data)?;
+        Ok((model, data, extra))
     });
     if let Some(e) = stopped.into_inner().expect("one error") {
         return Err(e);
     }
-    trained.map(|model| Model { model }).map_err(error)
+    trained.map_err(error)
 }

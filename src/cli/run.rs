@@ -7,9 +7,6 @@ use clap::Args;
 use latentbn::bn::query::{likelihoods, parse_hard, parse_values};
 use latentbn::dataset::Dataset;
 use latentbn::grasp::{WorldConfig, generate};
-use latentbn::pipeline::config::EvidenceMode;
-use latentbn::pipeline::discrete::discretise;
-use latentbn::pipeline::report::{report_json, report_markdown};
 use latentbn::pipeline::{Event, PipelineConfig, PipelineModel, evaluate, train};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -199,20 +196,12 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             let ended = stages.get(i + 1).map_or(trained, |s| s.1);
             seconds.push((format!("train_{name}"), (ended - *began).as_secs_f64()));
         }
-        let report = report_json(&evaluation, &seconds);
-        write(
-            "report.json",
-            serde_json::to_string_pretty(&report)?.as_bytes(),
-        )?;
-        write(
-            "report.md",
-            report_markdown(&evaluation, &seconds).as_bytes(),
-        )?;
-        Ok(report)
+        latentbn::pipeline::RunDir::write_reports(&a.out, &evaluation, &seconds)
+            .with_context(|| format!("{}: cannot write the reports", a.out.display()))
     };
     write("evaluation.json", &serde_json::to_vec(&evaluation)?)?;
-    let states = discretise(&data, &data.train_rows(), &model.models, EvidenceMode::Hard);
-    write("states.csv", states.to_csv().as_bytes())?;
+    latentbn::pipeline::RunDir::write_states(&a.out, &model, &data)
+        .with_context(|| format!("{}: cannot write", a.out.join("states.csv").display()))?;
     latentbn::pipeline::RunDir::write_network(&a.out, &model)
         .with_context(|| format!("{}: cannot write the network", a.out.display()))?;
     let mut report = reports(&seconds)?;

@@ -103,6 +103,33 @@ impl RunDir {
         Self::write_network(dir, model)
     }
 
+    /// Writes `dir/report.json` and `dir/report.md` (each atomically): the evaluation's report
+    /// with the run's `seconds` per stage. Returns the JSON report.
+    pub fn write_reports(
+        dir: &Path,
+        evaluation: &Evaluation,
+        seconds: &[(String, f64)],
+    ) -> std::io::Result<serde_json::Value> {
+        let report = super::report::report_json(evaluation, seconds);
+        let json = serde_json::to_string_pretty(&report).map_err(std::io::Error::other)?;
+        crate::fsutil::write_atomic(&dir.join("report.json"), json.as_bytes())?;
+        let md = super::report::report_markdown(evaluation, seconds);
+        crate::fsutil::write_atomic(&dir.join("report.md"), md.as_bytes())?;
+        Ok(report)
+    }
+
+    /// Writes `dir/states.csv` (atomically): every training row's state of every stream, hard
+    /// evidence, the table `latentbn bn learn --csv` reads.
+    pub fn write_states(dir: &Path, model: &PipelineModel, data: &Dataset) -> std::io::Result<()> {
+        let states = super::discrete::discretise(
+            data,
+            &data.train_rows(),
+            &model.models,
+            super::config::EvidenceMode::Hard,
+        );
+        crate::fsutil::write_atomic(&dir.join("states.csv"), states.to_csv().as_bytes())
+    }
+
     /// Writes the model's network for other tools, each file atomically: `dir/network.bif`
     /// (pgmpy, bnlearn, GeNIe) and `dir/network.graphml` (networkx, Gephi) with each node's
     /// stream group and kind.
