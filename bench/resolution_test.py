@@ -4,7 +4,9 @@ sweep*, 2026-12-25) from the runs bench/resolution_test.sh made, each variant pa
 defaults (`base`) run by run, and the record the issue asks for: each stream's Q and M, and the
 digits against same-search k-means and the 5-NN.
 
-Usage: python3 bench/resolution_test.py OUT [LABEL...]   (default: base r1 r2)"""
+Usage: python3 bench/resolution_test.py OUT [LABEL...]   (default: base r1 r2)
+With numpy and scikit-learn importable, the record has the k = 10 naive-Bayes reference of
+bench/real/kmeans_nb.py beside each digits run."""
 
 import glob
 import json
@@ -121,11 +123,24 @@ def judge(base, var, label):
     return lines, ok
 
 
-def record(runs_by_label):
-    print("| run | configuration | accuracy | soft | same-search k-means | 5-NN | Q/M per stream | run |")
-    print("|---|---|---|---|---|---|---|---|")
+def naive_bayes(out, name):
+    """The k = 10 naive-Bayes reference on a digits run's dataset, None without scikit-learn."""
+    try:
+        sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "real"))
+        from kmeans_nb import accuracy
+    except ImportError:
+        return None
+    return accuracy(os.path.join(out, name.replace("_", "/")), 10)
+
+
+def record(out, runs_by_label):
+    print("| run | configuration | accuracy | soft | same-search k-means | k = 10 naive Bayes | "
+          "5-NN | Q/M per stream | run |")
+    print("|---|---|---|---|---|---|---|---|---|")
     names = sorted({n for runs in runs_by_label.values() for n in runs})
+    nbs = {n: naive_bayes(out, n) for n in names if kind(n) in ("data", "narrow")}
     for name in names:
+        nb = nbs.get(name)
         for label, runs in runs_by_label.items():
             r = runs.get(name)
             if r is None or r.get("accuracy") is None:
@@ -134,7 +149,8 @@ def record(runs_by_label):
             print(
                 f"| {name} | {label} | {100 * r['accuracy']:.2f} % | "
                 f"{100 * r['soft_evidence']['accuracy']:.2f} % | "
-                f"{'—' if km is None else f'{100 * km:.2f} %'} | {100 * r['baseline_accuracy']:.2f} % | "
+                f"{'—' if km is None else f'{100 * km:.2f} %'} | "
+                f"{'—' if nb is None else f'{100 * nb:.2f} %'} | {100 * r['baseline_accuracy']:.2f} % | "
                 f"{resolution(r)} | {r['seconds']['total']:.0f} s |"
             )
     print()
@@ -143,11 +159,17 @@ def record(runs_by_label):
             d = [r["accuracy"] - row_named(r, "k-means")["accuracy"]
                  for n, r in runs.items() if kind(n) == k and row_named(r, "k-means")]
             e = [r["accuracy"] - r["baseline_accuracy"] for n, r in runs.items() if kind(n) == k]
+            b = [r["accuracy"] - nbs[n] for n, r in runs.items()
+                 if kind(n) == k and nbs.get(n) is not None]
             if d:
                 m, lo, hi = interval(d)
                 me = statistics.mean(e)
+                against_nb = ""
+                if b:
+                    bm, blo, bhi = interval(b)
+                    against_nb = f", against k = 10 naive Bayes {pts(bm)} ({pts(blo)} … {pts(bhi)})"
                 print(f"- {label}, {k}: against same-search k-means {pts(m)} points ({pts(lo)} … "
-                      f"{pts(hi)}), against the 5-NN {pts(me)}")
+                      f"{pts(hi)}){against_nb}, against the 5-NN {pts(me)}")
     print()
 
 
@@ -155,7 +177,7 @@ def main():
     out = sys.argv[1]
     labels = sys.argv[2:] or ["base", "r1", "r2"]
     runs = {label: reports(out, label) for label in labels}
-    record(runs)
+    record(out, runs)
     for label in labels[1:]:
         lines, ok = judge(runs["base"], runs[label], label)
         verdict = "no runs" if not lines else "every line holds" if ok else "not adopted"
