@@ -201,7 +201,7 @@ pub fn train(
 
 /// The data of a `train` or `run` call: a [`Dataset`] or a dataset directory.
 enum Source {
-    Given(Data),
+    Given(Box<Data>),
     Directory(PathBuf),
 }
 
@@ -215,7 +215,7 @@ pub(crate) fn fit<T: Send>(
     then: impl FnOnce(&PipelineModel, &Data) -> Result<T, String> + Send,
 ) -> PyResult<(PipelineModel, Data, T)> {
     let source = match data.cast::<Dataset>() {
-        Ok(d) => Source::Given(d.get().data.clone()),
+        Ok(d) => Source::Given(Box::new(d.get().data.clone())),
         Err(_) => Source::Directory(data.extract()?),
     };
     let config: PipelineConfig = match config {
@@ -227,7 +227,7 @@ pub(crate) fn fit<T: Send>(
     let stopped: Mutex<Option<PyErr>> = Mutex::new(None);
     let trained = py.detach(|| -> Result<_, String> {
         let data = match source {
-            Source::Given(d) => d,
+            Source::Given(d) => *d,
             Source::Directory(p) => Data::load(&p).map_err(|e| e.to_string())?,
         };
         let events = |e: Event<'_>| -> ControlFlow<()> {

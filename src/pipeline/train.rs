@@ -1050,7 +1050,7 @@ mod tests {
     /// out, one below by less than its noise is in.
     #[test]
     fn the_held_out_choice_is_the_smallest_within_a_standard_error() {
-        let noise = |i: usize| if i % 2 == 0 { 0.5 } else { -0.5 };
+        let noise = |i: usize| if i.is_multiple_of(2) { 0.5 } else { -0.5 };
         let best: Vec<f64> = (0..100).map(|i| -1.0 + noise(i) * 0.1).collect();
         let far: Vec<f64> = best.iter().map(|b| b - 0.2).collect();
         let near: Vec<f64> = (0..100)
