@@ -6,11 +6,15 @@ use crate::dataset::Dataset;
 use crate::{CHECK_EVERY, Reduced, error, reduce_by_text};
 use latentbn::bn::query::likelihoods;
 use latentbn::dataset::Dataset as Data;
+use latentbn::pipeline::config::EvidenceMode;
+use latentbn::pipeline::discrete::place_rows;
 use latentbn::pipeline::{Event, PipelineConfig, PipelineModel, train as train_pipeline};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
 use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -21,6 +25,64 @@ use std::sync::Mutex;
 #[pyclass(module = "latentbn._latentbn", name = "Model", frozen)]
 pub struct Model {
     model: PipelineModel,
+}
+
+/// Evidence as a question gives it: state names, observed vectors of continuous streams and
+/// per-state likelihoods (soft), read from Python before the GIL is released.
+struct Asked {
+    names: BTreeMap<String, String>,
+    vectors: Vec<(String, Vec<f64>)>,
+    soft: BTreeMap<String, Vec<f64>>,
+}
+
+impl Asked {
+    fn of(
+        evidence: Option<&Bound<'_, PyDict>>,
+        soft: Option<BTreeMap<String, Vec<f64>>>,
+    ) -> PyResult<Asked> {
+        let (mut names, mut vectors) = (BTreeMap::new(), Vec::new());
+        for (k, v) in evidence.iter().flat_map(|e| e.iter()) {
+            let name: String = k.extract()?;
+            if v.is_instance_of::<PyString>() {
+                names.insert(name, v.extract::<String>()?);
+            } else {
+                let x: Vec<f64> = v.extract().map_err(|_| {
+                    error(format!(
+                        "evidence '{name}': a state name or a vector of numbers"
+                    ))
+                })?;
+                vectors.push((name, x));
+            }
+        }
+        Ok(Asked {
+            names,
+            vectors,
+            soft: soft.unwrap_or_default(),
+        })
+    }
+
+    /// The posterior over `target`'s states given this evidence, and `target`'s index.
+    fn posterior(&self, model: &PipelineModel, target: &str) -> PyResult<(usize, Vec<f64>)> {
+        let mut ev = model.evidence(&self.names).map_err(error)?;
+        for (name, x) in &self.vectors {
+            let s = model.stream(name).map_err(error)?;
+            ev.push((s, model.observed(s, x).map_err(error)?));
+        }
+        for (name, values) in &self.soft {
+            let (v, e) = likelihoods(&model.network, name, values, true).map_err(error)?;
+            if ev.iter().any(|(s, _)| *s == v) {
+                return Err(error(format!(
+                    "'{name}' is given as evidence and as soft evidence"
+                )));
+            }
+            ev.push((v, e));
+        }
+        let t = model.stream(target).map_err(error)?;
+        if ev.iter().any(|(s, _)| *s == t) {
+            return Err(error(format!("'{target}' is both the target and observed")));
+        }
+        Ok((t, model.posterior(&ev, t).map_err(error)?))
+    }
 }
 
 impl From<PipelineModel> for Model {
@@ -95,43 +157,10 @@ impl Model {
         evidence: Option<&Bound<'_, PyDict>>,
         soft: Option<BTreeMap<String, Vec<f64>>>,
     ) -> PyResult<BTreeMap<String, f64>> {
-        let (mut names, mut vectors) = (BTreeMap::new(), Vec::new());
-        if let Some(e) = evidence {
-            for (k, v) in e.iter() {
-                let name: String = k.extract()?;
-                if v.is_instance_of::<PyString>() {
-                    names.insert(name, v.extract::<String>()?);
-                } else {
-                    let x: Vec<f64> = v.extract().map_err(|_| {
-                        error(format!(
-                            "evidence '{name}': a state name or a vector of numbers"
-                        ))
-                    })?;
-                    vectors.push((name, x));
-                }
-            }
-        }
+        let asked = Asked::of(evidence, soft)?;
         let model = &self.model;
         py.detach(|| {
-            let mut ev = model.evidence(&names).map_err(error)?;
-            for (name, x) in &vectors {
-                let s = model.stream(name).map_err(error)?;
-                ev.push((s, model.observed(s, x).map_err(error)?));
-            }
-            for (name, values) in soft.unwrap_or_default() {
-                let (v, e) = likelihoods(&model.network, &name, &values, true).map_err(error)?;
-                if ev.iter().any(|(s, _)| *s == v) {
-                    return Err(error(format!(
-                        "'{name}' is given as evidence and as soft evidence"
-                    )));
-                }
-                ev.push((v, e));
-            }
-            let t = model.stream(target).map_err(error)?;
-            if ev.iter().any(|(s, _)| *s == t) {
-                return Err(error(format!("'{target}' is both the target and observed")));
-            }
-            let p = model.posterior(&ev, t).map_err(error)?;
+            let (t, p) = asked.posterior(model, target)?;
             Ok(model.network.vars[t]
                 .states
                 .iter()
@@ -139,6 +168,82 @@ impl Model {
                 .zip(p)
                 .collect())
         })
+    }
+
+    /// `n` samples of continuous `stream` given the evidence (as `query` takes it), decoded
+    /// through its GP into the stream's units (eq. 9): the network's posterior over the
+    /// stream's states reweights its latent mixture, latent points are drawn from it (seeded
+    /// by `seed`) and mapped through the GP. Returns the predictive means and variances
+    /// (each n × the stream's columns) and the latent points (n × Q).
+    #[pyo3(signature = (stream, evidence=None, soft=None, n=100, seed=0))]
+    #[allow(clippy::type_complexity)]
+    fn sample<'py>(
+        &self,
+        py: Python<'py>,
+        stream: &str,
+        evidence: Option<&Bound<'_, PyDict>>,
+        soft: Option<BTreeMap<String, Vec<f64>>>,
+        n: usize,
+        seed: u64,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray2<f64>>,
+    )> {
+        let asked = Asked::of(evidence, soft)?;
+        let model = &self.model;
+        let decoded = py.detach(|| {
+            let (s, mu) = asked.posterior(model, stream)?;
+            let mut rng = StdRng::seed_from_u64(seed);
+            model.decode(s, &mu, n, &mut rng).map_err(error)
+        })?;
+        let array = |m: &faer::Mat<f64>| {
+            Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]).into_pyarray(py)
+        };
+        Ok((
+            array(&decoded.mean),
+            array(&decoded.variance),
+            array(&decoded.latent),
+        ))
+    }
+
+    /// Every stream's state of each row of `data` (a `Dataset` with the model's streams), as
+    /// `latentbn states` places them: a continuous stream's rows with its GP-LVM fixed (GPy's
+    /// `infer_newX`), a discrete stream's cell as it is. An (n × streams) array of state
+    /// indices in the order of `streams` (names: `states(stream)`), −1 where a stream is
+    /// missing on a row. `rows`: "all", "train" or "test".
+    #[pyo3(signature = (data, rows="all"))]
+    fn place<'py>(
+        &self,
+        py: Python<'py>,
+        data: PyRef<'_, Dataset>,
+        rows: &str,
+    ) -> PyResult<Bound<'py, PyArray2<i64>>> {
+        let data = &data.data;
+        let rows: Vec<usize> = match rows {
+            "all" => (0..data.rows).collect(),
+            "train" => data.train_rows(),
+            "test" => data.manifest.split.test.clone(),
+            other => {
+                return Err(error(format!(
+                    "rows: '{other}' is not one of all, train, test"
+                )));
+            }
+        };
+        let model = &self.model;
+        let states = py.detach(|| {
+            model.check_data(data).map_err(error)?;
+            place_rows(model, data, &rows, EvidenceMode::Hard).map_err(error)
+        })?;
+        let k = states.vars.len();
+        Ok(Array2::from_shape_fn((rows.len(), k), |(r, v)| {
+            if states.unobserved(v, r) {
+                -1
+            } else {
+                i64::from(states.columns[v][r])
+            }
+        })
+        .into_pyarray(py))
     }
 
     /// The network as pgmpy's `DiscreteBayesianNetwork` (pgmpy installed): the same nodes,

@@ -1,7 +1,9 @@
 """The pipeline from Python: training on a dataset directory, the network's questions against
 enumeration over its own CPTs, saving, loading and pickling."""
 
+import csv
 import itertools
+import json
 import pickle
 from pathlib import Path
 
@@ -127,3 +129,63 @@ def test_pgmpy_answers_as_we_do(model):
         theirs = ve.query([target], evidence=evidence, show_progress=False)
         want = [theirs.get_value(**{target: s}) for s in model.states(target)]
         np.testing.assert_allclose([ours[s] for s in model.states(target)], want, atol=1e-9)
+
+
+def test_placing_a_datasets_rows_gives_every_streams_state(model):
+    data = latentbn.load_dataset(MFEAT)
+    test = model.place(data, "test")
+    assert test.shape == (len(data.test_rows), len(model.streams))
+    assert test.dtype == np.int64
+    for j, name in enumerate(model.streams):
+        assert test[:, j].min() >= -1 and test[:, j].max() < len(model.states(name))
+    # A discrete stream's state is its cell; a continuous stream's, its placed row's.
+    m = json.loads(data.manifest())
+    digits = [s for s in m["streams"] if s["name"] == "digit"][0]
+    with open(MFEAT / m["csv"]) as f:
+        rows = list(csv.DictReader(f))
+    want = [digits["states"].index(rows[r]["digit"]) for r in data.test_rows]
+    assert list(test[:, model.streams.index("digit")]) == want
+    assert (model.place(data, "test") == test).all()
+    assert model.place(data).shape == (data.rows, len(model.streams))
+    with pytest.raises(latentbn.LatentbnError, match="rows: 'some'"):
+        model.place(data, "some")
+
+
+def test_a_row_missing_a_stream_is_placed_as_missing(model, tmp_path):
+    data = latentbn.load_dataset(MFEAT)
+    data.save(tmp_path / "d")
+    text = (tmp_path / "d" / "data.csv").read_text().splitlines()
+    header = text[0].split(",")
+    cells = text[1].split(",")
+    for j, h in enumerate(header):
+        if h.startswith("mor"):
+            cells[j] = ""
+    text[1] = ",".join(cells)
+    (tmp_path / "d" / "data.csv").write_text("\n".join(text) + "\n")
+    placed = model.place(latentbn.load_dataset(tmp_path / "d"))
+    assert placed[0, model.streams.index("mor")] == -1
+    assert placed[1, model.streams.index("mor")] >= 0
+
+
+def test_decoded_samples_follow_the_evidence(model):
+    data = latentbn.load_dataset(MFEAT)
+    mean, var, latent = model.sample("mor", {"digit": "0"}, n=300, seed=4)
+    assert mean.shape == (300, 6) and var.shape == (300, 6) and latent.shape[0] == 300
+    assert (var > 0).all()
+    again = model.sample("mor", {"digit": "0"}, n=300, seed=4)[0]
+    assert (again == mean).all()
+    # Given a digit, the decoded rows sit nearer that digit's own rows than another digit's.
+    m = json.loads(data.manifest())
+    with open(MFEAT / m["csv"]) as f:
+        rows = list(csv.DictReader(f))
+    mor = [c for c in rows[0] if c.startswith("mor")]
+    by_digit = {d: np.array([[float(r[c]) for c in mor] for r in rows if r["digit"] == d])
+                for d in ("0", "1")}
+    scale = np.array([[float(r[c]) for c in mor] for r in rows]).std(0)
+    for d, other in (("0", "1"), ("1", "0")):
+        got = model.sample("mor", {"digit": d}, n=400, seed=1)[0].mean(0)
+        near = np.linalg.norm((got - by_digit[d].mean(0)) / scale)
+        far = np.linalg.norm((got - by_digit[other].mean(0)) / scale)
+        assert near < far, (d, near, far)
+    with pytest.raises(latentbn.LatentbnError, match="digit"):
+        model.sample("digit", {"mor": "s0"})
