@@ -17,30 +17,40 @@ from ._latentbn import (
 )
 from ._latentbn import run as _run
 from ._latentbn import train as _train
+from . import progress as _progress
 from .data import dataset
 from .discretiser import GPLVMDiscretiser
 
 
-def train(data, config=None, callback=None):
+def train(data, config=None, callback=None, progress=False):
     """Trains the pipeline on ``data``: a :class:`Dataset` (:func:`dataset` of a DataFrame or
     numpy arrays, :func:`load_dataset`) or a dataset directory (``streams.json`` and its CSV).
 
     ``config`` holds the TOML configuration file's keys as a dict (``{"gplvm": {"inducing":
     8}}``; missing keys take their defaults, an unknown key is a ``LatentbnError``);
-    ``callback(stage)`` is called at each stage. Returns a :class:`Model`.
+    ``callback(stage)`` is called at each stage; ``progress=True`` shows a tqdm bar of the
+    stages where tqdm is installed. Returns a :class:`Model`.
     """
     text = None if config is None else json.dumps(config)
-    return _train(data if isinstance(data, Dataset) else str(data), text, callback)
+    each, close = _progress.stages(progress, callback)
+    try:
+        return _train(data if isinstance(data, Dataset) else str(data), text, each)
+    finally:
+        close()
 
 
-def run(data, config=None, callback=None):
+def run(data, config=None, callback=None, progress=False):
     """Trains and evaluates the pipeline as ``latentbn run --no-figures`` does: a :class:`Run`
     with its ``model``, its report (``report()``: report.json's dict) and its ``dataset``;
     ``run.save(dir)`` writes the run directory the command line and the explorer open
     (``latentbn app DIR``), :func:`load_run` reads one back. Arguments as :func:`train`'s.
     """
     text = None if config is None else json.dumps(config)
-    return _run(data if isinstance(data, Dataset) else str(data), text, callback)
+    each, close = _progress.stages(progress, callback)
+    try:
+        return _run(data if isinstance(data, Dataset) else str(data), text, each)
+    finally:
+        close()
 
 
 __all__ = [

@@ -10,7 +10,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from . import _latentbn
+from . import _latentbn, progress
 
 
 class GPLVMDiscretiser(TransformerMixin, BaseEstimator):
@@ -36,6 +36,8 @@ class GPLVMDiscretiser(TransformerMixin, BaseEstimator):
         The seed of the initialisation and of the rows drawn.
     callback : callable or None, default None
         ``callback(iteration, bound)`` every ten optimiser steps (a progress bar, say).
+    verbose : bool, default False
+        A tqdm bar of the optimiser's steps while fitting, where tqdm is installed.
 
     Attributes
     ----------
@@ -69,6 +71,7 @@ class GPLVMDiscretiser(TransformerMixin, BaseEstimator):
         fit_rows=None,
         random_state=0,
         callback=None,
+        verbose=False,
     ):
         self.latent_dim = latent_dim
         self.n_inducing = n_inducing
@@ -80,6 +83,7 @@ class GPLVMDiscretiser(TransformerMixin, BaseEstimator):
         self.fit_rows = fit_rows
         self.random_state = random_state
         self.callback = callback
+        self.verbose = verbose
 
     def fit(self, X, y=None):
         """Fits the GP-LVM to X (n_samples × n_features; NaN cells are missing)."""
@@ -87,18 +91,22 @@ class GPLVMDiscretiser(TransformerMixin, BaseEstimator):
         seed = self.random_state if self.random_state is not None else 0
         if not isinstance(seed, (int, np.integer)):
             raise ValueError(f"random_state must be an integer seed, not {seed!r}")
-        self.model_ = _latentbn.fit_gplvm(
-            np.ascontiguousarray(X),
-            latent_dim=int(self.latent_dim),
-            inducing=int(self.n_inducing),
-            max_iters=int(self.max_iter),
-            seed=int(seed),
-            prior_beta=float(self.prior_beta) if self.separation_prior else None,
-            prior_width=float(self.prior_width),
-            standardise=bool(self.standardise),
-            fit_rows=None if self.fit_rows is None else int(self.fit_rows),
-            callback=self.callback,
-        )
+        each, close = progress.iterations(self.verbose, int(self.max_iter), self.callback)
+        try:
+            self.model_ = _latentbn.fit_gplvm(
+                np.ascontiguousarray(X),
+                latent_dim=int(self.latent_dim),
+                inducing=int(self.n_inducing),
+                max_iters=int(self.max_iter),
+                seed=int(seed),
+                prior_beta=float(self.prior_beta) if self.separation_prior else None,
+                prior_width=float(self.prior_width),
+                standardise=bool(self.standardise),
+                fit_rows=None if self.fit_rows is None else int(self.fit_rows),
+                callback=each,
+            )
+        finally:
+            close()
         self.latent_mean_ = self.model_.latent_mean()
         self.latent_variance_ = self.model_.latent_variance()
         self.inducing_inputs_ = self.model_.inducing_inputs()

@@ -1,6 +1,7 @@
 """The Python package over the library: the GP-LVM discretiser as a scikit-learn estimator."""
 
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +9,7 @@ from sklearn.base import clone
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 import latentbn
+from latentbn import GPLVMDiscretiser
 
 
 def clusters(seed=0, n=60):
@@ -120,3 +122,22 @@ EXPECTED_FAILURES = {
 )
 def test_scikit_learn_estimator_checks(estimator, check):
     check(estimator)
+
+
+MFEAT = Path(__file__).resolve().parents[2] / "tests" / "fixtures" / "real" / "mfeat"
+
+
+def test_progress_bars_where_tqdm_is_installed(capsys):
+    pytest.importorskip("tqdm")
+    X = np.random.default_rng(0).normal(size=(40, 3))
+    seen = []
+    GPLVMDiscretiser(n_inducing=4, max_iter=30, verbose=True,
+                     callback=lambda i, b: seen.append(i)).fit(X)
+    err = capsys.readouterr().err
+    assert "GP-LVM" in err and "bound" in err
+    assert seen and seen == sorted(seen)
+    stages = []
+    latentbn.train(MFEAT, {"gplvm": {"inducing": 4, "iters": 20, "compare_without_prior": False}},
+                   callback=stages.append, progress=True)
+    err = capsys.readouterr().err
+    assert "latentbn" in err and "stage" in err and "network" in stages
