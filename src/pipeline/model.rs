@@ -497,6 +497,26 @@ pub(crate) struct LearnedNetwork {
     /// The score it was learned with; its CPT rows are tied as [`Rows::of`] it.
     pub score: Score,
     pub pipeline: Pipeline,
+    pub question_check: Option<QuestionCheck>,
+}
+
+/// The question asked of the validation fold both ways (`PipelineModel::question_check`):
+/// Σ ln p(target | evidence) over the fold's rows whose target is observed, by the network
+/// learned without the fold, with each evidence stream's hard state and with its states'
+/// likelihoods as virtual evidence — which of the two the run's own data favour for the
+/// question (docs/notebook.md, variant E).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QuestionCheck {
+    pub rows: usize,
+    pub hard: f64,
+    pub soft: f64,
+}
+
+impl QuestionCheck {
+    /// The evidence the fold favours: soft when its sum is larger, else hard.
+    pub fn favoured(&self) -> &'static str {
+        if self.soft > self.hard { "soft" } else { "hard" }
+    }
 }
 
 /// A trained pipeline.
@@ -524,6 +544,10 @@ pub struct PipelineModel {
     #[serde(default)]
     pub rows: Rows,
     pub train_rows: usize,
+    /// The question asked of the validation fold with hard and with soft evidence (`None`
+    /// without a question, or in a model saved before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub question_check: Option<QuestionCheck>,
     #[serde(default)]
     pub checksum: String,
     #[serde(skip)]
@@ -551,6 +575,7 @@ impl PipelineModel {
             pipeline: learned.pipeline,
             rows: Rows::of(learned.score),
             train_rows,
+            question_check: learned.question_check,
             checksum: String::new(),
             runtime: None,
         };

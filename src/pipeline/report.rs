@@ -32,6 +32,9 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
         "test_rows": c.map(|c| c.test_rows),
         "mean_log_likelihood": c.and_then(|c| c.network.mean_log_likelihood),
         "soft_evidence": c.and_then(|c| c.network_soft.as_ref()).map(confusion_json),
+        "question_check": e.question_check.as_ref().map(|q| json!({
+            "rows": q.rows, "hard": q.hard, "soft": q.soft, "favoured": q.favoured(),
+        })),
         "true_structure": c.and_then(|c| c.true_structure.as_ref()).map(confusion_json),
         "training_rows": c.and_then(|c| c.training_rows.as_ref()).map(confusion_json),
         "ceiling_accuracy_per_task": c.and_then(|c| c.ceiling.clone()),
@@ -263,6 +266,17 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
         let _ = writeln!(out, "Baseline: {}.\n", c.baseline_name);
         confusion_table(&mut out, &c.classes, &c.baseline);
         where_lost(&mut out, c);
+        if let Some(q) = &e.question_check {
+            let _ = writeln!(
+                out,
+                "The validation fold's Σ ln p({} | evidence) over its {} rows, by the network learned without it: hard evidence {:.1}, soft {:.1} (the fold favours {}).\n",
+                c.target,
+                q.rows,
+                q.hard,
+                q.soft,
+                q.favoured()
+            );
+        }
     }
     if let Some(a) = &e.affordance {
         let _ = writeln!(out, "## Fig. 2: p(task | object streams), mean per class\n");

@@ -8,6 +8,7 @@ use super::config::{PipelineConfig, SearchName};
 use super::error::TrainError;
 use crate::bn::bootstrap::arc_counts;
 use crate::bn::estimate::{Estimator, Rows, fit_parameters_with, log_likelihood};
+use crate::bn::evidence::Evidence;
 use crate::bn::exact::{ExactOptions, MAX_VARS, exact_search_shared};
 use crate::bn::inference::Engine;
 use crate::bn::score::Score;
@@ -205,13 +206,25 @@ impl<'a> HeldOut<'a> {
         target: usize,
         evidence: &[usize],
     ) -> Result<Vec<f64>, TrainError> {
+        self.conditional_given(net, target, &|r| self.data.hard_evidence(r, evidence))
+    }
+
+    /// ln p(target | evidence_of(row)) of each validation row whose target is observed, in
+    /// order: the question asked with any evidence a row has (hard states, or each state's
+    /// likelihood as virtual evidence).
+    pub(crate) fn conditional_given(
+        &self,
+        net: &Network,
+        target: usize,
+        evidence_of: &(dyn Fn(usize) -> Vec<(usize, Evidence)> + Sync),
+    ) -> Result<Vec<f64>, TrainError> {
         let (data, engine) = (self.data, Engine::new(net));
         let lls: Vec<f64> = data
             .observed_rows(target, self.validation.iter().copied())
             .par_iter()
             .map(|&r| {
                 let p = engine
-                    .posterior(&data.hard_evidence(r, evidence), target)
+                    .posterior(&evidence_of(r), target)
                     .map_err(|e| TrainError::Search(e.to_string()))?;
                 Ok(p[data.columns[target][r] as usize].ln())
             })

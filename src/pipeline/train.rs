@@ -6,7 +6,8 @@ use super::discrete::{discretise, rows_of, soft_as_likelihoods};
 use super::error::TrainError;
 use super::model::{
     AutoMCurve, AutoMPoint, LatentChoice, LearnedNetwork, MergedStates, NaiveStates, Pipeline,
-    PipelineModel, SeparationStats, StatesCurve, StreamModel, TargetCurve, observed_latent,
+    PipelineModel, QuestionCheck, SeparationStats, StatesCurve, StreamModel, TargetCurve,
+    observed_latent,
 };
 use super::selection::{
     HeldOut, argmax, exact_search_for, final_structure, held_out_conditional,
@@ -14,6 +15,7 @@ use super::selection::{
 };
 use super::state_count::{Level, StreamLevels, choose, refine};
 use crate::bn::DiscreteData;
+use crate::bn::evidence::Evidence;
 use crate::bn::estimate::{Estimator, Rows, fit_parameters_em, fit_parameters_with};
 use crate::bn::score::Score;
 use crate::bn::search::Shared;
@@ -613,7 +615,7 @@ impl<'a> Session<'a> {
         let weighable = automatic && config.bn.score == ScoreName::Auto;
         let asked = config.evaluate.question(specs);
         let refine = asked.clone().filter(|_| automatic && config.states.refine);
-        let question = asked.filter(|_| weighable);
+        let question = asked.clone().filter(|_| weighable);
         let pipelines = match retrain.map(|r| r.0).filter(|_| weighable) {
             Some(p) => vec![p],
             None if question.is_some() => vec![Pipeline::Tables, Pipeline::Trees],
@@ -679,6 +681,12 @@ impl<'a> Session<'a> {
             _ => 0,
         };
         let (pipeline, models, discrete, score, _) = runs.swap_remove(chosen);
+        let question_check = match &asked {
+            Some((target, evidence)) => Some(question_check(
+                config, &discrete, &models, score, *target, evidence,
+            )?),
+            None => None,
+        };
         let soft_used = discrete.soft.iter().any(Option::is_some);
         let (parents, skeleton) = final_structure(config, &discrete, score)?;
         let est = Estimator::Bdeu(config.bn.parameter_ess);
@@ -737,6 +745,7 @@ impl<'a> Session<'a> {
                 search,
                 score,
                 pipeline,
+                question_check,
             },
             self.rows.len(),
         )
@@ -915,6 +924,44 @@ fn fit_stream(
     .map_err(|source| TrainError::Gplvm {
         stream: name.into(),
         source,
+    })
+}
+
+/// The question asked of the validation fold of `discrete` (the training rows' states) with
+/// hard and with soft evidence ([`QuestionCheck`]), by the network `score` learns without the
+/// fold: a continuous evidence stream's soft evidence on a row is its states' likelihoods from
+/// the row's fitted q(x) (`StreamModel::state_likelihoods`), as the evaluation's soft column
+/// is from a test row's q(x*).
+fn question_check(
+    config: &PipelineConfig,
+    discrete: &DiscreteData,
+    models: &[Option<StreamModel>],
+    score: Score,
+    target: usize,
+    evidence: &[usize],
+) -> Result<QuestionCheck, TrainError> {
+    let held = HeldOut::new(config, discrete);
+    let net = held.network(config, score)?;
+    let likelihoods: Vec<Option<Mat<f64>>> = (models.iter().enumerate())
+        .map(|(v, m)| {
+            (m.as_ref())
+                .filter(|_| evidence.contains(&v))
+                .map(|m| m.state_likelihoods(&m.assign_training()))
+        })
+        .collect();
+    let hard = held.conditional_given(&net, target, &|r| discrete.hard_evidence(r, evidence))?;
+    let soft = held.conditional_given(&net, target, &|r| {
+        (discrete.hard_evidence(r, evidence).into_iter())
+            .map(|(v, e)| match &likelihoods[v] {
+                Some(l) => (v, Evidence::Virtual(l.row(r).iter().copied().collect())),
+                None => (v, e),
+            })
+            .collect()
+    })?;
+    Ok(QuestionCheck {
+        rows: hard.len(),
+        hard: hard.iter().sum(),
+        soft: soft.iter().sum(),
     })
 }
 

@@ -81,6 +81,9 @@ pub struct Evaluation {
     /// The streams with missing cells, over every row of the data.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub missing: Vec<MissingCells>,
+    /// The model's question asked of its validation fold with hard and with soft evidence.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub question_check: Option<crate::pipeline::model::QuestionCheck>,
 }
 
 /// A stream's missing cells: kept, never imputed (see [`crate::dataset`]).
@@ -178,6 +181,7 @@ pub fn evaluate_to(
         },
         discretisers,
         missing,
+        question_check: model.question_check.clone(),
     })
 }
 
