@@ -851,3 +851,24 @@ fn the_held_out_sweep_takes_the_smallest_m_within_an_error_of_the_best() {
         "{md}"
     );
 }
+
+/// Every run asks its question of the validation fold with hard and with soft evidence: the
+/// hard sum is the one the pipelines were weighed by (tables or trees, in the search line),
+/// the soft one is over the same rows, and the report carries both and the favoured one.
+#[test]
+fn the_question_is_asked_of_the_validation_fold_both_ways() {
+    let dir = scratch("question-check");
+    let (_, model, e) = small_run(&dir);
+    let q = model.question_check.as_ref().expect("a question");
+    assert!(q.rows > 0 && q.hard < 0.0 && q.soft < 0.0, "{q:?}");
+    let weighed = format!("{:.1}", q.hard);
+    assert!(
+        model.search.contains("tables or trees by held-out") && model.search.contains(&weighed),
+        "{weighed} not in {}",
+        model.search
+    );
+    assert_eq!(e.question_check.as_ref(), Some(q));
+    let report = report_json(&e, &[]);
+    assert_eq!(report["question_check"]["favoured"], q.favoured());
+    assert_eq!(report["question_check"]["rows"], q.rows);
+}

@@ -515,7 +515,11 @@ pub struct QuestionCheck {
 impl QuestionCheck {
     /// The evidence the fold favours: soft when its sum is larger, else hard.
     pub fn favoured(&self) -> &'static str {
-        if self.soft > self.hard { "soft" } else { "hard" }
+        if self.soft > self.hard {
+            "soft"
+        } else {
+            "hard"
+        }
     }
 }
 

@@ -15,8 +15,8 @@ use super::selection::{
 };
 use super::state_count::{Level, StreamLevels, choose, refine};
 use crate::bn::DiscreteData;
-use crate::bn::evidence::Evidence;
 use crate::bn::estimate::{Estimator, Rows, fit_parameters_em, fit_parameters_with};
+use crate::bn::evidence::Evidence;
 use crate::bn::score::Score;
 use crate::bn::search::Shared;
 use crate::dataset::{Dataset, StreamKind};
