@@ -22,6 +22,17 @@ from .data import dataset
 from .discretiser import GPLVMDiscretiser
 
 
+def _pipeline(native, data, config, callback, progress):
+    """A native pipeline call (`train` or `run`) on a Dataset or a directory, with the
+    configuration as JSON and the stage callback under a progress bar when asked."""
+    text = None if config is None else json.dumps(config)
+    each, close = _progress.stages(progress, callback)
+    try:
+        return native(data if isinstance(data, Dataset) else str(data), text, each)
+    finally:
+        close()
+
+
 def train(data, config=None, callback=None, progress=False):
     """Trains the pipeline on ``data``: a :class:`Dataset` (:func:`dataset` of a DataFrame or
     numpy arrays, :func:`load_dataset`) or a dataset directory (``streams.json`` and its CSV).
@@ -31,12 +42,7 @@ def train(data, config=None, callback=None, progress=False):
     ``callback(stage)`` is called at each stage; ``progress=True`` shows a tqdm bar of the
     stages where tqdm is installed. Returns a :class:`Model`.
     """
-    text = None if config is None else json.dumps(config)
-    each, close = _progress.stages(progress, callback)
-    try:
-        return _train(data if isinstance(data, Dataset) else str(data), text, each)
-    finally:
-        close()
+    return _pipeline(_train, data, config, callback, progress)
 
 
 def run(data, config=None, callback=None, progress=False):
@@ -45,12 +51,7 @@ def run(data, config=None, callback=None, progress=False):
     ``run.save(dir)`` writes the run directory the command line and the explorer open
     (``latentbn app DIR``), :func:`load_run` reads one back. Arguments as :func:`train`'s.
     """
-    text = None if config is None else json.dumps(config)
-    each, close = _progress.stages(progress, callback)
-    try:
-        return _run(data if isinstance(data, Dataset) else str(data), text, each)
-    finally:
-        close()
+    return _pipeline(_run, data, config, callback, progress)
 
 
 __all__ = [
