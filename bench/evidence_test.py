@@ -24,6 +24,8 @@ def main():
     print("|---|---|---|---|---|---|---|")
     worst = 0.0
     for path in sys.argv[1:]:
+        if not os.path.exists(os.path.join(path, "report.json")):
+            continue
         with open(os.path.join(path, "report.json")) as f:
             r = json.load(f)
         q = r["question_check"]
