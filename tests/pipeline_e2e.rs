@@ -872,3 +872,57 @@ fn the_question_is_asked_of_the_validation_fold_both_ways() {
     assert_eq!(report["question_check"]["favoured"], q.favoured());
     assert_eq!(report["question_check"]["rows"], q.rows);
 }
+
+/// `evaluate.evidence`: Table I, the networks it is compared with, the discretisers' model row
+/// and an observed vector take hard states or the states' likelihoods; "auto" (the default)
+/// takes what the validation fold favours; the other column stays in the report.
+#[test]
+fn the_question_takes_the_evidence_the_validation_fold_favours() {
+    use latentbn::pipeline::config::QuestionEvidence;
+    let dir = scratch("question-evidence");
+    let (data, model, e) = small_run(&dir);
+    let q = model.question_check.clone().expect("a question");
+    let c = e.classification.as_ref().unwrap();
+    assert_eq!(c.soft_headline(), q.favoured() == "soft");
+    assert_eq!(e.discretisers[0].accuracy, Some(c.network.accuracy));
+    let by = |mode| {
+        let mut m = model.clone();
+        m.config.evaluate.evidence = mode;
+        let e = evaluate(&m, &data).unwrap();
+        (m, e)
+    };
+    let (soft_m, soft_e) = by(QuestionEvidence::Soft);
+    let (hard_m, hard_e) = by(QuestionEvidence::Hard);
+    let (cs, ch) = (
+        soft_e.classification.as_ref().unwrap(),
+        hard_e.classification.as_ref().unwrap(),
+    );
+    assert_eq!(&cs.network, ch.network_soft.as_ref().unwrap());
+    assert_eq!(cs.hard(), &ch.network);
+    assert!(cs.soft_headline() && !ch.soft_headline());
+    assert_eq!(soft_e.discretisers[0].accuracy, Some(cs.network.accuracy));
+    assert_eq!(hard_e.discretisers[0].accuracy, Some(ch.network.accuracy));
+    let report = report_json(&soft_e, &[]);
+    assert_eq!(report["question_evidence"], "soft");
+    assert_eq!(report["hard_evidence"]["accuracy"], ch.network.accuracy);
+    // An observed vector: its state's index, or a likelihood per state.
+    let s = (0..data.manifest.streams.len())
+        .find(|&s| soft_m.is_continuous(s))
+        .unwrap();
+    let d = data.manifest.streams[s].columns.len();
+    let latentbn::dataset::StreamValues::Continuous(v) = &data.values[s] else {
+        unreachable!()
+    };
+    let x = &v[..d];
+    let k = soft_m.network.vars[s].card();
+    match (
+        soft_m.observed(s, x).unwrap(),
+        hard_m.observed(s, x).unwrap(),
+    ) {
+        (Evidence::Virtual(l), Evidence::Hard(state)) => {
+            assert_eq!(l.len(), k);
+            assert!(state < k && l[state] > 0.0, "{l:?} {state}");
+        }
+        other => panic!("{other:?}"),
+    }
+}

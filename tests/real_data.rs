@@ -400,6 +400,9 @@ fn naive_rules_make_the_networks_states() {
         }
         let mut config = quick();
         config.states.rule = rule;
+        // The report's naive rows ask the question with hard states; so does this run, to be
+        // compared with its own rule's row.
+        config.evaluate.evidence = latentbn::pipeline::config::QuestionEvidence::Hard;
         let model = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap();
         let rows = data.train_rows();
         let e = evaluate(&model, &data).unwrap();

@@ -19,9 +19,14 @@ impl ConfusionView {
         [
             ConfusionView {
                 title: format!(
-                    "network: argmax p({} | {})",
+                    "network: argmax p({} | {}){}",
                     c.target,
-                    c.evidence.join(", ")
+                    c.evidence.join(", "),
+                    if c.soft_headline() {
+                        ", soft evidence"
+                    } else {
+                        ""
+                    }
                 ),
                 classes: c.classes.clone(),
                 counts: c.network.counts.clone(),

@@ -54,6 +54,7 @@
 //! samples = 400
 //! sphere_points = 256
 //! discretisers = true  # the paper's, equal-frequency and k-means states under the same search
+//! evidence = "auto"    # an observed continuous stream in the question: "auto" (what the validation fold favours) | "hard" | "soft"
 //! ```
 
 use crate::dataset::{Manifest, StreamKind, StreamSpec};
@@ -439,6 +440,25 @@ pub struct EvaluateOptions {
     /// Put the paper's and two naive discretisations through the same search beside the
     /// model's (`pipeline::discretisers`).
     pub discretisers: bool,
+    /// How an observed continuous stream enters the question (Table I's headline, the model's
+    /// row of the discretisers table, `infer` given a vector): its hard state, its states'
+    /// likelihoods (soft, virtual evidence), or what the run's validation fold favours.
+    pub evidence: QuestionEvidence,
+}
+
+/// How an observed continuous stream enters the question ([`EvaluateOptions::evidence`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum QuestionEvidence {
+    /// The validation fold's choice: soft where Σ ln p(target | evidence) over the fold is
+    /// larger with soft evidence than with hard (`PipelineModel::question_check`; variant E,
+    /// docs/notebook.md).
+    #[default]
+    Auto,
+    /// The state its q(x*) is assigned.
+    Hard,
+    /// Each state's likelihood (`StreamModel::state_likelihoods`).
+    Soft,
 }
 
 impl EvaluateOptions {
@@ -491,6 +511,7 @@ impl Default for EvaluateOptions {
             samples: 400,
             sphere_points: 256,
             discretisers: true,
+            evidence: QuestionEvidence::Auto,
         }
     }
 }
@@ -611,6 +632,7 @@ impl PipelineConfig {
         c.auto_m.enabled = false;
         c.bn.evidence = EvidenceMode::Hard;
         c.bn.score = ScoreName::Bic;
+        c.evaluate.evidence = QuestionEvidence::Hard;
         c
     }
 

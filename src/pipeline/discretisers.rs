@@ -42,6 +42,7 @@ use crate::bn::cpdag::shd;
 use crate::bn::estimate::{
     Estimator, Rows, fit_parameters_em, fit_parameters_with, log_likelihood,
 };
+use crate::bn::evidence::Evidence;
 use crate::bn::inference::Engine;
 use crate::bn::score::Score;
 use crate::bn::search::Shared;
@@ -196,11 +197,12 @@ pub(super) fn compare(
         inputs.train,
         inputs.test.iter().map(|st| hard_u32(&st.hard)),
     );
-    let mut out = vec![judge.result(
+    let mut out = vec![judge.result_with(
         "the model's (GP-LVM states)",
         inputs.train,
         &model_test,
         &model.network,
+        model.soft_question(),
     )?];
 
     // The paper's rule: one state per inducing point by ψ1, training rows from their q(x),
@@ -415,6 +417,19 @@ impl Judge<'_> {
         test: &DiscreteData,
         net: &Network,
     ) -> Result<Judged, QueryError> {
+        self.result_with(name, train, test, net, false)
+    }
+
+    /// [`Self::result`], the question asked with each continuous evidence stream's states'
+    /// likelihoods at the test row (soft evidence, the model's own states only) when `soft`.
+    fn result_with(
+        &self,
+        name: &str,
+        train: &DiscreteData,
+        test: &DiscreteData,
+        net: &Network,
+        soft: bool,
+    ) -> Result<Judged, QueryError> {
         let model = self.model;
         let mut test = test.clone();
         for st in self.inputs.test {
@@ -432,8 +447,23 @@ impl Judge<'_> {
             match model.config.evaluate.question(&model.streams) {
                 Some((target, evidence)) => {
                     let judged = test.observed_rows(target, 0..test.n_rows());
+                    let likelihood = |v: usize| {
+                        (self.inputs.test.iter())
+                            .find(|st| st.stream == v)
+                            .and_then(|st| st.likelihoods.as_ref())
+                            .filter(|_| soft)
+                    };
                     let e: Vec<_> = (judged.iter())
-                        .map(|&r| test.hard_evidence(r, &evidence))
+                        .map(|&r| {
+                            (test.hard_evidence(r, &evidence).into_iter())
+                                .map(|(v, e)| match likelihood(v) {
+                                    Some(l) => {
+                                        (v, Evidence::Virtual(l.row(r).iter().copied().collect()))
+                                    }
+                                    None => (v, e),
+                                })
+                                .collect::<Vec<_>>()
+                        })
                         .collect();
                     let p = posteriors(&Engine::new(net), &e, target)?;
                     let truth: Vec<usize> = (judged.iter())

@@ -895,7 +895,8 @@ impl PipelineModel {
     }
 
     /// Evidence on continuous `stream` from an observed vector in its units (NaN: a missing
-    /// cell; at least one observed): the state its q(x*) is assigned.
+    /// cell; at least one observed): the state its q(x*) is assigned, or each state's
+    /// likelihood at it where the question takes soft evidence ([`Self::soft_question`]).
     pub fn observed(&self, stream: usize, values: &[f64]) -> Result<Evidence, QueryError> {
         let name = || self.streams[stream].name.clone();
         if !self.is_continuous(stream) {
@@ -905,7 +906,27 @@ impl PipelineModel {
             return Err(QueryError::BadObservation(name()));
         }
         let row = Mat::from_fn(1, values.len(), |_, j| values[j]);
-        Ok(Evidence::Hard(self.assign(stream, row.as_ref())?.hard[0]))
+        let a = self.assign(stream, row.as_ref())?;
+        if self.soft_question() {
+            let l = self.continuous(stream)?.state_likelihoods(&a);
+            return Ok(Evidence::Virtual(l.row(0).iter().copied().collect()));
+        }
+        Ok(Evidence::Hard(a.hard[0]))
+    }
+
+    /// Whether the question takes an observed continuous stream as its states' likelihoods
+    /// (soft) rather than its hard state: `evaluate.evidence`, "auto" resolved by the
+    /// validation fold ([`QuestionCheck::favoured`]; hard without a check).
+    pub fn soft_question(&self) -> bool {
+        use super::config::QuestionEvidence;
+        match self.config.evaluate.evidence {
+            QuestionEvidence::Hard => false,
+            QuestionEvidence::Soft => true,
+            QuestionEvidence::Auto => self
+                .question_check
+                .as_ref()
+                .is_some_and(|q| q.favoured() == "soft"),
+        }
     }
 
     /// Whether a stream is continuous.

@@ -32,6 +32,8 @@ pub fn report_json(e: &Evaluation, seconds: &[(String, f64)]) -> Value {
         "test_rows": c.map(|c| c.test_rows),
         "mean_log_likelihood": c.and_then(|c| c.network.mean_log_likelihood),
         "soft_evidence": c.and_then(|c| c.network_soft.as_ref()).map(confusion_json),
+        "hard_evidence": c.map(|c| confusion_json(c.hard())),
+        "question_evidence": c.map(|c| if c.soft_headline() { "soft" } else { "hard" }),
         "question_check": e.question_check.as_ref().map(|q| json!({
             "rows": q.rows, "hard": q.hard, "soft": q.soft, "favoured": q.favoured(),
         })),
@@ -198,7 +200,7 @@ fn where_lost(out: &mut String, c: &super::evaluate::Classification) {
         let _ = writeln!(
             out,
             "| {name} | {} | {} | {} | {} | {} | {} |",
-            col(Some(&c.network), Some(i)),
+            col(Some(c.hard()), Some(i)),
             col(c.network_soft.as_ref(), Some(i)),
             col(c.training_rows.as_ref(), Some(i)),
             col(c.true_structure.as_ref(), Some(i)),
@@ -213,13 +215,13 @@ fn where_lost(out: &mut String, c: &super::evaluate::Classification) {
     let _ = writeln!(
         out,
         "| overall | {} | {} | {} | {} | {} | |\n| mean ln p(true {}) | {} | {} | {} | {} | | |\n",
-        col(Some(&c.network), None),
+        col(Some(c.hard()), None),
         col(c.network_soft.as_ref(), None),
         col(c.training_rows.as_ref(), None),
         col(c.true_structure.as_ref(), None),
         col(Some(&c.baseline), None),
         c.target,
-        ll(Some(&c.network)),
+        ll(Some(c.hard())),
         ll(c.network_soft.as_ref()),
         ll(c.training_rows.as_ref()),
         ll(c.true_structure.as_ref()),
@@ -256,11 +258,16 @@ pub fn report_markdown(e: &Evaluation, seconds: &[(String, f64)]) -> String {
     if let Some(c) = &e.classification {
         let _ = writeln!(
             out,
-            "## Table I: {} from {} ({} held-out rows)\n\nThe network: argmax p({} | evidence).\n",
+            "## Table I: {} from {} ({} held-out rows)\n\nThe network: argmax p({} | evidence), each observed continuous stream {}.\n",
             c.target,
             c.evidence.join(", "),
             c.test_rows,
-            c.target
+            c.target,
+            if c.soft_headline() {
+                "as its states' likelihoods (soft evidence)"
+            } else {
+                "as its hard state"
+            }
         );
         confusion_table(&mut out, &c.classes, &c.network);
         let _ = writeln!(out, "Baseline: {}.\n", c.baseline_name);

@@ -74,8 +74,13 @@ pub struct Classification {
     pub classes: Vec<String>,
     pub evidence: Vec<String>,
     pub test_rows: usize,
-    /// The learned network, each test row's continuous streams as their hard state.
+    /// The learned network with the question's evidence (`evaluate.evidence`,
+    /// [`PipelineModel::soft_question`]): each test row's continuous streams as their hard
+    /// state, or as their states' likelihoods where the run takes soft evidence — Table I.
     pub network: Confusion,
+    /// The same network with hard evidence, when Table I takes soft (else it is `network`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network_hard: Option<Confusion>,
     /// The same network, continuous streams as virtual evidence: the state weights of q(x*).
     #[serde(default)]
     pub network_soft: Option<Confusion>,
@@ -97,8 +102,20 @@ pub struct Classification {
     pub variants: Vec<Variant>,
 }
 
+impl Classification {
+    /// The network with hard evidence.
+    pub fn hard(&self) -> &Confusion {
+        self.network_hard.as_ref().unwrap_or(&self.network)
+    }
+
+    /// Whether Table I (`network`) takes soft evidence.
+    pub fn soft_headline(&self) -> bool {
+        self.network_hard.is_some()
+    }
+}
+
 /// A network over the model's training states learned with another score, judged on the
-/// same test rows (hard evidence).
+/// same test rows (with Table I's evidence).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Variant {
     /// What chose it, e.g. "BDeu, ess by marginal likelihood".
@@ -151,10 +168,18 @@ pub(super) fn classify(
         let p = posteriors(engine, e, target)?;
         Ok(Confusion::of_posteriors(&truth, &p, classes.len()))
     };
-    let network = judge(model.engine(), &hard)?;
+    let network_hard = judge(model.engine(), &hard)?;
     let network_soft = judge(model.engine(), &soft)?;
+    // Table I's evidence, for the networks it is compared with too.
+    let soft_question = model.soft_question();
+    let asked = if soft_question { &soft } else { &hard };
+    let (network, network_hard) = if soft_question {
+        (network_soft.clone(), Some(network_hard))
+    } else {
+        (network_hard, None)
+    };
     let true_structure = truth_net
-        .map(|net| judge(&Engine::new(net), &hard))
+        .map(|net| judge(&Engine::new(net), asked))
         .transpose()?;
     let training_rows = {
         let judged = train.observed_rows(target, 0..train.n_rows());
@@ -186,7 +211,7 @@ pub(super) fn classify(
                 target_neighbours: names(neighbours),
                 edges: net.parents.iter().map(Vec::len).sum(),
                 shd: truth_net.map(|t| shd(&net.parents, &t.parents)),
-                confusion: judge(&Engine::new(&net), &hard)?,
+                confusion: judge(&Engine::new(&net), asked)?,
                 test_log_likelihood: Some(mean_log_likelihood(&net, test_states)),
             })
         })
@@ -206,6 +231,7 @@ pub(super) fn classify(
         evidence: evidence.iter().map(|&s| specs[s].name.clone()).collect(),
         test_rows: judged.len(),
         network,
+        network_hard,
         network_soft: Some(network_soft),
         true_structure,
         training_rows: Some(training_rows),
