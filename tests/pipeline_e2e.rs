@@ -926,3 +926,52 @@ fn the_question_takes_the_evidence_the_validation_fold_favours() {
         other => panic!("{other:?}"),
     }
 }
+
+/// The run's network learned again from its training rows' states is the run's own, and
+/// from those rows merged into distinct configurations with counts — split in two partitions
+/// whose tables are summed — the same again: what the reduce of a run past one machine learns.
+#[test]
+fn a_network_learned_again_from_merged_counts_is_the_runs() {
+    use latentbn::bn::DiscreteData;
+    use latentbn::pipeline::config::EvidenceMode;
+    use latentbn::pipeline::discrete::discretise;
+    use latentbn::pipeline::relearn_network;
+    use std::collections::BTreeMap;
+    let dir = scratch("relearn");
+    let (data, model, _) = small_run(&dir);
+    let states = discretise(&data, &data.train_rows(), &model.models, EvidenceMode::Hard);
+    assert!(states.soft.iter().all(Option::is_none), "the small world has no blanks");
+    let again = relearn_network(&model, &states).unwrap();
+    assert_eq!(again.network.parents, model.network.parents);
+    assert_eq!(again.network.cpts, model.network.cpts);
+    // Two partitions, each its distinct rows with counts; the tables summed.
+    let n = states.n_rows();
+    let mut table: BTreeMap<Vec<u32>, f64> = BTreeMap::new();
+    for part in [0..n / 3, n / 3..n] {
+        let mut own: BTreeMap<Vec<u32>, f64> = BTreeMap::new();
+        for r in part {
+            let row: Vec<u32> = states.columns.iter().map(|c| c[r]).collect();
+            *own.entry(row).or_default() += 1.0;
+        }
+        for (row, c) in own {
+            *table.entry(row).or_default() += c;
+        }
+    }
+    assert!(table.len() < n, "{} distinct of {n}", table.len());
+    let merged = DiscreteData {
+        vars: states.vars.clone(),
+        columns: (0..states.vars.len())
+            .map(|v| table.keys().map(|row| row[v]).collect())
+            .collect(),
+        weights: Some(table.values().copied().collect()),
+        soft: vec![None; states.vars.len()],
+    };
+    let from_counts = relearn_network(&model, &merged).unwrap();
+    assert_eq!(from_counts.network.parents, model.network.parents);
+    assert_eq!(from_counts.network.cpts, model.network.cpts);
+    assert_eq!(from_counts.train_rows, n);
+    // Other variables are refused.
+    let mut other = states.clone();
+    other.vars[0].name.push('x');
+    assert!(relearn_network(&model, &other).is_err());
+}

@@ -22,4 +22,4 @@ pub use error::TrainError;
 pub use evaluate::{Evaluation, Extent, evaluate, evaluate_to};
 pub use model::PipelineModel;
 pub use rundir::{OnLoad, RunDir};
-pub use train::{Event, Refit, complete_stream, retrain_stream, train};
+pub use train::{Event, Refit, complete_stream, relearn_network, retrain_stream, train};

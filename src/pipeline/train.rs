@@ -689,20 +689,8 @@ impl<'a> Session<'a> {
         };
         let soft_used = discrete.soft.iter().any(Option::is_some);
         let (parents, skeleton) = final_structure(config, &discrete, score)?;
-        let est = Estimator::Bdeu(config.bn.parameter_ess);
         let rows = Rows::of(score);
-        let network = if soft_used {
-            let priors: Vec<Option<Vec<f64>>> = models
-                .iter()
-                .map(|m| m.as_ref().and_then(StreamModel::state_prior))
-                .collect();
-            let likelihoods = soft_as_likelihoods(&discrete, &priors);
-            fit_parameters_em(&likelihoods, &parents, est, rows, "latentbn", 50, 1e-6)
-                .map_err(|e| TrainError::Parameters(e.to_string()))?
-                .network
-        } else {
-            fit_parameters_with(&discrete, &parents, est, rows, "latentbn")
-        };
+        let network = fit_network(config, &models, &discrete, &parents, score)?;
         let search = format!(
             "{} search, {}{}, at most {} parents, {} evidence, CPTs: BDeu posterior mean (ess {}){}",
             if self.exact() {
@@ -925,6 +913,75 @@ fn fit_stream(
         stream: name.into(),
         source,
     })
+}
+
+/// The network's CPTs over `discrete` for the structure `parents`, as training fits them:
+/// BDeu posterior means (`bn.parameter_ess`), rows tied as `score` ties them; by EM when a
+/// column holds soft evidence (each row's state weights turned into likelihoods by the
+/// stream's state prior, [`soft_as_likelihoods`]).
+fn fit_network(
+    config: &PipelineConfig,
+    models: &[Option<StreamModel>],
+    discrete: &DiscreteData,
+    parents: &[Vec<usize>],
+    score: Score,
+) -> Result<crate::bn::Network, TrainError> {
+    let est = Estimator::Bdeu(config.bn.parameter_ess);
+    let rows = Rows::of(score);
+    if !discrete.soft.iter().any(Option::is_some) {
+        return Ok(fit_parameters_with(discrete, parents, est, rows, "latentbn"));
+    }
+    let priors: Vec<Option<Vec<f64>>> = models
+        .iter()
+        .map(|m| m.as_ref().and_then(StreamModel::state_prior))
+        .collect();
+    let likelihoods = soft_as_likelihoods(discrete, &priors);
+    fit_parameters_em(&likelihoods, parents, est, rows, "latentbn", 50, 1e-6)
+        .map(|f| f.network)
+        .map_err(|e| TrainError::Parameters(e.to_string()))
+}
+
+/// `model` with its network learned again from `data`: states of the model's streams (its
+/// network's variables, names and states alike) over any rows — every partition's rows placed
+/// through the model, or their distinct configurations with the counts summed over the
+/// partitions (`DiscreteData::weights`; docs/scale.md, *Past one machine*) — the structure by
+/// the run's own search and score, the CPTs as training fits them. The streams' GP-LVMs, their
+/// states and the question's evidence stay the model's.
+pub fn relearn_network(
+    model: &PipelineModel,
+    data: &DiscreteData,
+) -> Result<PipelineModel, TrainError> {
+    let vars = &model.network.vars;
+    let same = |a: &crate::bn::Variable, b: &crate::bn::Variable| {
+        a.name == b.name && a.states == b.states
+    };
+    if data.vars.len() != vars.len() || data.vars.iter().zip(vars).any(|(a, b)| !same(a, b)) {
+        return Err(TrainError::Mismatch);
+    }
+    let config = &model.config;
+    let score = Score::from_display(&model.score).ok_or_else(|| {
+        TrainError::Parameters(format!(
+            "the model's score '{}' is not one this version names",
+            model.score
+        ))
+    })?;
+    let (parents, _) = final_structure(config, data, score)?;
+    let network = fit_network(config, &model.models, data, &parents, score)?;
+    let rows = data.total_weight();
+    PipelineModel::new(
+        config.clone(),
+        model.streams.clone(),
+        model.models.clone(),
+        LearnedNetwork {
+            network,
+            search: format!("{}; learned again from {rows} rows' states", model.search),
+            score,
+            pipeline: model.pipeline,
+            question_check: model.question_check.clone(),
+        },
+        rows.round() as usize,
+    )
+    .map_err(TrainError::Parameters)
 }
 
 /// The question asked of the validation fold of `discrete` (the training rows' states) with
