@@ -940,7 +940,10 @@ fn a_network_learned_again_from_merged_counts_is_the_runs() {
     let dir = scratch("relearn");
     let (data, model, _) = small_run(&dir);
     let states = discretise(&data, &data.train_rows(), &model.models, EvidenceMode::Hard);
-    assert!(states.soft.iter().all(Option::is_none), "the small world has no blanks");
+    assert!(
+        states.soft.iter().all(Option::is_none),
+        "the small world has no blanks"
+    );
     let again = relearn_network(&model, &states).unwrap();
     assert_eq!(again.network.parents, model.network.parents);
     assert_eq!(again.network.cpts, model.network.cpts);

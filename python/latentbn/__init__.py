@@ -21,6 +21,10 @@ from . import progress as _progress
 from .data import dataset
 from .discretiser import GPLVMDiscretiser
 
+# The native module names its exception `_latentbn.LatentbnError`; named by the package it is
+# public in, an error raised on a Dask worker unpickles here as this very class.
+LatentbnError.__module__ = "latentbn"
+
 
 def _pipeline(native, data, config, callback, progress):
     """A native pipeline call (`train` or `run`) on a Dataset or a directory, with the

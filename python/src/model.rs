@@ -4,13 +4,16 @@
 
 use crate::dataset::Dataset;
 use crate::{CHECK_EVERY, Reduced, error, reduce_by_text};
+use latentbn::bn::DiscreteData;
 use latentbn::bn::query::likelihoods;
 use latentbn::dataset::Dataset as Data;
 use latentbn::pipeline::config::EvidenceMode;
 use latentbn::pipeline::discrete::place_rows;
-use latentbn::pipeline::{Event, PipelineConfig, PipelineModel, train as train_pipeline};
+use latentbn::pipeline::{
+    Event, PipelineConfig, PipelineModel, relearn_network, train as train_pipeline,
+};
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray2};
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use rand::SeedableRng;
@@ -244,6 +247,69 @@ impl Model {
             }
         })
         .into_pyarray(py))
+    }
+
+    /// The model with its network learned again from `states` (an (n × streams) array of
+    /// state indices in the order of `streams`, −1 missing: what `place` gives) with `counts`
+    /// (n row weights; default 1 each): the partitions' distinct rows with their summed
+    /// counts are all a run past one machine sends to the reduce. The structure by the run's
+    /// own search and score, the CPTs as training fits them; the GP-LVMs and states stay.
+    #[pyo3(signature = (states, counts=None))]
+    fn relearn(
+        &self,
+        py: Python<'_>,
+        states: PyReadonlyArray2<'_, i64>,
+        counts: Option<PyReadonlyArray1<'_, f64>>,
+    ) -> PyResult<Model> {
+        let net = &self.model.network;
+        let a = states.as_array();
+        let (n, k) = a.dim();
+        if k != net.vars.len() {
+            return Err(error(format!(
+                "states: {k} columns for the model's {} streams",
+                net.vars.len()
+            )));
+        }
+        let weights: Option<Vec<f64>> = counts.map(|c| c.as_array().iter().copied().collect());
+        if let Some(w) = &weights {
+            if w.len() != n {
+                return Err(error(format!("counts: {} values for {n} rows", w.len())));
+            }
+            if let Some(bad) = w.iter().find(|c| !(c.is_finite() && **c >= 0.0)) {
+                return Err(error(format!("counts: {bad} is not a count")));
+            }
+        }
+        let mut columns = vec![vec![0u32; n]; k];
+        let mut observed = vec![vec![true; n]; k];
+        for r in 0..n {
+            for v in 0..k {
+                let x = a[(r, v)];
+                let card = net.vars[v].card() as i64;
+                match x {
+                    -1 => observed[v][r] = false,
+                    x if (0..card).contains(&x) => columns[v][r] = x as u32,
+                    x => {
+                        return Err(error(format!(
+                            "states: row {r}, stream '{}': {x} is not one of its {card} states (or -1)",
+                            net.vars[v].name
+                        )));
+                    }
+                }
+            }
+        }
+        let mut data = DiscreteData {
+            vars: net.vars.clone(),
+            columns,
+            weights,
+            soft: vec![None; k],
+        };
+        for (v, seen) in observed.iter().enumerate() {
+            data.mark_unobserved(v, seen);
+        }
+        let model = &self.model;
+        py.detach(|| relearn_network(model, &data))
+            .map(Model::from)
+            .map_err(error)
     }
 
     /// The network as pgmpy's `DiscreteBayesianNetwork` (pgmpy installed): the same nodes,

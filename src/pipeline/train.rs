@@ -929,7 +929,9 @@ fn fit_network(
     let est = Estimator::Bdeu(config.bn.parameter_ess);
     let rows = Rows::of(score);
     if !discrete.soft.iter().any(Option::is_some) {
-        return Ok(fit_parameters_with(discrete, parents, est, rows, "latentbn"));
+        return Ok(fit_parameters_with(
+            discrete, parents, est, rows, "latentbn",
+        ));
     }
     let priors: Vec<Option<Vec<f64>>> = models
         .iter()
@@ -952,9 +954,8 @@ pub fn relearn_network(
     data: &DiscreteData,
 ) -> Result<PipelineModel, TrainError> {
     let vars = &model.network.vars;
-    let same = |a: &crate::bn::Variable, b: &crate::bn::Variable| {
-        a.name == b.name && a.states == b.states
-    };
+    let same =
+        |a: &crate::bn::Variable, b: &crate::bn::Variable| a.name == b.name && a.states == b.states;
     if data.vars.len() != vars.len() || data.vars.iter().zip(vars).any(|(a, b)| !same(a, b)) {
         return Err(TrainError::Mismatch);
     }

@@ -1,0 +1,68 @@
+"""A run's rows past one machine, on Dask (docs/scale.md, *Past one machine*).
+
+The model is fitted on one machine (``latentbn.run`` or ``train`` on a sample: a GP-LVM's
+global parameters are a few dozen numbers that 4 000 rows pin down) and sent to the workers
+once. Each partition of a dask DataFrame is placed through it (``Model.place``: every stream's
+state of every row, the continuous streams' rows placed with their GP-LVMs fixed) and sends
+back only its distinct state configurations with their counts — the sufficient statistics
+the network's scores read. The partitions' tables are summed in a tree, and the network is
+learned again from the sum on one worker (``Model.relearn``: the run's own search, score and
+CPT fit). Counts are integers, so the sum is exact in any order: the network learned from the
+partitions is the one learned from all the placed rows at once (tested on a
+``LocalCluster`` of two worker processes).
+"""
+
+import numpy as np
+
+from .data import dataset
+
+
+def partition_counts(model, frame, streams):
+    """One partition's distinct state configurations and their counts: a pandas DataFrame's
+    rows (the columns ``streams`` declares, as :func:`latentbn.dataset` reads them) placed
+    through ``model``. Returns ``(configurations, counts)``: an int64 array (distinct rows ×
+    the model's streams, −1 where a row misses a stream) and a float64 array."""
+    data = dataset(frame, streams, split={"test": []})
+    states = model.place(data)
+    if len(states) == 0:
+        return np.zeros((0, len(model.streams)), dtype=np.int64), np.zeros(0)
+    rows, counts = np.unique(states, axis=0, return_counts=True)
+    return rows, counts.astype(np.float64)
+
+
+def merge_counts(*tables):
+    """The sum of several ``(configurations, counts)`` tables: a configuration's counts add."""
+    rows = np.concatenate([t[0] for t in tables])
+    counts = np.concatenate([t[1] for t in tables])
+    if len(rows) == 0:
+        return rows, counts
+    distinct, inverse = np.unique(rows, axis=0, return_inverse=True)
+    summed = np.zeros(len(distinct))
+    np.add.at(summed, inverse.ravel(), counts)
+    return distinct, summed
+
+
+def counts(model, frame, streams, split_every=8):
+    """The summed ``(configurations, counts)`` of every partition of the dask DataFrame
+    ``frame`` placed through ``model``: one task per partition, then a tree of merges
+    ``split_every`` wide. Returns a dask ``Delayed``; ``.compute()`` it (on a
+    ``distributed.Client``'s cluster, the model travels to each worker once, pickled)."""
+    from dask import delayed
+
+    m = delayed(model, pure=True)
+    level = [delayed(partition_counts)(m, part, streams) for part in frame.to_delayed()]
+    while len(level) > 1:
+        level = [delayed(merge_counts)(*level[i:i + split_every])
+                 for i in range(0, len(level), split_every)]
+    return level[0]
+
+
+def relearn(model, frame, streams, split_every=8):
+    """``model`` with its network learned again from every row of the dask DataFrame
+    ``frame`` (:func:`counts`, then ``Model.relearn`` of the summed table). Returns the new
+    :class:`latentbn.Model` (computed)."""
+    configurations, weights = counts(model, frame, streams, split_every).compute()
+    return model.relearn(configurations, weights)
+
+
+__all__ = ["counts", "merge_counts", "partition_counts", "relearn"]
