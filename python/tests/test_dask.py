@@ -14,21 +14,12 @@ import pytest
 import latentbn
 import latentbn.dask as ldask
 
-distributed = pytest.importorskip("distributed")
+pytest.importorskip("distributed")
 dd = pytest.importorskip("dask.dataframe")
 
 MFEAT = Path(__file__).resolve().parents[2] / "tests" / "fixtures" / "real" / "mfeat"
 QUICK = {"gplvm": {"inducing": 6, "iters": 60, "compare_without_prior": False},
          "states": {"candidates": [2, 3, 4]}, "evaluate": {"discretisers": False}}
-
-
-@pytest.fixture(scope="module")
-def client():
-    cluster = distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-    )
-    with cluster, distributed.Client(cluster) as c:
-        yield c
 
 
 @pytest.fixture(scope="module")

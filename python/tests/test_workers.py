@@ -9,18 +9,9 @@ import pytest
 
 import latentbn
 
-distributed = pytest.importorskip("distributed")
+pytest.importorskip("distributed")
 
 MFEAT = Path(__file__).resolve().parents[2] / "tests" / "fixtures" / "real" / "mfeat"
-
-
-@pytest.fixture(scope="module")
-def client():
-    cluster = distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-    )
-    with cluster, distributed.Client(cluster) as c:
-        yield c
 
 
 def transform(est, part):
