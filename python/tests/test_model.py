@@ -189,3 +189,20 @@ def test_decoded_samples_follow_the_evidence(model):
         assert near < far, (d, near, far)
     with pytest.raises(latentbn.LatentbnError, match="digit"):
         model.sample("digit", {"mor": "s0"})
+
+
+def test_relearning_from_bad_states_is_refused_by_name(model):
+    data = latentbn.load_dataset(MFEAT)
+    states = model.place(data, "train")
+    again = model.relearn(states)
+    assert sorted(again.edges()) == sorted(model.relearn(states, np.ones(len(states))).edges())
+    with pytest.raises(latentbn.LatentbnError, match="columns for the model's"):
+        model.relearn(states[:, :1])
+    bad = states.copy()
+    bad[4, 0] = 99
+    with pytest.raises(latentbn.LatentbnError, match=r"row 4, stream '.*': 99 is not one of"):
+        model.relearn(bad)
+    with pytest.raises(latentbn.LatentbnError, match="counts: 2 values for"):
+        model.relearn(states, np.ones(2))
+    with pytest.raises(latentbn.LatentbnError, match="counts: -1"):
+        model.relearn(states, -np.ones(len(states)))
