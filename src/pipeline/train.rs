@@ -652,17 +652,21 @@ impl<'a> Session<'a> {
                 (_, ScoreName::Bic) => (Score::Bic, None),
                 (_, ScoreName::Bdeu) => (Score::Bdeu(config.bn.ess), None),
             };
-            // What the pipelines are weighed by: the held-out ln p(target | evidence).
-            let weight = match (&question, pipelines.len()) {
-                (Some((target, evidence)), 2) => Some(match fold_net {
-                    Some(net) => held().conditional(&net, *target, evidence)?,
-                    None => {
-                        held().conditional(&held().network(config, score)?, *target, evidence)?
-                    }
-                }),
+            // With a question, the network the score learns without the validation fold: the
+            // pipelines are weighed by its held-out ln p(target | evidence), and the question's
+            // evidence is chosen by it ([`question_check`]).
+            let fold_net = match (fold_net, &asked) {
+                (Some(net), _) => Some(net),
+                (None, Some(_)) => Some(held().network(config, score)?),
+                (None, None) => None,
+            };
+            let weight = match (&question, pipelines.len(), &fold_net) {
+                (Some((target, evidence)), 2, Some(net)) => {
+                    Some(held().conditional(net, *target, evidence)?)
+                }
                 _ => None,
             };
-            runs.push((pipeline, ms, discrete, score, weight));
+            runs.push((pipeline, ms, discrete, score, weight, fold_net));
         }
         if !self.check((self.events)(Event::Stage("network"))) {
             return Err(TrainError::Cancelled);
@@ -680,12 +684,12 @@ impl<'a> Session<'a> {
             }
             _ => 0,
         };
-        let (pipeline, models, discrete, score, _) = runs.swap_remove(chosen);
-        let question_check = match &asked {
-            Some((target, evidence)) => Some(question_check(
-                config, &discrete, &models, score, *target, evidence,
+        let (pipeline, models, discrete, score, _, fold_net) = runs.swap_remove(chosen);
+        let question_check = match (&asked, &fold_net) {
+            (Some((target, evidence)), Some(net)) => Some(question_check(
+                config, &discrete, &models, net, *target, evidence,
             )?),
-            None => None,
+            _ => None,
         };
         let soft_used = discrete.soft.iter().any(Option::is_some);
         let (parents, skeleton) = final_structure(config, &discrete, score)?;
@@ -986,7 +990,7 @@ pub fn relearn_network(
 }
 
 /// The question asked of the validation fold of `discrete` (the training rows' states) with
-/// hard and with soft evidence ([`QuestionCheck`]), by the network `score` learns without the
+/// hard and with soft evidence ([`QuestionCheck`]), by `net`, the network learned without the
 /// fold: a continuous evidence stream's soft evidence on a row is its states' likelihoods from
 /// the row's fitted q(x) (`StreamModel::state_likelihoods`), as the evaluation's soft column
 /// is from a test row's q(x*).
@@ -994,12 +998,11 @@ fn question_check(
     config: &PipelineConfig,
     discrete: &DiscreteData,
     models: &[Option<StreamModel>],
-    score: Score,
+    net: &crate::bn::Network,
     target: usize,
     evidence: &[usize],
 ) -> Result<QuestionCheck, TrainError> {
     let held = HeldOut::new(config, discrete);
-    let net = held.network(config, score)?;
     let likelihoods: Vec<Option<Mat<f64>>> = (models.iter().enumerate())
         .map(|(v, m)| {
             (m.as_ref())
@@ -1007,8 +1010,8 @@ fn question_check(
                 .map(|m| m.state_likelihoods(&m.assign_training()))
         })
         .collect();
-    let hard = held.conditional_given(&net, target, &|r| discrete.hard_evidence(r, evidence))?;
-    let soft = held.conditional_given(&net, target, &|r| {
+    let hard = held.conditional_given(net, target, &|r| discrete.hard_evidence(r, evidence))?;
+    let soft = held.conditional_given(net, target, &|r| {
         (discrete.hard_evidence(r, evidence).into_iter())
             .map(|(v, e)| match &likelihoods[v] {
                 Some(l) => (v, Evidence::Virtual(l.row(r).iter().copied().collect())),
