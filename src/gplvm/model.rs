@@ -494,7 +494,7 @@ fn kept_columns(m: MatRef<'_, f64>, set_aside: &[ConstantColumn]) -> Mat<f64> {
 }
 
 /// The given rows of `m`, in that order.
-fn rows_of(m: MatRef<'_, f64>, rows: &[usize]) -> Mat<f64> {
+pub(crate) fn rows_of(m: MatRef<'_, f64>, rows: &[usize]) -> Mat<f64> {
     Mat::from_fn(rows.len(), m.ncols(), |i, j| m[(rows[i], j)])
 }
 

@@ -5,6 +5,7 @@
 use super::config::EvidenceMode;
 use super::model::{PipelineModel, QueryError, StreamModel, state_likelihood};
 use super::state_count::merged_state_names;
+use crate::bn::evidence::Evidence;
 use crate::bn::{DiscreteData, Variable};
 use crate::dataset::{Dataset, StreamValues};
 use crate::gplvm::Assignment;
@@ -58,6 +59,24 @@ pub fn place_rows(
         })
         .collect::<Result<Vec<_>, _>>()?;
     Ok(of_assignments(data, rows, &model.models, assignments, mode))
+}
+
+/// Row `row`'s evidence on `vars` in `data` (its hard states; a missing cell gives none) with
+/// each variable that `likelihoods` gives a matrix for (rows × states, aligned with `data`'s
+/// rows) as that row's likelihoods instead: virtual evidence, the question asked with soft
+/// evidence.
+pub fn soft_evidence<'a>(
+    data: &DiscreteData,
+    row: usize,
+    vars: &[usize],
+    likelihoods: impl Fn(usize) -> Option<&'a Mat<f64>>,
+) -> Vec<(usize, Evidence)> {
+    (data.hard_evidence(row, vars).into_iter())
+        .map(|(v, e)| match likelihoods(v) {
+            Some(l) => (v, Evidence::Virtual(l.row(row).iter().copied().collect())),
+            None => (v, e),
+        })
+        .collect()
 }
 
 /// `data` with the soft columns of the variables that have a state prior (`priors`, per

@@ -31,7 +31,7 @@
 //! density of a row under "network times each state's emission".
 
 use super::config::PipelineConfig;
-use super::discrete::rows_of;
+use super::discrete::{rows_of, soft_evidence};
 use super::evaluate::classification::{Confusion, mcnemar_exact};
 use super::evaluate::rows::{StreamStates, posteriors};
 use super::model::{PipelineModel, QueryError};
@@ -42,7 +42,6 @@ use crate::bn::cpdag::shd;
 use crate::bn::estimate::{
     Estimator, Rows, fit_parameters_em, fit_parameters_with, log_likelihood,
 };
-use crate::bn::evidence::Evidence;
 use crate::bn::inference::Engine;
 use crate::bn::score::Score;
 use crate::bn::search::Shared;
@@ -454,16 +453,7 @@ impl Judge<'_> {
                             .filter(|_| soft)
                     };
                     let e: Vec<_> = (judged.iter())
-                        .map(|&r| {
-                            (test.hard_evidence(r, &evidence).into_iter())
-                                .map(|(v, e)| match likelihood(v) {
-                                    Some(l) => {
-                                        (v, Evidence::Virtual(l.row(r).iter().copied().collect()))
-                                    }
-                                    None => (v, e),
-                                })
-                                .collect::<Vec<_>>()
-                        })
+                        .map(|&r| soft_evidence(test, r, &evidence, likelihood))
                         .collect();
                     let p = posteriors(&Engine::new(net), &e, target)?;
                     let truth: Vec<usize> = (judged.iter())

@@ -513,13 +513,14 @@ pub struct QuestionCheck {
 }
 
 impl QuestionCheck {
-    /// The evidence the fold favours: soft when its sum is larger, else hard.
+    /// Whether the fold favours soft evidence: its sum is larger (ties to hard).
+    pub fn favours_soft(&self) -> bool {
+        self.soft > self.hard
+    }
+
+    /// The evidence the fold favours, by name.
     pub fn favoured(&self) -> &'static str {
-        if self.soft > self.hard {
-            "soft"
-        } else {
-            "hard"
-        }
+        if self.favours_soft() { "soft" } else { "hard" }
     }
 }
 
@@ -925,7 +926,7 @@ impl PipelineModel {
             QuestionEvidence::Auto => self
                 .question_check
                 .as_ref()
-                .is_some_and(|q| q.favoured() == "soft"),
+                .is_some_and(QuestionCheck::favours_soft),
         }
     }
 

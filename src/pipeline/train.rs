@@ -2,7 +2,7 @@
 //! mixtures, then the network's structure and parameters over all streams.
 
 use super::config::{EvidenceMode, MCriterion, PipelineConfig, ScoreName, StreamOptions};
-use super::discrete::{discretise, rows_of, soft_as_likelihoods};
+use super::discrete::{discretise, rows_of, soft_as_likelihoods, soft_evidence};
 use super::error::TrainError;
 use super::model::{
     AutoMCurve, AutoMPoint, LatentChoice, LearnedNetwork, MergedStates, NaiveStates, Pipeline,
@@ -16,11 +16,10 @@ use super::selection::{
 use super::state_count::{Level, StreamLevels, choose, refine};
 use crate::bn::DiscreteData;
 use crate::bn::estimate::{Estimator, Rows, fit_parameters_em, fit_parameters_with};
-use crate::bn::evidence::Evidence;
 use crate::bn::score::Score;
 use crate::bn::search::Shared;
 use crate::dataset::{Dataset, StreamKind};
-use crate::gplvm::model::{TrainOptions, fit_subset};
+use crate::gplvm::model::{TrainOptions, fit_subset, rows_of as matrix_rows};
 use crate::gplvm::{GplvmModel, Params, Progress, SeparationPrior, ard};
 use crate::grouping::Hierarchy;
 use crate::mixture::{Mixture, MixtureOptions};
@@ -479,7 +478,7 @@ impl<'a> Session<'a> {
             .min(EXPLORE_ROWS)
             .max(opts.inducing.min(n));
         let rows = explore_rows(y, take, seed);
-        let sample = Mat::from_fn(rows.len(), d, |i, j| y[(rows[i], j)]);
+        let sample = matrix_rows(y.as_ref(), &rows);
         let mut train_opts = train_options(opts, explored, opts.prior, seed, opts.iters);
         train_opts.fit_rows = None;
         let model = fit_stream(name, columns, &sample, &train_opts, &|_| {
@@ -957,10 +956,7 @@ pub fn relearn_network(
     model: &PipelineModel,
     data: &DiscreteData,
 ) -> Result<PipelineModel, TrainError> {
-    let vars = &model.network.vars;
-    let same =
-        |a: &crate::bn::Variable, b: &crate::bn::Variable| a.name == b.name && a.states == b.states;
-    if data.vars.len() != vars.len() || data.vars.iter().zip(vars).any(|(a, b)| !same(a, b)) {
+    if data.vars != model.network.vars {
         return Err(TrainError::Mismatch);
     }
     let config = &model.config;
@@ -1012,12 +1008,7 @@ fn question_check(
         .collect();
     let hard = held.conditional_given(net, target, &|r| discrete.hard_evidence(r, evidence))?;
     let soft = held.conditional_given(net, target, &|r| {
-        (discrete.hard_evidence(r, evidence).into_iter())
-            .map(|(v, e)| match &likelihoods[v] {
-                Some(l) => (v, Evidence::Virtual(l.row(r).iter().copied().collect())),
-                None => (v, e),
-            })
-            .collect()
+        soft_evidence(discrete, r, evidence, |v| likelihoods[v].as_ref())
     })?;
     Ok(QuestionCheck {
         rows: hard.len(),
@@ -1077,15 +1068,14 @@ fn held_out_split(y: &Mat<f64>, seed: u64) -> (Mat<f64>, Mat<f64>) {
     }
     let mut rest: Vec<usize> = (0..n).filter(|&i| !held[i]).collect();
     if rest.len() > SWEEP_FIT_ROWS {
-        let keep = explore_rows(&rows_of_mat(y, &rest), SWEEP_FIT_ROWS, seed);
+        let keep = explore_rows(&matrix_rows(y.as_ref(), &rest), SWEEP_FIT_ROWS, seed);
         rest = keep.into_iter().map(|i| rest[i]).collect();
     }
     let held: Vec<usize> = (0..n).filter(|&i| held[i]).collect();
-    (rows_of_mat(y, &rest), rows_of_mat(y, &held))
-}
-
-fn rows_of_mat(y: &Mat<f64>, rows: &[usize]) -> Mat<f64> {
-    Mat::from_fn(rows.len(), y.ncols(), |i, j| y[(rows[i], j)])
+    (
+        matrix_rows(y.as_ref(), &rest),
+        matrix_rows(y.as_ref(), &held),
+    )
 }
 
 /// The held-out M sweep's choice: per candidate the mean held-out bound per row and the
