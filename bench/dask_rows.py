@@ -2,15 +2,28 @@
 """The Dask path at scale, beside `latentbn run` on the same machine: a generated world's
 training rows (a `latentbn streams generate` directory), the model trained on a sample of them
 (`gplvm.fit_rows` rows, one machine), then every training row placed on a LocalCluster of
-single-threaded worker processes and the network learned again from the summed counts
-(`latentbn.dask.relearn`). Prints each step's seconds and whether the network is the one-machine
-run's (RUNDIR, `latentbn run --data DIR --no-comparison --no-figures`).
+single-threaded worker processes at every candidate number of states, each stream's K chosen
+again over all rows and the network learned at those K from the summed tables
+(`latentbn.dask.restate`; `--keep-k` learns the network alone at the sample's K,
+`latentbn.dask.relearn`). Prints each step's seconds, each worker's peak resident memory, and
+whether the network is the one-machine run's (RUNDIR, `latentbn run --data DIR --no-comparison
+--no-figures`); the states are compared on `--check` training rows drawn at random.
 
-Usage: python bench/dask_rows.py DATASET RUNDIR [--workers 2] [--partitions 8] [--sample 4000]"""
+With `--parquet DIR` the training rows are first written there as `--partitions` Parquet files
+(not timed: that is the user's data), and the workers read them (`dask.dataframe.read_parquet`)
+instead of receiving the rows from this process.
+
+Where the dataset has a true structure, the network's SHD to it and to the run's network
+(`latentbn bn shd`, the binary `--bin`).
+
+Usage: python bench/dask_rows.py DATASET RUNDIR [--workers 2] [--partitions 8] [--sample 4000]
+       [--check 20000] [--parquet DIR] [--keep-k] [--bin latentbn]"""
 
 import argparse
 import json
 import os
+import subprocess
+import tempfile
 import time
 
 import dask.dataframe as dd
@@ -22,6 +35,12 @@ import latentbn
 import latentbn.dask
 
 
+def peak_mb():
+    """This process's peak resident memory (VmHWM), MB."""
+    with open("/proc/self/status") as f:
+        return int(f.read().split("VmHWM:")[1].split()[0]) // 1024
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("data")
@@ -29,6 +48,10 @@ def main():
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--partitions", type=int, default=8)
     p.add_argument("--sample", type=int, default=4000)
+    p.add_argument("--check", type=int, default=20000)
+    p.add_argument("--parquet")
+    p.add_argument("--keep-k", action="store_true")
+    p.add_argument("--bin", default="latentbn")
     a = p.parse_args()
     with open(os.path.join(a.data, "streams.json")) as f:
         manifest = json.load(f)
@@ -46,30 +69,60 @@ def main():
     config = {"evaluate": {"discretisers": False}, "gplvm": {"compare_without_prior": False}}
     model = latentbn.train(latentbn.dataset(sample, streams, split={"test": []}), config)
     fitted = time.perf_counter() - t
+    if a.parquet:
+        os.makedirs(a.parquet, exist_ok=True)
+        for i, part in enumerate(np.array_split(np.arange(len(train)), a.partitions)):
+            train.iloc[part].to_parquet(os.path.join(a.parquet, f"part-{i:04d}.parquet"))
     with LocalCluster(n_workers=a.workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster):
-        ddf = dd.from_pandas(train, npartitions=a.partitions)
+                      dashboard_address=None) as cluster, Client(cluster) as client:
         t = time.perf_counter()
-        full = latentbn.dask.relearn(model, ddf, streams)
+        if a.parquet:
+            ddf = dd.read_parquet(os.path.join(a.parquet, "*.parquet"))
+        else:
+            ddf = dd.from_pandas(train, npartitions=a.partitions)
+        again = latentbn.dask.relearn if a.keep_k else latentbn.dask.restate
+        full = again(model, ddf, streams)
         placed = time.perf_counter() - t
+        peaks = client.run(peak_mb)
+    here_peak = peak_mb()
     one = latentbn.load_model(a.run)
     same = sorted(full.edges()) == sorted(one.edges())
     skeleton = {frozenset(e) for e in full.edges()} == {frozenset(e) for e in one.edges()}
     # The states: the sample's fitted GP-LVMs against the one-machine run's (fitted on its own
-    # 4 000 rows of all), over the training rows.
-    data = latentbn.dataset(train, streams, split={"test": []})
+    # 4 000 rows of all), over `--check` of the training rows.
+    check = np.sort(rng.choice(len(train), size=min(a.check, len(train)), replace=False))
+    data = latentbn.dataset(train.iloc[check].reset_index(drop=True), streams,
+                            split={"test": []})
     here, there = full.place(data), one.place(data)
     from sklearn.metrics import adjusted_rand_score
 
     ari = {n: adjusted_rand_score(here[:, j], there[:, j]) for j, n in enumerate(one.streams)
            if any(s["name"] == n and s["kind"] == "continuous" for s in streams)}
+    ks = {n: (len(full.states(n)), len(one.states(n))) for n in ari}
+    mb = ", ".join(f"{v}" for v in sorted(peaks.values()))
+    shd = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        ours = os.path.join(tmp, "ours.bif")
+        with open(ours, "w") as f:
+            f.write(full.to_bif())
+        truth = manifest.get("truth", {}).get("network")
+        for name, other in (("truth", truth and os.path.join(a.data, truth)),
+                            ("run", os.path.join(a.run, "network.bif"))):
+            if other and os.path.exists(other):
+                out = subprocess.run([a.bin, "bn", "shd", "--bif", ours, "--bif", other,
+                                      "--json"], capture_output=True, text=True, check=True)
+                shd[name] = json.loads(out.stdout)["shd"]
     print(f"{len(train)} training rows, {len(streams)} streams: read {read:.1f} s, fit on "
           f"{len(sample)} rows {fitted:.1f} s, placed and relearned on {a.workers} workers "
-          f"({a.partitions} partitions) {placed:.1f} s; total {read + fitted + placed:.1f} s. "
-          f"Network: {len(full.edges())} edges, {'the same as' if same else 'not'} the "
-          f"one-machine run's {len(one.edges())}; the same skeleton: {skeleton}. The states "
-          f"against the one-machine model's, adjusted Rand index per stream (state numbers "
-          f"are each fit's own): {', '.join(f'{n} {ari[n]:.3f}' for n in sorted(ari))}")
+          f"({a.partitions} partitions{', from Parquet' if a.parquet else ''}, "
+          f"{'K kept' if a.keep_k else 'K chosen again'}) {placed:.1f} s; "
+          f"total {read + fitted + placed:.1f} s. Peak resident memory: workers {mb} MB, "
+          f"this process {here_peak} MB. Network: {len(full.edges())} edges, "
+          f"{'the same as' if same else 'not'} the one-machine run's {len(one.edges())}; the "
+          f"same skeleton: {skeleton}; SHD (CPDAGs) to "
+          f"{', '.join(f'{k} {v}' for k, v in shd.items()) or '-'}. The states of {len(check)} training rows against the "
+          f"one-machine model's, adjusted Rand index per stream (K here / there): "
+          f"{', '.join(f'{n} {ari[n]:.3f} ({ks[n][0]}/{ks[n][1]})' for n in sorted(ari))}")
 
 
 if __name__ == "__main__":

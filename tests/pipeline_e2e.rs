@@ -927,6 +927,102 @@ fn the_question_takes_the_evidence_the_validation_fold_favours() {
     }
 }
 
+/// The numbers of states chosen again from partitions' levels (`restate_network`): over the
+/// run's own training rows at their fitted q(x), each counted once, every stream's K and the
+/// network are the run's (no question refines them here) — whatever K the model held before;
+/// and over the training rows placed in two partitions, whose distinct rows and sums are
+/// added, the choice is the one made over the same rows placed as one partition.
+#[test]
+fn numbers_of_states_chosen_again_from_partitions_are_the_runs() {
+    use latentbn::pipeline::partition::{
+        LevelTable, PartitionLevels, level_ks, partition_levels, training_levels,
+    };
+    use latentbn::pipeline::{PipelineConfig, restate_network, train};
+    use std::collections::BTreeMap;
+    use std::ops::ControlFlow;
+    let dir = scratch("restate");
+    let data = small_world(&dir.join("data"));
+    let path = dir.join("restate.toml");
+    let text = SMALL.replace("count = 3\n", "count = 3\nrefine = false\n");
+    std::fs::write(&path, text).unwrap();
+    let config = PipelineConfig::load(&path).unwrap();
+    let model = train(&data, &config, &|_| ControlFlow::Continue(())).unwrap();
+    let ks = |m: &PipelineModel| -> Vec<usize> {
+        m.models
+            .iter()
+            .map(|s| s.as_ref().map_or(0, |s| s.k()))
+            .collect()
+    };
+    let once = |l: &PartitionLevels| LevelTable {
+        states: l.states.clone(),
+        counts: vec![1.0; l.rows],
+        sums: l.sums.clone(),
+    };
+    let own = training_levels(&model, &data);
+    assert!(
+        own.columns > model.streams.len(),
+        "candidate levels: {}",
+        own.columns
+    );
+    // The model with every stream whose K is chosen at another K.
+    let mut other = model.clone();
+    let chosen = level_ks(&model);
+    for (m, ks) in other.models.iter_mut().zip(&chosen) {
+        if let (Some(s), false) = (m.as_mut().and_then(|m| m.states.as_mut()), ks.is_empty()) {
+            s.k = if s.k == ks[0] { ks[1] } else { ks[0] };
+        }
+    }
+    assert_ne!(ks(&other), ks(&model));
+    for from in [&model, &other] {
+        let again = restate_network(from, &once(&own)).unwrap();
+        assert_eq!(ks(&again), ks(&model));
+        assert_eq!(again.network.parents, model.network.parents);
+        assert_eq!(again.network.cpts, model.network.cpts);
+    }
+    // Two partitions of placed rows against one.
+    let rows = data.train_rows();
+    let whole = partition_levels(&model, &data, &rows).unwrap();
+    let (a, b) = rows.split_at(rows.len() / 3);
+    let parts = [a, b].map(|p| partition_levels(&model, &data, p).unwrap());
+    let mut table: BTreeMap<Vec<i64>, f64> = BTreeMap::new();
+    for p in &parts {
+        for row in p.states.chunks(p.columns) {
+            *table.entry(row.to_vec()).or_default() += 1.0;
+        }
+    }
+    assert!(
+        table.len() < rows.len(),
+        "{} distinct of {}",
+        table.len(),
+        rows.len()
+    );
+    let sums: Vec<f64> = (0..whole.sums.len())
+        .map(|i| parts[0].sums[i] + parts[1].sums[i])
+        .collect();
+    for (x, y) in sums.iter().zip(&whole.sums) {
+        assert!((x - y).abs() <= 1e-9 * y.abs().max(1.0), "{x} against {y}");
+    }
+    let merged = LevelTable {
+        states: table.keys().flatten().copied().collect(),
+        counts: table.values().copied().collect(),
+        sums,
+    };
+    let (from_parts, from_whole) = (
+        restate_network(&model, &merged).unwrap(),
+        restate_network(&model, &once(&whole)).unwrap(),
+    );
+    assert_eq!(ks(&from_parts), ks(&from_whole));
+    assert_eq!(from_parts.network.parents, from_whole.network.parents);
+    assert_eq!(from_parts.train_rows, rows.len());
+    // A table of another model's levels is refused by name.
+    let short = LevelTable {
+        sums: merged.sums[1..].to_vec(),
+        ..merged.clone()
+    };
+    let e = restate_network(&model, &short).unwrap_err().to_string();
+    assert!(e.contains("sums:"), "{e}");
+}
+
 /// The run's network learned again from its training rows' states is the run's own, and
 /// from those rows merged into distinct configurations with counts — split in two partitions
 /// whose tables are summed — the same again: what the reduce of a run past one machine learns.

@@ -10,6 +10,14 @@ learned again from the sum on one worker (``Model.relearn``: the run's own searc
 CPT fit). Counts are integers, so the sum is exact in any order: the network learned from the
 partitions is the one learned from all the placed rows at once (tested on a
 ``LocalCluster`` of two worker processes).
+
+A sample fixes a GP-LVM but not the numbers of states: the criterion that chooses them pays
+½ ln N per parameter, and over 10⁶ rows it keeps states that a sample of 4 000 cannot pay for.
+:func:`restate` chooses them again over every row, as ``latentbn run`` does over all of its
+rows: each partition sends its rows' states at every candidate number of states
+(``Model.levels``: distinct rows with counts, and the levels' additive emission terms), the
+tables are summed in the same tree, and ``Model.restate`` chooses each stream's K from the sum
+by the training's own criterion and learns the network at those K.
 """
 
 import numpy as np
@@ -42,6 +50,17 @@ def merge_counts(*tables):
     return distinct, summed
 
 
+def _tree(leaves, merge, split_every):
+    """The dask ``Delayed`` of ``leaves`` merged in a tree ``split_every`` wide."""
+    from dask import delayed
+
+    level = leaves
+    while len(level) > 1:
+        level = [delayed(merge)(*level[i:i + split_every])
+                 for i in range(0, len(level), split_every)]
+    return level[0]
+
+
 def counts(model, frame, streams, split_every=8):
     """The summed ``(configurations, counts)`` of every partition of the dask DataFrame
     ``frame`` placed through ``model``: one task per partition, then a tree of merges
@@ -50,11 +69,8 @@ def counts(model, frame, streams, split_every=8):
     from dask import delayed
 
     m = delayed(model, pure=True)
-    level = [delayed(partition_counts)(m, part, streams) for part in frame.to_delayed()]
-    while len(level) > 1:
-        level = [delayed(merge_counts)(*level[i:i + split_every])
-                 for i in range(0, len(level), split_every)]
-    return level[0]
+    leaves = [delayed(partition_counts)(m, part, streams) for part in frame.to_delayed()]
+    return _tree(leaves, merge_counts, split_every)
 
 
 def relearn(model, frame, streams, split_every=8):
@@ -65,4 +81,45 @@ def relearn(model, frame, streams, split_every=8):
     return model.relearn(configurations, weights)
 
 
-__all__ = ["counts", "merge_counts", "partition_counts", "relearn"]
+def partition_levels(model, frame, streams):
+    """One partition's rows at every candidate number of states: a pandas DataFrame's rows
+    placed through ``model`` (``Model.levels``), as ``(configurations, counts, sums)`` — the
+    distinct rows of level states (int16, −1 where a row misses a stream), their counts
+    (float64) and the levels' additive emission terms (float64)."""
+    data = dataset(frame, streams, split={"test": []})
+    states, sums = model.levels(data)
+    if len(states) == 0:
+        return states, np.zeros(0), sums
+    rows, n = np.unique(states, axis=0, return_counts=True)
+    return rows, n.astype(np.float64), sums
+
+
+def merge_levels(*tables):
+    """Several :func:`partition_levels` tables as one: their rows and counts side by side and
+    their sums added. Rows are not made distinct again: at every candidate level of ten
+    streams nearly every row is its own configuration (698 594 of 700 000 on a generated
+    world), and a configuration met twice counts the same as its two rows."""
+    return (np.concatenate([t[0] for t in tables]), np.concatenate([t[1] for t in tables]),
+            np.sum([t[2] for t in tables], axis=0))
+
+
+def levels(model, frame, streams, split_every=8):
+    """The summed :func:`partition_levels` of every partition of the dask DataFrame ``frame``:
+    one task per partition, then a tree of merges. Returns a dask ``Delayed``."""
+    from dask import delayed
+
+    m = delayed(model, pure=True)
+    leaves = [delayed(partition_levels)(m, part, streams) for part in frame.to_delayed()]
+    return _tree(leaves, merge_levels, split_every)
+
+
+def restate(model, frame, streams, split_every=8):
+    """``model`` with each stream's number of states chosen again over every row of the dask
+    DataFrame ``frame`` and the network learned at those numbers (:func:`levels`, then
+    ``Model.restate`` of the sum). Returns the new :class:`latentbn.Model` (computed)."""
+    rows, n, sums = levels(model, frame, streams, split_every).compute()
+    return model.restate(rows, n, sums)
+
+
+__all__ = ["counts", "levels", "merge_counts", "merge_levels", "partition_counts",
+           "partition_levels", "relearn", "restate"]

@@ -10,12 +10,11 @@ cells are NaN or None, as a blank cell is in the CSV.
 """
 
 import json
-import math
 import numbers
 
 import numpy as np
 
-from ._latentbn import Dataset, dataset_from_columns
+from ._latentbn import Dataset, LatentbnError, dataset_from_columns
 
 
 def _columns_of(data):
@@ -47,6 +46,15 @@ def _cells(values):
         else:
             out.append(str(v))
     return out
+
+
+def _check_labels(column, values):
+    """Refuses an infinite number in a discrete column: it names no state (NaN is a missing
+    cell), and would otherwise become a state called "inf"."""
+    for r, v in enumerate(np.asarray(values, dtype=object).ravel()):
+        if isinstance(v, numbers.Real) and not _is_missing(v) and not np.isfinite(v):
+            raise LatentbnError(f"the data frame: column '{column}', row {r}: {v} is not a "
+                                "state name (NaN is a missing cell)")
 
 
 def _states(values):
@@ -97,9 +105,10 @@ def dataset(data, streams, *, split=None, question=None, structure=None, objects
                     expanded[c] = np.asarray(block, dtype=np.float64)[:, j]
             else:
                 s["columns"] = [name]
-        if s.get("kind") == "discrete" and "states" not in s and s.get("columns"):
+        if s.get("kind") == "discrete" and s.get("columns") and s["columns"][0] in columns:
             col = s["columns"][0]
-            if col in columns:
+            _check_labels(col, columns[col])
+            if "states" not in s:
                 s["states"] = _states(columns[col])
         declared.append(s)
     columns.update(expanded)

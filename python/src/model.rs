@@ -9,11 +9,12 @@ use latentbn::bn::query::likelihoods;
 use latentbn::dataset::Dataset as Data;
 use latentbn::pipeline::config::EvidenceMode;
 use latentbn::pipeline::discrete::place_rows;
+use latentbn::pipeline::partition::{LevelTable, columns_len, level_ks, partition_levels};
 use latentbn::pipeline::{
-    Event, PipelineConfig, PipelineModel, relearn_network, train as train_pipeline,
+    Event, PipelineConfig, PipelineModel, relearn_network, restate_network, train as train_pipeline,
 };
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use rand::SeedableRng;
@@ -139,6 +140,12 @@ impl Model {
             .collect())
     }
 
+    /// The network as BIF text, as a run directory's `network.bif` holds it (pgmpy's
+    /// `BIFReader`, `latentbn bn …`).
+    fn to_bif(&self) -> String {
+        latentbn::bn::bif::to_bif(&self.model.network)
+    }
+
     /// p(stream | parents) as an array of (parent configurations × states): row j is the
     /// configuration whose last parent varies fastest (pgmpy's and BIF's order).
     fn cpt<'py>(&self, py: Python<'py>, stream: &str) -> PyResult<Bound<'py, PyArray2<f64>>> {
@@ -223,16 +230,7 @@ impl Model {
         rows: &str,
     ) -> PyResult<Bound<'py, PyArray2<i64>>> {
         let data = &data.data;
-        let rows: Vec<usize> = match rows {
-            "all" => (0..data.rows).collect(),
-            "train" => data.train_rows(),
-            "test" => data.manifest.split.test.clone(),
-            other => {
-                return Err(error(format!(
-                    "rows: '{other}' is not one of all, train, test"
-                )));
-            }
-        };
+        let rows = named_rows(data, rows)?;
         let model = &self.model;
         let states = py.detach(|| {
             model.check_data(data).map_err(error)?;
@@ -247,6 +245,62 @@ impl Model {
             }
         })
         .into_pyarray(py))
+    }
+
+    /// A partition's rows through the model at every candidate number of states, for the
+    /// numbers of states to be chosen again over all partitions (`restate`): `(states, sums)`,
+    /// states an (n × columns) int16 array (compact: a partition's table travels) — each
+    /// stream's state at the model's K, or one
+    /// column per candidate K of a stream whose K is chosen; −1 where a row misses the stream
+    /// — and sums a float64 array of each candidate level's additive emission terms. Two
+    /// partitions' distinct rows with their counts, and their sums, add.
+    #[pyo3(signature = (data, rows = "all"))]
+    fn levels<'py>(
+        &self,
+        py: Python<'py>,
+        data: PyRef<'_, Dataset>,
+        rows: &str,
+    ) -> PyResult<(Bound<'py, PyArray2<i16>>, Bound<'py, PyArray1<f64>>)> {
+        let data = &data.data;
+        let rows = named_rows(data, rows)?;
+        let model = &self.model;
+        let l = py.detach(|| partition_levels(model, data, &rows).map_err(error))?;
+        let compact = l.states.iter().map(|&x| {
+            i16::try_from(x).map_err(|_| error(format!("levels: state {x} beyond int16")))
+        });
+        let compact = compact.collect::<PyResult<Vec<i16>>>()?;
+        let states =
+            Array2::from_shape_vec((l.rows, l.columns), compact).expect("rows × columns states");
+        Ok((states.into_pyarray(py), l.sums.into_pyarray(py)))
+    }
+
+    /// The model with each merged stream's number of states chosen again over the rows that
+    /// `states` (distinct rows of `levels`' columns) with `counts` and the partitions' summed
+    /// `sums` describe — by the joint criterion training uses, from the same start — and its
+    /// network learned from them; the GP-LVMs and latent mixtures stay.
+    fn restate(
+        &self,
+        py: Python<'_>,
+        states: PyReadonlyArray2<'_, i16>,
+        counts: PyReadonlyArray1<'_, f64>,
+        sums: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<Model> {
+        let width = columns_len(&level_ks(&self.model));
+        if states.as_array().ncols() != width {
+            return Err(error(format!(
+                "states: {} columns for the model's {width} level columns (are these levels of this model?)",
+                states.as_array().ncols()
+            )));
+        }
+        let table = LevelTable {
+            states: states.as_array().iter().map(|&x| i64::from(x)).collect(),
+            counts: counts.as_array().iter().copied().collect(),
+            sums: sums.as_array().iter().copied().collect(),
+        };
+        let model = &self.model;
+        py.detach(|| restate_network(model, &table))
+            .map(Model::from)
+            .map_err(error)
     }
 
     /// The model with its network learned again from `states` (an (n × streams) array of
@@ -432,4 +486,16 @@ pub(crate) fn fit<T: Send>(
         return Err(e);
     }
     trained.map_err(error)
+}
+
+/// The rows a call names: `all`, `train` or `test` of `data`.
+fn named_rows(data: &Data, rows: &str) -> PyResult<Vec<usize>> {
+    match rows {
+        "all" => Ok((0..data.rows).collect()),
+        "train" => Ok(data.train_rows()),
+        "test" => Ok(data.manifest.split.test.clone()),
+        other => Err(error(format!(
+            "rows: '{other}' is not one of all, train, test"
+        ))),
+    }
 }

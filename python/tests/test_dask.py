@@ -1,10 +1,12 @@
 """A run's rows past one machine on Dask: partitions placed on a LocalCluster of two worker
 processes, their state counts summed in a tree, the network learned again from the sum — the
 same as from every placed row at once; a partition retried after a failure counted once; a
-bad cell in a partition refused by name."""
+worker killed in the middle of a partition's placement changes nothing; a bad cell in a
+partition refused by name."""
 
 import json
 import os
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +48,30 @@ def test_partitions_counted_on_workers_are_all_rows_at_once(client, setup):
         np.testing.assert_array_equal(there.cpt(s), here.cpt(s))
 
 
+def test_states_chosen_again_on_workers_are_those_of_all_rows_at_once(client, setup):
+    model, streams, frame = setup
+    states, sums = model.levels(latentbn.dataset(frame, streams, split={"test": []}))
+    assert states.shape[0] == len(frame) and states.shape[1] > len(model.streams)
+    assert states.dtype == np.int16
+    rows, n = np.unique(states, axis=0, return_counts=True)
+    here = model.restate(rows, n.astype(np.float64), sums)
+    ddf = dd.from_pandas(frame, npartitions=5)
+    table = ldask.levels(model, ddf, streams, split_every=2).compute()
+    merged = ldask.merge_counts(table[:2])
+    np.testing.assert_array_equal(merged[0], rows)
+    np.testing.assert_array_equal(merged[1], n)
+    np.testing.assert_allclose(table[2], sums, rtol=1e-12)
+    there = ldask.restate(model, ddf, streams)
+    assert [there.states(s) for s in there.streams] == [here.states(s) for s in here.streams]
+    assert there.edges() == here.edges()
+    for s in model.streams:
+        np.testing.assert_allclose(there.cpt(s), here.cpt(s), rtol=1e-12)
+    with pytest.raises(latentbn.LatentbnError, match="level columns"):
+        model.restate(rows[:, 1:], n.astype(np.float64), sums)
+    with pytest.raises(latentbn.LatentbnError, match="sums:"):
+        model.restate(rows, n.astype(np.float64), sums[1:])
+
+
 def flaky_counts(model, part, streams, marker):
     """Fails the first time it runs anywhere (a worker lost mid-placement), then counts."""
     if not os.path.exists(marker):
@@ -64,6 +90,35 @@ def test_a_retried_partition_is_counted_once(client, setup, tmp_path):
     tables.insert(0, delayed(flaky_counts)(m, parts[0], streams, str(tmp_path / "failed")))
     rows, counts = client.compute(delayed(ldask.merge_counts)(*tables), retries=2).result()
     assert (tmp_path / "failed").exists()
+    whole = ldask.partition_counts(model, frame, streams)
+    np.testing.assert_array_equal(rows, whole[0])
+    np.testing.assert_array_equal(counts, whole[1])
+
+
+def killed_counts(model, part, streams, marker):
+    """The first time it runs anywhere, places half the partition and then kills its worker
+    process outright (SIGKILL: nothing returned, nothing cleaned up); then counts."""
+    if not os.path.exists(marker):
+        open(marker, "w").close()
+        ldask.partition_counts(model, part.iloc[: len(part) // 2], streams)
+        os.kill(os.getpid(), signal.SIGKILL)
+    return ldask.partition_counts(model, part, streams)
+
+
+def test_a_worker_killed_mid_placement_changes_nothing(client, setup, tmp_path):
+    from dask import delayed
+
+    model, streams, frame = setup
+    m = delayed(model, pure=True)
+    marker = str(tmp_path / "killed")
+    parts = dd.from_pandas(frame, npartitions=4).to_delayed()
+    tables = [delayed(killed_counts)(m, p, streams, marker) for p in parts]
+    before = set(client.run(os.getpid).values())
+    rows, counts = client.compute(delayed(ldask.merge_counts)(*tables)).result()
+    assert os.path.exists(marker)
+    client.wait_for_workers(2)
+    after = set(client.run(os.getpid).values())
+    assert before != after, "a worker process was killed and its nanny started another"
     whole = ldask.partition_counts(model, frame, streams)
     np.testing.assert_array_equal(rows, whole[0])
     np.testing.assert_array_equal(counts, whole[1])

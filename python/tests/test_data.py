@@ -88,6 +88,8 @@ def test_missing_cells_pickling_and_saving(tmp_path):
         ({"x": [0.0, 1.0], "y": [1.0]},
          [{"name": "x", "group": "A", "kind": "continuous", "columns": ["x", "y"]}],
          "the data frame: column 'y' has 1 values for 2 rows"),
+        ({"t": [1.0, np.inf]}, [{"name": "t", "group": "T", "kind": "discrete"}],
+         "the data frame: column 't', row 1: inf is not a state name (NaN is a missing cell)"),
     ],
 )
 def test_bad_columns_are_refused_by_name(columns, streams, message):

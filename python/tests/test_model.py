@@ -112,6 +112,18 @@ def test_errors_name_what_is_wrong(model, tmp_path):
         latentbn.load_model(tmp_path)
 
 
+def test_a_model_file_of_another_version_is_refused_by_name(model, tmp_path):
+    model.save(tmp_path / "model.json")
+    text = (tmp_path / "model.json").read_text()
+    head, rest = text.split(',"version":', 1)
+    version = int(rest.split(",", 1)[0])
+    newer = f'{head},"version":{version + 1},{rest.split(",", 1)[1]}'
+    (tmp_path / "model.json").write_text(newer)
+    with pytest.raises(latentbn.LatentbnError,
+                       match=f"version {version + 1}, but this build reads version {version}"):
+        latentbn.load_model(tmp_path)
+
+
 def test_pgmpy_answers_as_we_do(model):
     from pgmpy.inference import VariableElimination
 
@@ -129,6 +141,19 @@ def test_pgmpy_answers_as_we_do(model):
         theirs = ve.query([target], evidence=evidence, show_progress=False)
         want = [theirs.get_value(**{target: s}) for s in model.states(target)]
         np.testing.assert_allclose([ours[s] for s in model.states(target)], want, atol=1e-9)
+
+
+def test_the_network_as_bif_reads_back_in_pgmpy(model):
+    from pgmpy.readwrite import BIFReader
+
+    net = BIFReader(string=model.to_bif()).get_model()
+    assert sorted(net.edges()) == sorted(model.edges())
+    for s in model.streams:
+        cpd = net.get_cpds(s)
+        assert cpd.state_names[s] == model.states(s)
+        # pgmpy's values: (states × parent configurations), its first parent slowest.
+        theirs = cpd.get_values().T
+        np.testing.assert_allclose(theirs, model.cpt(s), atol=1e-9)
 
 
 def test_placing_a_datasets_rows_gives_every_streams_state(model):

@@ -108,7 +108,7 @@ pub fn soft_as_likelihoods(data: &DiscreteData, priors: &[Option<Vec<f64>>]) -> 
 }
 
 /// The discrete data of `rows`, with each continuous stream's states on them given.
-fn of_assignments(
+pub(super) fn of_assignments(
     data: &Dataset,
     rows: &[usize],
     models: &[Option<StreamModel>],

@@ -158,13 +158,19 @@ impl Level {
 /// (Friedman & Goldszmidt's code; [`Emission::Rows`]), and the sub-mixture's term besides its
 /// blur.
 fn rows_emission(hard: &[u32], k: usize) -> f64 {
-    let n = hard.len() as f64;
-    let mut counts = vec![0usize; k];
-    hard.iter().for_each(|&s| counts[s as usize] += 1);
+    let mut counts = vec![0.0; k];
+    hard.iter().for_each(|&s| counts[s as usize] += 1.0);
+    counts_emission(&counts)
+}
+
+/// N Ĥ(s) from the (weighted) number of rows in each state: −Σ_s N_s ln(N_s / N), N = Σ N_s
+/// ([`rows_emission`] of rows a reduce has counted).
+pub(crate) fn counts_emission(counts: &[f64]) -> f64 {
+    let n: f64 = counts.iter().sum();
     counts
         .iter()
-        .filter(|&&c| c > 0)
-        .map(|&c| -(c as f64) * (c as f64 / n).ln())
+        .filter(|&&c| c > 0.0)
+        .map(|&c| -c * (c / n).ln())
         .sum()
 }
 

@@ -922,7 +922,7 @@ fn fit_stream(
 /// BDeu posterior means (`bn.parameter_ess`), rows tied as `score` ties them; by EM when a
 /// column holds soft evidence (each row's state weights turned into likelihoods by the
 /// stream's state prior, [`soft_as_likelihoods`]).
-fn fit_network(
+pub(super) fn fit_network(
     config: &PipelineConfig,
     models: &[Option<StreamModel>],
     discrete: &DiscreteData,
@@ -944,45 +944,6 @@ fn fit_network(
     fit_parameters_em(&likelihoods, parents, est, rows, "latentbn", 50, 1e-6)
         .map(|f| f.network)
         .map_err(|e| TrainError::Parameters(e.to_string()))
-}
-
-/// `model` with its network learned again from `data`: states of the model's streams (its
-/// network's variables, names and states alike) over any rows — every partition's rows placed
-/// through the model, or their distinct configurations with the counts summed over the
-/// partitions (`DiscreteData::weights`; docs/scale.md, *Past one machine*) — the structure by
-/// the run's own search and score, the CPTs as training fits them. The streams' GP-LVMs, their
-/// states and the question's evidence stay the model's.
-pub fn relearn_network(
-    model: &PipelineModel,
-    data: &DiscreteData,
-) -> Result<PipelineModel, TrainError> {
-    if data.vars != model.network.vars {
-        return Err(TrainError::Mismatch);
-    }
-    let config = &model.config;
-    let score = Score::from_display(&model.score).ok_or_else(|| {
-        TrainError::Parameters(format!(
-            "the model's score '{}' is not one this version names",
-            model.score
-        ))
-    })?;
-    let (parents, _) = final_structure(config, data, score)?;
-    let network = fit_network(config, &model.models, data, &parents, score)?;
-    let rows = data.total_weight();
-    PipelineModel::new(
-        config.clone(),
-        model.streams.clone(),
-        model.models.clone(),
-        LearnedNetwork {
-            network,
-            search: format!("{}; learned again from {rows} rows' states", model.search),
-            score,
-            pipeline: model.pipeline,
-            question_check: model.question_check.clone(),
-        },
-        rows.round() as usize,
-    )
-    .map_err(TrainError::Parameters)
 }
 
 /// The question asked of the validation fold of `discrete` (the training rows' states) with
