@@ -16,10 +16,15 @@ instead of receiving the rows from this process.
 Where the dataset has a true structure, the network's SHD to it and to the run's network
 (`latentbn bn shd`, the binary `--bin`).
 
+RUNDIR `-`: no one-machine run to compare with (10⁷ rows). With `--parquet DIR` holding Parquet
+files already (`bench/to_parquet.py`), the CSV is not read at all: the sample is drawn from the
+first file (the generated rows are independent draws) and the workers read every file.
+
 Usage: python bench/dask_rows.py DATASET RUNDIR [--workers 2] [--partitions 8] [--sample 4000]
        [--check 20000] [--parquet DIR] [--keep-k] [--bin latentbn]"""
 
 import argparse
+import glob
 import json
 import os
 import subprocess
@@ -56,38 +61,66 @@ def main():
     with open(os.path.join(a.data, "streams.json")) as f:
         manifest = json.load(f)
     streams = manifest["streams"]
+    files = sorted(glob.glob(os.path.join(a.parquet, "*.parquet"))) if a.parquet else []
+    rng = np.random.default_rng(0)
     t = time.perf_counter()
-    frame = pd.read_csv(os.path.join(a.data, manifest["csv"]),
-                        dtype={s["columns"][0]: str for s in streams if s["kind"] == "discrete"})
-    test = set(manifest["split"]["test"])
-    train = frame.iloc[[i for i in range(len(frame)) if i not in test]].reset_index(drop=True)
+    if files:
+        train = pd.read_parquet(files[0])
+    else:
+        frame = pd.read_csv(os.path.join(a.data, manifest["csv"]),
+                            dtype={s["columns"][0]: str for s in streams
+                                   if s["kind"] == "discrete"})
+        keep = np.ones(len(frame), dtype=bool)
+        keep[manifest["split"]["test"]] = False
+        train = frame[keep].reset_index(drop=True)
+        del frame
     read = time.perf_counter() - t
     t = time.perf_counter()
-    rng = np.random.default_rng(0)
     sample = train.iloc[np.sort(rng.choice(len(train), size=min(a.sample, len(train)),
                                            replace=False))].reset_index(drop=True)
     config = {"evaluate": {"discretisers": False}, "gplvm": {"compare_without_prior": False}}
     model = latentbn.train(latentbn.dataset(sample, streams, split={"test": []}), config)
     fitted = time.perf_counter() - t
-    if a.parquet:
+    if a.parquet and not files:
         os.makedirs(a.parquet, exist_ok=True)
         for i, part in enumerate(np.array_split(np.arange(len(train)), a.partitions)):
             train.iloc[part].to_parquet(os.path.join(a.parquet, f"part-{i:04d}.parquet"))
+        files = sorted(glob.glob(os.path.join(a.parquet, "*.parquet")))
     with LocalCluster(n_workers=a.workers, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:
         t = time.perf_counter()
-        if a.parquet:
-            ddf = dd.read_parquet(os.path.join(a.parquet, "*.parquet"))
-        else:
-            ddf = dd.from_pandas(train, npartitions=a.partitions)
+        ddf = (dd.read_parquet(files) if files
+               else dd.from_pandas(train, npartitions=a.partitions))
         again = latentbn.dask.relearn if a.keep_k else latentbn.dask.restate
         full = again(model, ddf, streams)
         placed = time.perf_counter() - t
         peaks = client.run(peak_mb)
+        rows = int(ddf.map_partitions(len).compute().sum())
     here_peak = peak_mb()
+    mb = ", ".join(f"{v}" for v in sorted(peaks.values()))
+    shd = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        ours = os.path.join(tmp, "ours.bif")
+        with open(ours, "w") as f:
+            f.write(full.to_bif())
+        truth = manifest.get("truth", {}).get("network")
+        for name, other in (("truth", truth and os.path.join(a.data, truth)),
+                            ("run", a.run != "-" and os.path.join(a.run, "network.bif"))):
+            if other and os.path.exists(other):
+                out = subprocess.run([a.bin, "bn", "shd", "--bif", ours, "--bif", other,
+                                      "--json"], capture_output=True, text=True, check=True)
+                shd[name] = json.loads(out.stdout)["shd"]
+    print(f"{rows} training rows, {len(streams)} streams: read {read:.1f} s, fit on "
+          f"{len(sample)} rows {fitted:.1f} s, placed and learned on {a.workers} workers "
+          f"({len(files) or a.partitions} partitions{', from Parquet' if files else ''}, "
+          f"{'K kept' if a.keep_k else 'K chosen again'}) {placed:.1f} s; "
+          f"total {read + fitted + placed:.1f} s. Peak resident memory: workers {mb} MB, "
+          f"this process {here_peak} MB. Network: {len(full.edges())} edges; SHD (CPDAGs) to "
+          f"{', '.join(f'{k} {v}' for k, v in shd.items()) or '-'}.")
+    if a.run == "-":
+        return
     one = latentbn.load_model(a.run)
     same = sorted(full.edges()) == sorted(one.edges())
-    skeleton = {frozenset(e) for e in full.edges()} == {frozenset(e) for e in one.edges()}
     # The states: the sample's fitted GP-LVMs against the one-machine run's (fitted on its own
     # 4 000 rows of all), over `--check` of the training rows.
     check = np.sort(rng.choice(len(train), size=min(a.check, len(train)), replace=False))
@@ -99,30 +132,21 @@ def main():
     ari = {n: adjusted_rand_score(here[:, j], there[:, j]) for j, n in enumerate(one.streams)
            if any(s["name"] == n and s["kind"] == "continuous" for s in streams)}
     ks = {n: (len(full.states(n)), len(one.states(n))) for n in ari}
-    mb = ", ".join(f"{v}" for v in sorted(peaks.values()))
-    shd = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        ours = os.path.join(tmp, "ours.bif")
-        with open(ours, "w") as f:
-            f.write(full.to_bif())
-        truth = manifest.get("truth", {}).get("network")
-        for name, other in (("truth", truth and os.path.join(a.data, truth)),
-                            ("run", os.path.join(a.run, "network.bif"))):
-            if other and os.path.exists(other):
-                out = subprocess.run([a.bin, "bn", "shd", "--bif", ours, "--bif", other,
-                                      "--json"], capture_output=True, text=True, check=True)
-                shd[name] = json.loads(out.stdout)["shd"]
-    print(f"{len(train)} training rows, {len(streams)} streams: read {read:.1f} s, fit on "
-          f"{len(sample)} rows {fitted:.1f} s, placed and relearned on {a.workers} workers "
-          f"({a.partitions} partitions{', from Parquet' if a.parquet else ''}, "
-          f"{'K kept' if a.keep_k else 'K chosen again'}) {placed:.1f} s; "
-          f"total {read + fitted + placed:.1f} s. Peak resident memory: workers {mb} MB, "
-          f"this process {here_peak} MB. Network: {len(full.edges())} edges, "
-          f"{'the same as' if same else 'not'} the one-machine run's {len(one.edges())}; the "
-          f"same skeleton: {skeleton}; SHD (CPDAGs) to "
-          f"{', '.join(f'{k} {v}' for k, v in shd.items()) or '-'}. The states of {len(check)} training rows against the "
-          f"one-machine model's, adjusted Rand index per stream (K here / there): "
-          f"{', '.join(f'{n} {ari[n]:.3f} ({ks[n][0]}/{ks[n][1]})' for n in sorted(ari))}")
+    differ = {}
+    for j, n in enumerate(one.streams):
+        if n in ari:
+            # Each of our states named by the run's state it shares most rows with: the rows
+            # whose state is then another than the run's.
+            seen = (here[:, j] >= 0) & (there[:, j] >= 0)
+            table = np.zeros((ks[n][0], ks[n][1]), dtype=np.int64)
+            np.add.at(table, (here[seen, j], there[seen, j]), 1)
+            differ[n] = int(seen.sum() - table.max(axis=1).sum())
+    print(f"The one-machine run's network: {len(one.edges())} edges, "
+          f"{'the same' if same else 'not the same'} edges. The states of {len(check)} "
+          f"training rows against the one-machine model's, adjusted Rand index per stream "
+          f"(K here / there; rows whose state is another, our states named by the run's they "
+          f"share most rows with): "
+          f"{', '.join(f'{n} {ari[n]:.3f} ({ks[n][0]}/{ks[n][1]}; {differ[n]})' for n in sorted(ari))}")
 
 
 if __name__ == "__main__":

@@ -984,7 +984,7 @@ fn numbers_of_states_chosen_again_from_partitions_are_the_runs() {
     let whole = partition_levels(&model, &data, &rows).unwrap();
     let (a, b) = rows.split_at(rows.len() / 3);
     let parts = [a, b].map(|p| partition_levels(&model, &data, p).unwrap());
-    let mut table: BTreeMap<Vec<i64>, f64> = BTreeMap::new();
+    let mut table: BTreeMap<Vec<i16>, f64> = BTreeMap::new();
     for p in &parts {
         for row in p.states.chunks(p.columns) {
             *table.entry(row.to_vec()).or_default() += 1.0;
@@ -1021,6 +1021,35 @@ fn numbers_of_states_chosen_again_from_partitions_are_the_runs() {
     };
     let e = restate_network(&model, &short).unwrap_err().to_string();
     assert!(e.contains("sums:"), "{e}");
+}
+
+/// The question asked of the test rows in two partitions (`question_counts`), the counts and
+/// log-likelihoods added, is Table I of the run's evaluation.
+#[test]
+fn the_question_asked_of_partitions_adds_up_to_table_one() {
+    use latentbn::pipeline::partition::question_counts;
+    let dir = scratch("question-counts");
+    let (data, model, e) = small_run(&dir);
+    let c = e.classification.as_ref().unwrap();
+    let test = &data.manifest.split.test;
+    let (a, b) = test.split_at(test.len() / 2);
+    let parts = [a, b].map(|p| question_counts(&model, &data, p).unwrap().unwrap());
+    assert_eq!(parts[0].classes, c.classes);
+    let k = c.classes.len();
+    let summed: Vec<Vec<usize>> = (0..k)
+        .map(|t| {
+            (0..k)
+                .map(|p| (parts[0].counts[t][p] + parts[1].counts[t][p]) as usize)
+                .collect()
+        })
+        .collect();
+    assert_eq!(summed, c.network.counts);
+    let ll = (parts[0].log_likelihood + parts[1].log_likelihood) / c.test_rows as f64;
+    let want = c.network.mean_log_likelihood.unwrap();
+    assert!(
+        (ll - want).abs() <= 1e-12 * want.abs(),
+        "{ll} against {want}"
+    );
 }
 
 /// The run's network learned again from its training rows' states is the run's own, and

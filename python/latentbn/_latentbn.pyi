@@ -89,6 +89,9 @@ class Model:
     def levels(
         self, data: Dataset, rows: str = "all"
     ) -> tuple[npt.NDArray[np.int16], npt.NDArray[np.float64]]: ...
+    def confusion(
+        self, data: Dataset, rows: str = "all"
+    ) -> Optional[tuple[list[str], npt.NDArray[np.int64], float]]: ...
     def restate(
         self,
         states: npt.NDArray[np.int16],

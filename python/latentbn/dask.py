@@ -121,5 +121,34 @@ def restate(model, frame, streams, split_every=8):
     return model.restate(rows, n, sums)
 
 
-__all__ = ["counts", "levels", "merge_counts", "merge_levels", "partition_counts",
-           "partition_levels", "relearn", "restate"]
+def partition_confusion(model, frame, streams):
+    """One partition's share of the evaluation: the model's question asked of a pandas
+    DataFrame's rows (``Model.confusion``) as ``(counts, log_likelihood)``, or None when the
+    model has no question."""
+    asked = model.confusion(dataset(frame, streams, split={"test": []}))
+    return None if asked is None else (asked[1], asked[2])
+
+
+def merge_confusion(*tables):
+    """The sum of several :func:`partition_confusion` answers."""
+    tables = [t for t in tables if t is not None]
+    if not tables:
+        return None
+    return sum(t[0] for t in tables), sum(t[1] for t in tables)
+
+
+def confusion(model, frame, streams, split_every=8):
+    """The model's question asked of every row of the dask DataFrame ``frame`` (a test set's
+    partitions, say), summed over partitions: ``(counts, log_likelihood)`` — the confusion
+    matrix (true × predicted, in the order of ``model.states(target)``) and Σ ln p(true |
+    evidence) — or None without a question. Returns a dask ``Delayed``; the accuracy is
+    ``counts.trace() / counts.sum()``."""
+    from dask import delayed
+
+    m = delayed(model, pure=True)
+    leaves = [delayed(partition_confusion)(m, part, streams) for part in frame.to_delayed()]
+    return _tree(leaves, merge_confusion, split_every)
+
+
+__all__ = ["confusion", "counts", "levels", "merge_confusion", "merge_counts", "merge_levels",
+           "partition_confusion", "partition_counts", "partition_levels", "relearn", "restate"]

@@ -9,7 +9,9 @@ use latentbn::bn::query::likelihoods;
 use latentbn::dataset::Dataset as Data;
 use latentbn::pipeline::config::EvidenceMode;
 use latentbn::pipeline::discrete::place_rows;
-use latentbn::pipeline::partition::{LevelTable, columns_len, level_ks, partition_levels};
+use latentbn::pipeline::partition::{
+    LevelTable, columns_len, level_ks, partition_levels, question_counts,
+};
 use latentbn::pipeline::{
     Event, PipelineConfig, PipelineModel, relearn_network, restate_network, train as train_pipeline,
 };
@@ -260,18 +262,37 @@ impl Model {
         py: Python<'py>,
         data: PyRef<'_, Dataset>,
         rows: &str,
-    ) -> PyResult<(Bound<'py, PyArray2<i16>>, Bound<'py, PyArray1<f64>>)> {
+    ) -> PyResult<Levels<'py>> {
         let data = &data.data;
         let rows = named_rows(data, rows)?;
         let model = &self.model;
         let l = py.detach(|| partition_levels(model, data, &rows).map_err(error))?;
-        let compact = l.states.iter().map(|&x| {
-            i16::try_from(x).map_err(|_| error(format!("levels: state {x} beyond int16")))
-        });
-        let compact = compact.collect::<PyResult<Vec<i16>>>()?;
         let states =
-            Array2::from_shape_vec((l.rows, l.columns), compact).expect("rows × columns states");
+            Array2::from_shape_vec((l.rows, l.columns), l.states).expect("rows × columns states");
         Ok((states.into_pyarray(py), l.sums.into_pyarray(py)))
+    }
+
+    /// The model's question asked of a dataset's rows (`rows`: all, train or test) whose
+    /// target is observed, with the evidence Table I uses: `(classes, counts, log_likelihood)`
+    /// — the target's states, the confusion matrix's counts (true × predicted, int64) and
+    /// Σ ln p(true | evidence) — or None when the model has no question. Over a run's test
+    /// rows it is the report's Table I; over partitions the counts and sums add.
+    #[pyo3(signature = (data, rows = "all"))]
+    fn confusion<'py>(
+        &self,
+        py: Python<'py>,
+        data: PyRef<'_, Dataset>,
+        rows: &str,
+    ) -> PyResult<Option<Confusion<'py>>> {
+        let data = &data.data;
+        let rows = named_rows(data, rows)?;
+        let model = &self.model;
+        let asked = py.detach(|| question_counts(model, data, &rows).map_err(error))?;
+        Ok(asked.map(|q| {
+            let k = q.classes.len();
+            let counts = Array2::from_shape_fn((k, k), |(t, p)| q.counts[t][p] as i64);
+            (q.classes, counts.into_pyarray(py), q.log_likelihood)
+        }))
     }
 
     /// The model with each merged stream's number of states chosen again over the rows that
@@ -293,7 +314,7 @@ impl Model {
             )));
         }
         let table = LevelTable {
-            states: states.as_array().iter().map(|&x| i64::from(x)).collect(),
+            states: states.as_array().iter().copied().collect(),
             counts: counts.as_array().iter().copied().collect(),
             sums: sums.as_array().iter().copied().collect(),
         };
@@ -487,6 +508,12 @@ pub(crate) fn fit<T: Send>(
     }
     trained.map_err(error)
 }
+
+/// `Model.levels`' answer: the rows' states at every level, and the levels' sums.
+type Levels<'py> = (Bound<'py, PyArray2<i16>>, Bound<'py, PyArray1<f64>>);
+
+/// `Model.confusion`'s answer: the classes, the counts (true × predicted), Σ ln p(true).
+type Confusion<'py> = (Vec<String>, Bound<'py, PyArray2<i64>>, f64);
 
 /// The rows a call names: `all`, `train` or `test` of `data`.
 fn named_rows(data: &Data, rows: &str) -> PyResult<Vec<usize>> {

@@ -72,6 +72,16 @@ def test_states_chosen_again_on_workers_are_those_of_all_rows_at_once(client, se
         model.restate(rows, n.astype(np.float64), sums[1:])
 
 
+def test_the_question_asked_on_workers_adds_up_to_all_rows_at_once(client, setup):
+    model, streams, frame = setup
+    classes, counts, ll = model.confusion(latentbn.dataset(frame, streams, split={"test": []}))
+    assert counts.sum() == len(frame) and classes == model.states("digit")
+    there = ldask.confusion(model, dd.from_pandas(frame, npartitions=5), streams,
+                            split_every=2).compute()
+    np.testing.assert_array_equal(there[0], counts)
+    assert abs(there[1] - ll) <= 1e-9 * abs(ll)
+
+
 def flaky_counts(model, part, streams, marker):
     """Fails the first time it runs anywhere (a worker lost mid-placement), then counts."""
     if not os.path.exists(marker):

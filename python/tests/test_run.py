@@ -29,6 +29,15 @@ def test_a_run_reports_table_one(run):
     assert run.model.to_json() == latentbn.train(MFEAT, SMALL).to_json()
 
 
+def test_the_question_asked_of_the_test_rows_is_table_one(run):
+    report = run.report()
+    classes, counts, ll = run.model.confusion(run.dataset, "test")
+    assert classes == report["tasks"]
+    assert counts.tolist() == report["confusion"]
+    assert counts.sum() == report["test_rows"]
+    assert abs(ll / counts.sum() - report["mean_log_likelihood"]) < 1e-12
+
+
 def test_a_saved_run_is_a_run_directory_and_reads_back(run, tmp_path):
     out = tmp_path / "run"
     run.save(out)

@@ -9,19 +9,25 @@
 //!   it over all its rows, then the network. A sample of 4 000 rows pins a GP-LVM's few dozen
 //!   global numbers, but not K: BIC's penalty grows with ln N, and at 10⁶ rows J keeps states a
 //!   4 000-row sample cannot pay for (BENCHMARKS.md, *Placement on Dask*).
+//!
+//! And the evaluation's share of a partition ([`question_counts`]): Table I's question asked
+//! of its rows, as confusion counts and a sum of log-likelihoods that add over partitions.
 
 use super::config::Emission;
 use super::config::EvidenceMode::Hard;
 use super::discrete::{discretise, of_assignments, rows_of};
 use super::error::TrainError;
+use super::evaluate::row_evidence;
+use super::evaluate::rows::posteriors;
 use super::model::{LearnedNetwork, PipelineModel, StreamModel};
+use super::selection::argmax;
 use super::selection::{final_structure, learn_structure_shared};
 use super::state_count::{Level, StreamLevels, choose, counts_emission, with_levels};
 use super::train::fit_network;
 use crate::bn::score::Score;
 use crate::bn::search::Shared;
 use crate::bn::{DiscreteData, Variable};
-use crate::dataset::Dataset;
+use crate::dataset::{Dataset, MISSING, StreamValues};
 use crate::gplvm::Assignment;
 use faer::Mat;
 
@@ -60,6 +66,7 @@ fn start_k(model: &PipelineModel, m: &StreamModel) -> usize {
 /// One partition's rows placed through a model, at every candidate level: `states` is rows ×
 /// columns (row-major), the columns each stream's state at the model's K (a stream that keeps
 /// its states) or one per candidate K of [`level_ks`]; −1 where the row misses the stream.
+/// States are 16-bit: at 10⁷ rows of 74 columns the table the reduce holds is 1.5 GB.
 /// `sums` holds, per candidate level in the same order, the additive parts of its emission
 /// term over the rows (those missing the stream too, as training counts them): Σ ln w(s_n)
 /// of each row's state weight, Σ w(s_n), then the rows in each of the K states.
@@ -67,7 +74,7 @@ fn start_k(model: &PipelineModel, m: &StreamModel) -> usize {
 pub struct PartitionLevels {
     pub rows: usize,
     pub columns: usize,
-    pub states: Vec<i64>,
+    pub states: Vec<i16>,
     pub sums: Vec<f64>,
 }
 
@@ -92,6 +99,14 @@ pub fn partition_levels(
 ) -> Result<PartitionLevels, String> {
     model.check_data(data)?;
     let ks = level_ks(model);
+    if let Some(v) = (model.network.vars.iter()).find(|v| v.card() > i16::MAX as usize) {
+        return Err(format!(
+            "stream '{}' has {} states, more than a level table holds ({})",
+            v.name,
+            v.card(),
+            i16::MAX
+        ));
+    }
     if model.config.states.emission == Emission::Gaussian && ks.iter().any(|k| !k.is_empty()) {
         return Err(
             "states.emission = \"gaussian\": its states' Gaussians are fitted over \
@@ -144,7 +159,7 @@ fn levels_of(
 ) -> PartitionLevels {
     let ks = level_ks(model);
     let n = at_model.n_rows();
-    let mut columns: Vec<Vec<i64>> = Vec::new();
+    let mut columns: Vec<Vec<i16>> = Vec::new();
     let mut sums = Vec::with_capacity(sums_len(&ks));
     for (s, ks) in ks.iter().enumerate() {
         let observed = |r: usize| !at_model.unobserved(s, r);
@@ -191,15 +206,17 @@ fn levels_of(
     }
 }
 
-fn state_or_missing(observed: bool, state: u32) -> i64 {
-    if observed { i64::from(state) } else { -1 }
+/// A level table's cell: the state, or −1 where the row misses the stream (states beyond
+/// `i16::MAX` are refused before).
+fn state_or_missing(observed: bool, state: u32) -> i16 {
+    if observed { state as i16 } else { -1 }
 }
 
 /// The partitions' levels summed: distinct rows of states (rows × [`columns_len`], −1
 /// missing) with their `counts`, and the partitions' `sums` added.
 #[derive(Clone, Debug)]
 pub struct LevelTable {
-    pub states: Vec<i64>,
+    pub states: Vec<i16>,
     pub counts: Vec<f64>,
     pub sums: Vec<f64>,
 }
@@ -254,7 +271,7 @@ pub fn restate_network(
                     states.push(0);
                     seen.push(false);
                 }
-                x if (0..cards[c] as i64).contains(&x) => {
+                x if (0..cards[c] as i64).contains(&i64::from(x)) => {
                     states.push(x as u32);
                     seen.push(true);
                 }
@@ -345,6 +362,63 @@ pub fn restate_network(
         &data,
         "numbers of states chosen and network learned again",
     )
+}
+
+/// Table I's question asked of some rows, as sums over them: what a partition sends for the
+/// evaluation to be summed over partitions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QuestionCounts {
+    /// The target's states, the confusion's order.
+    pub classes: Vec<String>,
+    /// `counts[true][predicted]`, the prediction the posterior's most probable state.
+    pub counts: Vec<Vec<u64>>,
+    /// Σ ln p(true state | evidence) over the rows judged.
+    pub log_likelihood: f64,
+}
+
+/// The model's question (its target given its evidence streams, with the evidence Table I
+/// uses: [`PipelineModel::soft_question`]) asked of `rows` of `data` whose target is observed,
+/// each continuous evidence stream's rows placed with its GP-LVM fixed — what the evaluation's
+/// Table I counts over the test rows ([`super::evaluate::Classification::network`]). `None`
+/// without a question.
+pub fn question_counts(
+    model: &PipelineModel,
+    data: &Dataset,
+    rows: &[usize],
+) -> Result<Option<QuestionCounts>, String> {
+    model.check_data(data)?;
+    let Some((target, evidence)) = model.config.evaluate.question(&model.streams) else {
+        return Ok(None);
+    };
+    let StreamValues::Discrete(labels) = &data.values[target] else {
+        return Err(format!(
+            "stream '{}' is not discrete",
+            model.streams[target].name
+        ));
+    };
+    let judged: Vec<usize> = (rows.iter().copied())
+        .filter(|&r| labels[r] != MISSING)
+        .collect();
+    let asked = row_evidence(model, data, &judged, &evidence).map_err(|e| e.to_string())?;
+    let asked = if model.soft_question() {
+        asked.soft
+    } else {
+        asked.hard
+    };
+    let p = posteriors(model.engine(), &asked, target).map_err(|e| e.to_string())?;
+    let classes = model.streams[target].states.clone();
+    let mut counts = vec![vec![0; classes.len()]; classes.len()];
+    let mut log_likelihood = 0.0;
+    for (&r, p) in judged.iter().zip(&p) {
+        let t = labels[r] as usize;
+        counts[t][argmax(p)] += 1;
+        log_likelihood += p[t].max(1e-300).ln();
+    }
+    Ok(Some(QuestionCounts {
+        classes,
+        counts,
+        log_likelihood,
+    }))
 }
 
 /// `model` with its network learned again from `data`: states of the model's streams (its
