@@ -91,8 +91,12 @@ def main():
         t = time.perf_counter()
         ddf = (dd.read_parquet(files) if files
                else dd.from_pandas(train, npartitions=a.partitions))
-        again = latentbn.dask.relearn if a.keep_k else latentbn.dask.restate
-        full = again(model, ddf, streams)
+        # The two steps of `latentbn.dask.restate` (or `relearn`), timed apart: the partitions
+        # placed on the workers and their tables summed, then the choice on this process.
+        table = (latentbn.dask.counts if a.keep_k else latentbn.dask.levels)(
+            model, ddf, streams).compute()
+        mapped = time.perf_counter() - t
+        full = model.relearn(*table) if a.keep_k else model.restate(*table)
         placed = time.perf_counter() - t
         peaks = client.run(peak_mb)
         rows = int(ddf.map_partitions(len).compute().sum())
@@ -113,7 +117,9 @@ def main():
     print(f"{rows} training rows, {len(streams)} streams: read {read:.1f} s, fit on "
           f"{len(sample)} rows {fitted:.1f} s, placed and learned on {a.workers} workers "
           f"({len(files) or a.partitions} partitions{', from Parquet' if files else ''}, "
-          f"{'K kept' if a.keep_k else 'K chosen again'}) {placed:.1f} s; "
+          f"{'K kept' if a.keep_k else 'K chosen again'}) {placed:.1f} s (the partitions "
+          f"placed and summed {mapped:.1f} s, then {'the network' if a.keep_k else 'K and the network'} "
+          f"on this process {placed - mapped:.1f} s); "
           f"total {read + fitted + placed:.1f} s. Peak resident memory: workers {mb} MB, "
           f"this process {here_peak} MB. Network: {len(full.edges())} edges; SHD (CPDAGs) to "
           f"{', '.join(f'{k} {v}' for k, v in shd.items()) or '-'}.")
