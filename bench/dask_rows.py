@@ -20,8 +20,12 @@ RUNDIR `-`: no one-machine run to compare with (10⁷ rows). With `--parquet DIR
 files already (`bench/to_parquet.py`), the CSV is not read at all: the sample is drawn from the
 first file (the generated rows are independent draws) and the workers read every file.
 
+With `--table FILE` (.npz) the summed tables are saved there, and read from there instead of
+placing the rows again where the file exists: the choice on this process timed again, with
+another build of the package, on the same tables (the sample's model is fitted again, seeded).
+
 Usage: python bench/dask_rows.py DATASET RUNDIR [--workers 2] [--partitions 8] [--sample 4000]
-       [--check 20000] [--parquet DIR] [--keep-k] [--bin latentbn]"""
+       [--check 20000] [--parquet DIR] [--keep-k] [--bin latentbn] [--table FILE]"""
 
 import argparse
 import glob
@@ -57,6 +61,7 @@ def main():
     p.add_argument("--parquet")
     p.add_argument("--keep-k", action="store_true")
     p.add_argument("--bin", default="latentbn")
+    p.add_argument("--table")
     a = p.parse_args()
     with open(os.path.join(a.data, "streams.json")) as f:
         manifest = json.load(f)
@@ -93,8 +98,14 @@ def main():
                else dd.from_pandas(train, npartitions=a.partitions))
         # The two steps of `latentbn.dask.restate` (or `relearn`), timed apart: the partitions
         # placed on the workers and their tables summed, then the choice on this process.
-        table = (latentbn.dask.counts if a.keep_k else latentbn.dask.levels)(
-            model, ddf, streams).compute()
+        if a.table and os.path.exists(a.table):
+            with np.load(a.table) as z:
+                table = tuple(z[k] for k in ("states", "counts", "sums"))
+        else:
+            table = (latentbn.dask.counts if a.keep_k else latentbn.dask.levels)(
+                model, ddf, streams).compute()
+            if a.table:
+                np.savez(a.table, states=table[0], counts=table[1], sums=table[2])
         mapped = time.perf_counter() - t
         full = model.relearn(*table) if a.keep_k else model.restate(*table)
         placed = time.perf_counter() - t

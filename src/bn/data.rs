@@ -14,6 +14,7 @@
 use super::evidence::Evidence;
 use super::network::{Variable, state_lookup};
 use crate::grid::{Grid, GridError, Header, parse_grid, read_text};
+use rustc_hash::FxHashMap as HashMap;
 use std::path::Path;
 
 /// Samples of discrete variables, stored column by column as state indices, with optional row
@@ -495,6 +496,83 @@ impl DiscreteData {
 }
 
 impl DiscreteData {
+    /// The data as its distinct rows, each weighted by the summed weight of the rows it stands
+    /// for (in the order first seen), when they are at most half of the rows: every family's
+    /// counts are the same (exactly, for integer weights), so a score or a structure search
+    /// reads them in a pass over the distinct rows instead of all of them: once the rows far
+    /// outnumber the configurations of the variables' states (docs/scale.md). A cell is its
+    /// state or unobserved (a uniform soft cell); `None` where a soft cell is neither (its
+    /// distribution would have to be part of the row), where a row's cells do not fit one
+    /// 64-bit key, or where the rows do not halve (the hashing stops at the first row past
+    /// half).
+    pub fn distinct_rows(&self) -> Option<DiscreteData> {
+        let (n, width) = (self.n_rows(), self.vars.len());
+        // A row's key: its cells in mixed radix, 0 for an unobserved cell and state + 1
+        // otherwise (a row of cells that do not fit in 64 bits is not compressed).
+        let radix: Vec<u64> = self.vars.iter().map(|v| v.card() as u64 + 1).collect();
+        radix.iter().try_fold(1u64, |a, &r| a.checked_mul(r))?;
+        let cell = |v: usize, row: usize| -> Option<u64> {
+            if self.soft[v].is_none() || self.one_state(v, row) {
+                Some(u64::from(self.columns[v][row]) + 1)
+            } else if self.unobserved(v, row) {
+                Some(0)
+            } else {
+                None
+            }
+        };
+        let mut index: HashMap<u64, usize> = HashMap::default();
+        let (mut keys, mut weights) = (Vec::new(), Vec::new());
+        for row in 0..n {
+            let mut key = 0;
+            for (v, &r) in radix.iter().enumerate() {
+                key = key * r + cell(v, row)?;
+            }
+            let w = self.row_weight(row);
+            match index.get(&key) {
+                Some(&at) => weights[at] += w,
+                None => {
+                    if 2 * (weights.len() + 1) > n {
+                        return None;
+                    }
+                    index.insert(key, weights.len());
+                    keys.push(key);
+                    weights.push(w);
+                }
+            }
+        }
+        // Each distinct row's cells, last variable first out of its key.
+        let mut cells = vec![vec![0u64; keys.len()]; width];
+        for (r, mut key) in keys.into_iter().enumerate() {
+            for v in (0..width).rev() {
+                cells[v][r] = key % radix[v];
+                key /= radix[v];
+            }
+        }
+        let soft = (0..width)
+            .map(|v| {
+                self.soft[v].as_ref()?;
+                let card = self.vars[v].card();
+                let mut d = vec![0.0; cells[v].len() * card];
+                for (cell, &c) in d.chunks_exact_mut(card).zip(&cells[v]) {
+                    match c {
+                        0 => cell.fill(1.0 / card as f64),
+                        c => cell[c as usize - 1] = 1.0,
+                    }
+                }
+                Some(d)
+            })
+            .collect();
+        let columns = (cells.iter())
+            .map(|c| c.iter().map(|&c| c.saturating_sub(1) as u32).collect())
+            .collect();
+        Some(DiscreteData {
+            vars: self.vars.clone(),
+            columns,
+            weights: Some(weights),
+            soft,
+        })
+    }
+
     /// Whether any of `vars` has a soft column.
     pub fn any_soft(&self, vars: &[usize]) -> bool {
         vars.iter().any(|&v| self.soft[v].is_some())
@@ -724,6 +802,45 @@ mod tests {
         for (child, parents) in families {
             assert_eq!(d.family_counts(child, parents), brute(&d, child, parents));
         }
+    }
+
+    /// The distinct rows count every family as the rows do — hard, weighted and with missing
+    /// cells — and data that would not halve, or that holds a soft cell that is neither a state
+    /// nor missing, is not compressed.
+    #[test]
+    fn distinct_rows_count_as_the_rows() {
+        let rows = "x,u,0\nx,u,0\ny,u,1\nx,v,0\nx,u,0\ny,u,1\nx,u,1\ny,u,1\n";
+        let mut d = DiscreteData::parse_csv(&format!("a,b,c\n{rows}{rows}"), "d").unwrap();
+        let families: [(usize, &[usize]); 5] =
+            [(0, &[]), (1, &[0]), (2, &[0, 1]), (0, &[2, 1]), (1, &[2])];
+        let check = |d: &DiscreteData, rows: usize| {
+            let c = d.distinct_rows().expect("halves");
+            assert_eq!(c.n_rows(), rows);
+            assert_eq!(c.total_weight(), d.total_weight());
+            for (child, parents) in families {
+                assert_eq!(
+                    c.family_counts(child, parents),
+                    d.family_counts(child, parents)
+                );
+            }
+        };
+        check(&d, 4);
+        d.weights = Some((0..16).map(|i| 1.0 + (i % 3) as f64).collect());
+        check(&d, 4);
+        // b missing on the second and third rows of each half: (x, ?, 0) and (y, ?, 1) more.
+        let seen: Vec<bool> = (0..16).map(|i| !matches!(i % 8, 1 | 2)).collect();
+        d.mark_unobserved(1, &seen);
+        check(&d, 6);
+        // A soft cell that is a distribution: not compressed; nor rows that do not repeat.
+        let mut soft = d.clone();
+        soft.soft[1].as_mut().unwrap()[0..2].copy_from_slice(&[0.7, 0.3]);
+        assert!(soft.distinct_rows().is_none());
+        let few = DiscreteData::parse_csv("a,b\nx,u\ny,u\nx,v\nx,u\n", "f").unwrap();
+        assert!(few.distinct_rows().is_none());
+        // 27 configurations over 20 rows, of which three are met.
+        let wide = format!("a,b,c\n{}1,1,1\n2,2,2\n", "0,0,0\n".repeat(18));
+        let wide = DiscreteData::parse_csv(&wide, "w").unwrap();
+        assert_eq!(wide.distinct_rows().unwrap().weights, Some(vec![18.0, 1.0, 1.0]));
     }
 
     /// A counts table is its configurations weighted by their counts: the same family counts

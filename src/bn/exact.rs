@@ -14,6 +14,7 @@ use super::data::DiscreteData;
 use super::score::Score;
 use super::search::{FamilyMemo, SearchError, Shared};
 use rayon::prelude::*;
+use std::collections::BTreeMap;
 
 /// Largest number of variables exact search accepts.
 pub const MAX_VARS: usize = 20;
@@ -83,25 +84,17 @@ pub fn exact_search_shared(
                 .enumerate()
                 .filter(|(_, u)| opts.whitelist.contains(&(**u, v)))
                 .fold(0, |acc, (i, _)| acc | (1 << i));
+            let eligible = |c: u32| {
+                c.count_ones() as usize <= opts.max_parents
+                    && c & forbidden == 0
+                    && c & required == required
+            };
+            let family = family_scores(data, opts, shared, v, &oth, eligible, &mut fresh);
             let mut best = vec![f64::NEG_INFINITY; 1 << m];
             let mut arg = vec![u32::MAX; 1 << m];
             for c in 0..(1u32 << m) {
-                if c.count_ones() as usize <= opts.max_parents
-                    && c & forbidden == 0
-                    && c & required == required
-                {
-                    let ps: Vec<usize> =
-                        (0..m).filter(|i| c >> i & 1 == 1).map(|i| oth[i]).collect();
-                    best[c as usize] = match shared.and_then(|s| s.memo.get(v, &ps, s.versions)) {
-                        Some(held) => held,
-                        None => {
-                            let f = opts.score.family(data, v, &ps);
-                            if let Some(s) = shared {
-                                fresh.insert(v, &ps, s.versions, f);
-                            }
-                            f
-                        }
-                    };
+                if eligible(c) {
+                    best[c as usize] = family[c as usize];
                     arg[c as usize] = c;
                 }
                 for i in 0..m {
@@ -163,6 +156,71 @@ pub fn exact_search_shared(
         w = rest;
     }
     Ok((parents, best[full - 1], fresh))
+}
+
+/// Step 1 for child `v`: s(v, S) of every `eligible` candidate set S (a mask over `oth`, the
+/// other variables in order; −∞ elsewhere), read from `shared` where it holds them and
+/// recorded in `fresh` where computed. The sets are counted in groups sharing all members but
+/// the last: the others' configurations are formed once per group, then each set is one pass
+/// over the rows ([`DiscreteData::counts_extended`], the counts
+/// [`DiscreteData::family_counts`] gives, so the same scores), and the total weight is summed
+/// once.
+fn family_scores(
+    data: &DiscreteData,
+    opts: &ExactOptions,
+    shared: Option<Shared<'_>>,
+    v: usize,
+    oth: &[usize],
+    eligible: impl Fn(u32) -> bool,
+    fresh: &mut FamilyMemo,
+) -> Vec<f64> {
+    let m = oth.len();
+    let parents_of =
+        |c: u32| -> Vec<usize> { (0..m).filter(|i| c >> i & 1 == 1).map(|i| oth[i]).collect() };
+    let (r, total) = (data.vars[v].card(), data.total_weight());
+    let cards = |ps: &[usize]| -> Vec<usize> { ps.iter().map(|&p| data.vars[p].card()).collect() };
+    let mut family = vec![f64::NEG_INFINITY; 1 << m];
+    let mut record = |c: u32, ps: &[usize], f: f64, family: &mut [f64]| {
+        if let Some(s) = shared {
+            fresh.insert(v, ps, s.versions, f);
+        }
+        family[c as usize] = f;
+    };
+    // The sets to compute, by the set without its last member.
+    let mut groups: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+    for c in (0..(1u32 << m)).filter(|&c| eligible(c)) {
+        let ps = parents_of(c);
+        if let Some(held) = shared.and_then(|s| s.memo.get(v, &ps, s.versions)) {
+            family[c as usize] = held;
+        } else if c == 0 {
+            let f = opts
+                .score
+                .family_from_counts(&data.family_counts(v, &[]), &[], r, total);
+            record(0, &ps, f, &mut family);
+        } else {
+            let last = 1 << (31 - c.leading_zeros());
+            groups.entry(c & !last).or_default().push(c);
+        }
+    }
+    for (rest, sets) in groups {
+        let base = parents_of(rest);
+        let mut members = base.clone();
+        members.push(v);
+        let rows = (!data.any_soft(&members)).then(|| data.family_rows(v, &base));
+        for c in sets {
+            let ps = parents_of(c);
+            let last = *ps.last().expect("a set of one member or more");
+            let counts = match &rows {
+                Some(rows) if !data.any_soft(&[last]) => data.counts_extended(rows, last),
+                _ => data.family_counts(v, &ps),
+            };
+            let f = opts
+                .score
+                .family_from_counts(&counts, &cards(&ps), r, total);
+            record(c, &ps, f, &mut family);
+        }
+    }
+    family
 }
 
 #[cfg(test)]

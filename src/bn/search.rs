@@ -911,6 +911,28 @@ mod tests {
         }
     }
 
+    /// The search over the data's distinct rows, weighted by how often each occurs, is the
+    /// search over its rows: the same DAG and the same score to the last bit, under every
+    /// score and with restarts (the counts are the same integers).
+    #[test]
+    fn the_distinct_rows_climb_as_the_rows_do() {
+        let d = chain();
+        let c = d
+            .distinct_rows()
+            .expect("400 rows of three binaries repeat");
+        assert_eq!(c.n_rows(), 8);
+        for score in [Score::Bic, Score::Bdeu(1.0), Score::BicTree] {
+            let mut o = SearchOptions::new(score);
+            o.restarts = 3;
+            o.seed = 5;
+            let (rows, distinct) = (hill_climb(&d, &o).unwrap(), hill_climb(&c, &o).unwrap());
+            assert_eq!(
+                (&rows.parents, rows.score),
+                (&distinct.parents, distinct.score)
+            );
+        }
+    }
+
     /// Chain 0 is the one-chain search; more chains can only find a better DAG, and the result
     /// does not depend on how the chains were scheduled.
     #[test]

@@ -39,7 +39,9 @@ pub fn learn_structure_shared(
     search(config, discrete, score, shared, Vec::new())
 }
 
-/// The configured search with the arcs of `blacklist` forbidden.
+/// The configured search with the arcs of `blacklist` forbidden, over the data's distinct rows
+/// where they are fewer than half of its rows (the same family counts in fewer passes'
+/// worth of rows: [`DiscreteData::distinct_rows`]).
 fn search(
     config: &PipelineConfig,
     discrete: &DiscreteData,
@@ -47,6 +49,8 @@ fn search(
     shared: Option<Shared<'_>>,
     blacklist: Vec<(usize, usize)>,
 ) -> Result<(Vec<Vec<usize>>, f64, FamilyMemo), TrainError> {
+    let distinct = discrete.distinct_rows();
+    let discrete = distinct.as_ref().unwrap_or(discrete);
     if exact_search_for(config, discrete.vars.len()) {
         let opts = ExactOptions {
             score,
