@@ -840,7 +840,10 @@ mod tests {
         // 27 configurations over 20 rows, of which three are met.
         let wide = format!("a,b,c\n{}1,1,1\n2,2,2\n", "0,0,0\n".repeat(18));
         let wide = DiscreteData::parse_csv(&wide, "w").unwrap();
-        assert_eq!(wide.distinct_rows().unwrap().weights, Some(vec![18.0, 1.0, 1.0]));
+        assert_eq!(
+            wide.distinct_rows().unwrap().weights,
+            Some(vec![18.0, 1.0, 1.0])
+        );
     }
 
     /// A counts table is its configurations weighted by their counts: the same family counts
